@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.25)
+project(mocapnet VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Native builds use every instruction the build machine has; the portable
+# build targets x86-64-v3 (AVX2 + FMA) so one binary runs on any recent x86 CPU
+# (containers, other hosts).
+option(MOCAPNET_PORTABLE "Build for x86-64-v3 instead of -march=native" OFF)
+if(MOCAPNET_PORTABLE)
+  set(MOCAPNET_ARCH_FLAGS -march=x86-64-v3)
+else()
+  set(MOCAPNET_ARCH_FLAGS -march=native)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+add_compile_options(-Wall -Wextra -Wpedantic ${MOCAPNET_ARCH_FLAGS})
+
+option(MOCAPNET_BUILD_TESTS "Build the tests" ON)
+option(MOCAPNET_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Threads REQUIRED)
+if(MOCAPNET_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  include(GoogleTest)
+endif()
+if(MOCAPNET_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+add_subdirectory(core)
+add_subdirectory(tests)

@@ -1,0 +1,33 @@
+# Runtime: what inference needs (the server links only this).
+add_library(mocapnet_runtime
+  src/status.cpp
+  src/armature.cpp
+  src/bvh.cpp
+  src/kinematics.cpp
+  src/camera.cpp
+  src/keypoints.cpp
+  src/keypoint_io.cpp
+  src/observable_points.cpp
+  src/nsdm.cpp
+)
+target_include_directories(mocapnet_runtime PUBLIC include)
+target_link_libraries(mocapnet_runtime PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
+
+# Offline: dataset generation, training, evaluation (tools only).
+# add_library(mocapnet_offline ...)  -- added by the dataset and trainer work
+
+add_executable(mocapnet tools/mocapnet.cpp)
+target_link_libraries(mocapnet PRIVATE mocapnet_runtime)
+
+if(MOCAPNET_BUILD_TESTS)
+  add_executable(core_tests
+    src/armature_test.cpp
+    src/bvh_test.cpp
+    src/kinematics_test.cpp
+    src/keypoints_test.cpp
+    src/keypoint_io_test.cpp
+    src/nsdm_test.cpp
+  )
+  target_link_libraries(core_tests PRIVATE mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
+  gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+endif()

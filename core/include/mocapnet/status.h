@@ -1,0 +1,81 @@
+// Status: the error type returned across module borders (no exceptions).
+//
+// A Status is either OK or carries a code and a one-line message that names
+// what failed and where (file, line, frame, field). Result<T> holds either a
+// value or a non-OK Status. Both are plain values: copy them, return them,
+// and check ok() before using the value.
+//
+// Thread safety: immutable after construction; safe to share.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <utility>
+
+namespace mocapnet {
+
+class Status {
+ public:
+  enum class Code {
+    kOk = 0,
+    kInvalidArgument,  // the caller's input is malformed
+    kNotFound,         // a file, key or name does not exist
+    kIoError,          // the operating system refused a read or write
+    kCorrupt,          // stored data fails validation (checksums, shapes)
+    kUnavailable,      // a resource is temporarily not usable
+    kInternal,         // a bug: an invariant was broken
+  };
+
+  Status() = default;
+  static Status Ok() { return Status(); }
+  static Status InvalidArgument(std::string m) { return {Code::kInvalidArgument, std::move(m)}; }
+  static Status NotFound(std::string m) { return {Code::kNotFound, std::move(m)}; }
+  static Status IoError(std::string m) { return {Code::kIoError, std::move(m)}; }
+  static Status Corrupt(std::string m) { return {Code::kCorrupt, std::move(m)}; }
+  static Status Unavailable(std::string m) { return {Code::kUnavailable, std::move(m)}; }
+  static Status Internal(std::string m) { return {Code::kInternal, std::move(m)}; }
+
+  bool ok() const { return code_ == Code::kOk; }
+  Code code() const { return code_; }
+  const std::string& message() const { return message_; }
+  // "invalid argument: <message>", or "ok".
+  std::string ToString() const;
+
+  // Returns a copy whose message is "<context>: <message>".
+  Status WithContext(const std::string& context) const;
+
+ private:
+  Status(Code code, std::string message) : code_(code), message_(std::move(message)) {}
+  Code code_ = Code::kOk;
+  std::string message_;
+};
+
+template <class T>
+class Result {
+ public:
+  Result(T value) : value_(std::move(value)) {}            // NOLINT: implicit by design
+  Result(Status status) : status_(std::move(status)) {}    // NOLINT: implicit by design
+
+  bool ok() const { return status_.ok(); }
+  const Status& status() const { return status_; }
+  T& value() & { return *value_; }
+  const T& value() const& { return *value_; }
+  T&& value() && { return std::move(*value_); }
+  T* operator->() { return &*value_; }
+  const T* operator->() const { return &*value_; }
+  T& operator*() & { return *value_; }
+  const T& operator*() const& { return *value_; }
+
+ private:
+  Status status_;
+  std::optional<T> value_;
+};
+
+}  // namespace mocapnet
+
+// Returns early from the enclosing function if `expr` yields a non-OK Status.
+#define MOCAPNET_RETURN_IF_ERROR(expr)          \
+  do {                                          \
+    ::mocapnet::Status _mn_status = (expr);     \
+    if (!_mn_status.ok()) return _mn_status;    \
+  } while (0)

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The README's test command: installs the Debian dependencies, builds, and
+# runs every test. .ci/run calls exactly this.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh
+bash scripts/build.sh
+ctest --test-dir build --output-on-failure -j2 --timeout 300

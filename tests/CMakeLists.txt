@@ -1,0 +1,1 @@
+# Integration and end-to-end tests (real files, real processes, real sockets).
