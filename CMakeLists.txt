@@ -43,3 +43,6 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(tests)
+if(MOCAPNET_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

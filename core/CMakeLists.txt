@@ -14,10 +14,19 @@ target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 
 # Offline: dataset generation, training, evaluation (tools only).
-# add_library(mocapnet_offline ...)  -- added by the dataset and trainer work
+add_library(mocapnet_offline
+  src/offline/dataset.cpp
+)
+target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime Threads::Threads)
 
-add_executable(mocapnet tools/mocapnet.cpp)
-target_link_libraries(mocapnet PRIVATE mocapnet_runtime)
+add_executable(mocapnet
+  tools/mocapnet.cpp
+  tools/args.cpp
+  tools/motion_options.cpp
+  tools/cmd_inspect.cpp
+  tools/cmd_synth.cpp
+)
+target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime)
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(core_tests
@@ -27,7 +36,8 @@ if(MOCAPNET_BUILD_TESTS)
     src/keypoints_test.cpp
     src/keypoint_io_test.cpp
     src/nsdm_test.cpp
+    src/offline/dataset_test.cpp
   )
-  target_link_libraries(core_tests PRIVATE mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endif()

@@ -1,0 +1,128 @@
+#include "args.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+namespace mocapnet::tools {
+
+Args& Args::Option(const std::string& name, int arity, const std::string& defaults, const std::string& help) {
+  Spec spec{arity, {}, defaults, help};
+  std::istringstream words(defaults);
+  for (std::string w; words >> w;) spec.defaults.push_back(w);
+  specs_[name] = spec;
+  order_.push_back(name);
+  return *this;
+}
+
+bool Args::Parse(const std::vector<std::string>& argv) {
+  for (size_t i = 0; i < argv.size(); ++i) {
+    const std::string& a = argv[i];
+    if (a == "--help" || a == "-h") {
+      wants_help_ = true;
+      return false;
+    }
+    const bool looks_like_option = (a.rfind("--", 0) == 0 && a.size() > 2) || specs_.count(a);
+    if (!looks_like_option) {
+      if (static_cast<int>(positional_.size()) >= max_positional_) {
+        status_ = Status::InvalidArgument("unexpected argument '" + a + "' (see --help)");
+        return false;
+      }
+      positional_.push_back(a);
+      continue;
+    }
+    const auto spec = specs_.find(a);
+    if (spec == specs_.end()) {
+      status_ = Status::InvalidArgument("unknown option '" + a + "' (see --help)");
+      return false;
+    }
+    if (values_.count(a)) {
+      status_ = Status::InvalidArgument("option '" + a + "' given twice");
+      return false;
+    }
+    std::vector<std::string>& v = values_[a];
+    for (int k = 0; k < spec->second.arity; ++k) {
+      if (i + 1 >= argv.size()) {
+        status_ = Status::InvalidArgument("option '" + a + "' needs " + std::to_string(spec->second.arity) +
+                                          " value(s)");
+        return false;
+      }
+      v.push_back(argv[++i]);
+    }
+  }
+  return true;
+}
+
+std::string Args::Help() const {
+  std::string out = "usage: " + usage_ + "\n\n" + summary_ + "\n\noptions:\n";
+  for (const std::string& name : order_) {
+    const Spec& s = specs_.at(name);
+    std::string line = "  " + name;
+    if (s.arity > 0) line += s.arity == 1 ? " V" : " V1 .. V" + std::to_string(s.arity);
+    if (line.size() < 26) line.resize(26, ' ');
+    else line += "  ";
+    line += s.help;
+    if (!s.default_text.empty()) line += " (default: " + s.default_text + ")";
+    out += line + "\n";
+  }
+  out += "  --help                  show this help\n";
+  return out;
+}
+
+std::string Args::Get(const std::string& name, int i) const {
+  const auto v = values_.find(name);
+  if (v != values_.end() && i < static_cast<int>(v->second.size())) return v->second[i];
+  const auto s = specs_.find(name);
+  if (s != specs_.end() && i < static_cast<int>(s->second.defaults.size())) return s->second.defaults[i];
+  return "";
+}
+
+Result<double> Args::Number(const std::string& name, double lo, double hi, int i) const {
+  const std::string text = Get(name, i);
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || errno != 0 || !std::isfinite(v)) {
+    return Status::InvalidArgument(name + ": expected a number, got '" + text + "'");
+  }
+  if (v < lo || v > hi) {
+    std::ostringstream m;
+    m << name << ": " << v << " is outside [" << lo << ", " << hi << "]";
+    return Status::InvalidArgument(m.str());
+  }
+  return v;
+}
+
+Result<int> Args::Integer(const std::string& name, long lo, long hi, int i) const {
+  const std::string text = Get(name, i);
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || errno != 0) {
+    return Status::InvalidArgument(name + ": expected a whole number, got '" + text + "'");
+  }
+  if (v < lo || v > hi) {
+    return Status::InvalidArgument(name + ": " + text + " is outside [" + std::to_string(lo) + ", " +
+                                   std::to_string(hi) + "]");
+  }
+  return static_cast<int>(v);
+}
+
+Result<std::vector<double>> Args::NumberList(const std::string& name, double lo, double hi) const {
+  std::vector<double> out;
+  std::stringstream list(Get(name));
+  for (std::string item; std::getline(list, item, ',');) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || *end != '\0' || !std::isfinite(v) || v < lo || v > hi) {
+      return Status::InvalidArgument(name + ": '" + item + "' is not a number in [" + std::to_string(lo) + ", " +
+                                     std::to_string(hi) + "]");
+    }
+    out.push_back(v);
+  }
+  if (out.empty()) return Status::InvalidArgument(name + ": expected a comma-separated list");
+  return out;
+}
+
+}  // namespace mocapnet::tools

@@ -1,0 +1,59 @@
+// A small command-line option parser shared by the mocapnet tools.
+//
+// Each command declares its options (name, number of values, default, help);
+// Parse() rejects unknown options, missing values and repeated options with
+// one clear line, and --help prints every option with its default.
+#pragma once
+
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "mocapnet/status.h"
+
+namespace mocapnet::tools {
+
+class Args {
+ public:
+  Args(std::string usage, std::string summary) : usage_(std::move(usage)), summary_(std::move(summary)) {}
+
+  // Declares "--name" taking `arity` values (0 for a flag).
+  Args& Option(const std::string& name, int arity, const std::string& defaults, const std::string& help);
+
+  // Parses argv-style values. Returns false after printing help (wants_help)
+  // or an error (message in status()).
+  bool Parse(const std::vector<std::string>& argv);
+  bool wants_help() const { return wants_help_; }
+  const Status& status() const { return status_; }
+  std::string Help() const;
+
+  bool Has(const std::string& name) const { return values_.count(name) > 0; }
+  // The option's i-th value, or its default's i-th word.
+  std::string Get(const std::string& name, int i = 0) const;
+  // Numeric getters validate the whole text and its range; errors name the option.
+  Result<double> Number(const std::string& name, double lo, double hi, int i = 0) const;
+  Result<int> Integer(const std::string& name, long lo, long hi, int i = 0) const;
+  // The list after an option that takes one comma-separated value.
+  Result<std::vector<double>> NumberList(const std::string& name, double lo, double hi) const;
+  // Values that did not belong to any option (e.g. file names), if allowed.
+  const std::vector<std::string>& positional() const { return positional_; }
+  Args& AllowPositional(int max) { max_positional_ = max; return *this; }
+
+ private:
+  struct Spec {
+    int arity;
+    std::vector<std::string> defaults;
+    std::string default_text, help;
+  };
+  std::string usage_, summary_;
+  std::map<std::string, Spec> specs_;
+  std::vector<std::string> order_;
+  std::map<std::string, std::vector<std::string>> values_;
+  std::vector<std::string> positional_;
+  int max_positional_ = 0;
+  bool wants_help_ = false;
+  Status status_;
+};
+
+}  // namespace mocapnet::tools

@@ -1,0 +1,84 @@
+// mocapnet synth: render BVH motion into OpenPose files, as the training
+// generator sees it, with the ground truth beside them.
+#include <cstdio>
+#include <filesystem>
+
+#include "commands.h"
+#include "mocapnet/keypoint_io.h"
+#include "mocapnet/offline/dataset.h"
+
+namespace mocapnet::tools {
+
+namespace {
+
+Result<OrientationClass> ClassByName(const std::string& name) {
+  if (name == "A") return ClassA();
+  if (name == "B" || name == "back") return HeadingSectors(2)[0];
+  if (name == "C" || name == "front") return HeadingSectors(2)[1];
+  return Status::InvalidArgument("--class must be A, B (back) or C (front), got '" + name + "'");
+}
+
+Status WriteSamples(const SampleGenerator& gen, int count, const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir + ": cannot create directory");
+  Motion truth;
+  truth.armature = CanonicalArmature();
+  truth.frames.resize(count, canonical::kChannelCount);
+  const Camera& camera = gen.options().camera;
+  Sample s;
+  int written = 0;
+  for (std::int64_t index = 0; written < count && index < 100LL * count; ++index) {
+    if (!gen.Generate(0, index, &s)) continue;
+    const DetectedPerson person = ToBody25(s.keypoints, camera);
+    char name[64];
+    std::snprintf(name, sizeof name, "sample_%012d_keypoints.json", written);
+    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir + "/" + name, FormatOpenPoseJson({person})));
+    for (int c = 0; c < canonical::kChannelCount; ++c) truth.frames(written, c) = s.target[c];
+    ++written;
+  }
+  if (written < count) return Status::InvalidArgument("could not place enough poses in the frame");
+  return WriteBvhFile(dir + "/ground_truth.bvh", truth);
+}
+
+}  // namespace
+
+int RunSynth(const std::vector<std::string>& argv) {
+  Args args("mocapnet synth (--bvh FILES | --data ROOT) -o DIR [options]",
+            "Writes --count samples of the motion, randomized and projected as the training generator does,\n"
+            "as OpenPose BODY25 JSON files DIR/sample_<n>_keypoints.json (hands included) and the ground\n"
+            "truth as DIR/ground_truth.bvh (canonical armature, one frame per sample, in mm).");
+  AddMotionOptions(&args, "validation");
+  args.Option("-o", 1, "", "output directory")
+      .Option("--count", 1, "10", "number of samples")
+      .Option("--class", 1, "A", "orientation class: A (any heading), B (back) or C (front)")
+      .Option("--size", 2, "1920 1080", "frame width and height in pixels (default camera for that size)")
+      .Option("--seed", 1, "1", "random seed")
+      .Option("--noisy", 0, "", "add the training generator's pixel noise and joint dropping");
+  if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
+  if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
+  Result<int> count = args.Integer("--count", 1, 1000000);
+  Result<int> width = args.Integer("--size", 16, 65536, 0), height = args.Integer("--size", 16, 65536, 1);
+  Result<int> seed = args.Integer("--seed", 0, 2147483647);
+  Result<OrientationClass> orientation = ClassByName(args.Get("--class"));
+  for (const Status& s : {count.status(), width.status(), height.status(), seed.status(), orientation.status()}) {
+    if (!s.ok()) return Fail("synth", s);
+  }
+  Result<PoseLibrary> library = LoadMotion(args);
+  if (!library.ok()) return Fail("synth", library.status());
+  GeneratorOptions options;
+  options.camera = Camera::ForFrame(*width, *height);
+  options.seed = static_cast<std::uint64_t>(*seed);
+  if (!args.Has("--noisy")) {
+    options.max_noise_pixels = 0;
+    options.drop_probability = 0;
+  }
+  SampleGenerator gen(&*library, options, *orientation, 0);
+  const std::string dir = args.Get("-o");
+  if (Status s = WriteSamples(gen, *count, dir); !s.ok()) return Fail("synth", s);
+  std::printf("wrote %d samples of %d poses to %s (keypoints JSON + ground_truth.bvh)\n", *count,
+              library->pose_count(), dir.c_str());
+  return 0;
+}
+
+}  // namespace mocapnet::tools
