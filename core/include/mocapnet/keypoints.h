@@ -117,7 +117,7 @@ DetectedPerson ToBody25(const Keypoints2D& points, const Camera& camera);
 // neck are midpoints (of the thighs and of the shoulders, as detectors
 // define them), and nose, ears, small toes and heels are fixed offsets in the
 // head's and feet's frames (estimates from human proportions, documented in
-// keypoints.cpp).
+// observable_points.cpp).
 std::array<Eigen::Vector3d, keypoints::kPointCount> ObservablePoints(const JointTransforms& canonical_pose);
 
 }  // namespace mocapnet

@@ -1,0 +1,685 @@
+#include "mocapnet/keypoint_io.h"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cfloat>
+#include <climits>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <system_error>
+#include <utility>
+
+namespace mocapnet {
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+constexpr std::string_view kKeypointsSuffix = "_keypoints.json";
+constexpr size_t kHandValues = 3 * keypoints::kOpenPoseHandPoints;
+
+// ---------------------------------------------------------------------------
+// Small string helpers.
+
+std::string_view Trim(std::string_view s) {
+  constexpr std::string_view kSpace = " \t\r\n\v\f";
+  const size_t first = s.find_first_not_of(kSpace);
+  if (first == std::string_view::npos) return {};
+  return s.substr(first, s.find_last_not_of(kSpace) - first + 1);
+}
+
+std::string Lower(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) {
+    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
+  }
+  return out;
+}
+
+// A field as quoted in a message: bounded, so a corrupt file cannot produce
+// a huge message.
+std::string Quote(std::string_view field) {
+  constexpr size_t kMax = 32;
+  if (field.size() > kMax) return "\"" + std::string(field.substr(0, kMax)) + "...\"";
+  return "\"" + std::string(field) + "\"";
+}
+
+// "an array", "a string": a JSON value's type for messages.
+std::string TypeName(const json& value) {
+  const std::string name = value.type_name();
+  return (name == "array" || name == "object" ? "an " : "a ") + name;
+}
+
+std::string FileName(const std::string& path) { return fs::path(path).filename().string(); }
+
+// Like ReadWholeFile (bvh.h), but tells a missing file and a directory apart.
+Result<std::string> ReadInputFile(const std::string& path) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status)) return Status::NotFound(path + ": no such file");
+  if (fs::is_directory(status)) return Status::InvalidArgument(path + ": is a directory, expected a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IoError(path + ": cannot open for reading");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) return Status::IoError(path + ": read failed");
+  return text;
+}
+
+// ---------------------------------------------------------------------------
+// OpenPose file names.
+
+struct NameFrame {
+  bool has_number = false;  // the name has digits before "_keypoints.json"
+  bool fits = true;         // ... and they fit an int
+  int number = 0;
+};
+
+bool IsKeypointsFileName(std::string_view name) {
+  return name.size() > kKeypointsSuffix.size() && name.ends_with(kKeypointsSuffix);
+}
+
+// The frame number of "<name>_<digits>_keypoints.json": the last run of
+// digits before "_keypoints". Parsed by hand because OpenPose pads to 12
+// digits, and a run of any length must not overflow.
+NameFrame FrameNumberInName(std::string_view name) {
+  NameFrame out;
+  if (!IsKeypointsFileName(name)) return out;
+  const std::string_view stem = name.substr(0, name.size() - kKeypointsSuffix.size());
+  const size_t last = stem.find_last_of("0123456789");
+  if (last == std::string_view::npos) return out;
+  size_t first = last;
+  while (first > 0 && stem[first - 1] >= '0' && stem[first - 1] <= '9') --first;
+  std::string_view digits = stem.substr(first, last - first + 1);
+  out.has_number = true;
+  while (digits.size() > 1 && digits.front() == '0') digits.remove_prefix(1);
+  long long value = 0;
+  if (digits.size() > 10 ||
+      std::from_chars(digits.data(), digits.data() + digits.size(), value).ec != std::errc() ||
+      value > INT_MAX) {
+    out.fits = false;
+    return out;
+  }
+  out.number = static_cast<int>(value);
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// OpenPose JSON.
+
+// Finds where a malformed document fails: json::parse with exceptions off
+// only says that it failed, the SAX interface also says where.
+class ErrorLocator : public nlohmann::json_sax<json> {
+ public:
+  bool null() override { return true; }
+  bool boolean(bool) override { return true; }
+  bool number_integer(number_integer_t) override { return true; }
+  bool number_unsigned(number_unsigned_t) override { return true; }
+  bool number_float(number_float_t, const string_t&) override { return true; }
+  bool string(string_t&) override { return true; }
+  bool binary(binary_t&) override { return true; }
+  bool start_object(std::size_t) override { return true; }
+  bool key(string_t&) override { return true; }
+  bool end_object() override { return true; }
+  bool start_array(std::size_t) override { return true; }
+  bool end_array() override { return true; }
+  bool parse_error(std::size_t position, const std::string&, const nlohmann::detail::exception& ex) override {
+    position_ = position;
+    description_ = ex.what();
+    // Drop the "[json.exception.parse_error.101] " prefix.
+    const size_t bracket = description_.find("] ");
+    if (description_.starts_with("[") && bracket != std::string::npos) description_.erase(0, bracket + 2);
+    // The description quotes the last token read, which may be a long string.
+    constexpr size_t kMaxDescription = 240;
+    if (description_.size() > kMaxDescription) description_ = description_.substr(0, kMaxDescription) + "...";
+    return false;  // stop; never throw
+  }
+
+  std::optional<size_t> position_;
+  std::string description_;
+};
+
+// The byte offset is nlohmann's count of bytes read when the error was
+// found, i.e. the 1-based position of the offending byte.
+Status MalformedJson(std::string_view text, const std::string& source) {
+  ErrorLocator locator;
+  json::sax_parse(text.begin(), text.end(), &locator);
+  if (!locator.position_) return Status::InvalidArgument(source + ": malformed JSON");
+  return Status::InvalidArgument(source + ": malformed JSON at byte " + std::to_string(*locator.position_) +
+                                 ": " + locator.description_);
+}
+
+// Reads `person[field]` as a flat array of finite numbers whose every third
+// value (a confidence) lies in [0, 1]. A missing field reads as empty when
+// `required` is false.
+Status ReadTriplets(const json& person, const char* field, bool required, const std::string& where,
+                    std::vector<float>* out) {
+  out->clear();
+  const auto it = person.find(field);
+  if (it == person.end()) {
+    if (required) return Status::InvalidArgument(where + ": no \"" + field + "\" array");
+    return Status::Ok();
+  }
+  if (!it->is_array()) {
+    return Status::InvalidArgument(where + " " + field + ": is " + TypeName(*it) + ", expected an array");
+  }
+  out->reserve(it->size());
+  for (size_t i = 0; i < it->size(); ++i) {
+    const json& value = (*it)[i];
+    const std::string at = where + " " + field + "[" + std::to_string(i) + "]";
+    if (!value.is_number()) {
+      return Status::InvalidArgument(at + " is " + TypeName(value) + ", expected a number");
+    }
+    // Checked as a double: converting an out-of-range double to float is
+    // undefined behaviour.
+    const double d = value.get<double>();
+    if (!(std::fabs(d) <= FLT_MAX)) return Status::InvalidArgument(at + " " + value.dump() + " does not fit a float");
+    const float f = static_cast<float>(d);
+    if (i % 3 == 2 && (f < 0.0f || f > 1.0f)) {
+      return Status::InvalidArgument(at + " is a confidence of " + value.dump() + ", expected [0, 1]");
+    }
+    out->push_back(f);
+  }
+  return Status::Ok();
+}
+
+Status ReadPerson(const json& person, const std::string& where, DetectedPerson* out) {
+  if (!person.is_object()) {
+    return Status::InvalidArgument(where + ": is " + TypeName(person) + ", expected an object");
+  }
+  MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, "pose_keypoints_2d", true, where, &out->body));
+  switch (out->body.size()) {
+    case 75: out->format = KeypointFormat::kBody25; break;
+    case 54: out->format = KeypointFormat::kCoco18; break;
+    case 51: out->format = KeypointFormat::kCoco17; break;
+    case 3 * keypoints::kPointCount: out->format = KeypointFormat::kInternal; break;
+    default:
+      return Status::InvalidArgument(where + " pose_keypoints_2d: has " + std::to_string(out->body.size()) +
+                                     " values, expected 75 (BODY25), 54 (COCO-18), 51 (COCO-17) or 171 (internal)");
+  }
+  const std::pair<const char*, std::vector<float>*> hands[] = {{"hand_left_keypoints_2d", &out->left_hand},
+                                                               {"hand_right_keypoints_2d", &out->right_hand}};
+  for (const auto& [field, values] : hands) {
+    MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, field, false, where, values));
+    if (!values->empty() && values->size() != kHandValues) {
+      return Status::InvalidArgument(where + " " + field + ": has " + std::to_string(values->size()) +
+                                     " values, expected 0 or 63 (21 hand points x 3)");
+    }
+    if (!values->empty() && out->format == KeypointFormat::kInternal) {
+      return Status::InvalidArgument(where + " " + field +
+                                     ": must be empty when pose_keypoints_2d holds the 171 internal values, "
+                                     "which include the hands");
+    }
+  }
+  return Status::Ok();
+}
+
+Result<KeypointFrame> ParseOpenPoseJsonUnguarded(std::string_view text, const std::string& source) {
+  KeypointFrame frame;
+  const NameFrame name = FrameNumberInName(FileName(source));
+  if (!name.fits) return Status::InvalidArgument(source + ": frame number in the file name does not fit an int");
+  frame.frame_number = name.number;
+
+  const json doc = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return MalformedJson(text, source);
+  if (!doc.is_object()) {
+    return Status::InvalidArgument(source + ": top level is " + TypeName(doc) +
+                                   ", expected an object with a \"people\" array");
+  }
+  const auto people = doc.find("people");
+  if (people == doc.end()) return Status::InvalidArgument(source + ": no \"people\" array");
+  if (!people->is_array()) {
+    return Status::InvalidArgument(source + ": \"people\" is " + TypeName(*people) +
+                                   ", expected an array");
+  }
+  frame.people.resize(people->size());
+  for (size_t k = 0; k < people->size(); ++k) {
+    MOCAPNET_RETURN_IF_ERROR(ReadPerson((*people)[k], source + " person " + std::to_string(k), &frame.people[k]));
+  }
+  return frame;
+}
+
+// ---------------------------------------------------------------------------
+// MocapNET CSV.
+
+// BODY25 points as MocapNET names them. MocapNET itself calls the left
+// wrist "lhand" (as the right one "rhand"); "lwrist" is accepted first.
+struct CsvBodyName {
+  std::string_view name;
+  std::string_view alias;  // empty: none
+};
+constexpr CsvBodyName kCsvBodyNames[keypoints::kBodyPoints] = {
+    {"head", ""}, {"neck", ""}, {"rshoulder", ""}, {"relbow", ""}, {"rhand", ""}, {"lshoulder", ""},
+    {"lelbow", ""}, {"lwrist", "lhand"}, {"hip", ""}, {"rhip", ""}, {"rknee", ""}, {"rfoot", ""},
+    {"lhip", ""}, {"lknee", ""}, {"lfoot", ""}, {"endsite_eye.r", ""}, {"endsite_eye.l", ""},
+    {"rear", ""}, {"lear", ""}, {"endsite_toe1-2.l", ""}, {"endsite_toe5-3.l", ""}, {"lheel", ""},
+    {"endsite_toe1-2.r", ""}, {"endsite_toe5-3.r", ""}, {"rheel", ""}};
+
+// OpenPose hand order; the side suffix and wrist/thumb prefixes are added.
+constexpr std::string_view kCsvFingerNames[keypoints::kOpenPoseHandPoints - 2] = {
+    "finger1-2", "finger1-3", "endsite_finger1-3", "finger2-1", "finger2-2", "finger2-3", "endsite_finger2-3",
+    "finger3-1", "finger3-2", "finger3-3", "endsite_finger3-3", "finger4-1", "finger4-2", "finger4-3",
+    "endsite_finger4-3", "finger5-1", "finger5-2", "finger5-3", "endsite_finger5-3"};
+
+std::string CsvHandName(char side, int point) {
+  if (point == 0) return std::string(1, side) + "hand";
+  if (point == 1) return std::string(1, side) + "thumb";
+  return std::string(kCsvFingerNames[point - 2]) + "." + side;
+}
+
+struct CsvTriplet {
+  int x = -1, y = -1, v = -1;  // column indices
+  bool present() const { return x >= 0 && y >= 0 && v >= 0; }
+};
+
+struct CsvLayout {
+  std::vector<std::string> names;  // trimmed header names, for messages
+  int frame = -1;
+  int skeleton = -1;
+  std::array<CsvTriplet, keypoints::kBodyPoints> body;
+  std::array<std::array<CsvTriplet, keypoints::kOpenPoseHandPoints>, 2> hands;  // left, right
+  std::array<bool, 2> has_hand{};
+};
+
+struct CsvLine {
+  int number;  // 1-based, as an editor shows it
+  std::string_view text;
+};
+
+// Splits on '\n', drops a '\r' before it (CRLF files), a UTF-8 byte order
+// mark, and blank lines.
+std::vector<CsvLine> SplitLines(std::string_view text) {
+  if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);
+  std::vector<CsvLine> lines;
+  int number = 0;
+  while (!text.empty()) {
+    const size_t end = text.find('\n');
+    std::string_view line = text.substr(0, end);
+    text = end == std::string_view::npos ? std::string_view() : text.substr(end + 1);
+    ++number;
+    if (line.ends_with('\r')) line.remove_suffix(1);
+    if (!Trim(line).empty()) lines.push_back({number, line});
+  }
+  return lines;
+}
+
+// Fields of one line. One trailing empty field is dropped: MocapNET ends
+// some header rows with a comma, and rows may or may not do the same.
+std::vector<std::string_view> SplitFields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  size_t start = 0;
+  while (true) {
+    const size_t comma = line.find(',', start);
+    fields.push_back(Trim(line.substr(start, comma == std::string_view::npos ? comma : comma - start)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  if (fields.size() > 1 && fields.back().empty()) fields.pop_back();
+  return fields;
+}
+
+Result<CsvLayout> ReadCsvHeader(const CsvLine& header, const std::string& source) {
+  CsvLayout layout;
+  // Lower-cased name -> first column with it. Matching ignores case because
+  // MocapNET's own files spell e.g. "2DX_EndSite_eye.l" and "2dx_endsite_eye.l".
+  std::map<std::string, int> columns;
+  for (std::string_view field : SplitFields(header.text)) {
+    layout.names.emplace_back(field);
+    columns.emplace(Lower(field), static_cast<int>(layout.names.size()) - 1);
+  }
+  auto find = [&](const std::string& name) {
+    const auto it = columns.find(Lower(name));
+    return it == columns.end() ? -1 : it->second;
+  };
+  auto triplet = [&](std::string_view point) {
+    const std::string p(point);
+    return CsvTriplet{find("2DX_" + p), find("2DY_" + p), find("visible_" + p)};
+  };
+  layout.frame = find("frameNumber");
+  layout.skeleton = find("skeletonID");
+  bool any_body = false;
+  for (int i = 0; i < keypoints::kBodyPoints; ++i) {
+    layout.body[i] = triplet(kCsvBodyNames[i].name);
+    if (!layout.body[i].present() && !kCsvBodyNames[i].alias.empty()) {
+      layout.body[i] = triplet(kCsvBodyNames[i].alias);
+    }
+    any_body = any_body || layout.body[i].present();
+  }
+  if (!any_body) {
+    return Status::InvalidArgument(source + " line " + std::to_string(header.number) +
+                                   ": no body columns in the header (expected 2DX_<name>,2DY_<name>,"
+                                   "visible_<name> triplets such as 2DX_head,2DY_head,visible_head)");
+  }
+  for (int side = 0; side < 2; ++side) {
+    for (int p = 0; p < keypoints::kOpenPoseHandPoints; ++p) {
+      layout.hands[side][p] = triplet(CsvHandName(side == 0 ? 'l' : 'r', p));
+      // The wrist columns ("lhand", "rhand") are body columns too, so only
+      // the other 20 points tell that the file has hands.
+      if (p > 0) layout.has_hand[side] = layout.has_hand[side] || layout.hands[side][p].present();
+    }
+  }
+  return layout;
+}
+
+// One CSV row, with coordinates as written (normalized or pixels).
+struct CsvRow {
+  int line = 0;
+  int frame = 0;
+  int skeleton = 0;
+  DetectedPerson person;
+};
+
+class CsvRowReader {
+ public:
+  CsvRowReader(const CsvLayout& layout, const std::string& source) : layout_(layout), source_(source) {}
+
+  // Reads the row on `line`; `index` is its position among the data rows.
+  Status Read(const CsvLine& line, int index, CsvRow* row) {
+    fields_ = SplitFields(line.text);
+    line_ = line.number;
+    if (fields_.size() != layout_.names.size()) {
+      return Status::InvalidArgument(Where() + ": has " + std::to_string(fields_.size()) + " fields, expected " +
+                                     std::to_string(layout_.names.size()) + " as in the header");
+    }
+    row->line = line.number;
+    row->frame = index;
+    if (layout_.frame >= 0) MOCAPNET_RETURN_IF_ERROR(Index(layout_.frame, &row->frame));
+    if (layout_.skeleton >= 0) MOCAPNET_RETURN_IF_ERROR(Index(layout_.skeleton, &row->skeleton));
+    row->person.format = KeypointFormat::kBody25;
+    MOCAPNET_RETURN_IF_ERROR(Points(layout_.body.data(), keypoints::kBodyPoints, &row->person.body));
+    if (layout_.has_hand[0]) {
+      MOCAPNET_RETURN_IF_ERROR(
+          Points(layout_.hands[0].data(), keypoints::kOpenPoseHandPoints, &row->person.left_hand));
+    }
+    if (layout_.has_hand[1]) {
+      MOCAPNET_RETURN_IF_ERROR(
+          Points(layout_.hands[1].data(), keypoints::kOpenPoseHandPoints, &row->person.right_hand));
+    }
+    return Status::Ok();
+  }
+
+  // Whether every coordinate read so far lies in [0, 1].
+  bool all_normalized() const { return all_normalized_; }
+
+ private:
+  std::string Where() const { return source_ + " line " + std::to_string(line_); }
+  std::string Where(int column) const { return Where() + " column " + layout_.names[column]; }
+
+  Status Number(int column, double* value) const {
+    std::string_view field = fields_[column];
+    if (field.empty()) return Status::InvalidArgument(Where(column) + ": is empty, expected a number");
+    if (field.front() == '+') field.remove_prefix(1);
+    const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), *value);
+    if (ec != std::errc() || end != field.data() + field.size()) {
+      return Status::InvalidArgument(Where(column) + ": " + Quote(fields_[column]) + " is not a number");
+    }
+    if (!std::isfinite(*value)) {
+      return Status::InvalidArgument(Where(column) + ": " + Quote(fields_[column]) + ", expected a finite number");
+    }
+    // Values are stored as floats; converting an out-of-range double to
+    // float is undefined behaviour.
+    if (std::fabs(*value) > FLT_MAX) {
+      return Status::InvalidArgument(Where(column) + ": " + Quote(fields_[column]) + " does not fit a float");
+    }
+    return Status::Ok();
+  }
+
+  Status Index(int column, int* value) const {
+    double number = 0;
+    MOCAPNET_RETURN_IF_ERROR(Number(column, &number));
+    if (number < 0 || number > INT_MAX || number != std::floor(number)) {
+      return Status::InvalidArgument(Where(column) + ": " + Quote(fields_[column]) +
+                                     ", expected a non-negative integer");
+    }
+    *value = static_cast<int>(number);
+    return Status::Ok();
+  }
+
+  // Appends (x, y, visibility) for `count` points; a point without its
+  // three columns is (0, 0, 0), never visible.
+  Status Points(const CsvTriplet* triplets, int count, std::vector<float>* out) {
+    out->assign(3 * static_cast<size_t>(count), 0.0f);
+    for (int p = 0; p < count; ++p) {
+      const CsvTriplet& t = triplets[p];
+      if (!t.present()) continue;
+      double x = 0, y = 0, v = 0;
+      MOCAPNET_RETURN_IF_ERROR(Number(t.x, &x));
+      MOCAPNET_RETURN_IF_ERROR(Number(t.y, &y));
+      MOCAPNET_RETURN_IF_ERROR(Number(t.v, &v));
+      if (v < 0 || v > 1) {
+        return Status::InvalidArgument(Where(t.v) + ": " + Quote(fields_[t.v]) + ", expected a visibility in [0, 1]");
+      }
+      all_normalized_ = all_normalized_ && x >= 0 && x <= 1 && y >= 0 && y <= 1;
+      (*out)[3 * p] = static_cast<float>(x);
+      (*out)[3 * p + 1] = static_cast<float>(y);
+      (*out)[3 * p + 2] = static_cast<float>(v);
+    }
+    return Status::Ok();
+  }
+
+  const CsvLayout& layout_;
+  const std::string& source_;
+  std::vector<std::string_view> fields_;
+  int line_ = 0;
+  bool all_normalized_ = true;
+};
+
+void ScaleToPixels(std::vector<float>* values, int width, int height) {
+  for (size_t k = 0; k + 2 < values->size(); k += 3) {
+    (*values)[k] *= static_cast<float>(width);
+    (*values)[k + 1] *= static_cast<float>(height);
+  }
+}
+
+// Groups rows into frames ordered by frame number, people by skeleton ID.
+Result<std::vector<KeypointFrame>> GroupRows(std::vector<CsvRow> rows, const std::string& source) {
+  std::stable_sort(rows.begin(), rows.end(), [](const CsvRow& a, const CsvRow& b) {
+    return a.frame != b.frame ? a.frame < b.frame : a.skeleton < b.skeleton;
+  });
+  std::vector<KeypointFrame> frames;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (i > 0 && rows[i].frame == rows[i - 1].frame && rows[i].skeleton == rows[i - 1].skeleton) {
+      return Status::InvalidArgument(source + " lines " + std::to_string(rows[i - 1].line) + " and " +
+                                     std::to_string(rows[i].line) + ": both hold frame " +
+                                     std::to_string(rows[i].frame) + " skeleton " +
+                                     std::to_string(rows[i].skeleton) + ", expected one row per frame and skeleton");
+    }
+    if (frames.empty() || frames.back().frame_number != rows[i].frame) {
+      frames.emplace_back();
+      frames.back().frame_number = rows[i].frame;
+    }
+    frames.back().people.push_back(std::move(rows[i].person));
+  }
+  return frames;
+}
+
+Result<std::vector<KeypointFrame>> ParseMocapNetCsvChecked(std::string_view text, const std::string& source,
+                                                           int width, int height) {
+  if (width <= 0 || height <= 0) {
+    return Status::InvalidArgument(source + ": frame size must be positive to scale normalized coordinates, got " +
+                                   std::to_string(width) + " x " + std::to_string(height));
+  }
+  const std::vector<CsvLine> lines = SplitLines(text);
+  if (lines.empty()) return Status::InvalidArgument(source + ": empty file, expected a header row");
+  Result<CsvLayout> layout = ReadCsvHeader(lines[0], source);
+  if (!layout.ok()) return layout.status();
+
+  CsvRowReader reader(*layout, source);
+  std::vector<CsvRow> rows(lines.size() - 1);
+  for (size_t i = 1; i < lines.size(); ++i) {
+    MOCAPNET_RETURN_IF_ERROR(reader.Read(lines[i], static_cast<int>(i - 1), &rows[i - 1]));
+  }
+  // Normalized or pixels is a property of the file, not of a row: a row
+  // that happens to stay in [0, 1] pixels must not be scaled.
+  if (reader.all_normalized()) {
+    for (CsvRow& row : rows) {
+      ScaleToPixels(&row.person.body, width, height);
+      ScaleToPixels(&row.person.left_hand, width, height);
+      ScaleToPixels(&row.person.right_hand, width, height);
+    }
+  }
+  return GroupRows(std::move(rows), source);
+}
+
+// Appends the shortest decimal form that reads back as the same float.
+void AppendFloat(float value, std::string* out) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
+  out->append(buffer, result.ptr);
+}
+
+// JSON has no NaN or infinity: such a triplet is written as not found.
+void AppendTriplets(const std::vector<float>& values, std::string* out) {
+  out->push_back('[');
+  for (size_t k = 0; k < values.size(); ++k) {
+    if (k > 0) out->push_back(',');
+    const size_t first = k - k % 3;
+    const size_t last = std::min(first + 3, values.size());
+    const bool finite = std::all_of(values.begin() + first, values.begin() + last,
+                                    [](float v) { return std::isfinite(v); });
+    AppendFloat(finite ? values[k] : 0.0f, out);
+  }
+  out->push_back(']');
+}
+
+}  // namespace
+
+Result<KeypointFrame> ParseOpenPoseJson(std::string_view text, const std::string& source) {
+  // nlohmann::json is used without exceptions, but allocation or a library
+  // corner case may still throw; nothing escapes the API.
+  try {
+    return ParseOpenPoseJsonUnguarded(text, source);
+  } catch (const std::exception& e) {
+    return Status::Internal(source + ": unexpected failure while reading OpenPose JSON: " + e.what());
+  }
+}
+
+Result<KeypointFrame> ReadOpenPoseJsonFile(const std::string& path) {
+  Result<std::string> text = ReadInputFile(path);
+  if (!text.ok()) return text.status();
+  return ParseOpenPoseJson(*text, path);
+}
+
+Result<std::vector<KeypointFrame>> ReadOpenPoseDirectory(const std::string& directory) {
+  std::error_code ec;
+  if (!fs::is_directory(directory, ec)) return Status::NotFound(directory + ": no such directory");
+  struct Entry {
+    int frame;
+    std::string name;
+  };
+  std::vector<Entry> entries;
+  fs::directory_iterator it(directory, ec);
+  if (ec) return Status::IoError(directory + ": cannot list the directory: " + ec.message());
+  for (; it != fs::directory_iterator(); it.increment(ec)) {
+    if (ec) return Status::IoError(directory + ": cannot list the directory: " + ec.message());
+    const std::string name = it->path().filename().string();
+    if (!IsKeypointsFileName(name) || !it->is_regular_file(ec)) continue;
+    const NameFrame frame = FrameNumberInName(name);
+    if (!frame.has_number || !frame.fits) {
+      return Status::InvalidArgument(directory + ": " + name +
+                                     " has no frame number (expected <name>_<digits>_keypoints.json, "
+                                     "with at most 2147483647)");
+    }
+    entries.push_back({frame.number, name});
+  }
+  if (ec) return Status::IoError(directory + ": cannot list the directory: " + ec.message());
+  if (entries.empty()) {
+    return Status::NotFound(directory + ": no OpenPose files (*_keypoints.json) in the directory");
+  }
+  // Numeric order: "..._10_keypoints.json" comes after "..._2_keypoints.json"
+  // whatever the zero padding.
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return a.frame != b.frame ? a.frame < b.frame : a.name < b.name;
+  });
+  for (size_t i = 1; i < entries.size(); ++i) {
+    if (entries[i].frame == entries[i - 1].frame) {
+      return Status::InvalidArgument(directory + ": " + entries[i - 1].name + " and " + entries[i].name +
+                                     " both hold frame " + std::to_string(entries[i].frame));
+    }
+  }
+  std::vector<KeypointFrame> frames;
+  frames.reserve(entries.size());
+  for (const Entry& entry : entries) {
+    Result<KeypointFrame> frame = ReadOpenPoseJsonFile((fs::path(directory) / entry.name).string());
+    if (!frame.ok()) return frame.status();
+    frames.push_back(std::move(frame).value());
+    frames.back().frame_number = entry.frame;
+  }
+  return frames;
+}
+
+Result<std::vector<KeypointFrame>> ParseMocapNetCsv(std::string_view text, const std::string& source, int width,
+                                                    int height) {
+  try {
+    return ParseMocapNetCsvChecked(text, source, width, height);
+  } catch (const std::exception& e) {
+    return Status::Internal(source + ": unexpected failure while reading CSV: " + e.what());
+  }
+}
+
+Result<std::vector<KeypointFrame>> ReadMocapNetCsvFile(const std::string& path, int width, int height) {
+  Result<std::string> text = ReadInputFile(path);
+  if (!text.ok()) return text.status();
+  return ParseMocapNetCsv(*text, path, width, height);
+}
+
+Result<std::vector<KeypointFrame>> ReadKeypoints(const std::string& path, int width, int height) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status)) return Status::NotFound(path + ": no such file or directory");
+  if (fs::is_directory(status)) return ReadOpenPoseDirectory(path);
+  const std::string extension = Lower(fs::path(path).extension().string());
+  if (extension == ".json") {
+    Result<KeypointFrame> frame = ReadOpenPoseJsonFile(path);
+    if (!frame.ok()) return frame.status();
+    return std::vector<KeypointFrame>{std::move(frame).value()};
+  }
+  if (extension == ".csv") return ReadMocapNetCsvFile(path, width, height);
+  return Status::InvalidArgument(path +
+                                 ": unknown keypoint input, expected a directory of OpenPose files, "
+                                 "a .json file or a .csv file");
+}
+
+std::string FormatOpenPoseJson(const std::vector<DetectedPerson>& people) {
+  std::string out = "{\"version\":1.3,\"people\":[";
+  for (size_t k = 0; k < people.size(); ++k) {
+    if (k > 0) out.push_back(',');
+    out += "{\"person_id\":[-1],\"pose_keypoints_2d\":";
+    AppendTriplets(people[k].body, &out);
+    out += ",\"face_keypoints_2d\":[],\"hand_left_keypoints_2d\":";
+    AppendTriplets(people[k].left_hand, &out);
+    out += ",\"hand_right_keypoints_2d\":";
+    AppendTriplets(people[k].right_hand, &out);
+    out += ",\"pose_keypoints_3d\":[],\"face_keypoints_3d\":[],\"hand_left_keypoints_3d\":[],"
+           "\"hand_right_keypoints_3d\":[]}";
+  }
+  out += "]}";
+  return out;
+}
+
+int SelectMainPerson(const KeypointFrame& frame) {
+  int best = -1;
+  double best_score = -1;
+  for (size_t k = 0; k < frame.people.size(); ++k) {
+    const std::vector<float>& body = frame.people[k].body;
+    double score = 0;
+    for (size_t c = 2; c < body.size(); c += 3) {
+      if (std::isfinite(body[c]) && body[c] >= keypoints::kDefaultConfidenceThreshold) score += body[c];
+    }
+    if (score > best_score) {  // strict: ties keep the first
+      best = static_cast<int>(k);
+      best_score = score;
+    }
+  }
+  return best;
+}
+
+}  // namespace mocapnet

@@ -1,0 +1,695 @@
+#include "mocapnet/keypoint_io.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace mocapnet {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr float kTolerance = 1e-6f;
+const Camera kCamera = Camera::ForFrame(1920, 1080);
+
+// A fresh directory under the system temp dir, removed with its contents.
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    const auto now = std::chrono::steady_clock::now().time_since_epoch().count();
+    path_ = fs::temp_directory_path() / ("mocapnet_keypoint_io_test_" + std::to_string(::getpid()) + "_" +
+                                         std::to_string(now) + "_" + std::to_string(counter++));
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+
+  std::string path() const { return path_.string(); }
+  // Writes `text` to `name` inside the directory; returns the full path.
+  std::string Write(const std::string& name, const std::string& text) const {
+    const fs::path file = path_ / name;
+    std::ofstream out(file, std::ios::binary);
+    out << text;
+    EXPECT_TRUE(out.good()) << file;
+    return file.string();
+  }
+
+ private:
+  fs::path path_;
+};
+
+std::string Join(const std::vector<float>& values) {
+  std::string out;
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (i > 0) out += ",";
+    char buffer[32];
+    std::snprintf(buffer, sizeof buffer, "%.9g", static_cast<double>(values[i]));
+    out += buffer;
+  }
+  return out;
+}
+
+std::vector<float> Triplets(int points, float x, float y, float c) {
+  std::vector<float> v;
+  for (int i = 0; i < points; ++i) v.insert(v.end(), {x + i, y + i, c});
+  return v;
+}
+
+// One OpenPose person object, with hand arrays only when given.
+std::string PersonJson(const std::vector<float>& body, const std::string& hands = "") {
+  return "{\"person_id\":[-1],\"pose_keypoints_2d\":[" + Join(body) + "]" + hands + "}";
+}
+
+std::string DocumentJson(const std::vector<std::string>& people) {
+  std::string out = "{\"version\":1.3,\"people\":[";
+  for (size_t i = 0; i < people.size(); ++i) out += (i > 0 ? "," : "") + people[i];
+  return out + "]}";
+}
+
+std::string ErrorOf(const Status& status) {
+  EXPECT_FALSE(status.ok());
+  EXPECT_EQ(status.message().find('\n'), std::string::npos) << "one line: " << status.message();
+  return status.message();
+}
+
+bool Contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+// ---------------------------------------------------------------------------
+// OpenPose JSON.
+
+TEST(OpenPoseJsonTest, ReadsABody25FileAndItsFrameNumber) {
+  TempDir dir;
+  std::vector<float> body(75, 0.0f);
+  body[0] = 960.0f + static_cast<float>(kCamera.fx) * 0.1f;  // nose at u = 0.1, v = 0
+  body[1] = 540.0f;
+  body[2] = 0.8f;
+  const std::string path = dir.Write("clip_000000000042_keypoints.json", DocumentJson({PersonJson(body)}));
+  Result<KeypointFrame> frame = ReadOpenPoseJsonFile(path);
+  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+  EXPECT_EQ(frame->frame_number, 42);
+  ASSERT_EQ(frame->people.size(), 1u);
+  const DetectedPerson& p = frame->people[0];
+  EXPECT_EQ(p.format, KeypointFormat::kBody25);
+  EXPECT_EQ(p.body, body);
+  EXPECT_TRUE(p.left_hand.empty());
+  EXPECT_TRUE(p.right_hand.empty());
+  Result<Keypoints2D> k = ToInternal(p, kCamera);
+  ASSERT_TRUE(k.ok());
+  EXPECT_NEAR(k->u(0), 0.1f, kTolerance);
+  EXPECT_NEAR(k->v(0), 0.0f, kTolerance);
+  EXPECT_TRUE(k->visible(0));
+}
+
+TEST(OpenPoseJsonTest, FrameNumberFromTheName) {
+  const std::string doc = DocumentJson({});
+  struct Case {
+    std::string source;
+    int frame;
+  } cases[] = {{"clip.json", 0},
+               {"/a/b/video_000000000012_keypoints.json", 12},
+               {"cam2_7_keypoints.json", 7},
+               {"IMG0034_keypoints.json", 34},
+               {"/data/run_12/keypoints.json", 0},
+               {"stdin", 0}};
+  for (const Case& c : cases) {
+    Result<KeypointFrame> frame = ParseOpenPoseJson(doc, c.source);
+    ASSERT_TRUE(frame.ok()) << c.source << ": " << frame.status().ToString();
+    EXPECT_EQ(frame->frame_number, c.frame) << c.source;
+  }
+  EXPECT_TRUE(Contains(ErrorOf(ParseOpenPoseJson(doc, "v_99999999999_keypoints.json").status()), "does not fit"));
+}
+
+TEST(OpenPoseJsonTest, DetectsTheFormatFromTheValueCount) {
+  const std::pair<int, KeypointFormat> cases[] = {{25, KeypointFormat::kBody25},
+                                                  {18, KeypointFormat::kCoco18},
+                                                  {17, KeypointFormat::kCoco17},
+                                                  {57, KeypointFormat::kInternal}};
+  for (const auto& [points, format] : cases) {
+    Result<KeypointFrame> frame = ParseOpenPoseJson(DocumentJson({PersonJson(Triplets(points, 10, 20, 0.5f))}), "f.json");
+    ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+    EXPECT_EQ(frame->people[0].format, format) << points;
+    EXPECT_EQ(frame->people[0].body.size(), 3u * points);
+  }
+  const std::string m =
+      ErrorOf(ParseOpenPoseJson(DocumentJson({PersonJson(Triplets(20, 1, 1, 1))}), "f.json").status());
+  EXPECT_EQ(m, "f.json person 0 pose_keypoints_2d: has 60 values, expected 75 (BODY25), 54 (COCO-18), "
+               "51 (COCO-17) or 171 (internal)");
+}
+
+TEST(OpenPoseJsonTest, HandsMissingEmptyOrFull) {
+  const std::vector<float> body = Triplets(25, 100, 200, 0.9f);
+  const std::vector<float> hand = Triplets(21, 300, 400, 0.7f);
+  const std::string doc = DocumentJson({
+      PersonJson(body),
+      PersonJson(body, ",\"hand_left_keypoints_2d\":[],\"hand_right_keypoints_2d\":[]"),
+      PersonJson(body, ",\"hand_left_keypoints_2d\":[" + Join(hand) + "],\"hand_right_keypoints_2d\":[]"),
+  });
+  Result<KeypointFrame> frame = ParseOpenPoseJson(doc, "f.json");
+  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+  ASSERT_EQ(frame->people.size(), 3u);
+  EXPECT_TRUE(frame->people[0].left_hand.empty());
+  EXPECT_TRUE(frame->people[1].left_hand.empty());
+  EXPECT_TRUE(frame->people[1].right_hand.empty());
+  EXPECT_EQ(frame->people[2].left_hand, hand);
+  EXPECT_TRUE(frame->people[2].right_hand.empty());
+
+  const std::string bad = DocumentJson({PersonJson(body), PersonJson(body, ",\"hand_right_keypoints_2d\":[" +
+                                                                                Join(Triplets(20, 1, 1, 1)) + "]")});
+  EXPECT_EQ(ErrorOf(ParseOpenPoseJson(bad, "clip.json").status()),
+            "clip.json person 1 hand_right_keypoints_2d: has 60 values, expected 0 or 63 (21 hand points x 3)");
+}
+
+TEST(OpenPoseJsonTest, EmptyPeopleIsAFrameWithNoPerson) {
+  TempDir dir;
+  const std::string path = dir.Write("x_000000000003_keypoints.json", "{\"version\":1.3,\"people\":[]}");
+  Result<KeypointFrame> frame = ReadOpenPoseJsonFile(path);
+  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+  EXPECT_EQ(frame->frame_number, 3);
+  EXPECT_TRUE(frame->people.empty());
+  EXPECT_EQ(SelectMainPerson(*frame), -1);
+}
+
+TEST(OpenPoseJsonTest, MalformedJsonNamesTheFileAndByte) {
+  const std::string m = ErrorOf(ParseOpenPoseJson("{\"people\": [1, 2", "broken.json").status());
+  EXPECT_TRUE(Contains(m, "broken.json: malformed JSON at byte 17: parse error at line 1, column 17")) << m;
+  EXPECT_TRUE(Contains(ErrorOf(ParseOpenPoseJson("", "empty.json").status()), "empty.json: malformed JSON"));
+  EXPECT_TRUE(Contains(ErrorOf(ParseOpenPoseJson("{\"people\":[]} x", "tail.json").status()), "malformed JSON"));
+}
+
+TEST(OpenPoseJsonTest, ValidatesEveryType) {
+  const std::string body = Join(Triplets(25, 1, 1, 0.5f));
+  struct Case {
+    std::string doc;
+    std::string error;
+  } cases[] = {
+      {"[1,2]", "f.json: top level is an array, expected an object"},
+      {"{\"version\":1.3}", "f.json: no \"people\" array"},
+      {"{\"people\":{}}", "f.json: \"people\" is an object, expected an array"},
+      {"{\"people\":[7]}", "f.json person 0: is a number, expected an object"},
+      {"{\"people\":[{}]}", "f.json person 0: no \"pose_keypoints_2d\" array"},
+      {"{\"people\":[{\"pose_keypoints_2d\":\"1,2\"}]}", "f.json person 0 pose_keypoints_2d: is a string"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[1,2,\"3\"]}]}",
+       "f.json person 0 pose_keypoints_2d[2] is a string, expected a number"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[1,null,0]}]}", "f.json person 0 pose_keypoints_2d[1] is a null"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[1,2,true]}]}", "pose_keypoints_2d[2] is a boolean"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[1,2,[0]]}]}", "pose_keypoints_2d[2] is an array"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[1e300,2,0]}]}", "pose_keypoints_2d[0] 1e+300 does not fit a float"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[1,2,1.5]}]}", "pose_keypoints_2d[2] is a confidence of 1.5, expected [0, 1]"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[" + body + "],\"hand_left_keypoints_2d\":null}]}",
+       "f.json person 0 hand_left_keypoints_2d: is a null, expected an array"},
+      {"{\"people\":[{\"pose_keypoints_2d\":[" + Join(Triplets(57, 1, 1, 1)) + "],\"hand_left_keypoints_2d\":[" +
+           Join(Triplets(21, 1, 1, 1)) + "]}]}",
+       "hand_left_keypoints_2d: must be empty when pose_keypoints_2d holds the 171 internal values"},
+  };
+  for (const Case& c : cases) {
+    const std::string m = ErrorOf(ParseOpenPoseJson(c.doc, "f.json").status());
+    EXPECT_TRUE(Contains(m, c.error)) << c.doc << "\n  got: " << m << "\n  want: " << c.error;
+  }
+}
+
+TEST(OpenPoseJsonTest, MissingFileIsNotFound) {
+  TempDir dir;
+  Result<KeypointFrame> frame = ReadOpenPoseJsonFile(dir.path() + "/nope_keypoints.json");
+  ASSERT_FALSE(frame.ok());
+  EXPECT_EQ(frame.status().code(), Status::Code::kNotFound);
+  EXPECT_TRUE(Contains(frame.status().message(), "nope_keypoints.json"));
+}
+
+// ---------------------------------------------------------------------------
+// OpenPose directories.
+
+std::string SinglePersonDoc(float x) { return DocumentJson({PersonJson(Triplets(25, x, 0, 1))}); }
+
+TEST(OpenPoseDirectoryTest, OrdersByFrameNumberNumerically) {
+  TempDir dir;
+  // Lexicographic order would be 000000000002, 10, 1.
+  dir.Write("video_000000000002_keypoints.json", SinglePersonDoc(2));
+  dir.Write("video_10_keypoints.json", SinglePersonDoc(10));
+  dir.Write("video_1_keypoints.json", SinglePersonDoc(1));
+  dir.Write("notes.txt", "not json");
+  dir.Write("video_3.json", "not json either");
+  fs::create_directory(fs::path(dir.path()) / "sub_4_keypoints.json");  // a directory: skipped
+  Result<std::vector<KeypointFrame>> frames = ReadOpenPoseDirectory(dir.path());
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 3u);
+  const int expected[] = {1, 2, 10};
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ((*frames)[i].frame_number, expected[i]);
+    ASSERT_EQ((*frames)[i].people.size(), 1u);
+    EXPECT_EQ((*frames)[i].people[0].body[0], static_cast<float>(expected[i])) << "file content matches its name";
+  }
+}
+
+TEST(OpenPoseDirectoryTest, DuplicateFrameNumbersNameBothFiles) {
+  TempDir dir;
+  dir.Write("a_1_keypoints.json", SinglePersonDoc(1));
+  dir.Write("b_000000000001_keypoints.json", SinglePersonDoc(1));
+  const std::string m = ErrorOf(ReadOpenPoseDirectory(dir.path()).status());
+  EXPECT_TRUE(Contains(m, "a_1_keypoints.json and b_000000000001_keypoints.json both hold frame 1")) << m;
+  EXPECT_TRUE(Contains(m, dir.path())) << m;
+}
+
+TEST(OpenPoseDirectoryTest, NoMatchingFileNamesTheDirectory) {
+  TempDir dir;
+  dir.Write("readme.txt", "x");
+  Result<std::vector<KeypointFrame>> frames = ReadOpenPoseDirectory(dir.path());
+  const std::string m = ErrorOf(frames.status());
+  EXPECT_TRUE(Contains(m, dir.path() + ": no OpenPose files (*_keypoints.json)")) << m;
+  EXPECT_FALSE(ReadOpenPoseDirectory(dir.path() + "/missing").ok());
+}
+
+TEST(OpenPoseDirectoryTest, ErrorsNameTheFile) {
+  TempDir dir;
+  dir.Write("v_000000000000_keypoints.json", SinglePersonDoc(0));
+  dir.Write("v_000000000001_keypoints.json", "{\"people\":[");
+  std::string m = ErrorOf(ReadOpenPoseDirectory(dir.path()).status());
+  EXPECT_TRUE(Contains(m, "v_000000000001_keypoints.json: malformed JSON")) << m;
+
+  TempDir other;
+  other.Write("summary_keypoints.json", SinglePersonDoc(0));
+  m = ErrorOf(ReadOpenPoseDirectory(other.path()).status());
+  EXPECT_TRUE(Contains(m, "summary_keypoints.json has no frame number")) << m;
+}
+
+// ---------------------------------------------------------------------------
+// MocapNET CSV.
+
+// BODY25 order as MocapNET spells it (written out independently of the reader).
+const char* const kBodyNames[25] = {
+    "head", "neck", "rshoulder", "relbow", "rhand", "lshoulder", "lelbow", "lwrist", "hip",
+    "rhip", "rknee", "rfoot", "lhip", "lknee", "lfoot", "endsite_eye.r", "endsite_eye.l",
+    "rear", "lear", "endsite_toe1-2.l", "endsite_toe5-3.l", "lheel", "endsite_toe1-2.r",
+    "endsite_toe5-3.r", "rheel"};
+const char* const kLeftHandNames[21] = {
+    "lhand", "lthumb", "finger1-2.l", "finger1-3.l", "endsite_finger1-3.l", "finger2-1.l", "finger2-2.l",
+    "finger2-3.l", "endsite_finger2-3.l", "finger3-1.l", "finger3-2.l", "finger3-3.l", "endsite_finger3-3.l",
+    "finger4-1.l", "finger4-2.l", "finger4-3.l", "endsite_finger4-3.l", "finger5-1.l", "finger5-2.l",
+    "finger5-3.l", "endsite_finger5-3.l"};
+
+// A CSV built column by column, so tests can drop and shuffle columns.
+struct Column {
+  std::string name;
+  std::vector<std::string> values;  // one per row
+};
+
+std::string Num(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.9g", v);
+  return buffer;
+}
+
+void AddTriplet(std::vector<Column>* columns, const std::string& name, const std::vector<double>& x,
+                const std::vector<double>& y, const std::vector<double>& v) {
+  Column cx{"2DX_" + name, {}}, cy{"2DY_" + name, {}}, cv{"visible_" + name, {}};
+  for (size_t r = 0; r < x.size(); ++r) {
+    cx.values.push_back(Num(x[r]));
+    cy.values.push_back(Num(y[r]));
+    cv.values.push_back(Num(v[r]));
+  }
+  columns->push_back(cx);
+  columns->push_back(cy);
+  columns->push_back(cv);
+}
+
+std::string Render(const std::vector<Column>& columns, const std::string& eol = "\n") {
+  std::string out;
+  for (size_t c = 0; c < columns.size(); ++c) out += (c > 0 ? "," : "") + columns[c].name;
+  out += eol;
+  const size_t rows = columns.empty() ? 0 : columns[0].values.size();
+  for (size_t r = 0; r < rows; ++r) {
+    for (size_t c = 0; c < columns.size(); ++c) out += (c > 0 ? "," : "") + columns[c].values[r];
+    out += eol;
+  }
+  return out;
+}
+
+// `rows` frames of one skeleton; body point i of row r at
+// (scale * (i + 1 + 100 r), scale * (i + 2)), visible unless i % 4 == 3.
+std::vector<Column> BodyCsv(int rows, double scale) {
+  std::vector<Column> columns = {{"frameNumber", {}}, {"skeletonID", {}}, {"totalSkeletons", {}}};
+  for (int r = 0; r < rows; ++r) {
+    columns[0].values.push_back(std::to_string(r));
+    columns[1].values.push_back("0");
+    columns[2].values.push_back("1");
+  }
+  for (int i = 0; i < 25; ++i) {
+    std::vector<double> x, y, v;
+    for (int r = 0; r < rows; ++r) {
+      x.push_back(scale * (i + 1 + 100 * r));
+      y.push_back(scale * (i + 2));
+      v.push_back(i % 4 == 3 ? 0 : 1);
+    }
+    AddTriplet(&columns, kBodyNames[i], x, y, v);
+  }
+  columns.push_back({"2DX_bkg", std::vector<std::string>(rows, "0")});
+  return columns;
+}
+
+TEST(MocapNetCsvTest, FindsColumnsByNameInAnyOrder) {
+  std::vector<Column> columns = BodyCsv(3, 1.0);  // pixels: values well above 1
+  std::mt19937 rng(1234);
+  std::shuffle(columns.begin(), columns.end(), rng);
+  ASSERT_NE(columns[0].name, "frameNumber") << "the shuffle must move something";
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "clip.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 3u);
+  for (int r = 0; r < 3; ++r) {
+    const KeypointFrame& f = (*frames)[r];
+    EXPECT_EQ(f.frame_number, r);
+    ASSERT_EQ(f.people.size(), 1u);
+    const DetectedPerson& p = f.people[0];
+    EXPECT_EQ(p.format, KeypointFormat::kBody25);
+    ASSERT_EQ(p.body.size(), 75u);
+    EXPECT_TRUE(p.left_hand.empty());
+    EXPECT_TRUE(p.right_hand.empty());
+    for (int i = 0; i < 25; ++i) {
+      EXPECT_FLOAT_EQ(p.body[3 * i], i + 1 + 100 * r) << kBodyNames[i];
+      EXPECT_FLOAT_EQ(p.body[3 * i + 1], i + 2) << kBodyNames[i];
+      EXPECT_FLOAT_EQ(p.body[3 * i + 2], i % 4 == 3 ? 0 : 1) << kBodyNames[i];
+    }
+  }
+}
+
+TEST(MocapNetCsvTest, NormalizedCoordinatesAreScaledToPixels) {
+  std::vector<Column> columns = BodyCsv(2, 0.001);  // all in [0, 1]
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "n.csv", 608, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  const DetectedPerson& p = (*frames)[1].people[0];
+  // Point 2 (rshoulder) in row 1: (0.001 * 103, 0.001 * 4) normalized.
+  EXPECT_NEAR(p.body[6], 0.103 * 608, 1e-3);
+  EXPECT_NEAR(p.body[7], 0.004 * 1080, 1e-3);
+  EXPECT_EQ(p.body[8], 1.0f);
+
+  // A single coordinate outside [0, 1] anywhere makes the whole file pixels.
+  columns = BodyCsv(2, 0.001);
+  for (Column& c : columns) {
+    if (c.name == "2DY_rheel") c.values[1] = "1.5";
+  }
+  frames = ParseMocapNetCsv(Render(columns), "p.csv", 608, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  EXPECT_FLOAT_EQ((*frames)[0].people[0].body[0], 0.001f);
+  EXPECT_FLOAT_EQ((*frames)[1].people[0].body[3 * 24 + 1], 1.5f);
+}
+
+TEST(MocapNetCsvTest, NormalizedFileMapsToTheCameraCentre) {
+  std::vector<Column> columns = BodyCsv(1, 0.01);
+  for (Column& c : columns) {
+    if (c.name == "2DX_neck") c.values[0] = "0.5";
+    if (c.name == "2DY_neck") c.values[0] = "0.5";
+  }
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "n.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  Result<Keypoints2D> k = ToInternal((*frames)[0].people[0], kCamera);
+  ASSERT_TRUE(k.ok()) << k.status().ToString();
+  EXPECT_NEAR(k->u(keypoints::kNeck), 0.0f, kTolerance);
+  EXPECT_NEAR(k->v(keypoints::kNeck), 0.0f, kTolerance);
+}
+
+TEST(MocapNetCsvTest, ReadsHandColumnsInOpenPoseOrder) {
+  std::vector<Column> columns = BodyCsv(1, 1.0);
+  for (int i = 0; i < 21; ++i) AddTriplet(&columns, kLeftHandNames[i], {500.0 + i}, {600.0 + i}, {0.5});
+  // Face columns are ignored.
+  AddTriplet(&columns, "head_rchin_0", {1}, {2}, {1});
+  std::shuffle(columns.begin(), columns.end(), std::mt19937(7));
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "h.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  const DetectedPerson& p = (*frames)[0].people[0];
+  ASSERT_EQ(p.left_hand.size(), 63u);
+  EXPECT_TRUE(p.right_hand.empty());
+  for (int i = 0; i < 21; ++i) {
+    EXPECT_FLOAT_EQ(p.left_hand[3 * i], 500.0f + i) << kLeftHandNames[i];
+    EXPECT_FLOAT_EQ(p.left_hand[3 * i + 1], 600.0f + i);
+    EXPECT_FLOAT_EQ(p.left_hand[3 * i + 2], 0.5f);
+  }
+  Result<Keypoints2D> k = ToInternal(p, kCamera);
+  ASSERT_TRUE(k.ok()) << k.status().ToString();
+  EXPECT_NEAR(k->u(keypoints::kLeftHandFirst + 4), (505 - 960) / kCamera.fx, kTolerance) << "index1 <- MCP";
+}
+
+TEST(MocapNetCsvTest, PartialHandHasItsMissingPointsInvisible) {
+  std::vector<Column> columns = BodyCsv(1, 1.0);
+  AddTriplet(&columns, "rthumb", {10}, {20}, {1});
+  AddTriplet(&columns, "endsite_finger5-3.r", {30}, {40}, {1});
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "h.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  const DetectedPerson& p = (*frames)[0].people[0];
+  ASSERT_EQ(p.right_hand.size(), 63u);
+  std::vector<float> expected(63, 0.0f);
+  // The hand's wrist is the body's "rhand" column (body point 4: x 5, y 6).
+  expected[0] = 5, expected[1] = 6, expected[2] = 1;
+  expected[3] = 10, expected[4] = 20, expected[5] = 1;
+  expected[60] = 30, expected[61] = 40, expected[62] = 1;
+  EXPECT_EQ(p.right_hand, expected);
+  EXPECT_TRUE(p.left_hand.empty());
+}
+
+TEST(MocapNetCsvTest, AcceptsMocapNetsLhandSpellingOfTheLeftWrist) {
+  std::vector<Column> columns = BodyCsv(1, 1.0);
+  for (Column& c : columns) {
+    if (c.name.ends_with("_lwrist")) c.name.replace(c.name.size() - 6, 6, "lhand");
+  }
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "w.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  const DetectedPerson& p = (*frames)[0].people[0];
+  EXPECT_FLOAT_EQ(p.body[3 * 7], 8.0f);
+  EXPECT_FLOAT_EQ(p.body[3 * 7 + 1], 9.0f);
+  // "lhand" is also the left hand's wrist column; alone it makes no hand.
+  EXPECT_TRUE(p.left_hand.empty());
+}
+
+TEST(MocapNetCsvTest, MissingBodyColumnMeansNeverVisible) {
+  std::vector<Column> columns = BodyCsv(2, 1.0);
+  std::erase_if(columns, [](const Column& c) { return c.name == "2DX_lelbow"; });
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "m.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  for (const KeypointFrame& f : *frames) {
+    const std::vector<float>& b = f.people[0].body;
+    EXPECT_EQ(b[3 * 6], 0.0f);
+    EXPECT_EQ(b[3 * 6 + 1], 0.0f);
+    EXPECT_EQ(b[3 * 6 + 2], 0.0f) << "visible_lelbow exists but the point has no x";
+    EXPECT_EQ(b[3 * 5 + 2], 1.0f);
+  }
+
+  // No body columns at all is an error.
+  std::vector<Column> none = {{"frameNumber", {"0"}}, {"2DX_bkg", {"1"}}};
+  AddTriplet(&none, "head_rchin_0", {1}, {2}, {1});
+  const std::string m = ErrorOf(ParseMocapNetCsv(Render(none), "none.csv", 1920, 1080).status());
+  EXPECT_TRUE(Contains(m, "none.csv line 1: no body columns")) << m;
+}
+
+TEST(MocapNetCsvTest, HeaderWhitespaceCaseCrlfBomAndTrailingComma) {
+  std::string text =
+      "\xEF\xBB\xBF frameNumber , skeletonID,2dx_head , 2DY_HEAD,Visible_Head,2DX_EndSite_eye.l,"
+      "2DY_EndSite_eye.l,visible_EndSite_eye.l,\r\n"
+      "5, 0, 100, 200, 1, 110, 190, 0.5,\r\n"
+      "\r\n"
+      "6,0,101,201,1,111,191,0.25\r\n";
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(text, "crlf.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 2u);
+  EXPECT_EQ((*frames)[0].frame_number, 5);
+  EXPECT_EQ((*frames)[1].frame_number, 6);
+  const std::vector<float>& b = (*frames)[1].people[0].body;
+  EXPECT_FLOAT_EQ(b[0], 101);
+  EXPECT_FLOAT_EQ(b[1], 201);
+  EXPECT_FLOAT_EQ(b[2], 1);
+  EXPECT_FLOAT_EQ(b[3 * keypoints::kLEye], 111);
+  EXPECT_FLOAT_EQ(b[3 * keypoints::kLEye + 2], 0.25f);
+}
+
+TEST(MocapNetCsvTest, SkeletonsShareAFrameAndFramesAreSorted) {
+  const std::string text =
+      "frameNumber,skeletonID,totalSkeletons,2DX_neck,2DY_neck,visible_neck\n"
+      "7,1,2,300,30,1\n"
+      "3,0,1,100,10,1\n"
+      "7,0,2,200,20,1\n";
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(text, "s.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 2u);
+  EXPECT_EQ((*frames)[0].frame_number, 3);
+  ASSERT_EQ((*frames)[1].people.size(), 2u);
+  EXPECT_EQ((*frames)[1].frame_number, 7);
+  EXPECT_FLOAT_EQ((*frames)[1].people[0].body[3], 200) << "ordered by skeleton ID";
+  EXPECT_FLOAT_EQ((*frames)[1].people[1].body[3], 300);
+
+  const std::string duplicate =
+      "frameNumber,skeletonID,2DX_neck,2DY_neck,visible_neck\n"
+      "7,0,300,30,1\n"
+      "7,0,200,20,1\n";
+  EXPECT_EQ(ErrorOf(ParseMocapNetCsv(duplicate, "d.csv", 1920, 1080).status()),
+            "d.csv lines 2 and 3: both hold frame 7 skeleton 0, expected one row per frame and skeleton");
+}
+
+TEST(MocapNetCsvTest, MissingFrameNumberUsesTheRowIndex) {
+  const std::string text = "2DX_neck,2DY_neck,visible_neck\n300,30,1\n310,31,1\n320,32,1\n";
+  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(text, "r.csv", 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 3u);
+  for (int r = 0; r < 3; ++r) {
+    EXPECT_EQ((*frames)[r].frame_number, r);
+    EXPECT_FLOAT_EQ((*frames)[r].people[0].body[3], 300 + 10 * r);
+  }
+}
+
+TEST(MocapNetCsvTest, MalformedRowsNameFileLineAndColumn) {
+  const std::string header = "frameNumber,2DX_neck,2DY_neck,visible_neck,bkg\n";
+  struct Case {
+    std::string rows;
+    std::string error;
+  } cases[] = {
+      {"0,1,2,1,x\n1,1,2\n", "bad.csv line 3: has 3 fields, expected 5 as in the header"},
+      {"0,1,2,1,x\n1,1,2,1,x,9,9\n", "bad.csv line 3: has 7 fields, expected 5 as in the header"},
+      {"0,1,abc,1,x\n", "bad.csv line 2 column 2DY_neck: \"abc\" is not a number"},
+      {"0,1,2.5.1,1,x\n", "bad.csv line 2 column 2DY_neck: \"2.5.1\" is not a number"},
+      {"0,nan,2,1,x\n", "bad.csv line 2 column 2DX_neck: \"nan\", expected a finite number"},
+      {"0,1,-inf,1,x\n", "bad.csv line 2 column 2DY_neck: \"-inf\", expected a finite number"},
+      {"0,,2,1,x\n", "bad.csv line 2 column 2DX_neck: is empty, expected a number"},
+      {"0,1,2,3,x\n", "bad.csv line 2 column visible_neck: \"3\", expected a visibility in [0, 1]"},
+      {"1.5,1,2,1,x\n", "bad.csv line 2 column frameNumber: \"1.5\", expected a non-negative integer"},
+      {"-1,1,2,1,x\n", "bad.csv line 2 column frameNumber: \"-1\", expected a non-negative integer"},
+  };
+  for (const Case& c : cases) {
+    EXPECT_EQ(ErrorOf(ParseMocapNetCsv(header + c.rows, "bad.csv", 1920, 1080).status()), c.error) << c.rows;
+  }
+  // Text in an ignored column is fine.
+  EXPECT_TRUE(ParseMocapNetCsv(header + "0,1,2,1,anything\n", "ok.csv", 1920, 1080).ok());
+}
+
+TEST(MocapNetCsvTest, RejectsANonPositiveFrameSize) {
+  const std::string text = "2DX_neck,2DY_neck,visible_neck\n0.3,0.3,1\n";
+  for (auto [w, h] : {std::pair{0, 1080}, std::pair{1920, -1}}) {
+    const std::string m = ErrorOf(ParseMocapNetCsv(text, "z.csv", w, h).status());
+    EXPECT_TRUE(Contains(m, "z.csv: frame size must be positive")) << m;
+  }
+  EXPECT_TRUE(Contains(ErrorOf(ParseMocapNetCsv("", "e.csv", 1920, 1080).status()), "e.csv: empty file"));
+}
+
+TEST(MocapNetCsvTest, ReadsAFile) {
+  TempDir dir;
+  const std::string path = dir.Write("clip.csv", Render(BodyCsv(4, 1.0)));
+  Result<std::vector<KeypointFrame>> frames = ReadMocapNetCsvFile(path, 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  EXPECT_EQ(frames->size(), 4u);
+  const std::string m = ErrorOf(ReadMocapNetCsvFile(dir.path() + "/absent.csv", 1920, 1080).status());
+  EXPECT_TRUE(Contains(m, "absent.csv")) << m;
+}
+
+// ---------------------------------------------------------------------------
+// Dispatch, writer, person selection.
+
+TEST(ReadKeypointsTest, DispatchesOnThePath) {
+  TempDir dir;
+  const std::string json = dir.Write("one_000000000005_keypoints.json", SinglePersonDoc(5));
+  const std::string csv = dir.Write("clip.CSV", Render(BodyCsv(2, 1.0)));
+  const std::string txt = dir.Write("clip.txt", "hello");
+
+  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(dir.path(), 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 1u);
+  EXPECT_EQ((*frames)[0].frame_number, 5);
+
+  frames = ReadKeypoints(json, 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ(frames->size(), 1u);
+  EXPECT_EQ((*frames)[0].frame_number, 5);
+
+  frames = ReadKeypoints(csv, 1920, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  EXPECT_EQ(frames->size(), 2u);
+
+  std::string m = ErrorOf(ReadKeypoints(txt, 1920, 1080).status());
+  EXPECT_TRUE(Contains(m, txt + ": unknown keypoint input")) << m;
+  m = ErrorOf(ReadKeypoints(dir.path() + "/missing.json", 1920, 1080).status());
+  EXPECT_TRUE(Contains(m, "missing.json: no such file")) << m;
+}
+
+TEST(FormatOpenPoseJsonTest, HasTheOpenPoseLayout) {
+  DetectedPerson p;
+  p.body = Triplets(25, 1, 2, 1);
+  const std::string text = FormatOpenPoseJson({p});
+  EXPECT_TRUE(text.starts_with("{\"version\":1.3,\"people\":[{\"person_id\":[-1],\"pose_keypoints_2d\":[1,2,1,2,3,1,"))
+      << text;
+  EXPECT_TRUE(Contains(text, "],\"face_keypoints_2d\":[],\"hand_left_keypoints_2d\":[],\"hand_right_keypoints_2d\":[],"
+                             "\"pose_keypoints_3d\":[],\"face_keypoints_3d\":[],\"hand_left_keypoints_3d\":[],"
+                             "\"hand_right_keypoints_3d\":[]}]}"))
+      << text;
+  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
+  ASSERT_FALSE(doc.is_discarded());
+  EXPECT_EQ(doc["version"].get<double>(), 1.3);
+  EXPECT_EQ(FormatOpenPoseJson({}), "{\"version\":1.3,\"people\":[]}");
+}
+
+TEST(FormatOpenPoseJsonTest, RoundTripsThroughTheParser) {
+  std::vector<DetectedPerson> people(3);
+  people[0].body = Triplets(25, 960.123456f, 0.1f, 0.3f);
+  people[0].left_hand = Triplets(21, 1.0f / 3.0f, 1e-7f, 1.0f);
+  people[0].right_hand = Triplets(21, 1234.5678f, -5.25f, 0.0f);
+  people[1].format = KeypointFormat::kCoco17;
+  people[1].body = Triplets(17, 3, 4, 0.999999f);
+  people[2].format = KeypointFormat::kInternal;
+  people[2].body = Triplets(57, 7, 8, 0.5f);
+  Result<KeypointFrame> frame = ParseOpenPoseJson(FormatOpenPoseJson(people), "written.json");
+  ASSERT_TRUE(frame.ok()) << frame.status().ToString();
+  ASSERT_EQ(frame->people.size(), 3u);
+  for (size_t k = 0; k < people.size(); ++k) {
+    EXPECT_EQ(frame->people[k].format, people[k].format) << k;
+    EXPECT_EQ(frame->people[k].body, people[k].body) << k << ": floats are written exactly";
+    EXPECT_EQ(frame->people[k].left_hand, people[k].left_hand) << k;
+    EXPECT_EQ(frame->people[k].right_hand, people[k].right_hand) << k;
+  }
+}
+
+TEST(FormatOpenPoseJsonTest, InternalPointsRoundTripThroughAFile) {
+  Keypoints2D k;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (p % 3 != 0) k.Set(p, 0.01f * p - 0.2f, 0.3f - 0.005f * p);
+  }
+  const Camera portrait = Camera::ForFrame(608, 1080);
+  TempDir dir;
+  const std::string path = dir.Write("out_000000000009_keypoints.json", FormatOpenPoseJson({ToBody25(k, portrait)}));
+  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(path, 608, 1080);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  ASSERT_EQ((*frames)[0].people.size(), 1u);
+  Result<Keypoints2D> back = ToInternal((*frames)[0].people[0], portrait);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  for (int i = 0; i < keypoints::kInputSize; ++i) EXPECT_NEAR(back->xyv[i], k.xyv[i], kTolerance) << i;
+}
+
+TEST(SelectMainPersonTest, PicksTheMostConfidentVisibleBody) {
+  KeypointFrame frame;
+  EXPECT_EQ(SelectMainPerson(frame), -1);
+
+  DetectedPerson faint;  // many points, each below the threshold: counts 0
+  faint.body = Triplets(25, 1, 1, 0.09f);
+  DetectedPerson few;  // three confident points: 2.4
+  few.body = Triplets(25, 1, 1, 0.0f);
+  for (int i = 0; i < 3; ++i) few.body[3 * i + 2] = 0.8f;
+  DetectedPerson some;  // 25 x 0.1 = 2.5, just at the threshold
+  some.body = Triplets(25, 1, 1, 0.1f);
+
+  frame.people = {faint};
+  EXPECT_EQ(SelectMainPerson(frame), 0);
+  frame.people = {faint, few};
+  EXPECT_EQ(SelectMainPerson(frame), 1);
+  frame.people = {faint, few, some};
+  EXPECT_EQ(SelectMainPerson(frame), 2);
+  frame.people = {few, few};
+  EXPECT_EQ(SelectMainPerson(frame), 0) << "ties keep the first";
+}
+
+}  // namespace
+}  // namespace mocapnet
