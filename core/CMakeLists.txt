@@ -16,6 +16,7 @@ target_link_libraries(mocapnet_runtime PUBLIC Eigen3::Eigen PRIVATE nlohmann_jso
 # Offline: dataset generation, training, evaluation (tools only).
 add_library(mocapnet_offline
   src/offline/dataset.cpp
+  src/offline/procedural.cpp
 )
 target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime Threads::Threads)
 

@@ -3,6 +3,7 @@
 
 #include "commands.h"
 #include "mocapnet/offline/dataset.h"
+#include "mocapnet/offline/procedural.h"
 
 namespace mocapnet::tools {
 
@@ -11,12 +12,13 @@ void AddMotionOptions(Args* args, const std::string& default_which) {
       .Option("--data", 1, "", "data root holding cmu/ and cmu_variants/ (e.g. ../shared/data)")
       .Option("--split", 1, "models/cmu-split.txt", "split list naming the train/validation files under --data")
       .Option("--which", 1, default_which, "which part of the split: train or validation")
-      .Option("--stride", 1, "4", "keep every n-th frame of a 120 fps file (60 fps files: n/2)");
+      .Option("--stride", 1, "4", "keep every n-th frame of a 120 fps file (60 fps files: n/2)")
+      .Option("--procedural", 1, "", "use N frames of a generated walking-in-place cycle instead of files");
 }
 
 Result<std::vector<std::string>> MotionFiles(const Args& args) {
-  if (args.Has("--bvh") == args.Has("--data")) {
-    return Status::InvalidArgument("give either --bvh FILES or --data ROOT (with --split)");
+  if (args.Has("--bvh") + args.Has("--data") + args.Has("--procedural") != 1) {
+    return Status::InvalidArgument("give one of --bvh FILES, --data ROOT (with --split) or --procedural N");
   }
   if (args.Has("--bvh")) {
     std::vector<std::string> files;
@@ -35,6 +37,15 @@ Result<std::vector<std::string>> MotionFiles(const Args& args) {
 }
 
 Result<PoseLibrary> LoadMotion(const Args& args) {
+  if (args.Has("--procedural") && !args.Has("--bvh") && !args.Has("--data")) {
+    Result<int> frames = args.Integer("--procedural", 1, 1000000);
+    if (!frames.ok()) return frames.status();
+    PoseLibrary library;
+    library.clip_names = {"procedural walk"};
+    library.clip_first_pose = {0};
+    library.poses = ProceduralWalk(*frames).frames;
+    return library;
+  }
   Result<std::vector<std::string>> files = MotionFiles(args);
   if (!files.ok()) return files.status();
   Result<int> stride = args.Integer("--stride", 1, 1000);
