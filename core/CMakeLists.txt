@@ -1,6 +1,9 @@
+# The neural-network core (mocapnet_status, mocapnet_nn, mocapnet_nn_offline,
+# nn_tests, mlp_bank_bench).
+include(nn.cmake)
+
 # Runtime: what inference needs (the server links only this).
 add_library(mocapnet_runtime
-  src/status.cpp
   src/armature.cpp
   src/bvh.cpp
   src/kinematics.cpp
@@ -9,16 +12,22 @@ add_library(mocapnet_runtime
   src/keypoint_io.cpp
   src/observable_points.cpp
   src/nsdm.cpp
+  src/pose_model.cpp
+  src/estimator.cpp
+  src/sequence.cpp
 )
 target_include_directories(mocapnet_runtime PUBLIC include)
-target_link_libraries(mocapnet_runtime PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
+                      PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 
 # Offline: dataset generation, training, evaluation (tools only).
 add_library(mocapnet_offline
   src/offline/dataset.cpp
   src/offline/procedural.cpp
+  src/offline/evaluate.cpp
+  src/offline/ensemble_trainer.cpp
 )
-target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime Threads::Threads)
+target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offline Threads::Threads)
 
 add_executable(mocapnet
   tools/mocapnet.cpp
@@ -26,7 +35,12 @@ add_executable(mocapnet
   tools/motion_options.cpp
   tools/cmd_inspect.cpp
   tools/cmd_synth.cpp
+  tools/cmd_train.cpp
+  tools/cmd_convert.cpp
+  tools/cmd_bench.cpp
+  tools/model_options.cpp
 )
+target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime)
 
 if(MOCAPNET_BUILD_TESTS)
@@ -38,6 +52,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/keypoint_io_test.cpp
     src/nsdm_test.cpp
     src/offline/dataset_test.cpp
+    src/offline/evaluate_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

@@ -13,6 +13,9 @@ namespace mocapnet::tools {
 int RunInspect(const std::vector<std::string>& argv);
 int RunKeypoints(const std::vector<std::string>& argv);
 int RunSynth(const std::vector<std::string>& argv);
+int RunTrain(const std::vector<std::string>& argv);
+int RunConvert(const std::vector<std::string>& argv);
+int RunBench(const std::vector<std::string>& argv);
 
 // Prints "mocapnet <command>: <message>" and returns 1.
 int Fail(const std::string& command, const Status& status);
@@ -29,6 +32,7 @@ namespace mocapnet::tools {
 // Options that choose motion files: --bvh FILES, or --data ROOT with --split
 // LIST and --which train|validation; plus --stride.
 void AddMotionOptions(Args* args, const std::string& default_which);
-Result<std::vector<std::string>> MotionFiles(const Args& args);
-Result<PoseLibrary> LoadMotion(const Args& args);
+// which_override, if set, replaces --which (e.g. "validation" for a trainer).
+Result<std::vector<std::string>> MotionFiles(const Args& args, const std::string& which_override = "");
+Result<PoseLibrary> LoadMotion(const Args& args, const std::string& which_override = "");
 }  // namespace mocapnet::tools

@@ -12,10 +12,13 @@ const char* kUsage =
     "usage: mocapnet <command> [options]\n"
     "\n"
     "commands:\n"
+    "  convert              2D keypoints (OpenPose JSON file or folder, MocapNET CSV) -> BVH file\n"
+    "  bench                estimator speed per lambda: single-frame latency, batched throughput\n"
     "  inspect FILE.bvh     print a BVH file's joints, channels and frames\n"
     "  keypoints            read 2D keypoints (OpenPose JSON file or folder, MocapNET CSV) and summarize them\n"
     "  synth                render training-style samples of BVH motion as OpenPose BODY25 JSON files\n"
     "                       plus the ground-truth BVH\n"
+    "  train                train the ensembles of one lambda from BVH motion (resumable)\n"
     "\n"
     "'mocapnet <command> --help' lists a command's options.\n";
 
@@ -51,6 +54,9 @@ int main(int argc, char** argv) {
   if (command == "inspect") return RunInspect(args);
   if (command == "keypoints") return RunKeypoints(args);
   if (command == "synth") return RunSynth(args);
+  if (command == "train") return RunTrain(args);
+  if (command == "convert") return RunConvert(args);
+  if (command == "bench") return RunBench(args);
   std::fprintf(stderr, "mocapnet: unknown command '%s'\n%s", command.c_str(), kUsage);
   return 2;
 }

@@ -16,7 +16,7 @@ void AddMotionOptions(Args* args, const std::string& default_which) {
       .Option("--procedural", 1, "", "use N frames of a generated walking-in-place cycle instead of files");
 }
 
-Result<std::vector<std::string>> MotionFiles(const Args& args) {
+Result<std::vector<std::string>> MotionFiles(const Args& args, const std::string& which_override) {
   if (args.Has("--bvh") + args.Has("--data") + args.Has("--procedural") != 1) {
     return Status::InvalidArgument("give one of --bvh FILES, --data ROOT (with --split) or --procedural N");
   }
@@ -29,14 +29,14 @@ Result<std::vector<std::string>> MotionFiles(const Args& args) {
     if (files.empty()) return Status::InvalidArgument("--bvh: no file given");
     return files;
   }
-  const std::string which = args.Get("--which");
+  const std::string which = which_override.empty() ? args.Get("--which") : which_override;
   if (which != "train" && which != "validation") {
     return Status::InvalidArgument("--which must be train or validation, got '" + which + "'");
   }
   return ReadSplitList(args.Get("--split"), args.Get("--data"), which);
 }
 
-Result<PoseLibrary> LoadMotion(const Args& args) {
+Result<PoseLibrary> LoadMotion(const Args& args, const std::string& which_override) {
   if (args.Has("--procedural") && !args.Has("--bvh") && !args.Has("--data")) {
     Result<int> frames = args.Integer("--procedural", 1, 1000000);
     if (!frames.ok()) return frames.status();
@@ -46,7 +46,7 @@ Result<PoseLibrary> LoadMotion(const Args& args) {
     library.poses = ProceduralWalk(*frames).frames;
     return library;
   }
-  Result<std::vector<std::string>> files = MotionFiles(args);
+  Result<std::vector<std::string>> files = MotionFiles(args, which_override);
   if (!files.ok()) return files.status();
   Result<int> stride = args.Integer("--stride", 1, 1000);
   if (!stride.ok()) return stride.status();

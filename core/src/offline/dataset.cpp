@@ -270,8 +270,12 @@ std::int64_t SampleGenerator::epoch_size() const {
 }
 
 std::int64_t SampleGenerator::PoseOfSample(std::uint64_t epoch, std::int64_t index) const {
-  const std::uint64_t key = SplitMix64(options_.seed ^ SplitMix64(class_salt_ ^ (epoch * 0xD1B54A32D192ED03ull)));
-  return Permute(index, epoch_size(), key) % library_->pose_count();
+  // Indices past the epoch's size continue with a fresh permutation.
+  const std::int64_t size = epoch_size();
+  const std::uint64_t lap = static_cast<std::uint64_t>(index / size);
+  const std::uint64_t key = SplitMix64(options_.seed ^ SplitMix64(class_salt_ ^ (epoch * 0xD1B54A32D192ED03ull)) ^
+                                       SplitMix64(lap + 0x5851F42D4C957F2Dull));
+  return Permute(index % size, size, key) % library_->pose_count();
 }
 
 bool SampleGenerator::Render(const double* row, Sample* out, std::mt19937_64* rng, bool perturb,

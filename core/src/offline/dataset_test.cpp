@@ -214,6 +214,14 @@ TEST(Dataset, AnEpochVisitsEveryPoseRepeatsTimes) {
     ++visits[s.pose];
   }
   for (int v : visits) EXPECT_EQ(v, 3);
+  // Indices past the epoch wrap into another full permutation.
+  std::fill(visits.begin(), visits.end(), 0);
+  for (std::int64_t i = gen.epoch_size(); i < 2 * gen.epoch_size(); ++i) {
+    Sample s;
+    gen.Generate(1, i, &s);
+    ++visits[s.pose];
+  }
+  for (int v : visits) EXPECT_EQ(v, 3);
 }
 
 TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {

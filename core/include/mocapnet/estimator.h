@@ -1,0 +1,73 @@
+// Estimator: 2D keypoints -> one canonical BVH motion row per frame.
+//
+// The pipeline per frame: internal keypoints -> network input (NSDM + raw,
+// nsdm.h) -> orientation encoder (heading ry) -> the class whose heading
+// sector holds ry -> its angle and root-position encoders -> 132 channels.
+// Frames are batched: each network runs once over all frames routed to it,
+// and the batch and single-frame paths give identical results.
+//
+// A frame is estimated only when its torso is measurable (neck and midhip
+// visible) and at least kMinVisibleBodyPoints of the 25 body points are
+// visible; otherwise its result is kTooFewPoints and its channels are the
+// rest pose at the camera's centre line (finite, never NaN): sequence users
+// (convert, streaming sessions) hold the previous pose instead.
+//
+// Thread safety: an Estimator is immutable and may be shared; each thread
+// passes its own Workspace (buffers grow to the largest batch, then calls
+// allocate nothing).
+#pragma once
+
+#include <array>
+#include <memory>
+#include <span>
+#include <vector>
+
+#include "mocapnet/keypoints.h"
+#include "mocapnet/pose_model.h"
+
+namespace mocapnet {
+
+inline constexpr int kMinVisibleBodyPoints = 8;
+
+enum class FrameResult { kOk, kTooFewPoints };
+
+struct PoseEstimate {
+  FrameResult result = FrameResult::kTooFewPoints;
+  int class_index = -1;       // the pose class used
+  float heading_degrees = 0;  // the orientation encoder's ry
+  std::array<double, canonical::kChannelCount> channels{};
+};
+
+class Estimator {
+ public:
+  class Workspace;
+
+  explicit Estimator(std::shared_ptr<const PoseModel> model);
+
+  // Estimates frames.size() frames into out (same size).
+  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, Workspace* ws) const;
+  PoseEstimate EstimateOne(const Keypoints2D& frame, Workspace* ws) const;
+
+  const PoseModel& model() const { return *model_; }
+
+  // The result for a frame that cannot be estimated (rest pose, 3 m ahead).
+  static std::array<double, canonical::kChannelCount> FallbackChannels();
+  // Whether a frame has enough visible points to be estimated.
+  static bool Estimable(const Keypoints2D& frame);
+
+ private:
+  std::shared_ptr<const PoseModel> model_;
+};
+
+class Estimator::Workspace {
+ public:
+  Workspace() = default;
+
+ private:
+  friend class Estimator;
+  std::vector<float> raw, scaled, raw_part, out_angles, out_position, out_heading;
+  std::vector<int> routed, class_of;
+  MlpBank::Workspace bank;
+};
+
+}  // namespace mocapnet

@@ -1,0 +1,763 @@
+#include "mocapnet/offline/mlp_trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+
+namespace mocapnet::offline {
+namespace {
+
+using internal::EncoderNet;
+
+std::string TempPath(const std::string& name) {
+  return (std::filesystem::path(::testing::TempDir()) / ("mlp_trainer_test_" + name)).string();
+}
+
+MlpBankShape Shape(int e, std::vector<int> widths) {
+  MlpBankShape s;
+  s.num_encoders = e;
+  s.widths = std::move(widths);
+  return s;
+}
+
+bool BitwiseEqual(const MlpBankParameters& a, const MlpBankParameters& b) {
+  if (!(a.shape == b.shape)) return false;
+  for (size_t l = 0; l < a.weights.size(); ++l) {
+    if (std::memcmp(a.weights[l].data(), b.weights[l].data(), a.weights[l].size() * 4) != 0) return false;
+    if (std::memcmp(a.biases[l].data(), b.biases[l].data(), a.biases[l].size() * 4) != 0) return false;
+  }
+  return true;
+}
+
+// ------------------------------------------------- gradient check (double)
+
+// One encoder's parameters in double, with pointer views for EncoderNet.
+struct DoubleNet {
+  std::vector<int> widths;
+  std::vector<std::vector<double>> w, b, gw, gb;
+
+  DoubleNet(std::vector<int> wd, uint32_t seed) : widths(std::move(wd)) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0.0, 1.0);
+    for (size_t l = 0; l + 1 < widths.size(); ++l) {
+      const double s = std::sqrt(1.0 / widths[l]);
+      w.emplace_back(static_cast<size_t>(widths[l]) * widths[l + 1]);
+      b.emplace_back(widths[l + 1]);
+      for (double& v : w.back()) v = s * n(rng);
+      for (double& v : b.back()) v = 0.2 * n(rng);
+      gw.emplace_back(w.back().size());
+      gb.emplace_back(b.back().size());
+    }
+  }
+  EncoderNet<double>::Params P() const {
+    EncoderNet<double>::Params p;
+    for (size_t l = 0; l < w.size(); ++l) {
+      p.w.push_back(w[l].data());
+      p.b.push_back(b[l].data());
+    }
+    return p;
+  }
+  EncoderNet<double>::Grads G() {
+    EncoderNet<double>::Grads g;
+    for (size_t l = 0; l < w.size(); ++l) {
+      g.w.push_back(gw[l].data());
+      g.b.push_back(gb[l].data());
+    }
+    return g;
+  }
+};
+
+struct GradCase {
+  std::vector<int> widths;
+  bool dropout = false;
+  bool weights = false;
+  double eval_scale = 1.0;  // evaluation-mode dropout scale (no masks)
+};
+
+void CheckGradients(const GradCase& c) {
+  const int B = 7;
+  DoubleNet net(c.widths, 42);
+  const int d_in = c.widths.front(), d_out = c.widths.back();
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<double> x(static_cast<size_t>(d_in) * B), t(static_cast<size_t>(d_out) * B),
+      sw(t.size());
+  for (double& v : x) v = n(rng);
+  for (double& v : t) v = n(rng);
+  for (size_t i = 0; i < sw.size(); ++i) sw[i] = (i % 5 == 0) ? 0.0 : 0.5 + std::abs(n(rng));
+  std::vector<std::vector<uint8_t>> keep;
+  std::vector<const uint8_t*> keep_ptrs;
+  for (size_t l = 1; l + 1 < c.widths.size(); ++l) {
+    keep.emplace_back(static_cast<size_t>(c.widths[l]) * B);
+    for (uint8_t& k : keep.back()) k = (rng() % 5 == 0) ? 0 : 1;  // ~20% dropped
+  }
+  for (auto& k : keep) keep_ptrs.push_back(k.data());
+  const uint8_t* const* kp = c.dropout ? keep_ptrs.data() : nullptr;
+  const double* swp = c.weights ? sw.data() : nullptr;
+
+  EncoderNet<double> en(c.widths);
+  en.set_eval_scale(c.eval_scale);
+  EncoderNet<double>::Grads g = net.G();
+  en.LossAndGradients(net.P(), x.data(), B, t.data(), d_out, swp, kp, 0.2, &g);
+  auto loss = [&] {
+    return en.LossAndGradients(net.P(), x.data(), B, t.data(), d_out, swp, kp, 0.2, nullptr);
+  };
+  const double h = 1e-6;
+  int checked = 0;
+  auto check = [&](std::vector<double>& params, const std::vector<double>& grads,
+                   const std::string& what) {
+    for (size_t i = 0; i < params.size(); ++i) {
+      const double saved = params[i];
+      params[i] = saved + h;
+      const double lp = loss();
+      params[i] = saved - h;
+      const double lm = loss();
+      params[i] = saved;
+      const double numeric = (lp - lm) / (2 * h);
+      ASSERT_NEAR(grads[i], numeric, 1e-6 * std::max(1.0, std::abs(numeric)))
+          << what << " [" << i << "]";
+      ++checked;
+    }
+  };
+  for (size_t l = 0; l < net.w.size(); ++l) {
+    check(net.w[l], net.gw[l], "layer " + std::to_string(l) + " weight");
+    check(net.b[l], net.gb[l], "layer " + std::to_string(l) + " bias");
+  }
+  EXPECT_GT(checked, 0);
+}
+
+TEST(GradientCheckTest, SeluHiddenAndLinearOutput) { CheckGradients({{5, 8, 6, 3}}); }
+TEST(GradientCheckTest, FourStageEncoder) { CheckGradients({{4, 7, 6, 5, 2}}); }
+TEST(GradientCheckTest, LinearOnly) { CheckGradients({{6, 3}}); }
+TEST(GradientCheckTest, AlphaDropoutWithFixedMask) { CheckGradients({{5, 8, 6, 3}, true}); }
+TEST(GradientCheckTest, WeightedMaskedLoss) { CheckGradients({{5, 8, 6, 3}, true, true}); }
+TEST(GradientCheckTest, EvalModeDropoutScale) { CheckGradients({{5, 8, 6, 3}, false, false, 0.7}); }
+
+TEST(GradientCheckTest, FloatPathMatchesDouble) {
+  const std::vector<int> widths = {6, 9, 7, 2};
+  const int B = 11;
+  DoubleNet dn(widths, 3);
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<double> x(6 * B), t(2 * B);
+  for (double& v : x) v = n(rng);
+  for (double& v : t) v = n(rng);
+  EncoderNet<double> ed(widths);
+  EncoderNet<double>::Grads gd = dn.G();
+  const double ld = ed.LossAndGradients(dn.P(), x.data(), B, t.data(), 2, nullptr, nullptr, 0, &gd);
+
+  std::vector<std::vector<float>> w, b, gw, gb;
+  EncoderNet<float>::Params pf;
+  EncoderNet<float>::Grads gf;
+  for (size_t l = 0; l < dn.w.size(); ++l) {
+    w.emplace_back(dn.w[l].begin(), dn.w[l].end());
+    b.emplace_back(dn.b[l].begin(), dn.b[l].end());
+    gw.emplace_back(w.back().size());
+    gb.emplace_back(b.back().size());
+  }
+  for (size_t l = 0; l < w.size(); ++l) {
+    pf.w.push_back(w[l].data());
+    pf.b.push_back(b[l].data());
+    gf.w.push_back(gw[l].data());
+    gf.b.push_back(gb[l].data());
+  }
+  const std::vector<float> xf(x.begin(), x.end()), tf(t.begin(), t.end());
+  EncoderNet<float> ef(widths);
+  const double lf = ef.LossAndGradients(pf, xf.data(), B, tf.data(), 2, nullptr, nullptr, 0, &gf);
+  EXPECT_NEAR(lf, ld, 1e-5 * ld);
+  for (size_t l = 0; l < w.size(); ++l) {
+    for (size_t i = 0; i < gw[l].size(); ++i) EXPECT_NEAR(gw[l][i], dn.gw[l][i], 1e-5) << l << " " << i;
+    for (size_t i = 0; i < gb[l].size(); ++i) EXPECT_NEAR(gb[l][i], dn.gb[l][i], 1e-5) << l << " " << i;
+  }
+}
+
+TEST(AlphaDropoutTest, KeepsZeroMeanUnitVariance) {
+  for (double rate : {0.05, 0.2, 0.5}) {
+    const internal::AlphaDropout d = internal::AlphaDropout::ForRate(rate);
+    EXPECT_NEAR(d.alpha_p, -kSeluLambda * kSeluAlpha, 1e-6);
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> n(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double sum = 0, sum2 = 0;
+    const int count = 1000000;
+    for (int i = 0; i < count; ++i) {
+      const double x = n(rng);
+      const double y = u(rng) >= rate ? d.a * x + d.b : d.a * d.alpha_p + d.b;
+      sum += y;
+      sum2 += y * y;
+    }
+    const double mean = sum / count, var = sum2 / count - mean * mean;
+    EXPECT_NEAR(mean, 0.0, 5e-3) << rate;
+    EXPECT_NEAR(var, 1.0, 1e-2) << rate;
+  }
+  // Keras AlphaDropout(0.2) constants.
+  const internal::AlphaDropout k = internal::AlphaDropout::ForRate(0.2);
+  EXPECT_NEAR(k.a, 0.8789, 1e-4);
+  EXPECT_NEAR(k.b, 0.3090, 1e-4);
+}
+
+// ------------------------------------------------------------ initialisation
+
+TEST(MlpTrainerTest, LecunNormalTruncatedInit) {
+  for (bool corrected : {true, false}) {
+    TrainerOptions o;
+    o.init_variance_correction = corrected;
+    Result<MlpTrainer> t = MlpTrainer::Create(Shape(2, {400, 300, 3}), o);
+    ASSERT_TRUE(t.ok()) << t.status().ToString();
+    const MlpBankParameters p = t->parameters();
+    for (int l = 0; l < 2; ++l) {
+      const double fan_in = l == 0 ? 400 : 300;
+      const double s = std::sqrt(1.0 / fan_in) / (corrected ? 0.87962566103423978 : 1.0);
+      double sum = 0, sum2 = 0, max_abs = 0;
+      for (float w : p.weights[l]) {
+        sum += w;
+        sum2 += double(w) * w;
+        max_abs = std::max(max_abs, std::abs(double(w)));
+      }
+      const double n = static_cast<double>(p.weights[l].size());
+      const double stddev = std::sqrt(sum2 / n - (sum / n) * (sum / n));
+      const double expected = corrected ? std::sqrt(1.0 / fan_in) : 0.87962566103423978 * std::sqrt(1.0 / fan_in);
+      EXPECT_NEAR(stddev, expected, 0.03 * expected) << l;
+      EXPECT_NEAR(sum / n, 0.0, 0.05 * expected);
+      EXPECT_LE(max_abs, 2.0 * s * (1 + 1e-6));
+      EXPECT_GT(max_abs, 1.9 * s);  // really truncated at 2 s, not narrower
+      for (float b : p.biases[l]) EXPECT_EQ(b, 0.0f);
+    }
+    // Encoders get different streams.
+    EXPECT_NE(p.weights[0][0], p.weights[0][400 * 300]);
+  }
+}
+
+TEST(MlpTrainerTest, RejectsInvalidOptionsAndShapes) {
+  TrainerOptions o;
+  o.learning_rate = 0;
+  EXPECT_FALSE(MlpTrainer::Create(Shape(1, {2, 1}), o).ok());
+  o = TrainerOptions();
+  o.dropout_rate = 1.0f;
+  EXPECT_FALSE(MlpTrainer::Create(Shape(1, {2, 1}), o).ok());
+  o = TrainerOptions();
+  o.num_threads = 0;
+  EXPECT_FALSE(MlpTrainer::Create(Shape(1, {2, 1}), o).ok());
+  EXPECT_FALSE(MlpTrainer::Create(Shape(0, {2, 1}), TrainerOptions()).ok());
+  EXPECT_TRUE(MlpTrainer::Create(Shape(1, {2, 1}), TrainerOptions()).ok());
+}
+
+// ------------------------------------------------------- synthetic regression
+
+// E = 3 encoders, D_in = 4 (x4 is a distractor), D_out = 2:
+//   e0: sin(x1) + x2*x3,  x1 - x3
+//   e1: cos(x2) * x1,     x3^2 - 0.5
+//   e2: sin(x1 + x2),     x2 * x3
+struct Synthetic {
+  int n;
+  std::vector<float> x, y;
+  Synthetic(int count, uint32_t seed) : n(count), x(4 * count), y(6 * count) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+    for (int j = 0; j < n; ++j) {
+      float* xi = &x[4 * j];
+      for (int k = 0; k < 4; ++k) xi[k] = u(rng);
+      const float x1 = xi[0], x2 = xi[1], x3 = xi[2];
+      float* yi = &y[6 * j];
+      yi[0] = std::sin(x1) + x2 * x3;
+      yi[1] = x1 - x3;
+      yi[2] = std::cos(x2) * x1;
+      yi[3] = x3 * x3 - 0.5f;
+      yi[4] = std::sin(x1 + x2);
+      yi[5] = x2 * x3;
+    }
+  }
+  ConstMatrixView X(int first = 0, int count = -1) const {
+    return {x.data() + 4 * first, 4, count < 0 ? n : count};
+  }
+  ConstMatrixView Y(int first = 0, int count = -1) const {
+    return {y.data() + 6 * first, 6, count < 0 ? n : count};
+  }
+  // Per-encoder variance of the targets (the MSE of predicting the mean).
+  std::vector<double> Variance() const {
+    std::vector<double> v(3, 0.0);
+    for (int e = 0; e < 3; ++e) {
+      for (int o = 0; o < 2; ++o) {
+        double s = 0, s2 = 0;
+        for (int j = 0; j < n; ++j) {
+          const double t = y[6 * j + 2 * e + o];
+          s += t;
+          s2 += t * t;
+        }
+        v[e] += (s2 / n - (s / n) * (s / n)) / 2;
+      }
+    }
+    return v;
+  }
+};
+
+// Trains for `epochs` over `train` in batches of 32 and returns validation MSE.
+std::vector<float> TrainSynthetic(MlpTrainer* t, const Synthetic& train, const Synthetic& val,
+                                  int epochs) {
+  const int batch = 32;
+  std::vector<float> loss;
+  for (int ep = 0; ep < epochs; ++ep) {
+    for (int b0 = 0; b0 + batch <= train.n; b0 += batch) {
+      EXPECT_TRUE(t->TrainBatch(train.X(b0, batch), train.Y(b0, batch), &loss).ok());
+    }
+  }
+  std::vector<float> mse;
+  EXPECT_TRUE(t->Evaluate(val.X(), val.Y(), &mse).ok());
+  return mse;
+}
+
+// Threshold: validation MSE below 2% of the target variance for every
+// encoder (predicting the mean scores 100%; the variances are 0.4 - 0.9).
+constexpr double kFitThreshold = 0.02;
+
+TEST(MlpTrainerTest, RmspropFitsSyntheticRegression) {
+  const Synthetic train(4096, 1), val(1024, 2);
+  TrainerOptions o = TrainerOptions::Paper();
+  o.learning_rate = 1e-3f;  // Keras' default; the paper's 2.5e-5 is for 30 epochs of big data
+  o.dropout_rate = 0.0f;
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 32, 32, 32, 2}), o);
+  ASSERT_TRUE(t.ok());
+  std::vector<float> before;
+  ASSERT_TRUE(t->Evaluate(val.X(), val.Y(), &before).ok());
+  const std::vector<float> mse = TrainSynthetic(&*t, train, val, 40);
+  const std::vector<double> var = val.Variance();
+  for (int e = 0; e < 3; ++e) {
+    EXPECT_LT(mse[e], kFitThreshold * var[e]) << "encoder " << e << " before " << before[e];
+  }
+}
+
+TEST(MlpTrainerTest, AdamFitsSyntheticRegression) {
+  const Synthetic train(4096, 3), val(1024, 4);
+  TrainerOptions o = TrainerOptions::Adam(1e-3f);
+  o.dropout_rate = 0.0f;
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 32, 32, 32, 2}), o);
+  ASSERT_TRUE(t.ok());
+  const std::vector<float> mse = TrainSynthetic(&*t, train, val, 40);
+  const std::vector<double> var = val.Variance();
+  for (int e = 0; e < 3; ++e) EXPECT_LT(mse[e], kFitThreshold * var[e]) << "encoder " << e;
+}
+
+TEST(MlpTrainerTest, AdamWithAlphaDropoutStillFits) {
+  const Synthetic train(4096, 5), val(1024, 6);
+  TrainerOptions o = TrainerOptions::Adam(1e-3f);  // dropout 0.2
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 64, 64, 64, 2}), o);
+  ASSERT_TRUE(t.ok());
+  const std::vector<float> mse = TrainSynthetic(&*t, train, val, 40);
+  const std::vector<double> var = val.Variance();
+  // Dropout regularises a noiseless problem, so the bar is looser (10%).
+  for (int e = 0; e < 3; ++e) EXPECT_LT(mse[e], 0.10 * var[e]) << "encoder " << e;
+}
+
+TEST(MlpTrainerTest, ExportedBankEqualsEvalModeForward) {
+  for (AlphaDropoutEval mode : {AlphaDropoutEval::kExpectation, AlphaDropoutEval::kIdentity}) {
+    const Synthetic train(1024, 7), val(300, 8);
+    TrainerOptions o = TrainerOptions::Adam();  // dropout 0.2
+    o.alpha_dropout_eval = mode;
+    Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 32, 32, 32, 2}), o);
+    ASSERT_TRUE(t.ok());
+    const std::vector<float> mse = TrainSynthetic(&*t, train, val, 5);
+    if (mode == AlphaDropoutEval::kIdentity) {
+      EXPECT_EQ(t->eval_dropout_scale(), 1.0);
+      EXPECT_TRUE(BitwiseEqual(t->InferenceParameters(), t->parameters()));
+    } else {
+      EXPECT_NEAR(t->eval_dropout_scale(), 0.70312287, 1e-7);
+      EXPECT_FALSE(BitwiseEqual(t->InferenceParameters(), t->parameters()));
+    }
+    Result<MlpBank> bank = t->ExportBank();
+    ASSERT_TRUE(bank.ok());
+    std::vector<float> a(6 * val.n), b(6 * val.n);
+    MlpBank::Workspace ws;
+    ASSERT_TRUE(bank->Forward(val.X(), {a.data(), 6, val.n}, &ws).ok());
+    ASSERT_TRUE(t->Predict(val.X(), {b.data(), 6, val.n}).ok());
+    double sse[3] = {0, 0, 0};
+    for (size_t i = 0; i < a.size(); ++i) {
+      ASSERT_NEAR(a[i], b[i], 1e-5 * (1 + std::abs(b[i]))) << i;
+      const double err = double(a[i]) - val.y[i];
+      sse[(i % 6) / 2] += err * err;
+    }
+    for (int e = 0; e < 3; ++e) EXPECT_NEAR(sse[e] / (2 * val.n), mse[e], 1e-4 * mse[e]);
+  }
+}
+
+// The training loss is computed with random alpha-dropout masks: without
+// dropout it equals the evaluation loss; with it, it differs from it and
+// from call to call (fresh masks each step).
+TEST(MlpTrainerTest, TrainingLossUsesFreshDropoutMasks) {
+  const Synthetic d(256, 9);
+  for (float rate : {0.0f, 0.2f}) {
+    TrainerOptions o = TrainerOptions::Paper();
+    o.dropout_rate = rate;
+    o.learning_rate = 1e-30f;  // the weights effectively stay put
+    Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 32, 32, 32, 2}), o);
+    ASSERT_TRUE(t.ok());
+    std::vector<float> eval, l1, l2;
+    ASSERT_TRUE(t->Evaluate(d.X(), d.Y(), &eval).ok());
+    ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), &l1).ok());
+    ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), &l2).ok());
+    for (int e = 0; e < 3; ++e) {
+      if (rate == 0.0f) {
+        EXPECT_NEAR(l1[e], eval[e], 1e-6 * eval[e]);
+        EXPECT_EQ(l1[e], l2[e]);
+      } else {
+        EXPECT_GT(std::abs(l1[e] - eval[e]), 1e-3 * eval[e]) << e;
+        EXPECT_GT(std::abs(l1[e] - l2[e]), 1e-3 * eval[e]) << e;
+      }
+    }
+  }
+}
+
+// Why kExpectation is the default: the same trained weights evaluated with
+// Keras' identity rule are far worse on a regression problem.
+TEST(MlpTrainerTest, ExpectationEvalBeatsKerasIdentityEval) {
+  const Synthetic train(4096, 5), val(1024, 6);
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 64, 64, 64, 2}), TrainerOptions::Adam());
+  ASSERT_TRUE(t.ok());
+  const std::vector<float> expectation = TrainSynthetic(&*t, train, val, 40);
+  TrainerOptions keras = TrainerOptions::Adam();
+  keras.alpha_dropout_eval = AlphaDropoutEval::kIdentity;
+  Result<MlpTrainer> k = MlpTrainer::Create(Shape(3, {4, 64, 64, 64, 2}), keras);
+  ASSERT_TRUE(k->SetParameters(t->parameters()).ok());
+  std::vector<float> identity;
+  ASSERT_TRUE(k->Evaluate(val.X(), val.Y(), &identity).ok());
+  for (int e = 0; e < 3; ++e) {
+    EXPECT_GT(identity[e], 10 * expectation[e]) << "encoder " << e;
+    RecordProperty("mse_expectation_" + std::to_string(e), std::to_string(expectation[e]));
+    RecordProperty("mse_identity_" + std::to_string(e), std::to_string(identity[e]));
+  }
+}
+
+// ------------------------------------------------------------- determinism
+
+MlpBankParameters TrainFew(int threads, Optimizer opt, std::vector<float>* last_loss) {
+  TrainerOptions o = opt == Optimizer::kAdam ? TrainerOptions::Adam() : TrainerOptions::Paper();
+  o.num_threads = threads;
+  o.seed = 77;
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(5, {10, 16, 16, 3}), o);
+  EXPECT_TRUE(t.ok());
+  std::mt19937 rng(3);
+  std::normal_distribution<float> n(0.0f, 1.0f);
+  std::vector<float> x(10 * 24), y(15 * 24);
+  for (int step = 0; step < 15; ++step) {
+    for (float& v : x) v = n(rng);
+    for (float& v : y) v = n(rng);
+    EXPECT_TRUE(t->TrainBatch({x.data(), 10, 24}, {y.data(), 15, 24}, last_loss).ok());
+  }
+  return t->parameters();
+}
+
+TEST(MlpTrainerTest, SameSeedSameResultForAnyThreadCount) {
+  for (Optimizer opt : {Optimizer::kRmsprop, Optimizer::kAdam}) {
+    std::vector<float> l1, l2, l3;
+    const MlpBankParameters p1 = TrainFew(1, opt, &l1);
+    const MlpBankParameters p2 = TrainFew(2, opt, &l2);
+    const MlpBankParameters p3 = TrainFew(3, opt, &l3);
+    EXPECT_TRUE(BitwiseEqual(p1, p2));
+    EXPECT_TRUE(BitwiseEqual(p1, p3));
+    EXPECT_EQ(0, std::memcmp(l1.data(), l2.data(), l1.size() * 4));
+    EXPECT_EQ(0, std::memcmp(l1.data(), l3.data(), l1.size() * 4));
+  }
+  // A different seed gives different weights.
+  TrainerOptions a, b;
+  b.seed = a.seed + 1;
+  EXPECT_FALSE(BitwiseEqual(MlpTrainer::Create(Shape(2, {4, 3, 1}), a)->parameters(),
+                            MlpTrainer::Create(Shape(2, {4, 3, 1}), b)->parameters()));
+}
+
+TEST(MlpTrainerTest, SaveRestoreThenContinueEqualsUninterrupted) {
+  for (Optimizer opt : {Optimizer::kRmsprop, Optimizer::kAdam}) {
+    TrainerOptions o = opt == Optimizer::kAdam ? TrainerOptions::Adam() : TrainerOptions::Paper();
+    const MlpBankShape shape = Shape(4, {8, 12, 12, 2});
+    std::mt19937 rng(11);
+    std::normal_distribution<float> n(0.0f, 1.0f);
+    std::vector<std::vector<float>> xs(20, std::vector<float>(8 * 16)), ys(20, std::vector<float>(8 * 16));
+    for (auto& v : xs) for (float& f : v) f = n(rng);
+    for (auto& v : ys) for (float& f : v) f = n(rng);
+    auto step = [&](MlpTrainer* t, int i) {
+      ASSERT_TRUE(t->TrainBatch({xs[i].data(), 8, 16}, {ys[i].data(), 8, 16}, nullptr).ok());
+    };
+    Result<MlpTrainer> a = MlpTrainer::Create(shape, o);
+    ASSERT_TRUE(a.ok());
+    for (int i = 0; i < 10; ++i) step(&*a, i);
+    ASSERT_TRUE(a->SnapshotBest(1).ok());
+    ASSERT_TRUE(a->SetActive(2, false).ok());
+    const std::string path = TempPath("state.mnt");
+    ASSERT_TRUE(a->SaveState(path).ok());
+    for (int i = 10; i < 20; ++i) step(&*a, i);
+
+    TrainerOptions o2 = o;
+    o2.seed = 999;  // the restored random streams must win over the seed
+    o2.num_threads = 1;
+    Result<MlpTrainer> b = MlpTrainer::Create(shape, o2);
+    ASSERT_TRUE(b.ok());
+    Status s = b->LoadState(path);
+    ASSERT_TRUE(s.ok()) << s.ToString();
+    EXPECT_FALSE(b->active(2));
+    EXPECT_TRUE(b->has_best(1));
+    EXPECT_FALSE(b->has_best(0));
+    EXPECT_EQ(b->step(0), 10);
+    EXPECT_EQ(b->step(2), 10);
+    for (int i = 10; i < 20; ++i) step(&*b, i);
+    EXPECT_TRUE(BitwiseEqual(a->parameters(), b->parameters()));
+    EXPECT_EQ(b->step(0), 20);
+    EXPECT_EQ(b->step(2), 10);
+    // The best snapshot survived too.
+    ASSERT_TRUE(a->RestoreBest(1).ok());
+    ASSERT_TRUE(b->RestoreBest(1).ok());
+    EXPECT_TRUE(BitwiseEqual(a->parameters(), b->parameters()));
+  }
+}
+
+TEST(MlpTrainerTest, LoadStateRefusesMismatchesAndCorruption) {
+  Result<MlpTrainer> a = MlpTrainer::Create(Shape(2, {5, 4, 2}), TrainerOptions::Paper());
+  ASSERT_TRUE(a.ok());
+  const std::string path = TempPath("state_bad.mnt");
+  ASSERT_TRUE(a->SaveState(path).ok());
+  Result<MlpTrainer> other_shape = MlpTrainer::Create(Shape(2, {5, 6, 2}), TrainerOptions::Paper());
+  Status s = other_shape->LoadState(path);
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
+  Result<MlpTrainer> adam = MlpTrainer::Create(Shape(2, {5, 4, 2}), TrainerOptions::Adam());
+  const MlpBankParameters before = adam->parameters();
+  s = adam->LoadState(path);
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
+  EXPECT_TRUE(BitwiseEqual(before, adam->parameters()));  // unchanged on failure
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+  bytes[bytes.size() - 5] ^= 0x40;
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+  Result<MlpTrainer> c = MlpTrainer::Create(Shape(2, {5, 4, 2}), TrainerOptions::Paper());
+  EXPECT_EQ(c->LoadState(path).code(), Status::Code::kCorrupt);
+  EXPECT_EQ(c->LoadState(TempPath("nope.mnt")).code(), Status::Code::kNotFound);
+}
+
+// ------------------------------------------------- optimizer step semantics
+
+struct OneStep {
+  MlpBankParameters before, after;
+  std::vector<float> gw0;  // gradient of layer-0 weights of encoder 0
+};
+
+OneStep TakeOneStep(const TrainerOptions& o) {
+  const MlpBankShape shape = Shape(1, {3, 4, 2});
+  Result<MlpTrainer> t = MlpTrainer::Create(shape, o);
+  std::vector<float> x = {0.5f, -1.0f, 2.0f, 1.0f, 0.25f, -0.5f};
+  std::vector<float> y = {1.0f, -1.0f, 0.5f, 2.0f};
+  OneStep r;
+  r.before = t->parameters();
+  EncoderNet<float> net(shape.widths);
+  EncoderNet<float>::Params p;
+  std::vector<float> gw0(12), gb0(4), gw1(8), gb1(2);
+  p.w = {r.before.weights[0].data(), r.before.weights[1].data()};
+  p.b = {r.before.biases[0].data(), r.before.biases[1].data()};
+  EncoderNet<float>::Grads g;
+  g.w = {gw0.data(), gw1.data()};
+  g.b = {gb0.data(), gb1.data()};
+  net.LossAndGradients(p, x.data(), 2, y.data(), 2, nullptr, nullptr, 0, &g);
+  r.gw0 = gw0;
+  EXPECT_TRUE(t->TrainBatch({x.data(), 3, 2}, {y.data(), 2, 2}, nullptr).ok());
+  r.after = t->parameters();
+  return r;
+}
+
+TEST(MlpTrainerTest, RmspropStepFollowsKerasFormula) {
+  for (bool inside : {false, true}) {
+    TrainerOptions o = TrainerOptions::Paper();
+    o.dropout_rate = 0;
+    o.learning_rate = 0.01f;
+    o.rmsprop_epsilon = 1e-2f;  // large, so the two epsilon placements differ clearly
+    o.rmsprop_epsilon_inside_sqrt = inside;
+    const OneStep s = TakeOneStep(o);
+    for (size_t i = 0; i < s.gw0.size(); ++i) {
+      const double g = s.gw0[i];
+      const double ms = (1 - 0.9) * g * g;
+      const double denom = inside ? std::sqrt(ms + 1e-2) : std::sqrt(ms) + 1e-2;
+      const double expected = s.before.weights[0][i] - 0.01 * g / denom;
+      EXPECT_NEAR(s.after.weights[0][i], expected, 1e-6) << i << " inside=" << inside;
+    }
+  }
+}
+
+TEST(MlpTrainerTest, AdamStepFollowsKerasFormula) {
+  TrainerOptions o = TrainerOptions::Adam(0.01f);
+  o.dropout_rate = 0;
+  const OneStep s = TakeOneStep(o);
+  const double lr_t = 0.01 * std::sqrt(1 - 0.999) / (1 - 0.9);
+  for (size_t i = 0; i < s.gw0.size(); ++i) {
+    const double g = s.gw0[i];
+    const double m = 0.1 * g, v = 0.001 * g * g;
+    const double expected = s.before.weights[0][i] - lr_t * m / (std::sqrt(v) + 1e-7);
+    EXPECT_NEAR(s.after.weights[0][i], expected, 1e-6) << i;
+  }
+}
+
+// ------------------------------------------------------ per-encoder control
+
+TEST(MlpTrainerTest, FrozenEncodersAreUntouchedAndReportNaN) {
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 5, 2}), TrainerOptions::Adam());
+  ASSERT_TRUE(t.ok());
+  ASSERT_TRUE(t->SetActive(1, false).ok());
+  const MlpBankParameters before = t->parameters();
+  const Synthetic d(16, 1);
+  std::vector<float> loss;
+  ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), &loss).ok());
+  ASSERT_EQ(loss.size(), 3u);
+  EXPECT_TRUE(std::isnan(loss[1]));
+  EXPECT_FALSE(std::isnan(loss[0]));
+  const MlpBankParameters after = t->parameters();
+  const size_t n0 = 5 * 4;
+  for (size_t i = 0; i < n0; ++i) EXPECT_EQ(after.weights[0][n0 + i], before.weights[0][n0 + i]);
+  EXPECT_NE(after.weights[0][0], before.weights[0][0]);
+  EXPECT_EQ(t->step(1), 0);
+  EXPECT_EQ(t->step(0), 1);
+  EXPECT_EQ(t->SetActive(3, false).code(), Status::Code::kInvalidArgument);
+}
+
+TEST(MlpTrainerTest, BestSnapshotAndWarmStart) {
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 6, 6, 2}), TrainerOptions::Adam());
+  ASSERT_TRUE(t.ok());
+  const Synthetic d(64, 2);
+  EXPECT_EQ(t->RestoreBest(0).code(), Status::Code::kInvalidArgument);
+  ASSERT_TRUE(t->SnapshotBest(0).ok());
+  const MlpBankParameters snap = t->parameters();
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), nullptr).ok());
+  const MlpBankParameters trained = t->parameters();
+  ASSERT_TRUE(t->RestoreBest(0).ok());
+  const MlpBankParameters restored = t->parameters();
+  for (int l = 0; l < 3; ++l) {
+    const size_t nw = restored.weights[l].size() / 3;
+    for (size_t i = 0; i < nw; ++i) {
+      EXPECT_EQ(restored.weights[l][i], snap.weights[l][i]);                    // encoder 0 restored
+      EXPECT_EQ(restored.weights[l][nw + i], trained.weights[l][nw + i]);      // encoder 1 kept
+    }
+  }
+  // Warm start encoder 2 from encoder 1.
+  ASSERT_TRUE(t->CopyEncoder(1, 2).ok());
+  EXPECT_EQ(t->step(2), 0);
+  EXPECT_EQ(t->step(1), 5);
+  const MlpBankParameters copied = t->parameters();
+  for (int l = 0; l < 3; ++l) {
+    const size_t nw = copied.weights[l].size() / 3, nb = copied.biases[l].size() / 3;
+    for (size_t i = 0; i < nw; ++i) EXPECT_EQ(copied.weights[l][2 * nw + i], copied.weights[l][nw + i]);
+    for (size_t i = 0; i < nb; ++i) EXPECT_EQ(copied.biases[l][2 * nb + i], copied.biases[l][nb + i]);
+  }
+  ASSERT_TRUE(t->CopyEncoder(1, 0, /*copy_optimizer_state=*/true).ok());
+  EXPECT_EQ(t->step(0), 5);
+  EXPECT_FALSE(t->has_best(0));
+  // Warm start from another bank's encoder.
+  MlpBankParameters other = MlpBankParameters::Zeros(Shape(1, {4, 6, 6, 2}));
+  other.biases[2][1] = 3.5f;
+  ASSERT_TRUE(t->SetEncoderParameters(1, other, 0).ok());
+  EXPECT_EQ(t->parameters().biases[2][3], 3.5f);
+  EXPECT_EQ(t->SetEncoderParameters(1, MlpBankParameters::Zeros(Shape(1, {4, 7, 6, 2})), 0).code(),
+            Status::Code::kInvalidArgument);
+}
+
+TEST(MlpTrainerTest, WeightedLossMasksTargets) {
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 8, 2}), TrainerOptions::Adam());
+  ASSERT_TRUE(t.ok());
+  const Synthetic d(50, 3);
+  std::vector<float> w(d.y.size(), 1.0f);
+  for (size_t i = 0; i < w.size(); i += 2) w[i] = 0.0f;  // mask every first output
+  std::vector<float> mse_w, mse;
+  ASSERT_TRUE(t->Evaluate(d.X(), d.Y(), {w.data(), 6, d.n}, &mse_w).ok());
+  std::vector<float> pred(d.y.size());
+  ASSERT_TRUE(t->Predict(d.X(), {pred.data(), 6, d.n}).ok());
+  for (int e = 0; e < 3; ++e) {
+    double sse = 0;
+    for (int j = 0; j < d.n; ++j) {
+      const double err = pred[6 * j + 2 * e + 1] - d.y[6 * j + 2 * e + 1];
+      sse += err * err;
+    }
+    EXPECT_NEAR(mse_w[e], sse / d.n, 1e-5 * sse / d.n);
+  }
+  // An all-zero weight batch is loss 0 and no step.
+  std::vector<float> zero(d.y.size(), 0.0f), loss;
+  const MlpBankParameters before = t->parameters();
+  ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), {zero.data(), 6, d.n}, &loss).ok());
+  EXPECT_EQ(loss[0], 0.0f);
+  EXPECT_EQ(t->step(0), 0);
+  EXPECT_TRUE(BitwiseEqual(before, t->parameters()));
+  // Bad dims are refused.
+  EXPECT_EQ(t->TrainBatch(d.X(), d.Y(), {zero.data(), 5, d.n}, &loss).code(),
+            Status::Code::kInvalidArgument);
+  EXPECT_EQ(t->TrainBatch(d.X(0, 3), d.Y(0, 4), &loss).code(), Status::Code::kInvalidArgument);
+}
+
+// ----------------------------------------------------------- early stopping
+
+TEST(EarlyStoppingTest, KerasSemanticsPerEncoder) {
+  EarlyStopping es(3);  // min_delta 0.001, patience 5
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  // e0 improves by less than min_delta each epoch; e1 by 0.01; e2 is NaN.
+  const std::vector<std::vector<float>> epochs = {
+      {1.0f, 1.0f, nan},     {0.9995f, 0.99f, nan}, {0.9992f, 0.98f, nan},
+      {0.9991f, 0.97f, nan}, {0.9994f, 0.96f, nan}, {0.9993f, 0.95f, nan},
+      {0.5f, 0.94f, nan}};
+  std::vector<std::vector<bool>> improved, stopped;
+  for (const auto& l : epochs) {
+    ASSERT_TRUE(es.Update(l).ok());
+    improved.push_back({es.improved(0), es.improved(1), es.improved(2)});
+    stopped.push_back({es.stopped(0), es.stopped(1), es.stopped(2)});
+  }
+  // e0: strictly better at epochs 0-3 (snapshot), never better by 0.001,
+  // so it stops after 5 epochs of waiting (at epoch 5) and ignores epoch 6.
+  EXPECT_EQ(improved[3][0], true);
+  EXPECT_EQ(improved[4][0], false);
+  EXPECT_EQ(stopped[4][0], false);
+  EXPECT_EQ(stopped[5][0], true);
+  EXPECT_EQ(improved[6][0], false);
+  EXPECT_EQ(es.best_epoch(0), 3);
+  EXPECT_FLOAT_EQ(static_cast<float>(es.best_loss(0)), 0.9991f);
+  // e1 keeps improving.
+  for (const auto& i : improved) EXPECT_TRUE(i[1]);
+  EXPECT_FALSE(es.stopped(1));
+  EXPECT_EQ(es.wait(1), 0);
+  // e2 (NaN) never improves and stops after `patience` epochs.
+  EXPECT_FALSE(stopped[3][2]);
+  EXPECT_TRUE(stopped[4][2]);
+  EXPECT_EQ(es.best_epoch(2), -1);
+  EXPECT_FALSE(es.all_stopped());
+  EXPECT_EQ(es.Update(std::vector<float>(2)).code(), Status::Code::kInvalidArgument);
+
+  // Round trip through a tensor file.
+  TensorFileWriter w;
+  ASSERT_TRUE(es.AppendTo(&w, "run/").ok());
+  Result<TensorFile> f = TensorFile::Parse(w.Serialize(), "es");
+  ASSERT_TRUE(f.ok());
+  Result<EarlyStopping> back = EarlyStopping::FromTensorFile(*f, "run/");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->epochs(), es.epochs());
+  for (int e = 0; e < 3; ++e) {
+    EXPECT_EQ(back->stopped(e), es.stopped(e));
+    EXPECT_EQ(back->wait(e), es.wait(e));
+    EXPECT_EQ(back->best_epoch(e), es.best_epoch(e));
+  }
+}
+
+TEST(EarlyStoppingTest, RelativeMode) {
+  EarlyStopping::Options o;
+  o.min_delta = 0.01;  // 1%
+  o.patience = 2;
+  o.relative = true;
+  EarlyStopping es(1, o);
+  for (float l : {0.001f, 0.000995f, 0.000992f}) ASSERT_TRUE(es.Update(std::vector<float>{l}).ok());
+  // Both later losses are less than 1% below 0.001: two epochs of waiting.
+  EXPECT_TRUE(es.stopped(0));
+  EXPECT_TRUE(es.improved(0));  // but 0.000992 is still the best so far
+  EarlyStopping es2(1, o);
+  for (float l : {0.001f, 0.00098f, 0.00096f}) ASSERT_TRUE(es2.Update(std::vector<float>{l}).ok());
+  EXPECT_FALSE(es2.stopped(0));
+}
+
+}  // namespace
+}  // namespace mocapnet::offline

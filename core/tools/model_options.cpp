@@ -1,0 +1,39 @@
+#include "model_options.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+namespace mocapnet::tools {
+
+std::string DefaultModelsDir() {
+  if (const char* env = std::getenv("MOCAPNET_MODELS")) return env;
+  if (std::filesystem::exists("models/lambda-1.0/manifest.json")) return "models";
+  return MOCAPNET_SOURCE_DIR "/models";
+}
+
+std::string ModelDir(const std::string& models, double lambda) {
+  char name[32];
+  std::snprintf(name, sizeof name, "lambda-%.1f", lambda);
+  return models + "/" + name;
+}
+
+void AddModelOptions(Args* args) {
+  args->Option("--models", 1, "", "folder of lambda-<L>/ model directories (default: $MOCAPNET_MODELS, ./models, "
+                                  "or the source tree's models/)")
+      .Option("--lambda", 1, "1.0", "which model: 1.0 (larger, more accurate) or 2.0 (faster)");
+}
+
+Result<std::shared_ptr<const PoseModel>> LoadModel(const Args& args) {
+  Result<double> lambda = args.Number("--lambda", 0.1, 10);
+  if (!lambda.ok()) return lambda.status();
+  const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsDir();
+  const std::string dir = ModelDir(models, *lambda);
+  if (!std::filesystem::exists(dir + "/manifest.json")) {
+    return Status::NotFound(dir + ": no model for lambda " + args.Get("--lambda") + " (expected " + dir +
+                            "/manifest.json)");
+  }
+  return PoseModel::Load(dir);
+}
+
+}  // namespace mocapnet::tools

@@ -1,0 +1,20 @@
+// Where the tools find trained models: --models DIR (a folder of
+// lambda-<L>/ directories) and --lambda L.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "args.h"
+#include "mocapnet/pose_model.h"
+
+namespace mocapnet::tools {
+
+// $MOCAPNET_MODELS, else ./models if it exists, else the source tree's models/.
+std::string DefaultModelsDir();
+// "<models>/lambda-<L with one decimal>".
+std::string ModelDir(const std::string& models, double lambda);
+void AddModelOptions(Args* args);
+Result<std::shared_ptr<const PoseModel>> LoadModel(const Args& args);
+
+}  // namespace mocapnet::tools
