@@ -27,7 +27,8 @@ add_library(mocapnet_offline
   src/offline/evaluate.cpp
   src/offline/ensemble_trainer.cpp
 )
-target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offline Threads::Threads)
+target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offline Threads::Threads
+                      PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(mocapnet
   tools/mocapnet.cpp
@@ -38,6 +39,7 @@ add_executable(mocapnet
   tools/cmd_train.cpp
   tools/cmd_convert.cpp
   tools/cmd_bench.cpp
+  tools/cmd_eval.cpp
   tools/model_options.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -53,6 +55,8 @@ if(MOCAPNET_BUILD_TESTS)
     src/nsdm_test.cpp
     src/offline/dataset_test.cpp
     src/offline/evaluate_test.cpp
+    src/pose_model_test.cpp
+    src/sequence_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

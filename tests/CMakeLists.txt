@@ -1,1 +1,9 @@
 # Integration and end-to-end tests (real files, real processes, real sockets).
+if(MOCAPNET_BUILD_TESTS)
+  add_executable(cli_tests cli_test.cpp)
+  target_link_libraries(cli_tests PRIVATE mocapnet_runtime GTest::gtest_main)
+  target_compile_definitions(cli_tests PRIVATE MOCAPNET_BIN="$<TARGET_FILE:mocapnet>"
+                                                MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(cli_tests mocapnet)
+  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()

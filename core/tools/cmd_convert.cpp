@@ -48,8 +48,6 @@ int RunConvert(const std::vector<std::string>& argv) {
     if (!s.ok()) return Fail("convert", s);
   }
   const auto start = std::chrono::steady_clock::now();
-  Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
-  if (!model.ok()) return Fail("convert", model.status());
   const std::string from = args.Get("--from");
   Result<std::vector<KeypointFrame>> frames = ReadKeypoints(from, *width, *height);
   if (!frames.ok()) return Fail("convert", frames.status());
@@ -72,6 +70,8 @@ int RunConvert(const std::vector<std::string>& argv) {
     points.push_back(*k);
   }
 
+  Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
+  if (!model.ok()) return Fail("convert", model.status());
   const bool progress = !args.Has("--quiet") && isatty(STDERR_FILENO);
   const Estimator estimator(*model);
   Estimator::Workspace ws;

@@ -54,6 +54,8 @@ int RunSynth(const std::vector<std::string>& argv) {
       .Option("--class", 1, "A", "orientation class: A (any heading), B (back) or C (front)")
       .Option("--size", 2, "1920 1080", "frame width and height in pixels (default camera for that size)")
       .Option("--seed", 1, "1", "random seed")
+      .Option("--heading", 1, "", "instead of --class: every sample upright at this heading ry, degrees\n"
+              "                          (0 = back to the camera, 180 = facing it)")
       .Option("--noisy", 0, "", "add the training generator's pixel noise and joint dropping");
   if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
   if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
@@ -61,6 +63,11 @@ int RunSynth(const std::vector<std::string>& argv) {
   Result<int> width = args.Integer("--size", 16, 65536, 0), height = args.Integer("--size", 16, 65536, 1);
   Result<int> seed = args.Integer("--seed", 0, 2147483647);
   Result<OrientationClass> orientation = ClassByName(args.Get("--class"));
+  if (args.Has("--heading")) {
+    Result<double> heading = args.Number("--heading", -360, 360);
+    if (!heading.ok()) return Fail("synth", heading.status());
+    orientation = OrientationClass{"fixed", WrapDegrees(*heading), 0.0, 0.0, 0.0};
+  }
   for (const Status& s : {count.status(), width.status(), height.status(), seed.status(), orientation.status()}) {
     if (!s.ok()) return Fail("synth", s);
   }

@@ -13,6 +13,7 @@ const char* kUsage =
     "\n"
     "commands:\n"
     "  convert              2D keypoints (OpenPose JSON file or folder, MocapNET CSV) -> BVH file\n"
+    "  eval                 accuracy (MPJPE-PA) on held-out BVH motion, with baselines\n"
     "  bench                estimator speed per lambda: single-frame latency, batched throughput\n"
     "  inspect FILE.bvh     print a BVH file's joints, channels and frames\n"
     "  keypoints            read 2D keypoints (OpenPose JSON file or folder, MocapNET CSV) and summarize them\n"
@@ -57,6 +58,7 @@ int main(int argc, char** argv) {
   if (command == "train") return RunTrain(args);
   if (command == "convert") return RunConvert(args);
   if (command == "bench") return RunBench(args);
+  if (command == "eval") return RunEval(args);
   std::fprintf(stderr, "mocapnet: unknown command '%s'\n%s", command.c_str(), kUsage);
   return 2;
 }

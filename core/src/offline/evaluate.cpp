@@ -2,8 +2,18 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
 
 #include "mocapnet/armature.h"
+#include "mocapnet/nsdm.h"
 
 namespace mocapnet {
 
@@ -49,6 +59,275 @@ JointErrors RootAlignedError(const Eigen::Matrix<double, 3, kEvalJointCount>& pr
                              const Eigen::Matrix<double, 3, kEvalJointCount>& truth) {
   const Eigen::Vector3d shift = truth.col(0) - predicted.col(0);
   return Distances(predicted.colwise() + shift, truth);
+}
+
+}  // namespace mocapnet
+
+// ------------------------------------------------------------------ harness
+
+namespace mocapnet {
+
+namespace {
+
+// Accumulates one method at one noise level.
+struct Tally {
+  MethodScores s;
+  void Add(const JointErrors& pa, const JointErrors& root) {
+    ++s.frames;
+    s.mpjpe_pa += pa.mean;
+    s.mpjpe_root += root.mean;
+    s.per_joint_pa += pa.per_joint;
+  }
+  MethodScores Finish() const {
+    MethodScores out = s;
+    if (out.frames > 0) {
+      out.mpjpe_pa /= out.frames;
+      out.mpjpe_root /= out.frames;
+      out.per_joint_pa /= out.frames;
+    }
+    return out;
+  }
+  void Merge(const Tally& other) {
+    s.frames += other.s.frames;
+    s.failed += other.s.failed;
+    s.mpjpe_pa += other.s.mpjpe_pa;
+    s.mpjpe_root += other.s.mpjpe_root;
+    s.per_joint_pa += other.s.per_joint_pa;
+    if (other.s.class_correct >= 0) s.class_correct = std::max(0, s.class_correct) + other.s.class_correct;
+  }
+};
+
+using Joints = Eigen::Matrix<double, 3, kEvalJointCount>;
+
+Joints JointsOf(const double* channels) {
+  JointTransforms pose;
+  ForwardKinematics(CanonicalArmature(), channels, &pose);
+  return EvalJointPositions(pose);
+}
+
+// The baselines' training knowledge.
+struct Baselines {
+  std::array<double, canonical::kChannelCount> mean_pose{};
+  std::vector<float> nsdm;  // renders x nsdm::kFeatureSize
+  std::vector<std::array<double, canonical::kChannelCount>> poses;
+
+  int Nearest(const float* query) const {
+    int best = 0;
+    float best_distance = std::numeric_limits<float>::max();
+    const int n = static_cast<int>(poses.size());
+    for (int i = 0; i < n; ++i) {
+      const float* row = nsdm.data() + static_cast<size_t>(i) * nsdm::kFeatureSize;
+      float d = 0;
+      for (int k = 0; k < nsdm::kFeatureSize; ++k) d += (row[k] - query[k]) * (row[k] - query[k]);
+      if (d < best_distance) {
+        best_distance = d;
+        best = i;
+      }
+    }
+    return best;
+  }
+};
+
+Baselines BuildBaselines(const PoseLibrary& train, const EvaluationOptions& o) {
+  Baselines b;
+  for (int c = 0; c < canonical::kChannelCount; ++c) b.mean_pose[c] = train.poses.col(c).mean();
+  for (int c = 0; c < 6; ++c) b.mean_pose[c] = 0.0;  // root: Procrustes and root alignment ignore it
+  GeneratorOptions g = o.generator;
+  g.repeats = 1;
+  g.max_noise_pixels = 0;
+  g.drop_probability = 0;
+  g.seed = o.seed + 77;
+  SampleGenerator gen(&train, g, ClassA(), 0x6261);
+  Sample s;
+  const std::int64_t want = std::min<std::int64_t>(o.baseline_renders, gen.epoch_size());
+  for (std::int64_t i = 0; i < want; ++i) {
+    if (!gen.Generate(0, i, &s)) continue;
+    b.nsdm.insert(b.nsdm.end(), s.input.begin(), s.input.begin() + nsdm::kFeatureSize);
+    b.poses.push_back(s.target);
+  }
+  return b;
+}
+
+Keypoints2D AddNoise(const Keypoints2D& k, double sigma_pixels, const Camera& camera, std::mt19937_64* rng) {
+  if (sigma_pixels <= 0) return k;
+  std::normal_distribution<double> n(0.0, sigma_pixels * camera.width / 1920.0);
+  Keypoints2D out = k;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (!k.visible(p)) continue;
+    out.Set(p, static_cast<float>(k.u(p) + n(*rng) / camera.fx), static_cast<float>(k.v(p) + n(*rng) / camera.fy));
+  }
+  return out;
+}
+
+std::string FileLabel(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+
+}  // namespace
+
+Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::vector<std::string>& files,
+                                       const PoseLibrary* baseline_train, const EvaluationOptions& o) {
+  if (files.empty()) return Status::InvalidArgument("no files to evaluate");
+  if (o.noise_pixels.empty()) return Status::InvalidArgument("no noise levels");
+  EvaluationReport report;
+  report.classes = static_cast<int>(estimator.model().classes().size());
+  std::optional<Baselines> baselines;
+  if (baseline_train) baselines = BuildBaselines(*baseline_train, o);
+  const std::vector<std::string> methods =
+      baselines ? std::vector<std::string>{"mocapnet", "mean pose", "nearest neighbour"} : std::vector<std::string>{"mocapnet"};
+  std::map<std::pair<int, int>, Tally> overall;  // (method, noise index)
+  const int ry = CanonicalArmature().FindChannel(0, ChannelType::kYrotation);
+  double estimate_seconds = 0;
+  std::int64_t estimated_frames = 0;
+  Estimator::Workspace ws;
+
+  for (const std::string& file : files) {
+    LibraryOptions lo;
+    lo.stride = o.stride;
+    Result<PoseLibrary> lib = LoadPoseLibrary({file}, lo);
+    if (!lib.ok()) return lib.status();
+    GeneratorOptions g = o.generator;
+    g.repeats = 1;
+    g.max_noise_pixels = 0;
+    g.drop_probability = 0;
+    g.seed = o.seed;
+    SampleGenerator gen(&*lib, g, ClassA(), 0x6576);
+    std::map<std::pair<int, int>, Tally> tallies;
+    std::mt19937_64 noise_rng(o.seed * 7919 + 13);
+    std::vector<Sample> samples;
+    const std::int64_t count = o.limit_frames > 0 ? std::min<std::int64_t>(o.limit_frames, gen.epoch_size()) : gen.epoch_size();
+    Sample s;
+    for (std::int64_t i = 0; i < count; ++i) {
+      if (gen.Generate(0, i, &s)) samples.push_back(s);
+    }
+    for (size_t ni = 0; ni < o.noise_pixels.size(); ++ni) {
+      std::vector<Keypoints2D> queries;
+      for (const Sample& q : samples) queries.push_back(AddNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
+      std::vector<PoseEstimate> estimates(queries.size());
+      const auto t0 = std::chrono::steady_clock::now();
+      estimator.Estimate(queries, estimates, &ws);
+      estimate_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      estimated_frames += static_cast<std::int64_t>(queries.size());
+      for (size_t k = 0; k < samples.size(); ++k) {
+        const Joints truth = JointsOf(samples[k].target.data());
+        Tally& net = tallies[{0, static_cast<int>(ni)}];
+        net.s.method = methods[0];
+        net.s.noise = o.noise_pixels[ni];
+        if (net.s.class_correct < 0) net.s.class_correct = 0;
+        if (estimates[k].result != FrameResult::kOk) {
+          ++net.s.failed;
+        } else {
+          const Joints predicted = JointsOf(estimates[k].channels.data());
+          net.Add(ProcrustesError(predicted, truth), RootAlignedError(predicted, truth));
+          net.s.class_correct += SectorOf(estimates[k].heading_degrees, report.classes) ==
+                                 SectorOf(samples[k].target[ry], report.classes);
+        }
+        if (!baselines) continue;
+        const Joints mean = JointsOf(baselines->mean_pose.data());
+        Tally& mp = tallies[{1, static_cast<int>(ni)}];
+        mp.s.method = methods[1];
+        mp.s.noise = o.noise_pixels[ni];
+        mp.Add(ProcrustesError(mean, truth), RootAlignedError(mean, truth));
+        std::array<float, nsdm::kFeatureSize> query;
+        Tally& nn = tallies[{2, static_cast<int>(ni)}];
+        nn.s.method = methods[2];
+        nn.s.noise = o.noise_pixels[ni];
+        if (!ComputeNsdm(queries[k], query.data())) {
+          ++nn.s.failed;
+          continue;
+        }
+        const Joints nearest = JointsOf(baselines->poses[baselines->Nearest(query.data())].data());
+        nn.Add(ProcrustesError(nearest, truth), RootAlignedError(nearest, truth));
+      }
+    }
+    FileScores fs{FileLabel(file), {}};
+    for (const auto& [key, tally] : tallies) {
+      fs.rows.push_back(tally.Finish());
+      Tally& o_t = overall[key];
+      o_t.s.method = tally.s.method;
+      o_t.s.noise = tally.s.noise;
+      o_t.Merge(tally);
+    }
+    report.files.push_back(std::move(fs));
+  }
+  for (const auto& [key, tally] : overall) report.overall.push_back(tally.Finish());
+  report.estimator_frames_per_second = estimated_frames / std::max(1e-9, estimate_seconds);
+  return report;
+}
+
+namespace {
+std::string Row(const MethodScores& s) {
+  char line[256];
+  std::string klass = "-";
+  if (s.class_correct >= 0 && s.frames + s.failed > 0) {
+    char k[32];
+    std::snprintf(k, sizeof k, "%.1f%%", 100.0 * s.class_correct / std::max(1, s.frames));
+    klass = k;
+  }
+  std::snprintf(line, sizeof line, "| %s | %g | %d | %d | %.1f | %.1f | %s |\n", s.method.c_str(), s.noise, s.frames,
+                s.failed, s.mpjpe_pa, s.mpjpe_root, klass.c_str());
+  return line;
+}
+const char* kHeader =
+    "| method | noise σ (px) | frames | not estimated | MPJPE-PA (mm) | root-aligned MPJPE (mm) | class A right |\n"
+    "|---|---|---|---|---|---|---|\n";
+}  // namespace
+
+std::string FormatEvaluationMarkdown(const EvaluationReport& r) {
+  std::string out;
+  for (const FileScores& f : r.files) {
+    out += "### " + f.file + "\n\n" + kHeader;
+    for (const MethodScores& s : f.rows) out += Row(s);
+    out += "\n";
+  }
+  out += "### All files\n\n" + std::string(kHeader);
+  for (const MethodScores& s : r.overall) out += Row(s);
+  out += "\n### Per joint, MPJPE-PA (mm), mocapnet\n\n| noise σ (px) |";
+  for (int k = 0; k < kEvalJointCount; ++k) out += std::string(" ") + EvalJointName(k) + " |";
+  out += "\n|---|";
+  for (int k = 0; k < kEvalJointCount; ++k) out += "---|";
+  out += "\n";
+  double overall0 = 0;
+  for (const MethodScores& s : r.overall) {
+    if (s.method != "mocapnet") continue;
+    char cell[32];
+    std::snprintf(cell, sizeof cell, "| %g |", s.noise);
+    out += cell;
+    for (int k = 0; k < kEvalJointCount; ++k) {
+      std::snprintf(cell, sizeof cell, " %.1f |", s.per_joint_pa(k));
+      out += cell;
+    }
+    out += "\n";
+    if (s.noise == 0) overall0 = s.mpjpe_pa;
+  }
+  char tail[160];
+  std::snprintf(tail, sizeof tail, "\nestimator speed during the run: %.0f frames/s (batched, one thread)\n\n",
+                r.estimator_frames_per_second);
+  out += tail;
+  std::snprintf(tail, sizeof tail, "Overall MPJPE-PA at sigma = 0: %.1f mm\n", overall0);
+  out += tail;
+  return out;
+}
+
+std::string FormatEvaluationJson(const EvaluationReport& r) {
+  using nlohmann::json;
+  auto row = [](const MethodScores& s) {
+    json per_joint = json::object();
+    for (int k = 0; k < kEvalJointCount; ++k) per_joint[EvalJointName(k)] = s.per_joint_pa(k);
+    json j = {{"method", s.method},     {"noise_px", s.noise},          {"frames", s.frames},
+              {"not_estimated", s.failed}, {"mpjpe_pa_mm", s.mpjpe_pa}, {"mpjpe_root_aligned_mm", s.mpjpe_root},
+              {"per_joint_pa_mm", per_joint}};
+    if (s.class_correct >= 0) j["class_a_right"] = static_cast<double>(s.class_correct) / std::max(1, s.frames);
+    return j;
+  };
+  json files = json::array();
+  for (const FileScores& f : r.files) {
+    json rows = json::array();
+    for (const MethodScores& s : f.rows) rows.push_back(row(s));
+    files.push_back({{"file", f.file}, {"rows", rows}});
+  }
+  json overall = json::array();
+  for (const MethodScores& s : r.overall) overall.push_back(row(s));
+  return json{{"files", files}, {"overall", overall}, {"estimator_frames_per_second", r.estimator_frames_per_second}}
+             .dump(2) + "\n";
 }
 
 }  // namespace mocapnet

@@ -6,8 +6,13 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <memory>
+#include <string>
+#include <vector>
 
+#include "mocapnet/estimator.h"
 #include "mocapnet/kinematics.h"
+#include "mocapnet/offline/dataset.h"
 
 namespace mocapnet {
 
@@ -34,5 +39,61 @@ JointErrors ProcrustesError(const Eigen::Matrix<double, 3, kEvalJointCount>& pre
 // Mean per-joint distance after translating `predicted` so the hips coincide.
 JointErrors RootAlignedError(const Eigen::Matrix<double, 3, kEvalJointCount>& predicted,
                              const Eigen::Matrix<double, 3, kEvalJointCount>& truth);
+
+// ---------------------------------------------------------------------------
+// The evaluation harness behind `mocapnet eval`.
+//
+// For every BVH file (canonical armature): take every stride-th frame, place
+// it with a random camera exactly as the training generator does (seeded,
+// class A's full orientation range, perturbation and self-occlusion on,
+// clean projections), then for each noise level add Gaussian pixel noise of
+// sigma pixels (per 1920 pixels of frame width) to the visible points and
+// estimate. The same placements are used at every noise level and for every
+// method, so rows differ only by noise and method. Errors are measured with
+// forward kinematics of the canonical armature on the prediction and on the
+// ground truth, over EvalJoints().
+//
+// Methods: "mocapnet" (the estimator), and as baselines "mean pose" (the
+// mean training pose: what knowing nothing scores) and "nearest neighbour"
+// (the pose of the training render whose NSDM is closest to the query's).
+
+struct EvaluationOptions {
+  std::vector<double> noise_pixels = {0};
+  int stride = 8;
+  std::uint64_t seed = 1;
+  int limit_frames = 0;           // per file; 0 = all
+  int baseline_renders = 20000;   // nearest-neighbour database size
+  GeneratorOptions generator;     // camera, occlusion; noise and dropping are set by the harness
+};
+
+struct MethodScores {
+  std::string method;
+  double noise = 0;
+  int frames = 0;          // frames scored
+  int failed = 0;          // frames the method could not estimate (too few points)
+  double mpjpe_pa = 0;     // mm
+  double mpjpe_root = 0;   // mm, root-aligned, no Procrustes
+  Eigen::Matrix<double, 1, kEvalJointCount> per_joint_pa = Eigen::Matrix<double, 1, kEvalJointCount>::Zero();
+  int class_correct = -1;  // frames whose class A pick matched the truth (-1: not applicable)
+};
+
+struct FileScores {
+  std::string file;
+  std::vector<MethodScores> rows;
+};
+
+struct EvaluationReport {
+  std::vector<FileScores> files;
+  std::vector<MethodScores> overall;  // per method and noise level, over all files
+  double estimator_frames_per_second = 0;
+  int classes = 2;
+};
+
+// `baseline_train` may be null: no baselines then.
+Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::vector<std::string>& files,
+                                       const PoseLibrary* baseline_train, const EvaluationOptions& options);
+
+std::string FormatEvaluationMarkdown(const EvaluationReport& report);
+std::string FormatEvaluationJson(const EvaluationReport& report);
 
 }  // namespace mocapnet

@@ -1,0 +1,108 @@
+// mocapnet eval: accuracy on held-out motion (see offline/evaluate.h).
+#include <cstdio>
+#include <filesystem>
+
+#include "commands.h"
+#include "model_options.h"
+#include "mocapnet/offline/evaluate.h"
+
+namespace mocapnet::tools {
+
+namespace {
+
+// Every canonical BVH file under `dir` (others are skipped with a note).
+Result<std::vector<std::string>> CanonicalFilesUnder(const std::string& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return Status::NotFound(dir + ": not a directory");
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir, ec)) {
+    if (e.path().extension() != ".bvh") continue;
+    Result<Motion> m = ReadBvhFile(e.path().string());
+    if (m.ok() && m->armature.channel_count() == canonical::kChannelCount &&
+        m->armature.names == CanonicalArmature().names) {
+      files.push_back(e.path().string());
+    } else {
+      std::fprintf(stderr, "mocapnet eval: skipping %s (not the canonical armature)\n", e.path().c_str());
+    }
+  }
+  std::sort(files.begin(), files.end());
+  if (files.empty()) return Status::NotFound(dir + ": no canonical BVH files");
+  return files;
+}
+
+}  // namespace
+
+int RunEval(const std::vector<std::string>& argv) {
+  Args args("mocapnet eval (--data DIR [--split LIST] | --bvh FILES) [options]",
+            "Places every stride-th frame of each file with a random camera as the training generator does\n"
+            "(seeded, any heading, self-occlusion on), projects it, adds pixel noise, estimates, and reports\n"
+            "MPJPE after Procrustes alignment and root-aligned MPJPE over 15 body joints, per file, per\n"
+            "noise level and overall, with the mean-pose and nearest-neighbour baselines on the same frames.\n"
+            "With --split, DIR is the data root, the split's validation files are evaluated and its\n"
+            "training files feed the baselines; without it every canonical BVH file under DIR is\n"
+            "evaluated and baselines need --baseline-split.");
+  args.Option("--data", 1, "", "folder of BVH files, or the data root with --split")
+      .Option("--bvh", 1, "", "comma-separated BVH files instead of --data")
+      .Option("--split", 1, "", "split list (e.g. models/cmu-split.txt)")
+      .Option("--baseline-split", 1, "", "split list whose training files (under --baseline-data) feed the baselines")
+      .Option("--baseline-data", 1, "", "data root for --baseline-split")
+      .Option("--no-baselines", 0, "", "skip the baselines")
+      .Option("--noise", 1, "0", "comma-separated pixel noise sigmas (per 1920 px), e.g. 0,5,10,15,20")
+      .Option("--stride", 1, "8", "take every n-th frame of a 120 fps file")
+      .Option("--seed", 1, "1", "random seed of the camera placements and noise")
+      .Option("--limit-frames", 1, "0", "at most this many frames per file (0 = all)")
+      .Option("--format", 1, "md", "md (Markdown for people) or json (for scripts)");
+  AddModelOptions(&args);
+  if (int code = ParseOrExit("eval", &args, argv); code >= 0) return code;
+  EvaluationOptions o;
+  Result<std::vector<double>> noise = args.NumberList("--noise", 0, 200);
+  Result<int> stride = args.Integer("--stride", 1, 100000);
+  Result<int> seed = args.Integer("--seed", 0, 2147483647);
+  Result<int> limit = args.Integer("--limit-frames", 0, 100000000);
+  for (const Status& s : {noise.status(), stride.status(), seed.status(), limit.status()}) {
+    if (!s.ok()) return Fail("eval", s);
+  }
+  const std::string format = args.Get("--format");
+  if (format != "md" && format != "json") return Fail("eval", Status::InvalidArgument("--format must be md or json"));
+  o.noise_pixels = *noise;
+  o.stride = *stride;
+  o.seed = static_cast<std::uint64_t>(*seed);
+  o.limit_frames = *limit;
+
+  Result<std::vector<std::string>> files = Status::InvalidArgument("give --data DIR or --bvh FILES");
+  std::string baseline_root, baseline_split;
+  if (args.Has("--bvh")) {
+    files = MotionFiles(args);
+  } else if (args.Has("--data") && args.Has("--split")) {
+    files = ReadSplitList(args.Get("--split"), args.Get("--data"), "validation");
+    baseline_root = args.Get("--data");
+    baseline_split = args.Get("--split");
+  } else if (args.Has("--data")) {
+    files = CanonicalFilesUnder(args.Get("--data"));
+  }
+  if (!files.ok()) return Fail("eval", files.status());
+  if (args.Has("--baseline-split")) {
+    baseline_split = args.Get("--baseline-split");
+    baseline_root = args.Get("--baseline-data");
+  }
+  std::optional<PoseLibrary> baseline;
+  if (!args.Has("--no-baselines") && !baseline_split.empty()) {
+    Result<std::vector<std::string>> train = ReadSplitList(baseline_split, baseline_root, "train");
+    if (!train.ok()) return Fail("eval", train.status());
+    LibraryOptions lo;
+    lo.stride = 8;
+    Result<PoseLibrary> lib = LoadPoseLibrary(*train, lo);
+    if (!lib.ok()) return Fail("eval", lib.status());
+    baseline = std::move(*lib);
+  }
+  Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
+  if (!model.ok()) return Fail("eval", model.status());
+  const Estimator estimator(*model);
+  Result<EvaluationReport> report = RunEvaluation(estimator, *files, baseline ? &*baseline : nullptr, o);
+  if (!report.ok()) return Fail("eval", report.status());
+  const std::string text = format == "json" ? FormatEvaluationJson(*report) : FormatEvaluationMarkdown(*report);
+  std::fputs(text.c_str(), stdout);
+  return 0;
+}
+
+}  // namespace mocapnet::tools

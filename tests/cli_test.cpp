@@ -1,0 +1,125 @@
+// End-to-end tests of the mocapnet command line on files the project makes:
+// synth renders keypoints of known poses, convert turns them into BVH with
+// the shipped models, and the project's own reader checks the result.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "mocapnet/bvh.h"
+
+namespace mocapnet {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CommandResult {
+  int exit_code;
+  std::string output;  // stdout and stderr
+};
+
+CommandResult Mocapnet(const std::string& args) {
+  const std::string command = std::string(MOCAPNET_BIN) + " " + args + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mocapnet_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string models() const { return std::string(MOCAPNET_SOURCE_DIR) + "/models"; }
+  fs::path dir_;
+};
+
+double HeadingDistance(double a, double b) {
+  return std::fabs(std::remainder(a - b, 360.0));
+}
+
+TEST_F(Cli, ConvertsOpenPoseFilesToACompleteBvh) {
+  CommandResult synth = Mocapnet("synth --procedural 120 --count 12 --class C -o " + Path("kp"));
+  ASSERT_EQ(synth.exit_code, 0) << synth.output;
+  for (const char* lambda : {"1.0", "2.0"}) {
+    const std::string out = Path(std::string("walk-") + lambda + ".bvh");
+    CommandResult convert = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --fps 25 --models " + models() +
+                           " --lambda " + lambda + " -o " + out);
+    ASSERT_EQ(convert.exit_code, 0) << convert.output;
+    EXPECT_NE(convert.output.find("12 frames (+ T-pose), 12 estimated"), std::string::npos) << convert.output;
+    Result<Motion> m = ReadBvhFile(out);
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    ASSERT_EQ(m->frame_count(), 13);
+    EXPECT_EQ(m->armature.channel_count(), canonical::kChannelCount);
+    EXPECT_NEAR(m->frame_time, 0.04, 1e-8);
+    EXPECT_TRUE(m->frames.allFinite());
+    for (int c = 3; c < canonical::kChannelCount; ++c) EXPECT_EQ(m->frames(0, c), 0.0) << "T-pose channel " << c;
+    for (int f = 1; f < 13; ++f) {
+      EXPECT_GT(m->frames(f, 2), 1000.0);  // in front of the camera
+      EXPECT_LT(m->frames(f, 2), 7000.0);
+    }
+  }
+}
+
+TEST_F(Cli, FrontAndBackFacingPosesPickTheirClass) {
+  for (const double heading : {0.0, 180.0}) {
+    const std::string kp = Path("h" + std::to_string(static_cast<int>(heading)));
+    ASSERT_EQ(Mocapnet("synth --procedural 60 --count 8 --heading " + std::to_string(heading) + " -o " + kp).exit_code, 0);
+    const std::string out = kp + ".bvh";
+    CommandResult convert = Mocapnet("convert --from " + kp + " --size 1920 1080 --models " + models() + " -o " + out);
+    ASSERT_EQ(convert.exit_code, 0) << convert.output;
+    Result<Motion> m = ReadBvhFile(out);
+    ASSERT_TRUE(m.ok());
+    const int ry = CanonicalArmature().FindChannel(0, ChannelType::kYrotation);
+    for (int f = 1; f < m->frame_count(); ++f) {
+      // The heading decides the class (back: within 90 deg of 0, front: of 180).
+      EXPECT_LT(HeadingDistance(m->frames(f, ry), heading), 60.0) << "heading " << heading << " frame " << f;
+    }
+  }
+}
+
+TEST_F(Cli, BadInputFailsWithOneClearLineAndNoOutput) {
+  fs::create_directories(dir_ / "bad");
+  std::ofstream(dir_ / "bad" / "clip_000000000000_keypoints.json") << "{\"people\": [{\"pose_keypoints_2d\": [1, 2]}]}";
+  const std::string out = Path("never.bvh");
+  CommandResult r = Mocapnet("convert --from " + Path("bad") + " --size 1920 1080 --models " + models() + " -o " + out);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("clip_000000000000_keypoints.json"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out + ".partial"));
+
+  CommandResult size = Mocapnet("convert --from " + Path("bad") + " --size 0 1080 -o " + out);
+  EXPECT_EQ(size.exit_code, 1);
+  EXPECT_NE(size.output.find("--size"), std::string::npos) << size.output;
+  CommandResult unknown = Mocapnet("convert --frm x");
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_NE(unknown.output.find("--frm"), std::string::npos);
+}
+
+TEST_F(Cli, EveryCommandDocumentsItsOptions) {
+  for (const char* command : {"convert", "train", "bench", "synth", "keypoints", "inspect"}) {
+    CommandResult help = Mocapnet(std::string(command) + " --help");
+    EXPECT_EQ(help.exit_code, 0) << command;
+    EXPECT_NE(help.output.find("usage: mocapnet " + std::string(command)), std::string::npos) << help.output;
+  }
+  CommandResult convert = Mocapnet("convert --help");
+  for (const char* option : {"--from", "--size", "--fps", "--lambda", "--models", "-o", "--threshold"}) {
+    EXPECT_NE(convert.output.find(option), std::string::npos) << option;
+  }
+}
+
+}  // namespace
+}  // namespace mocapnet
