@@ -109,8 +109,48 @@ TEST_F(Cli, BadInputFailsWithOneClearLineAndNoOutput) {
   EXPECT_NE(unknown.output.find("--frm"), std::string::npos);
 }
 
+TEST_F(Cli, EvalReportsTablesAndAnOracleScoresZero) {
+  ASSERT_EQ(Mocapnet("synth --procedural 90 --count 30 -o " + Path("truth")).exit_code, 0);
+  CommandResult eval = Mocapnet("eval --data " + Path("truth") + " --models " + models() +
+                                " --lambda 2.0 --noise 0,10 --stride 2 --oracle");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_NE(eval.output.find("### ground_truth.bvh"), std::string::npos) << eval.output;
+  EXPECT_NE(eval.output.find("| method | noise σ (px) | frames |"), std::string::npos);
+  EXPECT_NE(eval.output.find("| oracle | 0 | 15 | 0 | 0.0 | 0.0 | - |"), std::string::npos) << eval.output;
+  EXPECT_NE(eval.output.find("| oracle | 10 | 15 | 0 | 0.0 | 0.0 | - |"), std::string::npos) << eval.output;
+  EXPECT_NE(eval.output.find("| mocapnet | 10 | 15 |"), std::string::npos) << eval.output;
+  const std::string last = eval.output.substr(eval.output.rfind("Overall"));
+  EXPECT_EQ(last.rfind("Overall MPJPE-PA at sigma = 0: ", 0), 0u) << last;
+  EXPECT_EQ(std::count(last.begin(), last.end(), '\n'), 1);
+  CommandResult json = Mocapnet("eval --data " + Path("truth") + " --models " + models() +
+                                " --lambda 2.0 --stride 6 --format json --oracle");
+  ASSERT_EQ(json.exit_code, 0) << json.output;
+  EXPECT_NE(json.output.find("\"mpjpe_pa_mm\""), std::string::npos);
+  EXPECT_NE(json.output.find("\"estimator_frames_per_second\""), std::string::npos);
+}
+
+TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
+  const std::string train = "train --procedural 120 --lambda 6 --samples-per-epoch 1024 --validation-samples 256 "
+                            "--batch 64 --minutes 5 --orientation-minutes 5 --out " + Path("model");
+  CommandResult first = Mocapnet(train + " --epochs 1");
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  EXPECT_NE(first.output.find("B epoch 1:"), std::string::npos) << first.output;
+  CommandResult second = Mocapnet(train + " --epochs 2");
+  ASSERT_EQ(second.exit_code, 0) << second.output;
+  EXPECT_NE(second.output.find("resumed at epoch 1"), std::string::npos) << second.output;
+  EXPECT_NE(second.output.find("C epoch 2:"), std::string::npos) << second.output;
+  EXPECT_EQ(second.output.find("C epoch 1:"), std::string::npos) << second.output;
+  // The result is a loadable model that converts keypoints.
+  ASSERT_EQ(Mocapnet("synth --procedural 60 --count 4 -o " + Path("kp")).exit_code, 0);
+  fs::create_directories(dir_ / "models");
+  fs::rename(dir_ / "model", dir_ / "models" / "lambda-6.0");
+  CommandResult convert = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --models " + Path("models") +
+                                   " --lambda 6 -o " + Path("out.bvh"));
+  EXPECT_EQ(convert.exit_code, 0) << convert.output;
+}
+
 TEST_F(Cli, EveryCommandDocumentsItsOptions) {
-  for (const char* command : {"convert", "train", "bench", "synth", "keypoints", "inspect"}) {
+  for (const char* command : {"convert", "train", "eval", "bench", "synth", "keypoints", "inspect"}) {
     CommandResult help = Mocapnet(std::string(command) + " --help");
     EXPECT_EQ(help.exit_code, 0) << command;
     EXPECT_NE(help.output.find("usage: mocapnet " + std::string(command)), std::string::npos) << help.output;

@@ -47,6 +47,7 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--baseline-split", 1, "", "split list whose training files (under --baseline-data) feed the baselines")
       .Option("--baseline-data", 1, "", "data root for --baseline-split")
       .Option("--no-baselines", 0, "", "skip the baselines")
+      .Option("--oracle", 0, "", "also score the ground truth itself (must be 0 mm: checks the scoring)")
       .Option("--noise", 1, "0", "comma-separated pixel noise sigmas (per 1920 px), e.g. 0,5,10,15,20")
       .Option("--stride", 1, "8", "take every n-th frame of a 120 fps file")
       .Option("--seed", 1, "1", "random seed of the camera placements and noise")
@@ -68,6 +69,7 @@ int RunEval(const std::vector<std::string>& argv) {
   o.stride = *stride;
   o.seed = static_cast<std::uint64_t>(*seed);
   o.limit_frames = *limit;
+  o.oracle = args.Has("--oracle");
 
   Result<std::vector<std::string>> files = Status::InvalidArgument("give --data DIR or --bvh FILES");
   std::string baseline_root, baseline_split;

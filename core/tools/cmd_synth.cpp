@@ -2,9 +2,11 @@
 // generator sees it, with the ground truth beside them.
 #include <cstdio>
 #include <filesystem>
+#include <random>
 
 #include "commands.h"
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/kinematics.h"
 #include "mocapnet/offline/dataset.h"
 
 namespace mocapnet::tools {
@@ -41,6 +43,42 @@ Status WriteSamples(const SampleGenerator& gen, int count, const std::string& di
   return WriteBvhFile(dir + "/ground_truth.bvh", truth);
 }
 
+// Consecutive poses seen by one fixed camera: the clip's first frame is put
+// 4 m in front of the camera, turned by `heading` about the vertical axis;
+// later frames keep their own root motion relative to the first.
+Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int count, double heading,
+                     const std::string& dir, bool realism, std::uint64_t seed) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir + ": cannot create directory");
+  Motion truth;
+  truth.armature = CanonicalArmature();
+  truth.frames.resize(count, canonical::kChannelCount);
+  const Camera& camera = gen.options().camera;
+  const Eigen::Vector3d anchor = CameraToWorld(camera.BackProject(camera.cx, camera.cy, 4000.0));
+  const Eigen::Matrix3d turn = AxisRotation(ChannelType::kYrotation, heading);
+  const int ry = truth.armature.FindChannel(0, ChannelType::kYrotation);
+  std::mt19937_64 rng(seed);
+  Sample s;
+  for (int f = 0; f < count; ++f) {
+    const int pose = f % library.pose_count();
+    std::array<double, canonical::kChannelCount> row;
+    for (int c = 0; c < canonical::kChannelCount; ++c) row[c] = library.poses(pose, c);
+    const Eigen::Vector3d moved = library.poses.row(pose).head<3>().transpose() - library.poses.row(0).head<3>().transpose();
+    const Eigen::Vector3d root = anchor + turn * moved;
+    for (int c = 0; c < 3; ++c) row[c] = root[c];
+    row[ry] = WrapDegrees(row[ry] + heading);
+    if (!gen.Render(row.data(), &s, &rng, false, realism)) {
+      return Status::InvalidArgument("frame " + std::to_string(f) + " leaves the image");
+    }
+    char name[64];
+    std::snprintf(name, sizeof name, "sample_%012d_keypoints.json", f);
+    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir + "/" + name, FormatOpenPoseJson({ToBody25(s.keypoints, camera)})));
+    for (int c = 0; c < canonical::kChannelCount; ++c) truth.frames(f, c) = s.target[c];
+  }
+  return WriteBvhFile(dir + "/ground_truth.bvh", truth);
+}
+
 }  // namespace
 
 int RunSynth(const std::vector<std::string>& argv) {
@@ -56,7 +94,9 @@ int RunSynth(const std::vector<std::string>& argv) {
       .Option("--seed", 1, "1", "random seed")
       .Option("--heading", 1, "", "instead of --class: every sample upright at this heading ry, degrees\n"
               "                          (0 = back to the camera, 180 = facing it)")
-      .Option("--noisy", 0, "", "add the training generator's pixel noise and joint dropping");
+      .Option("--noisy", 0, "", "add the training generator's pixel noise and joint dropping")
+      .Option("--sequence", 0, "", "consecutive frames seen by one fixed camera (4 m ahead, turned by\n"
+              "                          --heading, default 180 = facing the camera) instead of random samples");
   if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
   if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
   Result<int> count = args.Integer("--count", 1, 1000000);
@@ -82,7 +122,15 @@ int RunSynth(const std::vector<std::string>& argv) {
   }
   SampleGenerator gen(&*library, options, *orientation, 0);
   const std::string dir = args.Get("-o");
-  if (Status s = WriteSamples(gen, *count, dir); !s.ok()) return Fail("synth", s);
+  if (args.Has("--sequence")) {
+    Result<double> heading = args.Has("--heading") ? args.Number("--heading", -360, 360) : Result<double>(180.0);
+    if (!heading.ok()) return Fail("synth", heading.status());
+    if (Status s = WriteSequence(gen, *library, *count, *heading, dir, args.Has("--noisy"), options.seed); !s.ok()) {
+      return Fail("synth", s);
+    }
+  } else if (Status s = WriteSamples(gen, *count, dir); !s.ok()) {
+    return Fail("synth", s);
+  }
   std::printf("wrote %d samples of %d poses to %s (keypoints JSON + ground_truth.bvh)\n", *count,
               library->pose_count(), dir.c_str());
   return 0;

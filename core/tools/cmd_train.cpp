@@ -57,6 +57,11 @@ Status ReadTrainingOptions(const Args& args, EnsembleTrainingOptions* o) {
   o->early_stopping.min_delta = *min_delta;
   o->early_stopping.patience = *patience;
   o->orientation_from = args.Get("--orientation-from");
+  const std::string encoding = args.Get("--angle-encoding");
+  if (encoding != "sincos" && encoding != "degrees") {
+    return Status::InvalidArgument("--angle-encoding must be sincos or degrees, got '" + encoding + "'");
+  }
+  o->angle_encoding = encoding == "degrees" ? AngleEncoding::kDegrees : AngleEncoding::kSinCos;
   o->checkpoint_dir = args.Has("--checkpoints") ? args.Get("--checkpoints") : args.Get("--out") + "/checkpoints";
   return Status::Ok();
 }
@@ -90,7 +95,9 @@ int RunTrain(const std::vector<std::string>& argv) {
       .Option("--threads", 1, "2", "trainer threads")
       .Option("--checkpoints", 1, "", "checkpoint directory (default: OUT/checkpoints)")
       .Option("--no-warm-start", 0, "", "start every class from random weights")
-      .Option("--orientation-from", 1, "", "reuse the orientation encoder of this model directory");
+      .Option("--orientation-from", 1, "", "reuse the orientation encoder of this model directory")
+      .Option("--angle-encoding", 1, "sincos", "sincos (the product) or degrees (a measurement of the wrap's\n"
+              "                          cost: trains and reports, writes no model)");
   if (int code = ParseOrExit("train", &args, argv); code >= 0) return code;
   if (!args.Has("--out")) return Fail("train", Status::InvalidArgument("--out DIR is required"));
   EnsembleTrainingOptions options;
@@ -108,6 +115,10 @@ int RunTrain(const std::vector<std::string>& argv) {
   Result<std::shared_ptr<const PoseModel>> model = TrainPoseModel(*train, *validation, options);
   if (!model.ok()) return Fail("train", model.status());
   const std::string out = args.Get("--out");
+  if (!*model) {
+    std::printf("measurement run (--angle-encoding degrees): no model written\n");
+    return 0;
+  }
   if (Status s = (*model)->Save(out); !s.ok()) return Fail("train", s);
   std::printf("wrote %s: lambda %.2f, %zu classes, %d angle encoders per class, %lld parameters\n", out.c_str(),
               (*model)->lambda(), (*model)->classes().size(),

@@ -31,6 +31,7 @@ struct Group {
   bool heading_only = false;  // class A
   std::vector<int> channels;  // encoded angle channels
   double lambda = 1.0;
+  int outputs = 2;            // per angle encoder: 2 = (sin, cos), 1 = degrees / 180
 };
 
 struct Stats {
@@ -47,11 +48,11 @@ struct Encoded {
 
 void EncodeSamples(const float* inputs, const double* targets, int n, const Group& g, const Stats& s,
                    Encoded* out) {
-  const int d = nsdm::kInputSize, e = static_cast<int>(g.channels.size());
+  const int d = nsdm::kInputSize, e = static_cast<int>(g.channels.size()), w = g.outputs * e;
   out->n = n;
   out->x.resize(static_cast<size_t>(n) * d);
   out->raw.resize(static_cast<size_t>(n) * keypoints::kInputSize);
-  out->y_angles.resize(static_cast<size_t>(n) * 2 * e);
+  out->y_angles.resize(static_cast<size_t>(n) * w);
   out->y_position.resize(static_cast<size_t>(n) * 3);
   for (int i = 0; i < n; ++i) {
     const float* in = inputs + static_cast<size_t>(i) * d;
@@ -59,10 +60,15 @@ void EncodeSamples(const float* inputs, const double* targets, int n, const Grou
     float* x = out->x.data() + static_cast<size_t>(i) * d;
     s.scaler.Apply(in, x);
     std::copy_n(x + kRawOffset, keypoints::kInputSize, out->raw.data() + static_cast<size_t>(i) * keypoints::kInputSize);
+    float* y = out->y_angles.data() + static_cast<size_t>(i) * w;
     for (int q = 0; q < e; ++q) {
       const double a = t[g.channels[q]] * kRadians;
-      out->y_angles[static_cast<size_t>(i) * 2 * e + 2 * q] = static_cast<float>(std::sin(a));
-      out->y_angles[static_cast<size_t>(i) * 2 * e + 2 * q + 1] = static_cast<float>(std::cos(a));
+      if (g.outputs == 1) {
+        y[q] = static_cast<float>(WrapDegrees(t[g.channels[q]]) / 180.0);
+      } else {
+        y[2 * q] = static_cast<float>(std::sin(a));
+        y[2 * q + 1] = static_cast<float>(std::cos(a));
+      }
     }
     const std::array<float, 3> p = EncodeRootTarget(t, in[kMidHipU], in[kMidHipU + 1]);
     for (int k = 0; k < 3; ++k) out->y_position[3 * i + k] = (p[k] - s.position_mean[k]) / s.position_std[k];
@@ -117,9 +123,14 @@ Encoded GenerateEncoded(const SampleGenerator& gen, std::uint64_t epoch, std::in
   return e;
 }
 
-// Mean absolute angle error (degrees) of (sin, cos) predictions.
-double MeanAngleErrorDegrees(const std::vector<float>& predicted, const std::vector<float>& truth) {
+// Mean absolute angle error (degrees), wrap-aware, of (sin, cos) pairs or
+// (outputs == 1) of degrees / 180.
+double MeanAngleErrorDegrees(const std::vector<float>& predicted, const std::vector<float>& truth, int outputs) {
   double sum = 0;
+  if (outputs == 1) {
+    for (size_t k = 0; k < truth.size(); ++k) sum += std::fabs(std::remainder(180.0 * (predicted[k] - truth[k]), 360.0));
+    return truth.empty() ? 0.0 : sum / truth.size();
+  }
   const size_t pairs = truth.size() / 2;
   for (size_t k = 0; k < pairs; ++k) {
     const double p = std::atan2(predicted[2 * k], predicted[2 * k + 1]);
@@ -187,12 +198,12 @@ Result<bool> LoadCheckpoint(const std::string& dir, const Group& g, GroupTrainin
 
 Status TrainOneBatchSet(const Encoded& data, int batch, GroupTraining* t, const Group& g, double* loss_sum,
                         int* loss_count) {
-  const int e = static_cast<int>(g.channels.size());
+  const int w = g.outputs * static_cast<int>(g.channels.size());
   std::vector<float> losses;
   for (int first = 0; first + batch <= data.n; first += batch) {
     const size_t col = static_cast<size_t>(first);
     MOCAPNET_RETURN_IF_ERROR(t->angles.TrainBatch({data.x.data() + col * nsdm::kInputSize, nsdm::kInputSize, batch},
-                                                  {data.y_angles.data() + col * 2 * e, 2 * e, batch}, &losses));
+                                                  {data.y_angles.data() + col * w, w, batch}, &losses));
     for (float l : losses) {
       if (std::isfinite(l)) {
         *loss_sum += l;
@@ -210,19 +221,19 @@ Status TrainOneBatchSet(const Encoded& data, int batch, GroupTraining* t, const 
 // Validation: updates early stopping, snapshots improved encoders, freezes
 // stopped ones, and describes the epoch.
 Result<std::string> Validate(const Encoded& val, const Group& g, GroupTraining* t) {
-  const int e = static_cast<int>(g.channels.size());
+  const int e = static_cast<int>(g.channels.size()), w = g.outputs * e;
   std::vector<float> mse;
-  MOCAPNET_RETURN_IF_ERROR(t->angles.Evaluate({val.x.data(), nsdm::kInputSize, val.n}, {val.y_angles.data(), 2 * e, val.n}, &mse));
+  MOCAPNET_RETURN_IF_ERROR(t->angles.Evaluate({val.x.data(), nsdm::kInputSize, val.n}, {val.y_angles.data(), w, val.n}, &mse));
   MOCAPNET_RETURN_IF_ERROR(t->angle_stop.Update(mse));
   for (int q = 0; q < e; ++q) {
     if (t->angle_stop.improved(q)) MOCAPNET_RETURN_IF_ERROR(t->angles.SnapshotBest(q));
     if (t->angle_stop.stopped(q)) MOCAPNET_RETURN_IF_ERROR(t->angles.SetActive(q, false));
   }
   std::vector<float> predicted(val.y_angles.size());
-  MOCAPNET_RETURN_IF_ERROR(t->angles.Predict({val.x.data(), nsdm::kInputSize, val.n}, {predicted.data(), 2 * e, val.n}));
+  MOCAPNET_RETURN_IF_ERROR(t->angles.Predict({val.x.data(), nsdm::kInputSize, val.n}, {predicted.data(), w, val.n}));
   char line[256];
   int n = std::snprintf(line, sizeof line, "val mse %.4f, angle error %.2f deg", Mean(mse),
-                        MeanAngleErrorDegrees(predicted, val.y_angles));
+                        MeanAngleErrorDegrees(predicted, val.y_angles, g.outputs));
   if (g.heading_only) {
     int right = 0;
     for (int i = 0; i < val.n; ++i) {
@@ -267,7 +278,9 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
   offline::TrainerOptions topt = o.optimizer;
   topt.seed = o.generator.seed ^ salt;
   const int e = static_cast<int>(g.channels.size());
-  Result<MlpTrainer> angles = MlpTrainer::Create(AngleBankShape(e, g.lambda), topt);
+  MlpBankShape angle_shape = AngleBankShape(e, g.lambda);
+  angle_shape.widths.back() = g.outputs;
+  Result<MlpTrainer> angles = MlpTrainer::Create(angle_shape, topt);
   if (!angles.ok()) return angles.status();
   GroupTraining t{std::move(*angles), std::nullopt, EarlyStopping(e, o.early_stopping),
                   EarlyStopping(3, o.early_stopping)};
@@ -290,7 +303,9 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
       std::to_string(train.pose_count()) + " training poses, " + std::to_string(epoch_samples) + " samples/epoch" +
       (*resumed ? ", resumed at epoch " + std::to_string(t.epoch) : ""));
 
-  while (!t.finished && t.epoch < o.max_epochs) {
+  // `finished` records early stopping only, so a resumed run with a larger
+  // epoch or time budget goes on.
+  while (!t.finished && t.epoch < o.max_epochs && t.seconds < budget_minutes * 60.0) {
     const Clock::time_point start = Clock::now();
     double loss_sum = 0;
     int loss_count = 0, trained = 0;
@@ -308,12 +323,16 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
     ++t.epoch;
     Result<std::string> report = Validate(val, g, &t);
     if (!report.ok()) return report.status();
-    t.finished = out_of_time || t.angle_stop.all_stopped() || t.epoch >= o.max_epochs;
+    t.finished = t.angle_stop.all_stopped();
+    const bool last = t.finished || out_of_time || t.epoch >= o.max_epochs;
     char line[512];
-    std::snprintf(line, sizeof line, "%s epoch %d: train mse %.4f, %s, %.0f samples/s, %.1f of %.1f min%s",
+    // ETA: the sooner of the time budget and the remaining epochs at this pace.
+    const double eta = last ? 0.0
+                                  : std::min(budget_minutes * 60.0 - t.seconds, (o.max_epochs - t.epoch) * epoch_seconds);
+    std::snprintf(line, sizeof line, "%s epoch %d: train mse %.4f, %s, %.0f samples/s, %.1f of %.1f min, ETA %.1f min%s",
                   g.name.c_str(), t.epoch, loss_count ? loss_sum / loss_count : 0.0, report->c_str(),
                   trained / std::max(1e-9, epoch_seconds), t.seconds / 60.0, budget_minutes,
-                  t.finished ? " (done)" : "");
+                  std::max(0.0, eta) / 60.0, last ? " (done)" : "");
     say(line);
     MOCAPNET_RETURN_IF_ERROR(SaveCheckpoint(o.checkpoint_dir, g, t));
   }
@@ -391,17 +410,20 @@ Result<std::shared_ptr<const PoseModel>> TrainPoseModel(const PoseLibrary& train
 
   std::vector<PoseClass> classes;
   std::optional<TrainedGroup> previous;
+  const int outputs = o.angle_encoding == AngleEncoding::kDegrees ? 1 : 2;
   for (const OrientationClass& oc : HeadingSectors(o.classes)) {
-    Group g{oc.name, oc, false, channels, o.lambda};
+    Group g{oc.name, oc, false, channels, o.lambda, outputs};
     Result<TrainedGroup> trained =
         TrainGroup(g, train, validation, o, o.minutes_per_group, o.warm_start && previous ? &*previous : nullptr);
     if (!trained.ok()) return trained.status();
+    if (outputs != 2) continue;  // a measurement run: nothing to assemble
     PoseClass pc{oc.name, oc.ry_center, oc.ry_half_width, trained->stats.scaler, channels,
                  std::move(trained->angles), std::move(*trained->position), trained->stats.position_mean,
                  trained->stats.position_std, trained->stats.channel_mean};
     classes.push_back(std::move(pc));
     previous.emplace(std::move(*trained));
   }
+  if (outputs != 2) return std::shared_ptr<const PoseModel>();
   char notes[512];
   std::snprintf(notes, sizeof notes,
                 "{\"training_poses\": %d, \"validation_poses\": %d, \"batch\": %d, \"optimizer\": \"%s\", "

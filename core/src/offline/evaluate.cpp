@@ -171,8 +171,7 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
   report.classes = static_cast<int>(estimator.model().classes().size());
   std::optional<Baselines> baselines;
   if (baseline_train) baselines = BuildBaselines(*baseline_train, o);
-  const std::vector<std::string> methods =
-      baselines ? std::vector<std::string>{"mocapnet", "mean pose", "nearest neighbour"} : std::vector<std::string>{"mocapnet"};
+  const std::vector<std::string> methods = {"mocapnet", "mean pose", "nearest neighbour", "oracle"};
   std::map<std::pair<int, int>, Tally> overall;  // (method, noise index)
   const int ry = CanonicalArmature().FindChannel(0, ChannelType::kYrotation);
   double estimate_seconds = 0;
@@ -219,6 +218,13 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
           net.Add(ProcrustesError(predicted, truth), RootAlignedError(predicted, truth));
           net.s.class_correct += SectorOf(estimates[k].heading_degrees, report.classes) ==
                                  SectorOf(samples[k].target[ry], report.classes);
+        }
+        if (o.oracle) {
+          Tally& oracle = tallies[{3, static_cast<int>(ni)}];
+          oracle.s.method = methods[3];
+          oracle.s.noise = o.noise_pixels[ni];
+          const Joints same = JointsOf(samples[k].target.data());
+          oracle.Add(ProcrustesError(same, truth), RootAlignedError(same, truth));
         }
         if (!baselines) continue;
         const Joints mean = JointsOf(baselines->mean_pose.data());

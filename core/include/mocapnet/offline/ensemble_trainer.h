@@ -33,6 +33,11 @@
 
 namespace mocapnet {
 
+// How angle encoders represent their angle. kSinCos is the product; kDegrees
+// (one output, degrees / 180) exists to measure what the +-180 wrap costs:
+// a kDegrees run trains and reports but returns no model.
+enum class AngleEncoding { kSinCos, kDegrees };
+
 struct EnsembleTrainingOptions {
   double lambda = 1.0;
   int classes = 2;
@@ -50,12 +55,14 @@ struct EnsembleTrainingOptions {
   GeneratorOptions generator;
   std::string checkpoint_dir;  // empty: no checkpoints
   std::string orientation_from;  // a model directory whose class A is reused
+  AngleEncoding angle_encoding = AngleEncoding::kSinCos;
   std::function<void(const std::string&)> progress;  // one line per call
 };
 
 // Channels that get an angle encoder (see the header comment).
 std::vector<int> VaryingChannels(const PoseLibrary& library, double min_std_degrees);
 
+// Returns a null model (and OK) for an AngleEncoding::kDegrees measurement.
 Result<std::shared_ptr<const PoseModel>> TrainPoseModel(const PoseLibrary& train, const PoseLibrary& validation,
                                                         const EnsembleTrainingOptions& options);
 

@@ -55,7 +55,8 @@ JointErrors RootAlignedError(const Eigen::Matrix<double, 3, kEvalJointCount>& pr
 //
 // Methods: "mocapnet" (the estimator), and as baselines "mean pose" (the
 // mean training pose: what knowing nothing scores) and "nearest neighbour"
-// (the pose of the training render whose NSDM is closest to the query's).
+// (the pose of the training render whose NSDM is closest to the query's);
+// optionally "oracle", the ground truth itself, which checks the scoring path.
 
 struct EvaluationOptions {
   std::vector<double> noise_pixels = {0};
@@ -63,6 +64,7 @@ struct EvaluationOptions {
   std::uint64_t seed = 1;
   int limit_frames = 0;           // per file; 0 = all
   int baseline_renders = 20000;   // nearest-neighbour database size
+  bool oracle = false;            // add an "oracle" row: the ground truth scored by the same code (0 mm)
   GeneratorOptions generator;     // camera, occlusion; noise and dropping are set by the harness
 };
 
