@@ -5,18 +5,23 @@
 #   2. (sin, cos) angle outputs against raw degrees (the +-180 wrap);
 #   3. the paper's optimizer settings (RMSprop, lr 2.5e-5, batch 20) against
 #      ours (Adam, lr 1e-3, batch 256).
-# Every run gets the same per-class time budget and reuses the shipped
-# orientation encoder. Usage: scripts/measure-design-choices.sh DATA_ROOT [MINUTES]
+# Every run sees the same number of training samples per class (EPOCHS x
+# SAMPLES, so the comparison does not depend on what else the machine is
+# doing) and reuses the shipped orientation encoder. These are short runs:
+# they rank the choices early in training, they are not converged models.
+# Usage: scripts/measure-design-choices.sh DATA_ROOT [EPOCHS] [SAMPLES_PER_EPOCH]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-data="${1:?usage: $0 DATA_ROOT [MINUTES]}"
-minutes="${2:-2}"
+data="${1:?usage: $0 DATA_ROOT [EPOCHS] [SAMPLES_PER_EPOCH]}"
+epochs="${2:-2}"
+samples="${3:-32768}"
 out=build/measure
 mkdir -p "$out"
 cp build/bin/mocapnet "$out/mocapnet"
 tool="$out/mocapnet"
 common=(--data "$data" --split models/cmu-split.txt --stride 2 --lambda 3.0 --orientation-from models/lambda-2.0
-        --minutes "$minutes" --epochs 1000 --min-delta 0.0001 --threads 1 --seed 1)
+        --minutes 100000 --epochs "$epochs" --samples-per-epoch "$samples" --validation-samples 2048
+        --min-delta 0.0001 --threads 1 --seed 1)
 run() {  # label, extra options...
   local label="$1"; shift
   rm -rf "$out/$label"

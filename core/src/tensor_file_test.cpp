@@ -293,5 +293,39 @@ TEST(TensorFileTest, WriteFileIsAtomicAndReportsErrors) {
   EXPECT_EQ(files, 1u);  // no temporary left behind
 }
 
+TEST(Float16, ConvertsExactlyAndRoundsToNearestEven) {
+  EXPECT_EQ(FloatToHalf(1.0f), 0x3C00);
+  EXPECT_EQ(FloatToHalf(-2.5f), 0xC100);
+  EXPECT_EQ(FloatToHalf(65504.0f), 0x7BFF);
+  EXPECT_EQ(FloatToHalf(0.0f), 0x0000);
+  EXPECT_EQ(FloatToHalf(-0.0f), 0x8000);
+  EXPECT_EQ(FloatToHalf(5.9604645e-8f), 0x0001);  // the smallest subnormal
+  EXPECT_EQ(FloatToHalf(1e-9f), 0x0000);          // underflows to zero
+  // 1 + 2^-11 lies halfway between 1 and the next half: ties go to even (1).
+  EXPECT_EQ(FloatToHalf(1.0f + 1.0f / 2048), 0x3C00);
+  EXPECT_EQ(FloatToHalf(1.0f + 3.0f / 2048), 0x3C02);
+  for (uint32_t h = 0; h < 0x7C00; ++h) {  // every finite positive half survives the round trip
+    ASSERT_EQ(FloatToHalf(HalfToFloat(static_cast<uint16_t>(h))), h) << h;
+    ASSERT_EQ(FloatToHalf(HalfToFloat(static_cast<uint16_t>(h | 0x8000))), h | 0x8000) << h;
+  }
+  EXPECT_NEAR(HalfToFloat(FloatToHalf(0.1234567f)), 0.1234567f, 0.1234567f / 1024);
+}
+
+TEST(Float16, TensorsRoundTripAndRefuseWhatDoesNotFit) {
+  TensorFileWriter w;
+  const std::vector<float> values = {0.5f, -1.25f, 3.0e-3f, 1000.0f, -7.0f, 0.0f};
+  ASSERT_TRUE(w.AddFloat16("h", {2, 3}, values).ok());
+  EXPECT_FALSE(w.AddFloat16("big", {1}, std::vector<float>{70000.0f}).ok());
+  EXPECT_FALSE(w.AddFloat16("nan", {1}, std::vector<float>{std::nanf("")}).ok());
+  Result<TensorFile> f = TensorFile::Parse(w.Serialize(), "mem");
+  ASSERT_TRUE(f.ok()) << f.status().ToString();
+  Result<std::vector<float>> back = f->Float16("h", {2, 3});
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  for (size_t i = 0; i < values.size(); ++i) EXPECT_EQ((*back)[i], HalfToFloat(FloatToHalf(values[i])));
+  EXPECT_FALSE(f->Float16("h", {3, 2}).ok());  // dims checked
+  EXPECT_FALSE(f->Float32("h").ok());          // dtype checked
+  EXPECT_EQ(f->tensors()[0].dtype, DType::kFloat16);
+}
+
 }  // namespace
 }  // namespace mocapnet

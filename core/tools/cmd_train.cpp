@@ -27,9 +27,10 @@ Status ReadTrainingOptions(const Args& args, EnsembleTrainingOptions* o) {
   Result<double> drop = args.Number("--drop", 0, 0.9);
   Result<double> min_delta = args.Number("--min-delta", 0, 1);
   Result<int> patience = args.Integer("--patience", 1, 1000);
+  Result<double> plateau = args.Number("--lr-plateau", 0.01, 1);
   for (const Status& s : {lambda.status(), minutes.status(), a_minutes.status(), epochs.status(), batch.status(),
                           lr.status(), classes.status(), seed.status(), threads.status(), samples.status(),
-                          validation.status(), noise.status(), drop.status(), min_delta.status(), patience.status()}) {
+                          validation.status(), noise.status(), drop.status(), min_delta.status(), patience.status(), plateau.status()}) {
     MOCAPNET_RETURN_IF_ERROR(s);
   }
   const std::string optimizer = args.Get("--optimizer");
@@ -56,6 +57,7 @@ Status ReadTrainingOptions(const Args& args, EnsembleTrainingOptions* o) {
   o->warm_start = !args.Has("--no-warm-start");
   o->early_stopping.min_delta = *min_delta;
   o->early_stopping.patience = *patience;
+  o->lr_plateau_factor = *plateau;
   o->orientation_from = args.Get("--orientation-from");
   const std::string encoding = args.Get("--angle-encoding");
   if (encoding != "sincos" && encoding != "degrees") {
@@ -91,6 +93,8 @@ int RunTrain(const std::vector<std::string>& argv) {
       .Option("--drop", 1, "0.05", "probability of dropping a visible joint")
       .Option("--min-delta", 1, "0.001", "early stopping: smallest validation-loss improvement that counts")
       .Option("--patience", 1, "5", "early stopping: epochs without such an improvement before an encoder stops")
+      .Option("--lr-plateau", 1, "0.5", "multiply the learning rate by this after 2 epochs without a 1 % drop\n"
+              "                          of the validation loss (1 = constant rate)")
       .Option("--seed", 1, "1", "random seed")
       .Option("--threads", 1, "2", "trainer threads")
       .Option("--checkpoints", 1, "", "checkpoint directory (default: OUT/checkpoints)")

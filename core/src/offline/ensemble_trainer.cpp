@@ -154,7 +154,32 @@ struct GroupTraining {
   int epoch = 0;
   double seconds = 0;
   bool finished = false;
+  // Learning-rate schedule: halve (lr_plateau_factor) after
+  // lr_plateau_epochs epochs without a 1 % drop of the mean validation loss.
+  float learning_rate = 0;
+  double best_validation = 1e30, last_validation = 0;
+  int plateau = 0;
 };
+
+void ScheduleLearningRate(const EnsembleTrainingOptions& o, GroupTraining* t, std::string* note) {
+  if (o.lr_plateau_factor >= 1.0) return;
+  if (t->last_validation < 0.99 * t->best_validation) {
+    t->best_validation = t->last_validation;
+    t->plateau = 0;
+    return;
+  }
+  if (++t->plateau < o.lr_plateau_epochs) return;
+  t->plateau = 0;
+  const float floor = o.optimizer.learning_rate / 64.0f;
+  const float next = std::max(floor, static_cast<float>(t->learning_rate * o.lr_plateau_factor));
+  if (next >= t->learning_rate) return;
+  t->learning_rate = next;
+  t->angles.set_learning_rate(next);
+  if (t->position) t->position->set_learning_rate(next);
+  char text[64];
+  std::snprintf(text, sizeof text, ", learning rate now %.3g", next);
+  *note = text;
+}
 
 std::string StatePath(const std::string& dir, const std::string& group, const char* what) {
   return dir + "/" + group + "." + what + ".mnt";
@@ -168,6 +193,8 @@ Status SaveCheckpoint(const std::string& dir, const Group& g, const GroupTrainin
   MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("epoch", {1}, std::vector<int64_t>{t.epoch}));
   MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("milliseconds", {1}, std::vector<int64_t>{static_cast<int64_t>(t.seconds * 1000)}));
   MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("finished", {1}, std::vector<int64_t>{t.finished ? 1 : 0}));
+  MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("plateau", {1}, std::vector<int64_t>{t.plateau}));
+  MOCAPNET_RETURN_IF_ERROR(meta.AddFloat32("schedule", {2}, std::vector<float>{t.learning_rate, static_cast<float>(t.best_validation)}));
   MOCAPNET_RETURN_IF_ERROR(t.angle_stop.AppendTo(&meta, "angles."));
   MOCAPNET_RETURN_IF_ERROR(t.position_stop.AppendTo(&meta, "position."));
   return meta.WriteFile(StatePath(dir, g.name, "meta"));
@@ -181,7 +208,11 @@ Result<bool> LoadCheckpoint(const std::string& dir, const Group& g, GroupTrainin
   Result<std::span<const int64_t>> epoch = meta->Int64("epoch", {1});
   Result<std::span<const int64_t>> ms = meta->Int64("milliseconds", {1});
   Result<std::span<const int64_t>> finished = meta->Int64("finished", {1});
-  for (const Status& s : {epoch.status(), ms.status(), finished.status()}) MOCAPNET_RETURN_IF_ERROR(s);
+  Result<std::span<const int64_t>> plateau = meta->Int64("plateau", {1});
+  Result<std::span<const float>> schedule = meta->Float32("schedule", {2});
+  for (const Status& s : {epoch.status(), ms.status(), finished.status(), plateau.status(), schedule.status()}) {
+    MOCAPNET_RETURN_IF_ERROR(s);
+  }
   Result<EarlyStopping> as = EarlyStopping::FromTensorFile(*meta, "angles.");
   if (!as.ok()) return as.status();
   Result<EarlyStopping> ps = EarlyStopping::FromTensorFile(*meta, "position.");
@@ -191,6 +222,11 @@ Result<bool> LoadCheckpoint(const std::string& dir, const Group& g, GroupTrainin
   t->epoch = static_cast<int>((*epoch)[0]);
   t->seconds = (*ms)[0] / 1000.0;
   t->finished = (*finished)[0] != 0;
+  t->plateau = static_cast<int>((*plateau)[0]);
+  t->learning_rate = (*schedule)[0];
+  t->best_validation = (*schedule)[1];
+  MOCAPNET_RETURN_IF_ERROR(t->angles.set_learning_rate(t->learning_rate));
+  if (t->position) MOCAPNET_RETURN_IF_ERROR(t->position->set_learning_rate(t->learning_rate));
   t->angle_stop = std::move(*as);
   t->position_stop = std::move(*ps);
   return true;
@@ -225,6 +261,7 @@ Result<std::string> Validate(const Encoded& val, const Group& g, GroupTraining* 
   std::vector<float> mse;
   MOCAPNET_RETURN_IF_ERROR(t->angles.Evaluate({val.x.data(), nsdm::kInputSize, val.n}, {val.y_angles.data(), w, val.n}, &mse));
   MOCAPNET_RETURN_IF_ERROR(t->angle_stop.Update(mse));
+  t->last_validation = Mean(mse);
   for (int q = 0; q < e; ++q) {
     if (t->angle_stop.improved(q)) MOCAPNET_RETURN_IF_ERROR(t->angles.SnapshotBest(q));
     if (t->angle_stop.stopped(q)) MOCAPNET_RETURN_IF_ERROR(t->angles.SetActive(q, false));
@@ -284,6 +321,7 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
   if (!angles.ok()) return angles.status();
   GroupTraining t{std::move(*angles), std::nullopt, EarlyStopping(e, o.early_stopping),
                   EarlyStopping(3, o.early_stopping)};
+  t.learning_rate = o.optimizer.learning_rate;
   if (!g.heading_only) {
     Result<MlpTrainer> position = MlpTrainer::Create(PositionBankShape(g.lambda), topt);
     if (!position.ok()) return position.status();
@@ -324,6 +362,8 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
     Result<std::string> report = Validate(val, g, &t);
     if (!report.ok()) return report.status();
     t.finished = t.angle_stop.all_stopped();
+    std::string schedule_note;
+    ScheduleLearningRate(o, &t, &schedule_note);
     const bool last = t.finished || out_of_time || t.epoch >= o.max_epochs;
     char line[512];
     // ETA: the sooner of the time budget and the remaining epochs at this pace.
@@ -332,7 +372,7 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
     std::snprintf(line, sizeof line, "%s epoch %d: train mse %.4f, %s, %.0f samples/s, %.1f of %.1f min, ETA %.1f min%s",
                   g.name.c_str(), t.epoch, loss_count ? loss_sum / loss_count : 0.0, report->c_str(),
                   trained / std::max(1e-9, epoch_seconds), t.seconds / 60.0, budget_minutes,
-                  std::max(0.0, eta) / 60.0, last ? " (done)" : "");
+                  std::max(0.0, eta) / 60.0, last ? " (done)" : schedule_note.c_str());
     say(line);
     MOCAPNET_RETURN_IF_ERROR(SaveCheckpoint(o.checkpoint_dir, g, t));
   }

@@ -52,6 +52,11 @@ struct EnsembleTrainingOptions {
   double min_channel_std_degrees = 0.05;
   bool warm_start = true;
   offline::EarlyStoppingOptions early_stopping;  // min_delta 0.001 over patience 5 epochs
+  // The learning rate is multiplied by lr_plateau_factor (1 = never) after
+  // lr_plateau_epochs epochs in which the mean validation loss fell by less
+  // than 1 %, down to 1/64 of the initial rate.
+  double lr_plateau_factor = 0.5;
+  int lr_plateau_epochs = 2;
   GeneratorOptions generator;
   std::string checkpoint_dir;  // empty: no checkpoints
   std::string orientation_from;  // a model directory whose class A is reused
