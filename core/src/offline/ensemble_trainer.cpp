@@ -208,11 +208,13 @@ Result<bool> LoadCheckpoint(const std::string& dir, const Group& g, GroupTrainin
   Result<std::span<const int64_t>> epoch = meta->Int64("epoch", {1});
   Result<std::span<const int64_t>> ms = meta->Int64("milliseconds", {1});
   Result<std::span<const int64_t>> finished = meta->Int64("finished", {1});
-  Result<std::span<const int64_t>> plateau = meta->Int64("plateau", {1});
-  Result<std::span<const float>> schedule = meta->Float32("schedule", {2});
-  for (const Status& s : {epoch.status(), ms.status(), finished.status(), plateau.status(), schedule.status()}) {
-    MOCAPNET_RETURN_IF_ERROR(s);
-  }
+  for (const Status& s : {epoch.status(), ms.status(), finished.status()}) MOCAPNET_RETURN_IF_ERROR(s);
+  // Checkpoints written before the learning-rate schedule existed lack it.
+  const bool has_schedule = meta->Contains("plateau");
+  Result<std::span<const int64_t>> plateau = has_schedule ? meta->Int64("plateau", {1}) : Result<std::span<const int64_t>>(std::span<const int64_t>());
+  Result<std::span<const float>> schedule = has_schedule ? meta->Float32("schedule", {2}) : Result<std::span<const float>>(std::span<const float>());
+  MOCAPNET_RETURN_IF_ERROR(plateau.status());
+  MOCAPNET_RETURN_IF_ERROR(schedule.status());
   Result<EarlyStopping> as = EarlyStopping::FromTensorFile(*meta, "angles.");
   if (!as.ok()) return as.status();
   Result<EarlyStopping> ps = EarlyStopping::FromTensorFile(*meta, "position.");
@@ -222,11 +224,13 @@ Result<bool> LoadCheckpoint(const std::string& dir, const Group& g, GroupTrainin
   t->epoch = static_cast<int>((*epoch)[0]);
   t->seconds = (*ms)[0] / 1000.0;
   t->finished = (*finished)[0] != 0;
-  t->plateau = static_cast<int>((*plateau)[0]);
-  t->learning_rate = (*schedule)[0];
-  t->best_validation = (*schedule)[1];
-  MOCAPNET_RETURN_IF_ERROR(t->angles.set_learning_rate(t->learning_rate));
-  if (t->position) MOCAPNET_RETURN_IF_ERROR(t->position->set_learning_rate(t->learning_rate));
+  if (has_schedule) {
+    t->plateau = static_cast<int>((*plateau)[0]);
+    t->learning_rate = (*schedule)[0];
+    t->best_validation = (*schedule)[1];
+    MOCAPNET_RETURN_IF_ERROR(t->angles.set_learning_rate(t->learning_rate));
+    if (t->position) MOCAPNET_RETURN_IF_ERROR(t->position->set_learning_rate(t->learning_rate));
+  }
   t->angle_stop = std::move(*as);
   t->position_stop = std::move(*ps);
   return true;

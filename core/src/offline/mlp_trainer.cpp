@@ -782,6 +782,25 @@ Status MlpTrainer::CopyEncoder(int src, int dst, bool copy_optimizer_state) {
   return Status::Ok();
 }
 
+namespace {
+// Copies encoder `src` of `from` into `d` (training form), dividing layers
+// 1..K by `unscale` (1 = copy exactly).
+void CopyEncoderWeights(const MlpBankParameters& from, int src, float unscale, int layers,
+                        EncoderState* d) {
+  for (int l = 0; l < layers; ++l) {
+    const size_t nw = static_cast<size_t>(from.shape.widths[l]) * from.shape.widths[l + 1];
+    const size_t nb = static_cast<size_t>(from.shape.widths[l + 1]);
+    const float* w = from.weights[l].data() + static_cast<size_t>(src) * nw;
+    if (l >= 1 && unscale != 1.0f) {
+      for (size_t i = 0; i < nw; ++i) d->w[l][i] = w[i] / unscale;
+    } else {
+      std::copy_n(w, nw, d->w[l].begin());
+    }
+    std::copy_n(from.biases[l].begin() + static_cast<size_t>(src) * nb, nb, d->b[l].begin());
+  }
+}
+}  // namespace
+
 Status MlpTrainer::SetEncoderParameters(int dst, const MlpBankParameters& from, int src) {
   MOCAPNET_RETURN_IF_ERROR(impl_->CheckEncoder(dst, "SetEncoderParameters"));
   if (from.shape.widths != impl_->shape.widths) {
@@ -796,11 +815,7 @@ Status MlpTrainer::SetEncoderParameters(int dst, const MlpBankParameters& from, 
                                    std::to_string(from.shape.num_encoders) + ")");
   }
   EncoderState& d = impl_->enc[dst];
-  for (int l = 0; l < impl_->L(); ++l) {
-    const size_t nw = impl_->WSize(l), nb = impl_->BSize(l);
-    std::copy_n(from.weights[l].begin() + src * nw, nw, d.w[l].begin());
-    std::copy_n(from.biases[l].begin() + src * nb, nb, d.b[l].begin());
-  }
+  CopyEncoderWeights(from, src, static_cast<float>(impl_->EvalScale()), impl_->L(), &d);
   impl_->ResetOptimizer(&d);
   d.best_w.clear();
   d.best_b.clear();
@@ -808,7 +823,7 @@ Status MlpTrainer::SetEncoderParameters(int dst, const MlpBankParameters& from, 
   return Status::Ok();
 }
 
-MlpBankParameters MlpTrainer::parameters() const {
+MlpBankParameters MlpTrainer::training_parameters() const {
   const Impl& m = *impl_;
   MlpBankParameters p;
   p.shape = m.shape;
@@ -818,6 +833,21 @@ MlpBankParameters MlpTrainer::parameters() const {
   }
   return p;
 }
+
+MlpBankParameters MlpTrainer::parameters() const {
+  MlpBankParameters p = training_parameters();
+  const float s = static_cast<float>(impl_->EvalScale());
+  if (s != 1.0f) {
+    // W_l (s h) == (s W_l) h: fold the evaluation dropout scale of hidden
+    // layer l-1 into the weights of layer l.
+    for (int l = 1; l < p.shape.num_layers(); ++l) {
+      for (float& w : p.weights[l]) w *= s;
+    }
+  }
+  return p;
+}
+
+double MlpTrainer::eval_dropout_scale() const { return impl_->EvalScale(); }
 
 Status MlpTrainer::SetParameters(const MlpBankParameters& params) {
   if (!(params.shape == impl_->shape)) {
@@ -831,22 +861,25 @@ Status MlpTrainer::SetParameters(const MlpBankParameters& params) {
   return Status::Ok();
 }
 
-double MlpTrainer::eval_dropout_scale() const { return impl_->EvalScale(); }
-
-MlpBankParameters MlpTrainer::InferenceParameters() const {
-  MlpBankParameters p = parameters();
-  const float s = static_cast<float>(impl_->EvalScale());
-  if (s != 1.0f) {
-    // W_l (s h) == (s W_l) h: fold the evaluation dropout scale of hidden
-    // layer l-1 into the weights of layer l.
-    for (int l = 1; l < p.shape.num_layers(); ++l) {
-      for (float& w : p.weights[l]) w *= s;
-    }
+Status MlpTrainer::SetTrainingParameters(const MlpBankParameters& params) {
+  if (!(params.shape == impl_->shape)) {
+    return Status::InvalidArgument("MlpTrainer::SetTrainingParameters: shape " +
+                                   params.shape.ToString() + " differs from " +
+                                   impl_->shape.ToString());
   }
-  return p;
+  MOCAPNET_RETURN_IF_ERROR(params.Validate());
+  for (int e = 0; e < impl_->shape.num_encoders; ++e) {
+    EncoderState& d = impl_->enc[e];
+    CopyEncoderWeights(params, e, 1.0f, impl_->L(), &d);
+    impl_->ResetOptimizer(&d);
+    d.best_w.clear();
+    d.best_b.clear();
+    d.has_best = false;
+  }
+  return Status::Ok();
 }
 
-Result<MlpBank> MlpTrainer::ExportBank() const { return MlpBank::Create(InferenceParameters()); }
+Result<MlpBank> MlpTrainer::ExportBank() const { return MlpBank::Create(parameters()); }
 
 // ------------------------------------------------------------ checkpoints
 

@@ -209,7 +209,7 @@ TEST(MlpTrainerTest, LecunNormalTruncatedInit) {
     o.init_variance_correction = corrected;
     Result<MlpTrainer> t = MlpTrainer::Create(Shape(2, {400, 300, 3}), o);
     ASSERT_TRUE(t.ok()) << t.status().ToString();
-    const MlpBankParameters p = t->parameters();
+    const MlpBankParameters p = t->training_parameters();
     for (int l = 0; l < 2; ++l) {
       const double fan_in = l == 0 ? 400 : 300;
       const double s = std::sqrt(1.0 / fan_in) / (corrected ? 0.87962566103423978 : 1.0);
@@ -363,10 +363,16 @@ TEST(MlpTrainerTest, ExportedBankEqualsEvalModeForward) {
     const std::vector<float> mse = TrainSynthetic(&*t, train, val, 5);
     if (mode == AlphaDropoutEval::kIdentity) {
       EXPECT_EQ(t->eval_dropout_scale(), 1.0);
-      EXPECT_TRUE(BitwiseEqual(t->InferenceParameters(), t->parameters()));
+      EXPECT_TRUE(BitwiseEqual(t->parameters(), t->training_parameters()));
     } else {
       EXPECT_NEAR(t->eval_dropout_scale(), 0.70312287, 1e-7);
-      EXPECT_FALSE(BitwiseEqual(t->InferenceParameters(), t->parameters()));
+      EXPECT_FALSE(BitwiseEqual(t->parameters(), t->training_parameters()));
+      // parameters() is the training weights with layers 1..K scaled by s.
+      const MlpBankParameters a = t->parameters(), b = t->training_parameters();
+      const float s = static_cast<float>(t->eval_dropout_scale());
+      EXPECT_EQ(a.weights[0], b.weights[0]);
+      EXPECT_EQ(a.weights[2][5], b.weights[2][5] * s);
+      EXPECT_EQ(a.biases[2], b.biases[2]);
     }
     Result<MlpBank> bank = t->ExportBank();
     ASSERT_TRUE(bank.ok());
@@ -421,13 +427,38 @@ TEST(MlpTrainerTest, ExpectationEvalBeatsKerasIdentityEval) {
   TrainerOptions keras = TrainerOptions::Adam();
   keras.alpha_dropout_eval = AlphaDropoutEval::kIdentity;
   Result<MlpTrainer> k = MlpTrainer::Create(Shape(3, {4, 64, 64, 64, 2}), keras);
-  ASSERT_TRUE(k->SetParameters(t->parameters()).ok());
+  ASSERT_TRUE(k->SetTrainingParameters(t->training_parameters()).ok());
   std::vector<float> identity;
   ASSERT_TRUE(k->Evaluate(val.X(), val.Y(), &identity).ok());
   for (int e = 0; e < 3; ++e) {
     EXPECT_GT(identity[e], 10 * expectation[e]) << "encoder " << e;
     RecordProperty("mse_expectation_" + std::to_string(e), std::to_string(expectation[e]));
     RecordProperty("mse_identity_" + std::to_string(e), std::to_string(identity[e]));
+  }
+}
+
+// A bank exported from one trainer warm-starts another: SetParameters takes
+// the evaluated form, so the second trainer evaluates the same function.
+TEST(MlpTrainerTest, SetParametersTakesTheEvaluatedForm) {
+  const Synthetic train(512, 11), val(200, 12);
+  Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 16, 16, 2}), TrainerOptions::Adam());
+  ASSERT_TRUE(t.ok());
+  const std::vector<float> mse = TrainSynthetic(&*t, train, val, 3);
+  Result<MlpTrainer> u = MlpTrainer::Create(Shape(3, {4, 16, 16, 2}), TrainerOptions::Adam());
+  ASSERT_TRUE(u->SetParameters(t->parameters()).ok());
+  std::vector<float> again;
+  ASSERT_TRUE(u->Evaluate(val.X(), val.Y(), &again).ok());
+  for (int e = 0; e < 3; ++e) EXPECT_NEAR(again[e], mse[e], 1e-5 * mse[e]);
+  // Warm start one encoder from another bank's encoder.
+  ASSERT_TRUE(u->SetEncoderParameters(0, t->parameters(), 2).ok());
+  ASSERT_TRUE(u->Evaluate(val.X(), val.Y(), &again).ok());
+  std::vector<float> pred_t(6 * val.n), pred_u(6 * val.n);
+  ASSERT_TRUE(t->Predict(val.X(), {pred_t.data(), 6, val.n}).ok());
+  ASSERT_TRUE(u->Predict(val.X(), {pred_u.data(), 6, val.n}).ok());
+  for (int j = 0; j < val.n; ++j) {
+    for (int o = 0; o < 2; ++o) {
+      EXPECT_NEAR(pred_u[6 * j + o], pred_t[6 * j + 4 + o], 1e-5 * (1 + std::abs(pred_t[6 * j + 4 + o])));
+    }
   }
 }
 
@@ -447,7 +478,7 @@ MlpBankParameters TrainFew(int threads, Optimizer opt, std::vector<float>* last_
     for (float& v : y) v = n(rng);
     EXPECT_TRUE(t->TrainBatch({x.data(), 10, 24}, {y.data(), 15, 24}, last_loss).ok());
   }
-  return t->parameters();
+  return t->training_parameters();
 }
 
 TEST(MlpTrainerTest, SameSeedSameResultForAnyThreadCount) {
@@ -464,8 +495,8 @@ TEST(MlpTrainerTest, SameSeedSameResultForAnyThreadCount) {
   // A different seed gives different weights.
   TrainerOptions a, b;
   b.seed = a.seed + 1;
-  EXPECT_FALSE(BitwiseEqual(MlpTrainer::Create(Shape(2, {4, 3, 1}), a)->parameters(),
-                            MlpTrainer::Create(Shape(2, {4, 3, 1}), b)->parameters()));
+  EXPECT_FALSE(BitwiseEqual(MlpTrainer::Create(Shape(2, {4, 3, 1}), a)->training_parameters(),
+                            MlpTrainer::Create(Shape(2, {4, 3, 1}), b)->training_parameters()));
 }
 
 TEST(MlpTrainerTest, SaveRestoreThenContinueEqualsUninterrupted) {
@@ -502,13 +533,13 @@ TEST(MlpTrainerTest, SaveRestoreThenContinueEqualsUninterrupted) {
     EXPECT_EQ(b->step(0), 10);
     EXPECT_EQ(b->step(2), 10);
     for (int i = 10; i < 20; ++i) step(&*b, i);
-    EXPECT_TRUE(BitwiseEqual(a->parameters(), b->parameters()));
+    EXPECT_TRUE(BitwiseEqual(a->training_parameters(), b->training_parameters()));
     EXPECT_EQ(b->step(0), 20);
     EXPECT_EQ(b->step(2), 10);
     // The best snapshot survived too.
     ASSERT_TRUE(a->RestoreBest(1).ok());
     ASSERT_TRUE(b->RestoreBest(1).ok());
-    EXPECT_TRUE(BitwiseEqual(a->parameters(), b->parameters()));
+    EXPECT_TRUE(BitwiseEqual(a->training_parameters(), b->training_parameters()));
   }
 }
 
@@ -521,10 +552,10 @@ TEST(MlpTrainerTest, LoadStateRefusesMismatchesAndCorruption) {
   Status s = other_shape->LoadState(path);
   EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
   Result<MlpTrainer> adam = MlpTrainer::Create(Shape(2, {5, 4, 2}), TrainerOptions::Adam());
-  const MlpBankParameters before = adam->parameters();
+  const MlpBankParameters before = adam->training_parameters();
   s = adam->LoadState(path);
   EXPECT_EQ(s.code(), Status::Code::kInvalidArgument) << s.ToString();
-  EXPECT_TRUE(BitwiseEqual(before, adam->parameters()));  // unchanged on failure
+  EXPECT_TRUE(BitwiseEqual(before, adam->training_parameters()));  // unchanged on failure
   std::string bytes;
   {
     std::ifstream in(path, std::ios::binary);
@@ -553,7 +584,7 @@ OneStep TakeOneStep(const TrainerOptions& o) {
   std::vector<float> x = {0.5f, -1.0f, 2.0f, 1.0f, 0.25f, -0.5f};
   std::vector<float> y = {1.0f, -1.0f, 0.5f, 2.0f};
   OneStep r;
-  r.before = t->parameters();
+  r.before = t->training_parameters();
   EncoderNet<float> net(shape.widths);
   EncoderNet<float>::Params p;
   std::vector<float> gw0(12), gb0(4), gw1(8), gb1(2);
@@ -565,7 +596,7 @@ OneStep TakeOneStep(const TrainerOptions& o) {
   net.LossAndGradients(p, x.data(), 2, y.data(), 2, nullptr, nullptr, 0, &g);
   r.gw0 = gw0;
   EXPECT_TRUE(t->TrainBatch({x.data(), 3, 2}, {y.data(), 2, 2}, nullptr).ok());
-  r.after = t->parameters();
+  r.after = t->training_parameters();
   return r;
 }
 
@@ -606,14 +637,14 @@ TEST(MlpTrainerTest, FrozenEncodersAreUntouchedAndReportNaN) {
   Result<MlpTrainer> t = MlpTrainer::Create(Shape(3, {4, 5, 2}), TrainerOptions::Adam());
   ASSERT_TRUE(t.ok());
   ASSERT_TRUE(t->SetActive(1, false).ok());
-  const MlpBankParameters before = t->parameters();
+  const MlpBankParameters before = t->training_parameters();
   const Synthetic d(16, 1);
   std::vector<float> loss;
   ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), &loss).ok());
   ASSERT_EQ(loss.size(), 3u);
   EXPECT_TRUE(std::isnan(loss[1]));
   EXPECT_FALSE(std::isnan(loss[0]));
-  const MlpBankParameters after = t->parameters();
+  const MlpBankParameters after = t->training_parameters();
   const size_t n0 = 5 * 4;
   for (size_t i = 0; i < n0; ++i) EXPECT_EQ(after.weights[0][n0 + i], before.weights[0][n0 + i]);
   EXPECT_NE(after.weights[0][0], before.weights[0][0]);
@@ -628,11 +659,11 @@ TEST(MlpTrainerTest, BestSnapshotAndWarmStart) {
   const Synthetic d(64, 2);
   EXPECT_EQ(t->RestoreBest(0).code(), Status::Code::kInvalidArgument);
   ASSERT_TRUE(t->SnapshotBest(0).ok());
-  const MlpBankParameters snap = t->parameters();
+  const MlpBankParameters snap = t->training_parameters();
   for (int i = 0; i < 5; ++i) ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), nullptr).ok());
-  const MlpBankParameters trained = t->parameters();
+  const MlpBankParameters trained = t->training_parameters();
   ASSERT_TRUE(t->RestoreBest(0).ok());
-  const MlpBankParameters restored = t->parameters();
+  const MlpBankParameters restored = t->training_parameters();
   for (int l = 0; l < 3; ++l) {
     const size_t nw = restored.weights[l].size() / 3;
     for (size_t i = 0; i < nw; ++i) {
@@ -644,7 +675,7 @@ TEST(MlpTrainerTest, BestSnapshotAndWarmStart) {
   ASSERT_TRUE(t->CopyEncoder(1, 2).ok());
   EXPECT_EQ(t->step(2), 0);
   EXPECT_EQ(t->step(1), 5);
-  const MlpBankParameters copied = t->parameters();
+  const MlpBankParameters copied = t->training_parameters();
   for (int l = 0; l < 3; ++l) {
     const size_t nw = copied.weights[l].size() / 3, nb = copied.biases[l].size() / 3;
     for (size_t i = 0; i < nw; ++i) EXPECT_EQ(copied.weights[l][2 * nw + i], copied.weights[l][nw + i]);
@@ -657,7 +688,7 @@ TEST(MlpTrainerTest, BestSnapshotAndWarmStart) {
   MlpBankParameters other = MlpBankParameters::Zeros(Shape(1, {4, 6, 6, 2}));
   other.biases[2][1] = 3.5f;
   ASSERT_TRUE(t->SetEncoderParameters(1, other, 0).ok());
-  EXPECT_EQ(t->parameters().biases[2][3], 3.5f);
+  EXPECT_EQ(t->training_parameters().biases[2][3], 3.5f);
   EXPECT_EQ(t->SetEncoderParameters(1, MlpBankParameters::Zeros(Shape(1, {4, 7, 6, 2})), 0).code(),
             Status::Code::kInvalidArgument);
 }
@@ -682,11 +713,11 @@ TEST(MlpTrainerTest, WeightedLossMasksTargets) {
   }
   // An all-zero weight batch is loss 0 and no step.
   std::vector<float> zero(d.y.size(), 0.0f), loss;
-  const MlpBankParameters before = t->parameters();
+  const MlpBankParameters before = t->training_parameters();
   ASSERT_TRUE(t->TrainBatch(d.X(), d.Y(), {zero.data(), 6, d.n}, &loss).ok());
   EXPECT_EQ(loss[0], 0.0f);
   EXPECT_EQ(t->step(0), 0);
-  EXPECT_TRUE(BitwiseEqual(before, t->parameters()));
+  EXPECT_TRUE(BitwiseEqual(before, t->training_parameters()));
   // Bad dims are refused.
   EXPECT_EQ(t->TrainBatch(d.X(), d.Y(), {zero.data(), 5, d.n}, &loss).code(),
             Status::Code::kInvalidArgument);

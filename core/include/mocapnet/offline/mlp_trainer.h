@@ -35,9 +35,10 @@
 //   kExpectation (default): its expectation given the input,
 //       E[a*(k h + (1-k) alpha') + b | h] = a (1-q) h   (the constant terms
 //       cancel exactly), i.e. a fixed scale s = a(1-q) (0.7031 for q = 0.2).
-//       ExportBank folds s into the next layer's weights, so the exported
-//       MlpBank is a plain SELU MLP; parameters() keeps the unscaled training
-//       weights. This is the classic weight-scaling inference rule.
+//       parameters() / ExportBank fold s into the next layer's weights, so
+//       the exported MlpBank is a plain SELU MLP computing what Evaluate
+//       scores; training_parameters() are the unscaled weights the optimizer
+//       updates. This is the classic weight-scaling inference rule.
 //   kIdentity: h unchanged, as Keras' AlphaDropout does at inference. The
 //       next layer then sees inputs 1/s = 1.42x larger than their training-
 //       time mean; on the regression test in mlp_trainer_test.cpp the same
@@ -203,24 +204,32 @@ class MlpTrainer {
   // copy_optimizer_state the moments and step count are copied too;
   // otherwise dst restarts them from zero. dst's best snapshot is cleared.
   Status CopyEncoder(int src, int dst, bool copy_optimizer_state = false);
-  // Warm start from encoder `src` of other parameters with the same widths;
-  // dst's optimizer state restarts from zero and its best snapshot is cleared.
+  // Warm start from encoder `src` of other parameters (evaluated form, e.g.
+  // a saved bank's) with the same widths; dst's optimizer state restarts
+  // from zero and its best snapshot is cleared.
   Status SetEncoderParameters(int dst, const MlpBankParameters& from, int src);
 
-  // All encoders' current TRAINING weights (bank layout): what the optimizer
-  // updates, what SetParameters / SetEncoderParameters take.
+  // PARAMETERS come in two forms. The evaluated form -- what Evaluate and
+  // Predict compute, what an MlpBank must hold -- is the training weights
+  // with the evaluation dropout scale s = eval_dropout_scale() folded into
+  // the weights of layers 1..K (W_l <- s * W_l). The two forms are identical
+  // when s == 1 (dropout_rate == 0 or alpha_dropout_eval == kIdentity).
+  //
+  // All encoders' current weights, evaluated form (bank layout): ready for
+  // MlpBank::Create or Save.
   MlpBankParameters parameters() const;
-  // The weights an inference bank needs: parameters() with the evaluation
-  // dropout scale folded into layers 1..K (identical to parameters() when
-  // dropout_rate == 0 or alpha_dropout_eval == kIdentity).
-  MlpBankParameters InferenceParameters() const;
+  // All encoders' current weights as the optimizer holds them.
+  MlpBankParameters training_parameters() const;
   // The dropout scale s applied at evaluation to every hidden layer's output
   // (1 when there is none).
   double eval_dropout_scale() const;
-  // Replaces all training weights (same shape); resets moments, step counts
-  // and best snapshots.
+  // Replaces all weights (same shape) from the evaluated form (e.g. a saved
+  // bank: layers 1..K are divided by s, which may move a weight by 1 ulp when
+  // s != 1); resets moments, step counts and best snapshots.
   Status SetParameters(const MlpBankParameters& params);
-  // An inference bank: MlpBank::Create(InferenceParameters()).
+  // The same from training weights (exact).
+  Status SetTrainingParameters(const MlpBankParameters& params);
+  // An inference bank: MlpBank::Create(parameters()).
   Result<MlpBank> ExportBank() const;
 
   // Checkpoint (see CHECKPOINTS). LoadState fails with InvalidArgument if
