@@ -302,6 +302,7 @@ struct TrainedGroup {
   MlpBank angles;
   std::optional<MlpBank> position;
   MlpBankParameters angle_params, position_params;
+  std::string summary;  // JSON: epochs, minutes of training, samples/s, final validation
 };
 
 Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const PoseLibrary& validation,
@@ -385,7 +386,18 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
   }
   Result<MlpBank> angle_bank = MlpBank::Create(t.angles.parameters());
   if (!angle_bank.ok()) return angle_bank.status();
-  TrainedGroup out{stats, std::move(*angle_bank), std::nullopt, t.angles.parameters(), {}};
+  // The validation loss of the weights kept (the best per encoder).
+  std::vector<float> best_mse;
+  const int w = g.outputs * e;
+  MOCAPNET_RETURN_IF_ERROR(t.angles.Evaluate({val.x.data(), nsdm::kInputSize, val.n}, {val.y_angles.data(), w, val.n}, &best_mse));
+  t.last_validation = Mean(best_mse);
+  t.finished = t.angle_stop.all_stopped();
+  char summary[256];
+  std::snprintf(summary, sizeof summary,
+                "{\"epochs\": %d, \"training_minutes\": %.1f, \"final_learning_rate\": %g, "
+                "\"validation_mse_kept_weights\": %.5f, \"all_encoders_early_stopped\": %s}",
+                t.epoch, t.seconds / 60.0, t.learning_rate, t.last_validation, t.finished ? "true" : "false");
+  TrainedGroup out{stats, std::move(*angle_bank), std::nullopt, t.angles.parameters(), {}, summary};
   if (t.position) {
     for (int k = 0; k < 3; ++k) {
       if (t.position->has_best(k)) MOCAPNET_RETURN_IF_ERROR(t.position->RestoreBest(k));
@@ -401,19 +413,21 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
 // Class A: trained here, or taken from another model (it does not depend
 // on lambda, so the shipped models share one).
 Result<OrientationModel> TrainOrientation(const PoseLibrary& train, const PoseLibrary& validation,
-                                          const EnsembleTrainingOptions& o) {
+                                          const EnsembleTrainingOptions& o, std::string* summary) {
   if (!o.orientation_from.empty()) {
     Result<std::shared_ptr<const PoseModel>> donor = PoseModel::Load(o.orientation_from);
     if (!donor.ok()) return donor.status();
     Result<MlpBank> heading = MlpBank::Create((*donor)->orientation().heading.ExportParameters());
     if (!heading.ok()) return heading.status();
     if (o.progress) o.progress("A: taken from " + o.orientation_from);
+    *summary = "{\"taken_from\": \"" + o.orientation_from + "\"}";
     return OrientationModel{(*donor)->orientation().scaler, std::move(*heading)};
   }
   Group a{"A", ClassA(), true, {RootChannel(ChannelType::kYrotation)}, kOrientationLambda};
   const double budget = o.orientation_minutes >= 0 ? o.orientation_minutes : o.minutes_per_group;
   Result<TrainedGroup> trained = TrainGroup(a, train, validation, o, budget, nullptr);
   if (!trained.ok()) return trained.status();
+  *summary = trained->summary;
   return OrientationModel{trained->stats.scaler, std::move(trained->angles)};
 }
 
@@ -449,7 +463,10 @@ Result<std::shared_ptr<const PoseModel>> TrainPoseModel(const PoseLibrary& train
   const Clock::time_point start = Clock::now();
   const std::vector<int> channels = VaryingChannels(train, o.min_channel_std_degrees);
 
-  Result<OrientationModel> orientation = TrainOrientation(train, validation, o);
+  std::string groups = "{\"A\": ";
+  std::string summary;
+  Result<OrientationModel> orientation = TrainOrientation(train, validation, o, &summary);
+  groups += summary;
   if (!orientation.ok()) return orientation.status();
 
   std::vector<PoseClass> classes;
@@ -460,6 +477,7 @@ Result<std::shared_ptr<const PoseModel>> TrainPoseModel(const PoseLibrary& train
     Result<TrainedGroup> trained =
         TrainGroup(g, train, validation, o, o.minutes_per_group, o.warm_start && previous ? &*previous : nullptr);
     if (!trained.ok()) return trained.status();
+    groups += ", \"" + oc.name + "\": " + trained->summary;
     if (outputs != 2) continue;  // a measurement run: nothing to assemble
     PoseClass pc{oc.name, oc.ry_center, oc.ry_half_width, trained->stats.scaler, channels,
                  std::move(trained->angles), std::move(*trained->position), trained->stats.position_mean,
@@ -468,19 +486,19 @@ Result<std::shared_ptr<const PoseModel>> TrainPoseModel(const PoseLibrary& train
     previous.emplace(std::move(*trained));
   }
   if (outputs != 2) return std::shared_ptr<const PoseModel>();
+  groups += "}";
   char notes[512];
   std::snprintf(notes, sizeof notes,
                 "{\"training_poses\": %d, \"validation_poses\": %d, \"batch\": %d, \"optimizer\": \"%s\", "
                 "\"learning_rate\": %g, \"dropout\": %g, \"max_epochs\": %d, \"minutes_per_group\": %g, "
-                "\"seed\": %llu, \"wall_minutes\": %.1f}",
+                "\"seed\": %llu, \"wall_minutes_this_run\": %.1f, \"groups\": ",
                 train.pose_count(), validation.pose_count(), o.batch,
                 o.optimizer.optimizer == offline::Optimizer::kAdam ? "adam" : "rmsprop", o.optimizer.learning_rate,
                 o.optimizer.dropout_rate, o.max_epochs, o.minutes_per_group,
                 static_cast<unsigned long long>(o.generator.seed),
                 std::chrono::duration<double>(Clock::now() - start).count() / 60.0);
   return std::shared_ptr<const PoseModel>(std::make_shared<PoseModel>(
-      o.lambda, std::move(*orientation), std::move(classes),
-      TrainingNotes{notes}));
+      o.lambda, std::move(*orientation), std::move(classes), TrainingNotes{std::string(notes) + groups + "}"}));
 }
 
 }  // namespace mocapnet
