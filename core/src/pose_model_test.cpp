@@ -44,10 +44,7 @@ std::shared_ptr<const PoseModel> SmallModel(double lambda = 4.0) {
 }
 
 std::vector<Keypoints2D> WalkKeypoints(int count) {
-  PoseLibrary lib;
-  lib.clip_names = {"walk"};
-  lib.clip_first_pose = {0};
-  lib.poses = ProceduralWalk(60).frames;
+  const PoseLibrary lib = ProceduralWalkLibrary(60);
   SampleGenerator gen(&lib, GeneratorOptions{}, ClassA(), 0);
   std::vector<Keypoints2D> out;
   Sample s;

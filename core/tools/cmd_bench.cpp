@@ -17,10 +17,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 std::vector<Keypoints2D> BenchFrames(int count) {
-  PoseLibrary library;
-  library.clip_names = {"procedural walk"};
-  library.clip_first_pose = {0};
-  library.poses = ProceduralWalk(240).frames;
+  const PoseLibrary library = ProceduralWalkLibrary(240);
   SampleGenerator gen(&library, GeneratorOptions{}, ClassA(), 0);
   std::vector<Keypoints2D> frames;
   Sample s;

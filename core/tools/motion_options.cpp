@@ -40,11 +40,7 @@ Result<PoseLibrary> LoadMotion(const Args& args, const std::string& which_overri
   if (args.Has("--procedural") && !args.Has("--bvh") && !args.Has("--data")) {
     Result<int> frames = args.Integer("--procedural", 1, 1000000);
     if (!frames.ok()) return frames.status();
-    PoseLibrary library;
-    library.clip_names = {"procedural walk"};
-    library.clip_first_pose = {0};
-    library.poses = ProceduralWalk(*frames).frames;
-    return library;
+    return ProceduralWalkLibrary(*frames);
   }
   Result<std::vector<std::string>> files = MotionFiles(args, which_override);
   if (!files.ok()) return files.status();

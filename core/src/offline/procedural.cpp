@@ -34,4 +34,12 @@ Motion ProceduralWalk(int frames, double fps, double cycle_seconds) {
   return m;
 }
 
+PoseLibrary ProceduralWalkLibrary(int frames) {
+  PoseLibrary library;
+  library.clip_names = {"procedural walk"};
+  library.clip_first_pose = {0};
+  library.poses = ProceduralWalk(frames).frames;
+  return library;
+}
+
 }  // namespace mocapnet

@@ -5,11 +5,15 @@
 #pragma once
 
 #include "mocapnet/bvh.h"
+#include "mocapnet/offline/dataset.h"
 
 namespace mocapnet {
 
 // `frames` frames at `fps`, one stride every `cycle_seconds`; channels in
 // canonical units (degrees, mm), frame time 1/fps.
 Motion ProceduralWalk(int frames, double fps = 30.0, double cycle_seconds = 1.2);
+
+// The same walk as a one-clip pose library for the sample generator.
+PoseLibrary ProceduralWalkLibrary(int frames);
 
 }  // namespace mocapnet
