@@ -21,6 +21,11 @@ else()
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wpedantic ${MOCAPNET_ARCH_FLAGS})
+# GCC 12 reports hundreds of false -Wmaybe-uninitialized warnings inside its
+# own AVX-512 headers when Eigen code is vectorized (GCC PR105593).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 
 option(MOCAPNET_BUILD_TESTS "Build the tests" ON)
 option(MOCAPNET_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
