@@ -20,27 +20,44 @@ Result<OrientationClass> ClassByName(const std::string& name) {
   return Status::InvalidArgument("--class must be A, B (back) or C (front), got '" + name + "'");
 }
 
-Status WriteSamples(const SampleGenerator& gen, int count, const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Status::IoError(dir + ": cannot create directory");
-  Motion truth;
-  truth.armature = CanonicalArmature();
-  truth.frames.resize(count, canonical::kChannelCount);
-  const Camera& camera = gen.options().camera;
-  Sample s;
-  int written = 0;
-  for (std::int64_t index = 0; written < count && index < 100LL * count; ++index) {
-    if (!gen.Generate(0, index, &s)) continue;
-    const DetectedPerson person = ToBody25(s.keypoints, camera);
-    char name[64];
-    std::snprintf(name, sizeof name, "sample_%012d_keypoints.json", written);
-    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir + "/" + name, FormatOpenPoseJson({person})));
-    for (int c = 0; c < canonical::kChannelCount; ++c) truth.frames(written, c) = s.target[c];
-    ++written;
+// Writes one OpenPose file per sample and, at the end, the ground truth.
+class SampleWriter {
+ public:
+  SampleWriter(std::string dir, int count) : dir_(std::move(dir)) {
+    truth_.armature = CanonicalArmature();
+    truth_.frames.resize(count, canonical::kChannelCount);
   }
-  if (written < count) return Status::InvalidArgument("could not place enough poses in the frame");
-  return WriteBvhFile(dir + "/ground_truth.bvh", truth);
+  Status Open() {
+    std::error_code ec;
+    std::filesystem::create_directories(dir_, ec);
+    return ec ? Status::IoError(dir_ + ": cannot create directory") : Status::Ok();
+  }
+  Status Add(const Sample& s, const Camera& camera) {
+    char name[64];
+    std::snprintf(name, sizeof name, "sample_%012d_keypoints.json", written_);
+    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir_ + "/" + name, FormatOpenPoseJson({ToBody25(s.keypoints, camera)})));
+    for (int c = 0; c < canonical::kChannelCount; ++c) truth_.frames(written_, c) = s.target[c];
+    ++written_;
+    return Status::Ok();
+  }
+  int written() const { return written_; }
+  Status Finish() { return WriteBvhFile(dir_ + "/ground_truth.bvh", truth_); }
+
+ private:
+  std::string dir_;
+  Motion truth_;
+  int written_ = 0;
+};
+
+Status WriteSamples(const SampleGenerator& gen, int count, const std::string& dir) {
+  SampleWriter out(dir, count);
+  MOCAPNET_RETURN_IF_ERROR(out.Open());
+  Sample s;
+  for (std::int64_t index = 0; out.written() < count && index < 100LL * count; ++index) {
+    if (gen.Generate(0, index, &s)) MOCAPNET_RETURN_IF_ERROR(out.Add(s, gen.options().camera));
+  }
+  if (out.written() < count) return Status::InvalidArgument("could not place enough poses in the frame");
+  return out.Finish();
 }
 
 // Consecutive poses seen by one fixed camera: the clip's first frame is put
@@ -48,16 +65,12 @@ Status WriteSamples(const SampleGenerator& gen, int count, const std::string& di
 // later frames keep their own root motion relative to the first.
 Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int count, double heading,
                      const std::string& dir, bool realism, std::uint64_t seed) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Status::IoError(dir + ": cannot create directory");
-  Motion truth;
-  truth.armature = CanonicalArmature();
-  truth.frames.resize(count, canonical::kChannelCount);
+  SampleWriter out(dir, count);
+  MOCAPNET_RETURN_IF_ERROR(out.Open());
   const Camera& camera = gen.options().camera;
   const Eigen::Vector3d anchor = CameraToWorld(camera.BackProject(camera.cx, camera.cy, 4000.0));
   const Eigen::Matrix3d turn = AxisRotation(ChannelType::kYrotation, heading);
-  const int ry = truth.armature.FindChannel(0, ChannelType::kYrotation);
+  const int ry = CanonicalArmature().FindChannel(0, ChannelType::kYrotation);
   std::mt19937_64 rng(seed);
   Sample s;
   for (int f = 0; f < count; ++f) {
@@ -71,12 +84,9 @@ Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int
     if (!gen.Render(row.data(), &s, &rng, false, realism)) {
       return Status::InvalidArgument("frame " + std::to_string(f) + " leaves the image");
     }
-    char name[64];
-    std::snprintf(name, sizeof name, "sample_%012d_keypoints.json", f);
-    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir + "/" + name, FormatOpenPoseJson({ToBody25(s.keypoints, camera)})));
-    for (int c = 0; c < canonical::kChannelCount; ++c) truth.frames(f, c) = s.target[c];
+    MOCAPNET_RETURN_IF_ERROR(out.Add(s, camera));
   }
-  return WriteBvhFile(dir + "/ground_truth.bvh", truth);
+  return out.Finish();
 }
 
 }  // namespace
