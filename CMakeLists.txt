@@ -47,6 +47,7 @@ if(MOCAPNET_BUILD_BENCHMARKS)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(server)
 add_subdirectory(tests)
 if(MOCAPNET_BUILD_BENCHMARKS)
   add_subdirectory(bench)

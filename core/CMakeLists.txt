@@ -18,7 +18,7 @@ add_library(mocapnet_runtime
 )
 target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
-                      PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
+                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads)
 
 # Offline: dataset generation, training, evaluation (tools only).
 add_library(mocapnet_offline
@@ -30,9 +30,13 @@ add_library(mocapnet_offline
 target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offline Threads::Threads
                       PRIVATE nlohmann_json::nlohmann_json)
 
+# The option parser of every command-line program (mocapnet, the server, the client).
+add_library(mocapnet_args tools/args.cpp)
+target_include_directories(mocapnet_args PUBLIC tools)
+target_link_libraries(mocapnet_args PUBLIC mocapnet_status)
+
 add_executable(mocapnet
   tools/mocapnet.cpp
-  tools/args.cpp
   tools/motion_options.cpp
   tools/cmd_inspect.cpp
   tools/cmd_synth.cpp
@@ -43,7 +47,7 @@ add_executable(mocapnet
   tools/model_options.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime)
+target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime mocapnet_args)
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(core_tests

@@ -1,4 +1,5 @@
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/keypoint_json.h"
 
 #include <algorithm>
 #include <array>
@@ -147,16 +148,6 @@ class ErrorLocator : public nlohmann::json_sax<json> {
   std::string description_;
 };
 
-// The byte offset is nlohmann's count of bytes read when the error was
-// found, i.e. the 1-based position of the offending byte.
-Status MalformedJson(std::string_view text, const std::string& source) {
-  ErrorLocator locator;
-  json::sax_parse(text.begin(), text.end(), &locator);
-  if (!locator.position_) return Status::InvalidArgument(source + ": malformed JSON");
-  return Status::InvalidArgument(source + ": malformed JSON at byte " + std::to_string(*locator.position_) +
-                                 ": " + locator.description_);
-}
-
 // Reads `person[field]` as a flat array of finite numbers whose every third
 // value (a confidence) lies in [0, 1]. A missing field reads as empty when
 // `required` is false.
@@ -191,22 +182,22 @@ Status ReadTriplets(const json& person, const char* field, bool required, const 
   return Status::Ok();
 }
 
-Status ReadPerson(const json& person, const std::string& where, DetectedPerson* out) {
+Status ReadPerson(const json& person, const PersonFields& fields, const std::string& where, DetectedPerson* out) {
   if (!person.is_object()) {
     return Status::InvalidArgument(where + ": is " + TypeName(person) + ", expected an object");
   }
-  MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, "pose_keypoints_2d", true, where, &out->body));
+  MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, fields.body, true, where, &out->body));
   switch (out->body.size()) {
     case 75: out->format = KeypointFormat::kBody25; break;
     case 54: out->format = KeypointFormat::kCoco18; break;
     case 51: out->format = KeypointFormat::kCoco17; break;
     case 3 * keypoints::kPointCount: out->format = KeypointFormat::kInternal; break;
     default:
-      return Status::InvalidArgument(where + " pose_keypoints_2d: has " + std::to_string(out->body.size()) +
+      return Status::InvalidArgument(where + " " + fields.body + ": has " + std::to_string(out->body.size()) +
                                      " values, expected 75 (BODY25), 54 (COCO-18), 51 (COCO-17) or 171 (internal)");
   }
-  const std::pair<const char*, std::vector<float>*> hands[] = {{"hand_left_keypoints_2d", &out->left_hand},
-                                                               {"hand_right_keypoints_2d", &out->right_hand}};
+  const std::pair<const char*, std::vector<float>*> hands[] = {{fields.left_hand, &out->left_hand},
+                                                               {fields.right_hand, &out->right_hand}};
   for (const auto& [field, values] : hands) {
     MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, field, false, where, values));
     if (!values->empty() && values->size() != kHandValues) {
@@ -215,21 +206,14 @@ Status ReadPerson(const json& person, const std::string& where, DetectedPerson* 
     }
     if (!values->empty() && out->format == KeypointFormat::kInternal) {
       return Status::InvalidArgument(where + " " + field +
-                                     ": must be empty when pose_keypoints_2d holds the 171 internal values, "
+                                     ": must be empty when " + fields.body + " holds the 171 internal values, "
                                      "which include the hands");
     }
   }
   return Status::Ok();
 }
 
-Result<KeypointFrame> ParseOpenPoseJsonUnguarded(std::string_view text, const std::string& source) {
-  KeypointFrame frame;
-  const NameFrame name = FrameNumberInName(FileName(source));
-  if (!name.fits) return Status::InvalidArgument(source + ": frame number in the file name does not fit an int");
-  frame.frame_number = name.number;
-
-  const json doc = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded()) return MalformedJson(text, source);
+Result<KeypointFrame> ReadOpenPoseDocument(const json& doc, const std::string& source) {
   if (!doc.is_object()) {
     return Status::InvalidArgument(source + ": top level is " + TypeName(doc) +
                                    ", expected an object with a \"people\" array");
@@ -240,10 +224,22 @@ Result<KeypointFrame> ParseOpenPoseJsonUnguarded(std::string_view text, const st
     return Status::InvalidArgument(source + ": \"people\" is " + TypeName(*people) +
                                    ", expected an array");
   }
+  KeypointFrame frame;
   frame.people.resize(people->size());
   for (size_t k = 0; k < people->size(); ++k) {
-    MOCAPNET_RETURN_IF_ERROR(ReadPerson((*people)[k], source + " person " + std::to_string(k), &frame.people[k]));
+    MOCAPNET_RETURN_IF_ERROR(ReadPerson((*people)[k], kOpenPoseFields, source + " person " + std::to_string(k),
+                                        &frame.people[k]));
   }
+  return frame;
+}
+
+Result<KeypointFrame> ParseOpenPoseJsonUnguarded(std::string_view text, const std::string& source) {
+  const NameFrame name = FrameNumberInName(FileName(source));
+  if (!name.fits) return Status::InvalidArgument(source + ": frame number in the file name does not fit an int");
+  Result<json> doc = ParseJson(text, source);
+  if (!doc.ok()) return doc.status();
+  Result<KeypointFrame> frame = ReadOpenPoseDocument(*doc, source);
+  if (frame.ok()) frame->frame_number = name.number;
   return frame;
 }
 
@@ -551,6 +547,32 @@ void AppendTriplets(const std::vector<float>& values, std::string* out) {
 }
 
 }  // namespace
+
+// The byte offset is nlohmann's count of bytes read when the error was
+// found, i.e. the 1-based position of the offending byte.
+Status MalformedJson(std::string_view text, const std::string& source) {
+  ErrorLocator locator;
+  json::sax_parse(text.begin(), text.end(), &locator);
+  if (!locator.position_) return Status::InvalidArgument(source + ": malformed JSON");
+  return Status::InvalidArgument(source + ": malformed JSON at byte " + std::to_string(*locator.position_) +
+                                 ": " + locator.description_);
+}
+
+Result<json> ParseJson(std::string_view text, const std::string& source) {
+  json doc = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return MalformedJson(text, source);
+  return doc;
+}
+
+Result<DetectedPerson> PersonFromJson(const json& person, const PersonFields& fields, const std::string& where) {
+  DetectedPerson out;
+  MOCAPNET_RETURN_IF_ERROR(ReadPerson(person, fields, where, &out));
+  return out;
+}
+
+Result<KeypointFrame> FrameFromOpenPoseJson(const json& doc, const std::string& where) {
+  return ReadOpenPoseDocument(doc, where);
+}
 
 Result<KeypointFrame> ParseOpenPoseJson(std::string_view text, const std::string& source) {
   // nlohmann::json is used without exceptions, but allocation or a library

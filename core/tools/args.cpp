@@ -8,12 +8,50 @@
 namespace mocapnet::tools {
 
 Args& Args::Option(const std::string& name, int arity, const std::string& defaults, const std::string& help) {
-  Spec spec{arity, {}, defaults, help};
+  Spec spec{arity, {}, defaults, help, ""};
   std::istringstream words(defaults);
   for (std::string w; words >> w;) spec.defaults.push_back(w);
   specs_[name] = spec;
   order_.push_back(name);
   return *this;
+}
+
+Args& Args::FromEnv(const std::string& name, const std::string& variable) {
+  specs_.at(name).env = variable;
+  return *this;
+}
+
+std::string Args::Label(const std::string& name) const {
+  const auto env = from_env_.find(name);
+  return env == from_env_.end() ? name : name + " (from $" + env->second + ")";
+}
+
+bool Args::ReadEnvironment() {
+  for (const auto& [name, spec] : specs_) {
+    if (spec.env.empty() || values_.count(name)) continue;
+    const char* text = std::getenv(spec.env.c_str());
+    if (!text) continue;
+    std::vector<std::string> words;
+    std::istringstream in(text);
+    for (std::string w; in >> w;) words.push_back(w);
+    if (spec.arity == 0) {  // a flag: 1/true/yes sets it, 0/false/no or empty leaves it off
+      const std::string v = words.empty() ? "" : words[0];
+      const bool on = v == "1" || v == "true" || v == "yes", off = v.empty() || v == "0" || v == "false" || v == "no";
+      if (!on && !off) {
+        status_ = Status::InvalidArgument("$" + spec.env + ": expected 1 or 0 for " + name + ", got '" + text + "'");
+        return false;
+      }
+      if (off) continue;
+      words.clear();
+    } else if (static_cast<int>(words.size()) != spec.arity) {
+      status_ = Status::InvalidArgument("$" + spec.env + ": expected " + std::to_string(spec.arity) +
+                                        " value(s) for " + name + ", got '" + text + "'");
+      return false;
+    }
+    values_[name] = words;
+    from_env_[name] = spec.env;
+  }
+  return true;
 }
 
 bool Args::Parse(const std::vector<std::string>& argv) {
@@ -51,7 +89,7 @@ bool Args::Parse(const std::vector<std::string>& argv) {
       v.push_back(argv[++i]);
     }
   }
-  return true;
+  return ReadEnvironment();
 }
 
 std::string Args::Help() const {
@@ -64,6 +102,7 @@ std::string Args::Help() const {
     else line += "  ";
     line += s.help;
     if (!s.default_text.empty()) line += " (default: " + s.default_text + ")";
+    if (!s.env.empty()) line += " [$" + s.env + "]";
     out += line + "\n";
   }
   out += "  --help                  show this help\n";
@@ -84,11 +123,11 @@ Result<double> Args::Number(const std::string& name, double lo, double hi, int i
   errno = 0;
   const double v = std::strtod(text.c_str(), &end);
   if (text.empty() || *end != '\0' || errno != 0 || !std::isfinite(v)) {
-    return Status::InvalidArgument(name + ": expected a number, got '" + text + "'");
+    return Status::InvalidArgument(Label(name) + ": expected a number, got '" + text + "'");
   }
   if (v < lo || v > hi) {
     std::ostringstream m;
-    m << name << ": " << v << " is outside [" << lo << ", " << hi << "]";
+    m << Label(name) << ": " << v << " is outside [" << lo << ", " << hi << "]";
     return Status::InvalidArgument(m.str());
   }
   return v;
@@ -100,10 +139,10 @@ Result<int> Args::Integer(const std::string& name, long lo, long hi, int i) cons
   errno = 0;
   const long v = std::strtol(text.c_str(), &end, 10);
   if (text.empty() || *end != '\0' || errno != 0) {
-    return Status::InvalidArgument(name + ": expected a whole number, got '" + text + "'");
+    return Status::InvalidArgument(Label(name) + ": expected a whole number, got '" + text + "'");
   }
   if (v < lo || v > hi) {
-    return Status::InvalidArgument(name + ": " + text + " is outside [" + std::to_string(lo) + ", " +
+    return Status::InvalidArgument(Label(name) + ": " + text + " is outside [" + std::to_string(lo) + ", " +
                                    std::to_string(hi) + "]");
   }
   return static_cast<int>(v);
@@ -116,12 +155,12 @@ Result<std::vector<double>> Args::NumberList(const std::string& name, double lo,
     char* end = nullptr;
     const double v = std::strtod(item.c_str(), &end);
     if (item.empty() || *end != '\0' || !std::isfinite(v) || v < lo || v > hi) {
-      return Status::InvalidArgument(name + ": '" + item + "' is not a number in [" + std::to_string(lo) + ", " +
+      return Status::InvalidArgument(Label(name) + ": '" + item + "' is not a number in [" + std::to_string(lo) + ", " +
                                      std::to_string(hi) + "]");
     }
     out.push_back(v);
   }
-  if (out.empty()) return Status::InvalidArgument(name + ": expected a comma-separated list");
+  if (out.empty()) return Status::InvalidArgument(Label(name) + ": expected a comma-separated list");
   return out;
 }
 

@@ -3,6 +3,9 @@
 // Each command declares its options (name, number of values, default, help);
 // Parse() rejects unknown options, missing values and repeated options with
 // one clear line, and --help prints every option with its default.
+// An option may also be read from an environment variable (FromEnv): a
+// value on the command line wins, then the variable, then the default;
+// errors about a value from the environment name the variable too.
 #pragma once
 
 #include <cstdio>
@@ -20,6 +23,10 @@ class Args {
 
   // Declares "--name" taking `arity` values (0 for a flag).
   Args& Option(const std::string& name, int arity, const std::string& defaults, const std::string& help);
+
+  // Lets the environment variable `variable` set option `name` (declared
+  // before); its words are the option's values.
+  Args& FromEnv(const std::string& name, const std::string& variable);
 
   // Parses argv-style values. Returns false after printing help (wants_help)
   // or an error (message in status()).
@@ -44,12 +51,16 @@ class Args {
   struct Spec {
     int arity;
     std::vector<std::string> defaults;
-    std::string default_text, help;
+    std::string default_text, help, env;
   };
+  // "--name", or "--name (from $VAR)" when the value came from the environment.
+  std::string Label(const std::string& name) const;
+  bool ReadEnvironment();
   std::string usage_, summary_;
   std::map<std::string, Spec> specs_;
   std::vector<std::string> order_;
   std::map<std::string, std::vector<std::string>> values_;
+  std::map<std::string, std::string> from_env_;  // option -> variable it was read from
   std::vector<std::string> positional_;
   int max_positional_ = 0;
   bool wants_help_ = false;

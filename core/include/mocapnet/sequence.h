@@ -33,6 +33,13 @@ class MotionAssembler {
   int no_person() const { return no_person_; }
   int too_few_points() const { return too_few_; }
 
+  // The pose the last added frame shows (what Finish() writes for it), or
+  // nullptr while no frame has been estimated yet (Finish() then gives those
+  // frames the first estimate, which a live caller does not know yet).
+  const std::array<double, canonical::kChannelCount>* LastPose() const {
+    return kinds_.empty() || kinds_.back() < 0 ? nullptr : &rows_[kinds_.back()];
+  }
+
   // The whole motion on the canonical armature (frames() + 1 rows).
   Motion Finish() const;
 

@@ -1,0 +1,38 @@
+# mocapnet-server: the service library (mocapnet_server), its binary and tests.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(cppzmq REQUIRED)
+
+add_library(mocapnet_server
+  src/batcher.cpp
+  src/http_front.cpp
+  src/log.cpp
+  src/metrics.cpp
+  src/request.cpp
+  src/server.cpp
+  src/service.cpp
+  src/sessions.cpp
+  src/zmq_front.cpp
+)
+target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
+target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
+                      PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)
+
+add_executable(mocapnet-server src/main.cpp)
+target_include_directories(mocapnet-server PRIVATE src)
+target_compile_definitions(mocapnet-server PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(mocapnet-server PRIVATE mocapnet_server mocapnet_args Threads::Threads)
+
+if(MOCAPNET_BUILD_TESTS)
+  add_executable(server_tests
+    src/batcher_test.cpp
+    src/request_test.cpp
+    src/sessions_test.cpp
+    src/server_test.cpp
+  )
+  target_include_directories(server_tests PRIVATE src)
+  target_compile_definitions(server_tests PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(server_tests PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq
+                        GTest::gtest_main)
+  gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()

@@ -1,0 +1,80 @@
+// mocapnet-server: the estimator as a network service.
+//
+// A Server loads every model under a models folder (lambda-<L>/
+// directories), then serves the same operations over HTTP/JSON
+// (cpp-httplib, a pool of worker threads) and ZeroMQ (a ROUTER socket, JSON
+// messages, a pool of worker threads): estimate frames, streaming sessions
+// that return a complete BVH, the loaded models, the skeleton, health and
+// Prometheus metrics. Requests for the same lambda arriving together are
+// batched into one forward pass. The protocols are documented in
+// proto/openapi.yaml and proto/zmq.md; the defaults of every option below
+// are the server's documented defaults (mocapnet-server --help).
+//
+// Thread safety: Start() and Stop() from one controlling thread; the
+// serving threads are the server's own.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <memory>
+#include <string>
+
+#include "mocapnet/status.h"
+
+namespace mocapnet::server {
+
+class Logger;
+
+struct BatchingOptions {
+  bool enabled = true;
+  int max_batch_frames = 64;  // frames per forward pass, at most (a larger request runs alone)
+  int max_wait_us = 200;      // how long a batch waits for more requests after its oldest arrived
+  int workers = 2;            // threads running forward passes, per lambda
+};
+
+struct SessionLimits {
+  int max_sessions = 64;                     // open at once
+  int max_frames = 18000;                    // per session: 10 minutes at 30 fps
+  std::chrono::seconds idle_timeout{300};    // a session without requests for this long is closed
+};
+
+struct ServerOptions {
+  std::string models_dir;                   // folder of lambda-<L>/ model directories
+  std::string http = "127.0.0.1:8080";      // HOST:PORT; port 0 picks a free one; empty disables HTTP
+  std::string zmq = "tcp://127.0.0.1:5555"; // ZeroMQ endpoint; port 0 picks a free one; empty disables
+  int http_threads = 64;                    // HTTP connections served at once
+  int zmq_threads = 16;                     // ZeroMQ requests handled at once
+  size_t max_body_bytes = 8 << 20;          // HTTP body / ZeroMQ message
+  int max_frames_per_request = 1024;
+  std::chrono::milliseconds reorder_wait{2000};  // how long a numbered append waits for earlier ones
+  int http_read_timeout_s = 10;             // a client that sends nothing for this long is cut off
+  BatchingOptions batching;
+  SessionLimits sessions;
+};
+
+class Service;
+class Metrics;
+class HttpFront;
+class ZmqFront;
+
+class Server {
+ public:
+  // Loads the models, binds the sockets and starts serving. Errors: no
+  // model found, a model that fails to load, an address that cannot be bound.
+  static Result<std::unique_ptr<Server>> Start(const ServerOptions& options, Logger* log);
+  ~Server();
+
+  // Graceful stop: refuse new connections and messages, finish every request
+  // in flight, close the sockets. Idempotent.
+  void Stop();
+
+  int http_port() const;             // the bound port (0 if HTTP is disabled)
+  std::string zmq_endpoint() const;  // the bound endpoint ("" if ZeroMQ is disabled)
+
+ private:
+  Server() = default;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mocapnet::server

@@ -1,0 +1,109 @@
+#include "batcher.h"
+
+namespace mocapnet::server {
+
+BatchingEstimator::BatchingEstimator(std::shared_ptr<const PoseModel> model, BatchingOptions options,
+                                     std::function<void(int frames)> on_batch)
+    : estimator_(std::move(model)), options_(options), on_batch_(std::move(on_batch)) {
+  if (!options_.enabled) return;
+  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+}
+
+BatchingEstimator::~BatchingEstimator() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+  }
+  work_ready_.notify_all();
+  for (std::thread& t : workers_) t.join();
+}
+
+void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out) {
+  if (frames.empty()) return;
+  if (!options_.enabled) {
+    EstimateUnbatched(frames, out);
+    return;
+  }
+  Request request{frames, out, std::chrono::steady_clock::now()};
+  std::unique_lock<std::mutex> lock(mutex_);
+  queue_.push_back(&request);
+  queued_frames_ += static_cast<int>(frames.size());
+  work_ready_.notify_all();
+  work_done_.wait(lock, [&] { return request.done; });
+}
+
+void BatchingEstimator::EstimateUnbatched(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out) {
+  std::unique_ptr<Estimator::Workspace> ws;
+  {
+    std::lock_guard<std::mutex> lock(pool_mutex_);
+    if (!pool_.empty()) {
+      ws = std::move(pool_.back());
+      pool_.pop_back();
+    }
+  }
+  if (!ws) ws = std::make_unique<Estimator::Workspace>();
+  estimator_.Estimate(frames, out, ws.get());
+  if (on_batch_) on_batch_(static_cast<int>(frames.size()));
+  std::lock_guard<std::mutex> lock(pool_mutex_);
+  pool_.push_back(std::move(ws));
+}
+
+std::vector<BatchingEstimator::Request*> BatchingEstimator::TakeBatch(std::unique_lock<std::mutex>& lock) {
+  // Wait for more frames while the batch is not full and the oldest request
+  // has waited less than max_wait_us.
+  const auto deadline = queue_.front()->arrived + std::chrono::microseconds(options_.max_wait_us);
+  while (!stopping_ && !queue_.empty() && queued_frames_ < options_.max_batch_frames &&
+         std::chrono::steady_clock::now() < deadline) {
+    work_ready_.wait_until(lock, deadline);
+  }
+  std::vector<Request*> batch;
+  int frames = 0;
+  while (!queue_.empty()) {
+    const int n = static_cast<int>(queue_.front()->frames.size());
+    if (!batch.empty() && frames + n > options_.max_batch_frames) break;
+    batch.push_back(queue_.front());
+    queue_.pop_front();
+    frames += n;
+    queued_frames_ -= n;
+  }
+  return batch;
+}
+
+void BatchingEstimator::RunBatch(const std::vector<Request*>& batch, Estimator::Workspace* ws,
+                                 std::vector<Keypoints2D>* frames, std::vector<PoseEstimate>* out) {
+  if (batch.size() == 1) {
+    estimator_.Estimate(batch[0]->frames, batch[0]->out, ws);
+    if (on_batch_) on_batch_(static_cast<int>(batch[0]->frames.size()));
+    return;
+  }
+  frames->clear();
+  for (const Request* r : batch) frames->insert(frames->end(), r->frames.begin(), r->frames.end());
+  out->resize(frames->size());
+  estimator_.Estimate(*frames, *out, ws);
+  size_t next = 0;
+  for (Request* r : batch) {
+    std::copy(out->begin() + next, out->begin() + next + r->out.size(), r->out.begin());
+    next += r->out.size();
+  }
+  if (on_batch_) on_batch_(static_cast<int>(frames->size()));
+}
+
+void BatchingEstimator::WorkerLoop() {
+  Estimator::Workspace ws;
+  std::vector<Keypoints2D> frames;
+  std::vector<PoseEstimate> out;
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (true) {
+    work_ready_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+    if (queue_.empty()) return;  // stopping, and nothing left to do
+    std::vector<Request*> batch = TakeBatch(lock);
+    if (batch.empty()) continue;  // another worker took them while this one waited
+    lock.unlock();
+    RunBatch(batch, &ws, &frames, &out);
+    lock.lock();
+    for (Request* r : batch) r->done = true;
+    work_done_.notify_all();
+  }
+}
+
+}  // namespace mocapnet::server

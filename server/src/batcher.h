@@ -1,0 +1,81 @@
+// BatchingEstimator: dynamic batching of concurrent requests for one model.
+//
+// Callers on many threads hand in their frames and block until they are
+// estimated. Worker threads take the waiting requests together, up to
+// max_batch_frames frames, and run them as one forward pass: a batch costs
+// far less per frame than single frames (mocapnet bench). A worker that finds
+// fewer frames than the maximum waits at most max_wait_us after the oldest
+// request arrived for more to come; while workers are busy, requests pile up
+// and batch without any wait. A request larger than the maximum runs alone.
+// Results are exactly those of Estimator::Estimate on each request alone
+// (the estimator's batch and single-frame paths agree bitwise).
+//
+// With batching disabled, each caller runs its own frames on its own thread
+// (a workspace from a pool), which is the baseline the batching is measured
+// against.
+//
+// Thread safety: Estimate() may be called from any number of threads. The
+// destructor finishes every queued request, then joins the workers.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <thread>
+#include <vector>
+
+#include "mocapnet/estimator.h"
+#include "mocapnet/server/server.h"
+
+namespace mocapnet::server {
+
+
+class BatchingEstimator {
+ public:
+  // on_batch(frames) is called after every forward pass (for metrics).
+  BatchingEstimator(std::shared_ptr<const PoseModel> model, BatchingOptions options,
+                    std::function<void(int frames)> on_batch);
+  ~BatchingEstimator();
+  BatchingEstimator(const BatchingEstimator&) = delete;
+  BatchingEstimator& operator=(const BatchingEstimator&) = delete;
+
+  // Estimates frames.size() frames into out (same size); blocks until done.
+  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out);
+
+  const Estimator& estimator() const { return estimator_; }
+
+ private:
+  struct Request {
+    std::span<const Keypoints2D> frames;
+    std::span<PoseEstimate> out;
+    std::chrono::steady_clock::time_point arrived;
+    bool done = false;
+  };
+
+  void WorkerLoop();
+  // Takes the requests of the next batch off the queue (lock held).
+  std::vector<Request*> TakeBatch(std::unique_lock<std::mutex>& lock);
+  void RunBatch(const std::vector<Request*>& batch, Estimator::Workspace* ws, std::vector<Keypoints2D>* frames,
+                std::vector<PoseEstimate>* out);
+  void EstimateUnbatched(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out);
+
+  const Estimator estimator_;
+  const BatchingOptions options_;
+  const std::function<void(int)> on_batch_;
+
+  std::mutex mutex_;
+  std::condition_variable work_ready_, work_done_;
+  std::deque<Request*> queue_;
+  int queued_frames_ = 0;
+  bool stopping_ = false;
+  std::vector<std::thread> workers_;
+
+  std::mutex pool_mutex_;  // workspaces of the unbatched path
+  std::vector<std::unique_ptr<Estimator::Workspace>> pool_;
+};
+
+}  // namespace mocapnet::server

@@ -1,0 +1,95 @@
+#include "batcher.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <thread>
+
+#include "testing.h"
+
+namespace mocapnet::server {
+namespace {
+
+std::shared_ptr<const PoseModel> LoadModel() {
+  static std::shared_ptr<const PoseModel> model = *PoseModel::Load(MOCAPNET_SOURCE_DIR "/models/lambda-2.0");
+  return model;
+}
+
+std::vector<Keypoints2D> Points(int n) {
+  const testing::WalkFrames walk = testing::MakeWalkFrames(n);
+  std::vector<Keypoints2D> points;
+  for (const DetectedPerson& p : walk.people) points.push_back(*ToInternal(p, walk.camera));
+  return points;
+}
+
+// Many threads asking at once get exactly what the estimator alone gives,
+// and with batching on, some of their requests share a forward pass.
+void ExpectSameAsEstimatorUnderConcurrency(bool batching) {
+  const std::vector<Keypoints2D> points = Points(48);
+  const Estimator reference(LoadModel());
+  Estimator::Workspace ws;
+  std::vector<PoseEstimate> expected(points.size());
+  reference.Estimate(points, expected, &ws);
+
+  std::atomic<int> largest_batch{0}, passes{0};
+  BatchingOptions options;
+  options.enabled = batching;
+  options.max_batch_frames = 32;
+  options.max_wait_us = 20000;  // generous, so that concurrent callers surely meet
+  options.workers = 2;
+  BatchingEstimator batcher(LoadModel(), options, [&](int frames) {
+    ++passes;
+    int seen = largest_batch.load();
+    while (frames > seen && !largest_batch.compare_exchange_weak(seen, frames)) {
+    }
+  });
+  constexpr int kThreads = 8;
+  std::vector<std::vector<PoseEstimate>> got(kThreads, std::vector<PoseEstimate>(points.size() / kThreads));
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      const size_t per = points.size() / kThreads;
+      for (size_t i = 0; i < per; ++i) {  // one frame per call, as single-frame clients do
+        batcher.Estimate({&points[t * per + i], 1}, {&got[t][i], 1});
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (int t = 0; t < kThreads; ++t) {
+    for (size_t i = 0; i < got[t].size(); ++i) {
+      const PoseEstimate& e = expected[t * got[t].size() + i];
+      EXPECT_EQ(got[t][i].class_index, e.class_index);
+      EXPECT_EQ(got[t][i].channels, e.channels) << "thread " << t << " frame " << i;
+    }
+  }
+  if (batching) {
+    EXPECT_GT(largest_batch.load(), 1);
+    EXPECT_LT(passes.load(), static_cast<int>(points.size()));
+  } else {
+    EXPECT_EQ(largest_batch.load(), 1);
+  }
+}
+
+TEST(BatchingEstimator, BatchedResultsEqualTheEstimatorAlone) { ExpectSameAsEstimatorUnderConcurrency(true); }
+
+TEST(BatchingEstimator, UnbatchedResultsEqualTheEstimatorAlone) { ExpectSameAsEstimatorUnderConcurrency(false); }
+
+TEST(BatchingEstimator, RequestsLargerThanTheMaximumRunWhole) {
+  const std::vector<Keypoints2D> points = Points(40);
+  BatchingOptions options;
+  options.max_batch_frames = 8;
+  std::vector<int> batches;
+  std::mutex m;
+  BatchingEstimator batcher(LoadModel(), options, [&](int frames) {
+    std::lock_guard<std::mutex> lock(m);
+    batches.push_back(frames);
+  });
+  std::vector<PoseEstimate> out(points.size());
+  batcher.Estimate(points, out);
+  EXPECT_EQ(batches, std::vector<int>{40});
+  for (const PoseEstimate& e : out) EXPECT_EQ(e.result, FrameResult::kOk);
+}
+
+}  // namespace
+}  // namespace mocapnet::server

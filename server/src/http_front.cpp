@@ -1,0 +1,155 @@
+#include "http_front.h"
+
+#include <chrono>
+#include <thread>
+
+#include "mocapnet/keypoint_json.h"
+
+namespace mocapnet::server {
+
+namespace {
+
+const char* kJson = "application/json";
+
+// Parses a request body into JSON (an empty body reads as {}).
+Result<json> BodyJson(const httplib::Request& req) {
+  if (req.body.empty()) return json::object();
+  return ParseJson(req.body, "request body");
+}
+
+// The JSON error for a status the library set by itself.
+Reply LibraryError(const httplib::Request& req, int status) {
+  switch (status) {
+    case 404: return ErrorReply(404, "not_found", "no route " + req.method + " " + req.path.substr(0, 200));
+    case 413: return ErrorReply(413, "body_too_large", "the request body is larger than the server's limit");
+    case 400: return ErrorReply(400, "invalid_request", "malformed HTTP request");
+    default: return ErrorReply(status, "http_" + std::to_string(status), "the HTTP request could not be served");
+  }
+}
+
+}  // namespace
+
+HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
+    : service_(service), metrics_(metrics), log_(log) {
+  const ServerOptions& o = service->options();
+  const int threads = o.http_threads;
+  http_.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  http_.set_payload_max_length(o.max_body_bytes);
+  http_.set_read_timeout(o.http_read_timeout_s, 0);
+  http_.set_write_timeout(o.http_read_timeout_s, 0);
+  http_.set_keep_alive_timeout(5);
+  http_.set_keep_alive_max_count(1000);
+  http_.set_tcp_nodelay(true);
+
+  auto with_body = [](Reply (Service::*op)(const json&), Service* s) {
+    return [op, s](const httplib::Request& req) {
+      Result<json> body = BodyJson(req);
+      if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
+      return (s->*op)(*body);
+    };
+  };
+  auto with_id = [](Reply (Service::*op)(const std::string&), Service* s) {
+    return [op, s](const httplib::Request& req) { return (s->*op)(req.matches[1]); };
+  };
+  Route("GET", "/healthz", "/healthz", [this](const httplib::Request&) { return service_->Health(); });
+  Route("GET", "/readyz", "/readyz", [this](const httplib::Request&) { return service_->Ready(); });
+  Route("GET", "/metrics", "/metrics", [this](const httplib::Request&) { return service_->MetricsText(); });
+  Route("GET", "/v1/models", "/v1/models", [this](const httplib::Request&) { return service_->Models(); });
+  Route("GET", "/v1/skeleton", "/v1/skeleton", [this](const httplib::Request&) { return service_->Skeleton(); });
+  Route("POST", "/v1/estimate", "/v1/estimate", with_body(&Service::Estimate, service_));
+  Route("POST", "/v1/sessions", "/v1/sessions", with_body(&Service::OpenSession, service_));
+  Route("POST", R"(/v1/sessions/([^/]+)/frames)", "/v1/sessions/{id}/frames",
+        [this](const httplib::Request& req) {
+          Result<json> body = BodyJson(req);
+          if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
+          return service_->AppendFrames(req.matches[1], *body);
+        });
+  Route("GET", R"(/v1/sessions/([^/]+)/bvh)", "/v1/sessions/{id}/bvh", with_id(&Service::SessionBvh, service_));
+  Route("DELETE", R"(/v1/sessions/([^/]+))", "/v1/sessions/{id}", with_id(&Service::CloseSession, service_));
+
+  http_.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
+    if (!res.body.empty()) return;  // a Service reply already
+    const Reply reply = LibraryError(req, res.status);
+    metrics_->CountRequest("http", "unmatched", reply.status, 0);
+    metrics_->CountError("http", "unmatched", reply.error_code());
+    Send(reply, res);
+  });
+  http_.set_exception_handler([this](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+    std::string what = "unknown exception";
+    try {
+      if (ep) std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    log_->Log(LogLevel::kError, "http_exception", {{"what", what}});
+    Send(ErrorReply(500, "internal", "internal error: " + what), res);
+  });
+}
+
+void HttpFront::Route(const char* method, const std::string& pattern, const std::string& route, Operation op) {
+  httplib::Server::Handler handler = [this, route, op](const httplib::Request& req, httplib::Response& res) {
+    const auto start = std::chrono::steady_clock::now();
+    const Reply reply = op(req);
+    Send(reply, res);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    metrics_->CountRequest("http", route, reply.status, seconds);
+    if (reply.status >= 400) metrics_->CountError("http", route, reply.error_code());
+    if (log_->Enabled(LogLevel::kDebug)) {
+      log_->Log(LogLevel::kDebug, "http_request",
+                {{"method", req.method}, {"route", route}, {"status", reply.status}, {"ms", seconds * 1e3}});
+    }
+  };
+  const std::string m = method;
+  if (m == "GET") http_.Get(pattern, handler);
+  else if (m == "POST") http_.Post(pattern, handler);
+  else http_.Delete(pattern, handler);
+}
+
+void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
+  res.status = reply.status;
+  if (reply.status == 503) res.set_header("Retry-After", "1");
+  if (!reply.content_type.empty()) {
+    if (reply.body.contains("filename")) {
+      res.set_header("Content-Disposition",
+                     "attachment; filename=\"" + reply.body["filename"].get<std::string>() + "\"");
+    }
+    res.set_content(reply.file, reply.content_type.c_str());
+    return;
+  }
+  res.set_content(reply.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n", kJson);
+}
+
+Status HttpFront::Bind(const std::string& host_port) {
+  const size_t colon = host_port.rfind(':');
+  if (colon == std::string::npos || colon == 0) {
+    return Status::InvalidArgument("HTTP address '" + host_port + "': expected HOST:PORT");
+  }
+  const std::string host = host_port.substr(0, colon), port_text = host_port.substr(colon + 1);
+  char* end = nullptr;
+  const long port = std::strtol(port_text.c_str(), &end, 10);
+  if (port_text.empty() || *end != '\0' || port < 0 || port > 65535) {
+    return Status::InvalidArgument("HTTP address '" + host_port + "': port must be 0..65535");
+  }
+  if (port == 0) {
+    port_ = http_.bind_to_any_port(host);
+    if (port_ <= 0) return Status::Unavailable("cannot bind HTTP to " + host + " (any port)");
+  } else {
+    if (!http_.bind_to_port(host, static_cast<int>(port))) {
+      return Status::Unavailable("cannot bind HTTP to " + host_port + " (in use, or not a local address)");
+    }
+    port_ = static_cast<int>(port);
+  }
+  return Status::Ok();
+}
+
+void HttpFront::Run() { http_.listen_after_bind(); }
+
+void HttpFront::WaitUntilRunning() const {
+  // Bounded: listen_after_bind() may fail at once and never run.
+  for (int i = 0; i < 5000 && !http_.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+}
+
+void HttpFront::Stop() { http_.stop(); }
+
+}  // namespace mocapnet::server

@@ -1,0 +1,156 @@
+// mocapnet-server: serves the estimator over HTTP/JSON and ZeroMQ until
+// SIGINT or SIGTERM, then stops gracefully (exit 0).
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include "args.h"
+#include "log.h"
+#include "mocapnet/server/server.h"
+
+namespace {
+
+using mocapnet::Result;
+using mocapnet::Status;
+using mocapnet::server::ServerOptions;
+using mocapnet::tools::Args;
+
+std::string DefaultModelsDir() {
+  if (std::filesystem::exists("models")) return "models";
+  return MOCAPNET_SOURCE_DIR "/models";
+}
+
+void DeclareOptions(Args* args) {
+  const ServerOptions d;
+  const std::string cores = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
+  args->Option("--models", 1, DefaultModelsDir(), "folder of lambda-<L>/ model directories; every one is loaded")
+      .Option("--http", 1, d.http, "HTTP address HOST:PORT (port 0: any free port; 'off' disables HTTP)")
+      .Option("--zmq", 1, d.zmq, "ZeroMQ ROUTER endpoint (port 0: any free port; 'off' disables ZeroMQ)")
+      .Option("--threads", 1, std::to_string(d.http_threads), "HTTP connections served at once (worker threads)")
+      .Option("--zmq-threads", 1, std::to_string(d.zmq_threads), "ZeroMQ requests handled at once (worker threads)")
+      .Option("--batch", 1, "on", "dynamic batching of concurrent requests: on or off")
+      .Option("--max-batch", 1, std::to_string(d.batching.max_batch_frames), "frames per forward pass, at most")
+      .Option("--max-wait-us", 1, std::to_string(d.batching.max_wait_us),
+              "microseconds a batch waits for more requests after its oldest arrived")
+      .Option("--compute-threads", 1, cores, "threads running forward passes, per lambda")
+      .Option("--max-body", 1, std::to_string(d.max_body_bytes), "largest HTTP body or ZeroMQ message, bytes")
+      .Option("--max-frames-per-request", 1, std::to_string(d.max_frames_per_request), "frames in one request, at most")
+      .Option("--max-sessions", 1, std::to_string(d.sessions.max_sessions), "streaming sessions open at once")
+      .Option("--max-session-frames", 1, std::to_string(d.sessions.max_frames), "frames one session may hold")
+      .Option("--session-idle", 1, std::to_string(d.sessions.idle_timeout.count()),
+              "seconds without requests after which a session is closed")
+      .Option("--reorder-wait-ms", 1, std::to_string(d.reorder_wait.count()),
+              "how long an append numbered with first_frame waits for earlier appends")
+      .Option("--read-timeout", 1, std::to_string(d.http_read_timeout_s),
+              "seconds an HTTP client may stay silent mid-request")
+      .Option("--log-level", 1, "info", "debug, info, warn, error or off")
+      .Option("--log-json", 0, "", "log one JSON object per line instead of text");
+  const char* env[][2] = {{"--models", "MOCAPNET_MODELS"},
+                          {"--http", "MOCAPNET_HTTP"},
+                          {"--zmq", "MOCAPNET_ZMQ"},
+                          {"--threads", "MOCAPNET_THREADS"},
+                          {"--zmq-threads", "MOCAPNET_ZMQ_THREADS"},
+                          {"--batch", "MOCAPNET_BATCH"},
+                          {"--max-batch", "MOCAPNET_MAX_BATCH"},
+                          {"--max-wait-us", "MOCAPNET_MAX_WAIT_US"},
+                          {"--compute-threads", "MOCAPNET_COMPUTE_THREADS"},
+                          {"--max-body", "MOCAPNET_MAX_BODY"},
+                          {"--max-frames-per-request", "MOCAPNET_MAX_FRAMES_PER_REQUEST"},
+                          {"--max-sessions", "MOCAPNET_MAX_SESSIONS"},
+                          {"--max-session-frames", "MOCAPNET_MAX_SESSION_FRAMES"},
+                          {"--session-idle", "MOCAPNET_SESSION_IDLE"},
+                          {"--reorder-wait-ms", "MOCAPNET_REORDER_WAIT_MS"},
+                          {"--read-timeout", "MOCAPNET_READ_TIMEOUT"},
+                          {"--log-level", "MOCAPNET_LOG_LEVEL"},
+                          {"--log-json", "MOCAPNET_LOG_JSON"}};
+  for (const auto& [option, variable] : env) args->FromEnv(option, variable);
+}
+
+Result<ServerOptions> ReadOptions(const Args& args) {
+  ServerOptions o;
+  o.models_dir = args.Get("--models");
+  o.http = args.Get("--http") == "off" ? "" : args.Get("--http");
+  o.zmq = args.Get("--zmq") == "off" ? "" : args.Get("--zmq");
+  const std::string batch = args.Get("--batch");
+  if (batch != "on" && batch != "off") return Status::InvalidArgument("--batch: expected on or off, got '" + batch + "'");
+  o.batching.enabled = batch == "on";
+  struct IntegerOption {
+    const char* name;
+    long lo, hi;
+    int* out;
+  };
+  int max_body = 0, idle = 0, reorder = 0;
+  const IntegerOption integers[] = {
+      {"--threads", 1, 1024, &o.http_threads},
+      {"--zmq-threads", 1, 1024, &o.zmq_threads},
+      {"--max-batch", 1, 4096, &o.batching.max_batch_frames},
+      {"--max-wait-us", 0, 1000000, &o.batching.max_wait_us},
+      {"--compute-threads", 1, 256, &o.batching.workers},
+      {"--max-body", 1024, 1 << 30, &max_body},
+      {"--max-frames-per-request", 1, 1000000, &o.max_frames_per_request},
+      {"--max-sessions", 1, 1000000, &o.sessions.max_sessions},
+      {"--max-session-frames", 1, 10000000, &o.sessions.max_frames},
+      {"--session-idle", 1, 86400 * 7, &idle},
+      {"--reorder-wait-ms", 0, 600000, &reorder},
+      {"--read-timeout", 1, 3600, &o.http_read_timeout_s},
+  };
+  for (const IntegerOption& i : integers) {
+    Result<int> v = args.Integer(i.name, i.lo, i.hi);
+    if (!v.ok()) return v.status();
+    *i.out = *v;
+  }
+  o.max_body_bytes = static_cast<size_t>(max_body);
+  o.sessions.idle_timeout = std::chrono::seconds(idle);
+  o.reorder_wait = std::chrono::milliseconds(reorder);
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args args("mocapnet-server [options]",
+            "Serves 2D keypoints -> BVH motion over HTTP/JSON and ZeroMQ with every model under --models.\n"
+            "Binds to 127.0.0.1 unless told otherwise. Every option can also be set by the environment\n"
+            "variable in brackets; a command-line value wins. SIGINT or SIGTERM stops it gracefully.");
+  DeclareOptions(&args);
+  if (!args.Parse(std::vector<std::string>(argv + 1, argv + argc))) {
+    if (args.wants_help()) {
+      std::fputs(args.Help().c_str(), stdout);
+      return 0;
+    }
+    std::fprintf(stderr, "mocapnet-server: %s\n", args.status().message().c_str());
+    return 2;
+  }
+  Result<ServerOptions> options = ReadOptions(args);
+  Result<mocapnet::server::LogLevel> level = mocapnet::server::ParseLogLevel(args.Get("--log-level"));
+  for (const Status& s : {options.status(), level.status()}) {
+    if (!s.ok()) {
+      std::fprintf(stderr, "mocapnet-server: %s\n", s.message().c_str());
+      return 2;
+    }
+  }
+  mocapnet::server::Logger log(*level, args.Has("--log-json"));
+
+  // Signals go to this thread only (sigwait below), never to a serving thread.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);  // a client that hangs up mid-reply is not a reason to die
+
+  Result<std::unique_ptr<mocapnet::server::Server>> server = mocapnet::server::Server::Start(*options, &log);
+  if (!server.ok()) {
+    log.Log(mocapnet::server::LogLevel::kError, "start_failed", {{"error", server.status().message()}});
+    std::fprintf(stderr, "mocapnet-server: %s\n", server.status().message().c_str());
+    return 1;
+  }
+  int signal_number = 0;
+  sigwait(&stop_signals, &signal_number);
+  log.Log(mocapnet::server::LogLevel::kInfo, "signal", {{"signal", signal_number == SIGINT ? "SIGINT" : "SIGTERM"}});
+  (*server)->Stop();
+  return 0;
+}

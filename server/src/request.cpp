@@ -1,0 +1,125 @@
+#include "request.h"
+
+#include <cmath>
+
+#include "mocapnet/keypoint_json.h"
+
+namespace mocapnet::server {
+
+namespace {
+
+std::string TypeName(const json& value) {
+  const std::string name = value.type_name();
+  return (name == "array" || name == "object" ? "an " : "a ") + name;
+}
+
+std::string Bound(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", v);
+  return text;
+}
+
+const json* FindField(const json& request, const char* name) {
+  const auto it = request.find(name);
+  return it == request.end() ? nullptr : &*it;
+}
+
+Result<DetectedPerson> PersonOfFrame(const json& frame, const std::string& where, bool* no_person) {
+  *no_person = false;
+  if (!frame.is_object()) return Status::InvalidArgument(where + " is " + TypeName(frame) + ", expected an object");
+  if (!frame.contains("people")) return PersonFromJson(frame, kRequestPersonFields, where);
+  Result<KeypointFrame> doc = FrameFromOpenPoseJson(frame, where);
+  if (!doc.ok()) return doc.status();
+  const int main = SelectMainPerson(*doc);
+  if (main < 0) {
+    *no_person = true;
+    return DetectedPerson{};
+  }
+  return doc->people[main];
+}
+
+}  // namespace
+
+Result<double> NumberField(const json& request, const char* name, double lo, double hi,
+                           std::optional<double> fallback) {
+  const json* value = FindField(request, name);
+  if (!value) {
+    if (fallback) return *fallback;
+    return Status::InvalidArgument(std::string("missing field \"") + name + "\"");
+  }
+  if (!value->is_number()) {
+    return Status::InvalidArgument(std::string("\"") + name + "\" is " + TypeName(*value) + ", expected a number");
+  }
+  const double v = value->get<double>();
+  if (!std::isfinite(v) || v < lo || v > hi) {
+    return Status::InvalidArgument(std::string("\"") + name + "\" is " + value->dump() + ", expected a number in [" +
+                                   Bound(lo) + ", " + Bound(hi) + "]");
+  }
+  return v;
+}
+
+Result<int> IntegerField(const json& request, const char* name, long lo, long hi, std::optional<int> fallback) {
+  Result<double> v = NumberField(request, name, static_cast<double>(lo), static_cast<double>(hi),
+                                 fallback ? std::optional<double>(*fallback) : std::nullopt);
+  if (!v.ok()) return v.status();
+  if (*v != std::floor(*v)) {
+    return Status::InvalidArgument(std::string("\"") + name + "\" is " + request.at(name).dump() +
+                                   ", expected a whole number");
+  }
+  return static_cast<int>(*v);
+}
+
+Result<std::vector<const json*>> FrameValues(const json& request) {
+  const json* frames = FindField(request, "frames");
+  const json* frame = FindField(request, "frame");
+  if (frames && frame) return Status::InvalidArgument("give either \"frames\" or \"frame\", not both");
+  if (frame) return std::vector<const json*>{frame};
+  if (!frames) return Status::InvalidArgument("missing field \"frames\" (a list of frames) or \"frame\"");
+  if (!frames->is_array()) {
+    return Status::InvalidArgument("\"frames\" is " + TypeName(*frames) + ", expected an array of frames");
+  }
+  if (frames->empty()) return Status::InvalidArgument("\"frames\" is empty");
+  std::vector<const json*> out;
+  out.reserve(frames->size());
+  for (const json& f : *frames) out.push_back(&f);
+  return out;
+}
+
+Result<std::optional<KeypointFormat>> FormatField(const json& request) {
+  const json* value = FindField(request, "format");
+  if (!value) return std::optional<KeypointFormat>();
+  KeypointFormat format;
+  if (!value->is_string() || !ParseKeypointFormat(value->get<std::string>(), &format)) {
+    return Status::InvalidArgument("\"format\" is " + value->dump().substr(0, 40) +
+                                   ", expected \"body25\", \"coco18\", \"coco17\" or \"internal\"");
+  }
+  return std::optional<KeypointFormat>(format);
+}
+
+Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, std::optional<KeypointFormat> format,
+                                 const Camera& camera, float threshold) {
+  ParsedFrames out;
+  out.source.reserve(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const std::string where = (frames.size() == 1 ? std::string("frame") : "frames[" + std::to_string(i) + "]");
+    bool no_person = false;
+    Result<DetectedPerson> person = PersonOfFrame(*frames[i], where, &no_person);
+    if (!person.ok()) return person.status();
+    if (no_person) {
+      out.source.push_back(-1);
+      continue;
+    }
+    if (format && person->format != *format) {
+      return Status::InvalidArgument(where + " body has " + std::to_string(person->body.size()) + " values, but \"format\" " +
+                                     std::string(KeypointFormatName(*format)) + " has " +
+                                     std::to_string(3 * KeypointFormatPoints(*format)));
+    }
+    Result<Keypoints2D> points = ToInternal(*person, camera, threshold, where);
+    if (!points.ok()) return points.status();
+    out.source.push_back(static_cast<int>(out.points.size()));
+    out.points.push_back(*points);
+  }
+  return out;
+}
+
+}  // namespace mocapnet::server

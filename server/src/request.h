@@ -1,0 +1,57 @@
+// Reading service requests: typed fields and keypoint frames from JSON.
+//
+// A request is a JSON object. Frames come as "frames": [frame, ...] or
+// "frame": frame, where a frame is either
+//   * a person: {"body": [x, y, c, ...], "left_hand": [...], "right_hand": [...]}
+//     in pixels, the body format following from its value count (75 BODY25,
+//     54 COCO-18, 51 COCO-17, 171 internal; keypoint_json.h), hands optional;
+//   * an OpenPose document as OpenPose writes it: {"people": [...]}, of
+//     which the main person (SelectMainPerson) is used; no people means no
+//     person in that frame.
+// An optional "format" ("body25", "coco18", "coco17", "internal") makes the
+// service check that every frame's body has that format.
+// Errors name the field and the frame: "frames[3] body[7] is a string,
+// expected a number".
+//
+// Thread safety: pure functions.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mocapnet/camera.h"
+#include "mocapnet/keypoint_json.h"
+#include "mocapnet/keypoints.h"
+#include "mocapnet/status.h"
+
+namespace mocapnet::server {
+
+using nlohmann::json;
+
+inline constexpr PersonFields kRequestPersonFields{"body", "left_hand", "right_hand"};
+
+// A number field within [lo, hi]; `fallback` when absent (required if none).
+Result<double> NumberField(const json& request, const char* name, double lo, double hi,
+                           std::optional<double> fallback = std::nullopt);
+// A whole-number field within [lo, hi].
+Result<int> IntegerField(const json& request, const char* name, long lo, long hi,
+                         std::optional<int> fallback = std::nullopt);
+
+// The frame values of a request ("frames" or "frame"), unparsed.
+Result<std::vector<const json*>> FrameValues(const json& request);
+
+struct ParsedFrames {
+  std::vector<Keypoints2D> points;  // the frames that show a person
+  std::vector<int> source;          // per frame: index into points, or -1 (no person)
+  int frames() const { return static_cast<int>(source.size()); }
+};
+
+Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, std::optional<KeypointFormat> format,
+                                 const Camera& camera, float threshold);
+
+// The optional "format" field.
+Result<std::optional<KeypointFormat>> FormatField(const json& request);
+
+}  // namespace mocapnet::server

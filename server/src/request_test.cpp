@@ -1,0 +1,84 @@
+#include "request.h"
+
+#include <gtest/gtest.h>
+
+#include "testing.h"
+
+namespace mocapnet::server {
+namespace {
+
+std::string ErrorOf(const Status& s) { return s.message(); }
+
+TEST(RequestFields, NumbersAreCheckedForTypeRangeAndPresence) {
+  const json r = json::parse(R"({"width": 1920, "height": -5, "fps": "30", "lambda": 1.5, "big": 1e308})");
+  EXPECT_EQ(*IntegerField(r, "width", 1, 65536), 1920);
+  EXPECT_EQ(ErrorOf(IntegerField(r, "height", 1, 65536).status()), "\"height\" is -5, expected a number in [1, 65536]");
+  EXPECT_EQ(ErrorOf(NumberField(r, "fps", 0.1, 1000).status()), "\"fps\" is a string, expected a number");
+  EXPECT_EQ(ErrorOf(IntegerField(r, "lambda", 0, 10).status()), "\"lambda\" is 1.5, expected a whole number");
+  EXPECT_EQ(ErrorOf(NumberField(r, "missing", 0, 1).status()), "missing field \"missing\"");
+  EXPECT_EQ(*NumberField(r, "missing", 0, 1, 0.5), 0.5);
+  EXPECT_FALSE(NumberField(r, "big", 0, 1e6).ok());
+}
+
+TEST(RequestFrames, PeopleOpenPoseDocumentsAndEmptyFrames) {
+  const testing::WalkFrames walk = testing::MakeWalkFrames(2);
+  json request = {{"frames", json::array()}};
+  request["frames"].push_back(testing::PersonJson(walk.people[0]));
+  request["frames"].push_back({{"people", json::array()}});
+  request["frames"].push_back({{"people", {{{"pose_keypoints_2d", walk.people[1].body}}}}});
+  Result<std::vector<const json*>> values = FrameValues(request);
+  ASSERT_TRUE(values.ok());
+  Result<ParsedFrames> frames = ParseFrames(*values, std::nullopt, walk.camera, 0.1f);
+  ASSERT_TRUE(frames.ok()) << frames.status().message();
+  EXPECT_EQ(frames->source, (std::vector<int>{0, -1, 1}));
+  EXPECT_EQ(frames->points[0].xyv, ToInternal(walk.people[0], walk.camera)->xyv);
+}
+
+TEST(RequestFrames, ErrorsNameTheFrameAndTheField) {
+  const testing::WalkFrames walk = testing::MakeWalkFrames(2);
+  auto error = [&](json frames, std::optional<KeypointFormat> format = std::nullopt) {
+    const json request = {{"frames", frames}};
+    Result<std::vector<const json*>> values = FrameValues(request);
+    if (!values.ok()) return values.status().message();
+    return ParseFrames(*values, format, walk.camera, 0.1f).status().message();
+  };
+  json bad_value = testing::PersonJson(walk.people[0]);
+  bad_value["body"][7] = "x";
+  EXPECT_EQ(error({testing::PersonJson(walk.people[0]), bad_value}), "frames[1] body[7] is a string, expected a number");
+  json short_body = testing::PersonJson(walk.people[0]);
+  short_body["body"].erase(short_body["body"].begin(), short_body["body"].begin() + 3);
+  EXPECT_NE(error({short_body, short_body}).find("frames[0] body: has 72 values"), std::string::npos)
+      << error({short_body, short_body});
+  json confidence = testing::PersonJson(walk.people[0]);
+  confidence["body"][2] = 1.5;
+  EXPECT_NE(error({confidence, confidence}).find("is a confidence of 1.5"), std::string::npos);
+  json huge = testing::PersonJson(walk.people[0]);
+  huge["body"][0] = 1e300;
+  EXPECT_NE(error({huge, huge}).find("does not fit a float"), std::string::npos);
+  EXPECT_NE(error({testing::PersonJson(walk.people[0])}, KeypointFormat::kCoco18).find("\"format\" coco18 has 54"),
+            std::string::npos);
+  EXPECT_EQ(error(json::array()), "\"frames\" is empty");
+  EXPECT_EQ(error(json(3)), "\"frames\" is a number, expected an array of frames");
+  EXPECT_EQ(error({json(2), json(3)}), "frames[0] is a number, expected an object");
+  EXPECT_EQ(FrameValues(json::object()).status().message(), "missing field \"frames\" (a list of frames) or \"frame\"");
+}
+
+TEST(RequestFrames, OtherBodyFormats) {
+  const testing::WalkFrames walk = testing::MakeWalkFrames(1);
+  const std::vector<float>& b = walk.people[0].body;
+  // COCO-18 from BODY25: nose, neck, right arm, left arm, right leg (9-11), left leg (12-14), eyes, ears.
+  const int coco18_from_body25[18] = {0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18};
+  std::vector<float> coco18;
+  for (int p : coco18_from_body25) coco18.insert(coco18.end(), b.begin() + 3 * p, b.begin() + 3 * p + 3);
+  const json request = {{"frame", {{"body", coco18}}}};
+  Result<ParsedFrames> frames = ParseFrames(*FrameValues(request), KeypointFormat::kCoco18, walk.camera, 0.1f);
+  ASSERT_TRUE(frames.ok()) << frames.status().message();
+  const Keypoints2D& k = frames->points[0];
+  const Keypoints2D full = *ToInternal(walk.people[0], walk.camera);
+  EXPECT_TRUE(k.visible(keypoints::kMidHip));  // derived from the hips
+  EXPECT_NEAR(k.u(keypoints::kMidHip), full.u(keypoints::kMidHip), 0.02);
+  EXPECT_FALSE(k.visible(keypoints::kLBigToe));
+}
+
+}  // namespace
+}  // namespace mocapnet::server

@@ -1,0 +1,133 @@
+#include "mocapnet/server/server.h"
+
+#include <algorithm>
+#include <condition_variable>
+#include <filesystem>
+#include <thread>
+
+#include "http_front.h"
+#include "log.h"
+#include "metrics.h"
+#include "service.h"
+#include "zmq_front.h"
+
+namespace mocapnet::server {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// Every lambda-<L>/ directory with a manifest under `dir`, loaded.
+Result<std::vector<std::shared_ptr<const PoseModel>>> LoadModels(const std::string& dir, Logger* log) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return Status::NotFound("models folder " + dir + ": no such directory");
+  std::vector<std::string> found;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    if (e.path().filename().string().starts_with("lambda-") && fs::exists(e.path() / "manifest.json")) {
+      found.push_back(e.path().string());
+    }
+  }
+  std::sort(found.begin(), found.end());
+  if (found.empty()) return Status::NotFound("models folder " + dir + ": no lambda-<L>/manifest.json");
+  std::vector<std::shared_ptr<const PoseModel>> models;
+  for (const std::string& path : found) {
+    Result<std::shared_ptr<const PoseModel>> model = PoseModel::Load(path);
+    if (!model.ok()) return model.status();
+    for (const auto& m : models) {
+      if (m->lambda() == (*model)->lambda()) {
+        return Status::InvalidArgument(path + ": a second model for lambda " + LambdaLabel(m->lambda()));
+      }
+    }
+    log->Log(LogLevel::kInfo, "model_loaded",
+             {{"lambda", LambdaLabel((*model)->lambda())}, {"path", path}, {"parameters", (*model)->ParameterCount()}});
+    models.push_back(*model);
+  }
+  return models;
+}
+
+}  // namespace
+
+struct Server::Impl {
+  Logger* log = nullptr;
+  Metrics metrics;
+  std::unique_ptr<Service> service;
+  std::unique_ptr<HttpFront> http;
+  std::unique_ptr<ZmqFront> zmq;
+  std::thread http_thread, zmq_thread, reaper_thread;
+  std::mutex mutex;
+  std::condition_variable stop_reaper;
+  bool stopping = false;
+
+  void ReaperLoop() {
+    std::unique_lock<std::mutex> lock(mutex);
+    while (!stop_reaper.wait_for(lock, std::chrono::seconds(1), [&] { return stopping; })) {
+      lock.unlock();
+      service->ExpireIdleSessions();
+      lock.lock();
+    }
+  }
+};
+
+Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logger* log) {
+  if (options.http.empty() && options.zmq.empty()) {
+    return Status::InvalidArgument("neither HTTP nor ZeroMQ is enabled");
+  }
+  Result<std::vector<std::shared_ptr<const PoseModel>>> models = LoadModels(options.models_dir, log);
+  if (!models.ok()) return models.status();
+
+  std::unique_ptr<Server> server(new Server());
+  server->impl_ = std::make_unique<Impl>();
+  Impl& s = *server->impl_;
+  s.log = log;
+  s.service = std::make_unique<Service>(std::move(*models), options, &s.metrics, log);
+  if (!options.http.empty()) {
+    s.http = std::make_unique<HttpFront>(s.service.get(), &s.metrics, log);
+    MOCAPNET_RETURN_IF_ERROR(s.http->Bind(options.http));
+  }
+  if (!options.zmq.empty()) {
+    s.zmq = std::make_unique<ZmqFront>(s.service.get(), &s.metrics, log);
+    MOCAPNET_RETURN_IF_ERROR(s.zmq->Bind(options.zmq));
+  }
+  if (s.http) {
+    s.http_thread = std::thread([&s] { s.http->Run(); });
+    s.http->WaitUntilRunning();
+  }
+  if (s.zmq) s.zmq_thread = std::thread([&s] { s.zmq->Run(); });
+  s.reaper_thread = std::thread([&s] { s.ReaperLoop(); });
+  log->Log(LogLevel::kInfo, "listening",
+           {{"http", s.http ? options.http.substr(0, options.http.rfind(':')) + ":" + std::to_string(s.http->port()) : ""},
+            {"zmq", s.zmq ? s.zmq->endpoint() : ""},
+            {"http_threads", options.http_threads},
+            {"zmq_threads", options.zmq_threads},
+            {"batching", options.batching.enabled},
+            {"max_batch_frames", options.batching.max_batch_frames},
+            {"max_wait_us", options.batching.max_wait_us}});
+  return server;
+}
+
+Server::~Server() { Stop(); }
+
+void Server::Stop() {
+  if (!impl_) return;
+  Impl& s = *impl_;
+  {
+    std::lock_guard<std::mutex> lock(s.mutex);
+    if (s.stopping) return;
+    s.stopping = true;
+  }
+  s.log->Log(LogLevel::kInfo, "stopping");
+  s.service->BeginShutdown();
+  if (s.http) s.http->Stop();
+  if (s.zmq) s.zmq->Stop();
+  if (s.http_thread.joinable()) s.http_thread.join();
+  if (s.zmq_thread.joinable()) s.zmq_thread.join();
+  s.stop_reaper.notify_all();
+  if (s.reaper_thread.joinable()) s.reaper_thread.join();
+  s.log->Log(LogLevel::kInfo, "stopped");
+}
+
+int Server::http_port() const { return impl_->http ? impl_->http->port() : 0; }
+
+std::string Server::zmq_endpoint() const { return impl_->zmq ? impl_->zmq->endpoint() : ""; }
+
+}  // namespace mocapnet::server

@@ -1,0 +1,495 @@
+// End-to-end tests of the service: a real Server on loopback ephemeral
+// ports, real HTTP (cpp-httplib client) and real ZeroMQ (DEALER) sockets.
+#include "mocapnet/server/server.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
+
+#include "log.h"
+#include "mocapnet/bvh.h"
+#include "mocapnet/estimator.h"
+#include "testing.h"
+
+// After every Eigen header (see http_front.h).
+#include <httplib.h>
+
+namespace mocapnet::server {
+namespace {
+
+using nlohmann::json;
+
+Logger& QuietLog() {
+  static Logger log(LogLevel::kWarn, false);
+  return log;
+}
+
+ServerOptions TestOptions() {
+  ServerOptions o;
+  o.models_dir = MOCAPNET_SOURCE_DIR "/models";
+  o.http = "127.0.0.1:0";
+  o.zmq = "tcp://127.0.0.1:0";
+  o.http_threads = 16;
+  o.zmq_threads = 4;
+  o.batching.workers = 2;
+  return o;
+}
+
+std::unique_ptr<Server> StartServer(const ServerOptions& options) {
+  Result<std::unique_ptr<Server>> server = Server::Start(options, &QuietLog());
+  EXPECT_TRUE(server.ok()) << server.status().message();
+  return server.ok() ? std::move(*server) : nullptr;
+}
+
+struct HttpReply {
+  int status = 0;
+  json body;
+  std::string text;
+  std::string header(const char* name) const { return headers.count(name) ? headers.find(name)->second : ""; }
+  httplib::Headers headers;
+};
+
+class Http {
+ public:
+  explicit Http(int port) : client_("127.0.0.1", port) {
+    client_.set_connection_timeout(5);
+    client_.set_read_timeout(20);
+    client_.set_write_timeout(20);
+  }
+  HttpReply Get(const std::string& path) { return Wrap(client_.Get(path.c_str())); }
+  HttpReply Delete(const std::string& path) { return Wrap(client_.Delete(path.c_str())); }
+  HttpReply Post(const std::string& path, const json& body) { return PostText(path, body.dump()); }
+  HttpReply PostText(const std::string& path, const std::string& body) {
+    return Wrap(client_.Post(path.c_str(), body, "application/json"));
+  }
+
+ private:
+  static HttpReply Wrap(const httplib::Result& r) {
+    HttpReply out;
+    if (!r) {
+      ADD_FAILURE() << "HTTP request failed: " << httplib::to_string(r.error());
+      return out;
+    }
+    out.status = r->status;
+    out.text = r->body;
+    out.headers = r->headers;
+    if (r->get_header_value("Content-Type") == "application/json") out.body = json::parse(r->body);
+    return out;
+  }
+  httplib::Client client_;
+};
+
+// A DEALER socket whose every receive is bounded in time.
+class Dealer {
+ public:
+  explicit Dealer(const std::string& endpoint) : socket_(context_, zmq::socket_type::dealer) {
+    socket_.set(zmq::sockopt::linger, 0);
+    socket_.set(zmq::sockopt::rcvtimeo, 20000);
+    socket_.connect(endpoint);
+  }
+  void Send(const json& request) { socket_.send(zmq::buffer(request.dump()), zmq::send_flags::none); }
+  void SendParts(const std::vector<std::string>& parts) {
+    std::vector<zmq::const_buffer> buffers;
+    for (const std::string& p : parts) buffers.push_back(zmq::buffer(p));
+    zmq::send_multipart(socket_, buffers);
+  }
+  json Receive() {
+    std::vector<zmq::message_t> parts;
+    const auto got = zmq::recv_multipart(socket_, std::back_inserter(parts));
+    if (!got || parts.empty()) {
+      ADD_FAILURE() << "no ZeroMQ reply within the timeout";
+      return json();
+    }
+    return json::parse(parts.back().to_string());
+  }
+  json Call(const json& request) {
+    Send(request);
+    return Receive();
+  }
+
+ private:
+  zmq::context_t context_;
+  zmq::socket_t socket_;
+};
+
+json EstimateRequest(const testing::WalkFrames& walk, int first, int count) {
+  return {{"width", 1920}, {"height", 1080}, {"frames", testing::FramesJson(walk, first, count)}};
+}
+
+std::string OpenSession(Http& http, double fps = 30) {
+  const HttpReply r = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"fps", fps}});
+  EXPECT_EQ(r.status, 201) << r.text;
+  return r.body.value("session", "");
+}
+
+// The rows of every frame of a reply, in order.
+std::vector<std::vector<double>> Rows(const json& reply) {
+  std::vector<std::vector<double>> rows;
+  for (const json& f : reply["frames"]) rows.push_back(f["row"].get<std::vector<double>>());
+  return rows;
+}
+
+void ExpectBvhHasRows(const std::string& bvh, const std::vector<std::vector<double>>& rows, double fps) {
+  Result<Motion> motion = ParseBvh(bvh, "session BVH");
+  ASSERT_TRUE(motion.ok()) << motion.status().message();
+  ASSERT_EQ(motion->frame_count(), static_cast<int>(rows.size()) + 1);  // + the T-pose
+  EXPECT_NEAR(motion->frame_time, 1.0 / fps, 1e-7);
+  for (size_t f = 0; f < rows.size(); ++f) {
+    ASSERT_EQ(rows[f].size(), static_cast<size_t>(canonical::kChannelCount));
+    for (int c = 0; c < canonical::kChannelCount; ++c) {
+      ASSERT_NEAR(motion->frames(f + 1, c), rows[f][c], 1e-9) << "frame " << f << " channel " << c;
+    }
+  }
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    server_ = StartServer(TestOptions()).release();
+    walk_ = new testing::WalkFrames(testing::MakeWalkFrames(64));
+  }
+  static void TearDownTestSuite() {
+    delete server_;
+    delete walk_;
+  }
+  static Server* server_;
+  static testing::WalkFrames* walk_;
+};
+Server* ServerTest::server_ = nullptr;
+testing::WalkFrames* ServerTest::walk_ = nullptr;
+
+TEST_F(ServerTest, HealthReadinessModelsAndSkeleton) {
+  Http http(server_->http_port());
+  EXPECT_EQ(http.Get("/healthz").body["status"], "alive");
+  const HttpReply ready = http.Get("/readyz");
+  EXPECT_EQ(ready.status, 200);
+  EXPECT_EQ(ready.body["lambdas"], json({1.0, 2.0}));
+  const HttpReply models = http.Get("/v1/models");
+  ASSERT_EQ(models.body["models"].size(), 2u);
+  EXPECT_EQ(models.body["default_lambda"], 1.0);
+  for (const json& m : models.body["models"]) {
+    EXPECT_GT(m["parameters"].get<long>(), 1000000);
+    EXPECT_EQ(m["classes"].size(), 2u);
+    EXPECT_EQ(m["armature"]["channels"], canonical::kChannelCount);
+  }
+  const HttpReply skeleton = http.Get("/v1/skeleton");
+  ASSERT_EQ(skeleton.body["channels"].size(), static_cast<size_t>(canonical::kChannelCount));
+  EXPECT_EQ(skeleton.body["hierarchy"].get<std::string>(), FormatBvhHierarchy(CanonicalArmature()));
+}
+
+TEST_F(ServerTest, EstimateGivesTheEstimatorsRowsRoundedAsInBvh) {
+  Http http(server_->http_port());
+  for (double lambda : {1.0, 2.0}) {
+    json request = EstimateRequest(*walk_, 0, 6);
+    request["lambda"] = lambda;
+    const HttpReply r = http.Post("/v1/estimate", request);
+    ASSERT_EQ(r.status, 200) << r.text;
+    EXPECT_EQ(r.body["lambda"], lambda);
+    ASSERT_EQ(r.body["frames"].size(), 6u);
+    const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-" +
+                                               (lambda == 1.0 ? "1.0" : "2.0")));
+    Estimator::Workspace ws;
+    for (int i = 0; i < 6; ++i) {
+      const json& f = r.body["frames"][i];
+      const PoseEstimate e = estimator.EstimateOne(*ToInternal(walk_->people[i], walk_->camera), &ws);
+      EXPECT_EQ(f["result"], "ok");
+      EXPECT_EQ(f["class"], estimator.model().classes()[e.class_index].name);
+      const std::vector<double> row = f["row"].get<std::vector<double>>();
+      ASSERT_EQ(row.size(), static_cast<size_t>(canonical::kChannelCount));
+      for (int c = 0; c < canonical::kChannelCount; ++c) EXPECT_NEAR(row[c], e.channels[c], 0.5e-4 + 1e-9);
+    }
+    EXPECT_GE(r.body["timing"]["total_ms"].get<double>(), r.body["timing"]["estimate_ms"].get<double>());
+  }
+}
+
+TEST_F(ServerTest, EstimateAcceptsOpenPoseDocumentsAndFramesWithoutPeople) {
+  Http http(server_->http_port());
+  json frames = json::array();
+  frames.push_back({{"people", json::array()}});
+  frames.push_back({{"people", {{{"pose_keypoints_2d", walk_->people[0].body},
+                                 {"hand_left_keypoints_2d", walk_->people[0].left_hand},
+                                 {"hand_right_keypoints_2d", walk_->people[0].right_hand}}}}});
+  json few = testing::PersonJson(walk_->people[1]);
+  for (size_t i = 0; i < few["body"].size(); ++i) {
+    if (i / 3 != keypoints::kNeck && i / 3 != keypoints::kMidHip) few["body"][i] = 0;  // only 2 points seen
+  }
+  frames.push_back(few);
+  const HttpReply r = http.Post("/v1/estimate", {{"width", 1920}, {"height", 1080}, {"frames", frames}});
+  ASSERT_EQ(r.status, 200) << r.text;
+  EXPECT_EQ(r.body["frames"][0]["result"], "no_person");
+  EXPECT_TRUE(r.body["frames"][0]["row"].is_null());
+  EXPECT_EQ(r.body["frames"][1]["result"], "ok");
+  EXPECT_EQ(r.body["frames"][2]["result"], "too_few_points");
+  EXPECT_TRUE(r.body["frames"][2]["row"].is_null());
+}
+
+TEST_F(ServerTest, ASessionReturnsACompleteBvhWithEveryFrameInOrder) {
+  Http http(server_->http_port());
+  const std::string id = OpenSession(http, 25);
+  ASSERT_FALSE(id.empty());
+  std::vector<std::vector<double>> rows;
+  for (int k = 0; k < 4; ++k) {
+    json append = {{"frames", testing::FramesJson(*walk_, 7 * k, 7)}};
+    if (k == 2) append["frames"].push_back({{"people", json::array()}});  // a frame without a person
+    const HttpReply r = http.Post("/v1/sessions/" + id + "/frames", append);
+    ASSERT_EQ(r.status, 200) << r.text;
+    EXPECT_EQ(r.body["first_frame"], static_cast<int>(rows.size()));
+    for (const auto& row : Rows(r.body)) rows.push_back(row);
+    EXPECT_EQ(r.body["total_frames"], static_cast<int>(rows.size()));
+  }
+  EXPECT_EQ(rows[21], rows[20]);  // the frame without a person holds the previous pose
+  const HttpReply bvh = http.Get("/v1/sessions/" + id + "/bvh");
+  ASSERT_EQ(bvh.status, 200);
+  EXPECT_EQ(bvh.header("Content-Type"), "application/x-bvh");
+  EXPECT_NE(bvh.header("Content-Disposition").find(".bvh\""), std::string::npos);
+  ExpectBvhHasRows(bvh.text, rows, 25);
+
+  const HttpReply closed = http.Delete("/v1/sessions/" + id);
+  EXPECT_EQ(closed.body["frames"], 29);
+  const HttpReply after = http.Get("/v1/sessions/" + id + "/bvh");
+  EXPECT_EQ(after.status, 404);
+  EXPECT_EQ(after.body["error"]["code"], "unknown_session");
+}
+
+TEST_F(ServerTest, ConcurrentSessionsFromManyThreadsKeepTheirFramesInOrder) {
+  constexpr int kThreads = 8, kAppends = 12;
+  std::vector<std::thread> threads;
+  std::vector<std::string> failures(kThreads);
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      Http http(server_->http_port());
+      const std::string id = OpenSession(http);
+      std::vector<std::vector<double>> rows;
+      for (int k = 0; k < kAppends; ++k) {
+        // Each thread walks its own way through the frames.
+        const HttpReply r = http.Post("/v1/sessions/" + id + "/frames",
+                                      {{"frames", testing::FramesJson(*walk_, 5 * t + 3 * k, 1 + k % 3)}});
+        if (r.status != 200) {
+          failures[t] = r.text;
+          return;
+        }
+        for (const auto& row : Rows(r.body)) rows.push_back(row);
+      }
+      ExpectBvhHasRows(http.Get("/v1/sessions/" + id + "/bvh").text, rows, 30);
+      http.Delete("/v1/sessions/" + id);
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (int t = 0; t < kThreads; ++t) EXPECT_EQ(failures[t], "") << "thread " << t;
+}
+
+TEST_F(ServerTest, BadRequestsGetAJsonErrorNamingTheProblem) {
+  Http http(server_->http_port());
+  struct Case {
+    std::string path, body;
+    int status;
+    std::string code, message_part;
+  };
+  const std::string frame = testing::PersonJson(walk_->people[0]).dump();
+  const std::string sized = R"("width": 1920, "height": 1080, )";
+  json wrong_count = testing::PersonJson(walk_->people[0]);
+  wrong_count["body"].push_back(0.5);
+  const std::vector<Case> cases = {
+      {"/v1/estimate", "{\"width\": 19", 400, "invalid_json", "malformed JSON at byte"},
+      {"/v1/estimate", "[1, 2]", 400, "invalid_request", "must be a JSON object"},
+      {"/v1/estimate", "{\"height\": 1080, \"frame\": " + frame + "}", 400, "invalid_request", "missing field \"width\""},
+      {"/v1/estimate", "{\"width\": -640, \"height\": 1080, \"frame\": " + frame + "}", 400, "invalid_request",
+       "\"width\" is -640"},
+      {"/v1/estimate", "{" + sized + "\"frame\": " + wrong_count.dump() + "}", 400, "invalid_keypoints",
+       "frame body: has 76 values"},
+      {"/v1/estimate", "{" + sized + "\"frame\": {\"body\": [1e999, 2, 1]}}", 400, "invalid_json",
+       "number overflow parsing '1e999'"},
+      {"/v1/estimate", "{" + sized + "\"frame\": {\"body\": [NaN, 2, 1]}}", 400, "invalid_json", "invalid literal"},
+      {"/v1/estimate", "{" + sized + "\"lambda\": 3.0, \"frame\": " + frame + "}", 400, "unknown_lambda",
+       "no model for lambda 3.0 (loaded: 1.0, 2.0)"},
+      {"/v1/estimate", R"({"width": 1920, "height": 1080})", 400, "invalid_request", "missing field \"frames\""},
+      {"/v1/sessions", "{\"width\": 640, \"height\": 480, \"fps\": 0}", 400, "invalid_request", "\"fps\" is 0"},
+      {"/v1/sessions/0123abcd/frames", "{\"frame\": " + frame + "}", 404, "unknown_session", "no session 0123abcd"},
+      {"/v1/nothing", "{}", 404, "not_found", "no route POST /v1/nothing"},
+  };
+  for (const Case& c : cases) {
+    const HttpReply r = http.PostText(c.path, c.body);
+    EXPECT_EQ(r.status, c.status) << c.path << " " << c.body.substr(0, 80) << " -> " << r.text;
+    EXPECT_EQ(r.body["error"]["code"], c.code) << r.text;
+    EXPECT_NE(r.body["error"]["message"].get<std::string>().find(c.message_part), std::string::npos) << r.text;
+  }
+  // The metrics count what was refused, by route and error code, and the batches run.
+  EXPECT_EQ(http.Post("/v1/estimate", EstimateRequest(*walk_, 0, 1)).status, 200);
+  const std::string metrics = http.Get("/metrics").text;
+  EXPECT_NE(metrics.find("mocapnet_request_errors_total{protocol=\"http\",route=\"/v1/estimate\",error=\"invalid_json\"}"),
+            std::string::npos);
+  EXPECT_NE(metrics.find("mocapnet_batch_frames_bucket{lambda=\"1.0\",le=\"+Inf\"}"), std::string::npos);
+}
+
+TEST(ServerLimits, SizesCountsSessionsExpiryAndOrderAreEnforced) {
+  ServerOptions options = TestOptions();
+  options.max_body_bytes = 64 * 1024;
+  options.max_frames_per_request = 4;
+  options.sessions.max_sessions = 2;
+  options.sessions.max_frames = 6;
+  options.sessions.idle_timeout = std::chrono::seconds(1);
+  options.reorder_wait = std::chrono::milliseconds(100);
+  std::unique_ptr<Server> server = StartServer(options);
+  ASSERT_TRUE(server);
+  const testing::WalkFrames walk = testing::MakeWalkFrames(8);
+  Http http(server->http_port());
+
+  std::string big = "{\"pad\": \"" + std::string(70 * 1024, 'x') + "\"}";
+  HttpReply r = http.PostText("/v1/estimate", big);
+  EXPECT_EQ(r.status, 413);
+  EXPECT_EQ(r.body["error"]["code"], "body_too_large");
+
+  r = http.Post("/v1/estimate", EstimateRequest(walk, 0, 5));
+  EXPECT_EQ(r.status, 413);
+  EXPECT_EQ(r.body["error"]["code"], "too_many_frames");
+
+  const std::string a = OpenSession(http), b = OpenSession(http);
+  r = http.Post("/v1/sessions", {{"width", 640}, {"height", 480}});
+  EXPECT_EQ(r.status, 503);
+  EXPECT_EQ(r.body["error"]["code"], "too_many_sessions");
+  EXPECT_EQ(r.header("Retry-After"), "1");
+
+  r = http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 0, 4)}, {"first_frame", 0}});
+  EXPECT_EQ(r.status, 200) << r.text;
+  r = http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 0, 1)}, {"first_frame", 2}});
+  EXPECT_EQ(r.status, 409);
+  EXPECT_EQ(r.body["error"]["code"], "out_of_order");
+  r = http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 0, 1)}, {"first_frame", 5}});
+  EXPECT_EQ(r.status, 409);
+  EXPECT_NE(r.body["error"]["message"].get<std::string>().find("did not arrive within 100 ms"), std::string::npos);
+  r = http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 0, 3)}});
+  EXPECT_EQ(r.status, 413);
+  EXPECT_EQ(r.body["error"]["code"], "session_full");
+  EXPECT_EQ(http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 4, 2)}}).status, 200);
+
+  // Expiry: b is idle from now on; the reaper runs every second. Watched
+  // through the metrics, since a request to b would keep it alive.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (http.Get("/metrics").text.find("mocapnet_sessions_expired_total 0") != std::string::npos &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  const HttpReply expired = http.Get("/v1/sessions/" + b + "/bvh");
+  EXPECT_EQ(expired.status, 410);
+  EXPECT_EQ(expired.body["error"]["code"], "session_expired");
+}
+
+TEST_F(ServerTest, ZeroMqEstimateEchoesIdsAndPipelines) {
+  Dealer dealer(server_->zmq_endpoint());
+  json request = EstimateRequest(*walk_, 0, 2);
+  request["op"] = "estimate";
+  request["id"] = "first";
+  const json one = dealer.Call(request);
+  EXPECT_EQ(one["id"], "first");
+  EXPECT_EQ(one["status"], 200);
+  ASSERT_EQ(one["frames"].size(), 2u);
+
+  Http http(server_->http_port());
+  const HttpReply over_http = http.Post("/v1/estimate", EstimateRequest(*walk_, 0, 2));
+  EXPECT_EQ(one["frames"], over_http.body["frames"]);  // the same answer on both protocols
+
+  constexpr int kPipelined = 40;
+  for (int i = 0; i < kPipelined; ++i) {
+    json r = EstimateRequest(*walk_, i, 1);
+    r["op"] = "estimate";
+    r["id"] = i;
+    dealer.Send(r);
+  }
+  std::vector<int> seen(kPipelined, 0);
+  for (int i = 0; i < kPipelined; ++i) {
+    const json reply = dealer.Receive();
+    ASSERT_EQ(reply["status"], 200) << reply.dump();
+    const int id = reply["id"].get<int>();
+    ASSERT_GE(id, 0);
+    ASSERT_LT(id, kPipelined);
+    ++seen[id];
+    const json alone = http.Post("/v1/estimate", EstimateRequest(*walk_, id, 1)).body;
+    EXPECT_EQ(reply["frames"], alone["frames"]) << "reply " << id;
+  }
+  EXPECT_EQ(seen, std::vector<int>(kPipelined, 1));
+}
+
+TEST_F(ServerTest, ZeroMqSessionWithPipelinedNumberedAppends) {
+  Dealer dealer(server_->zmq_endpoint());
+  const json opened = dealer.Call({{"op", "session.open"}, {"id", 1}, {"width", 1920}, {"height", 1080}, {"fps", 60}});
+  ASSERT_EQ(opened["status"], 201) << opened.dump();
+  const std::string id = opened["session"];
+  constexpr int kAppends = 30;
+  for (int k = 0; k < kAppends; ++k) {
+    dealer.Send({{"op", "session.append"},
+                 {"id", k},
+                 {"session", id},
+                 {"first_frame", 2 * k},
+                 {"frames", testing::FramesJson(*walk_, 2 * k, 2)}});
+  }
+  std::map<int, json> replies;
+  for (int k = 0; k < kAppends; ++k) {
+    json r = dealer.Receive();
+    ASSERT_EQ(r["status"], 200) << r.dump();
+    replies[r["id"].get<int>()] = r;
+  }
+  std::vector<std::vector<double>> rows;
+  for (int k = 0; k < kAppends; ++k) {
+    EXPECT_EQ(replies[k]["first_frame"], 2 * k);
+    for (const auto& row : Rows(replies[k])) rows.push_back(row);
+  }
+  const json bvh = dealer.Call({{"op", "session.bvh"}, {"id", "b"}, {"session", id}});
+  ASSERT_EQ(bvh["status"], 200);
+  ExpectBvhHasRows(bvh["bvh"].get<std::string>(), rows, 60);
+  const json closed = dealer.Call({{"op", "session.close"}, {"id", "c"}, {"session", id}});
+  EXPECT_EQ(closed["frames"], 2 * kAppends);
+}
+
+TEST_F(ServerTest, ZeroMqBadMessagesGetErrorReplies) {
+  Dealer dealer(server_->zmq_endpoint());
+  json r = dealer.Call({{"op", "fly"}, {"id", 5}});
+  EXPECT_EQ(r["id"], 5);
+  EXPECT_EQ(r["status"], 400);
+  EXPECT_NE(r["error"]["message"].get<std::string>().find("unknown op \"fly\""), std::string::npos);
+  dealer.SendParts({"{\"op\": \"estimate\", "});
+  r = dealer.Receive();
+  EXPECT_EQ(r["error"]["code"], "invalid_json");
+  dealer.SendParts({"{\"op\": \"health\"}", "an extra part"});
+  r = dealer.Receive();
+  EXPECT_EQ(r["error"]["code"], "invalid_message");
+  r = dealer.Call({{"op", "session.append"}, {"id", 6}});
+  EXPECT_NE(r["error"]["message"].get<std::string>().find("needs a \"session\""), std::string::npos);
+  r = dealer.Call({{"op", "session.bvh"}, {"session", "feed"}});
+  EXPECT_EQ(r["status"], 404);
+  EXPECT_TRUE(r["id"].is_null());
+  r = dealer.Call({{"op", "health"}, {"id", {{"any", "json"}}}});
+  EXPECT_EQ(r["id"], json({{"any", "json"}}));
+  EXPECT_EQ(r["status"], 200);
+}
+
+TEST(ServerShutdown, StopFinishesRequestsInFlight) {
+  ServerOptions options = TestOptions();
+  options.batching.max_wait_us = 200000;  // requests sit in the batcher when Stop() comes
+  options.batching.max_batch_frames = 1000;
+  std::unique_ptr<Server> server = StartServer(options);
+  ASSERT_TRUE(server);
+  const testing::WalkFrames walk = testing::MakeWalkFrames(4);
+  std::vector<int> statuses(6, 0);
+  std::vector<std::thread> clients;
+  for (size_t i = 0; i < statuses.size(); ++i) {
+    clients.emplace_back([&, i] {
+      httplib::Client c("127.0.0.1", server->http_port());
+      c.set_read_timeout(20);
+      const auto r = c.Post("/v1/estimate", EstimateRequest(walk, 0, 2).dump(), "application/json");
+      statuses[i] = r ? r->status : -1;
+    });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  server->Stop();
+  for (std::thread& t : clients) t.join();
+  for (int s : statuses) EXPECT_EQ(s, 200);
+  httplib::Client late("127.0.0.1", server->http_port());
+  late.set_connection_timeout(2);
+  EXPECT_FALSE(late.Get("/healthz"));  // no longer listening
+}
+
+}  // namespace
+}  // namespace mocapnet::server

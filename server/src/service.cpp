@@ -1,0 +1,345 @@
+#include "service.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "mocapnet/armature.h"
+#include "mocapnet/bvh.h"
+
+namespace mocapnet::server {
+
+namespace {
+
+using Seconds = std::chrono::duration<double>;
+
+double Milliseconds(Clock::time_point since) { return Seconds(Clock::now() - since).count() * 1e3; }
+
+// Rounded as the BVH writer rounds, so a row equals its line in the BVH.
+json RowJson(const std::array<double, canonical::kChannelCount>& row) {
+  constexpr double kScale = 1e4;
+  static_assert(kBvhDecimals == 4, "RowJson rounds to the BVH writer's decimals");
+  json out = json::array();
+  for (double v : row) {
+    const double r = std::round(v * kScale) / kScale;
+    out.push_back(r == 0.0 ? 0.0 : r);  // never "-0"
+  }
+  return out;
+}
+
+const char* ResultName(FrameResult result) { return result == FrameResult::kOk ? "ok" : "too_few_points"; }
+
+// One frame of a reply: what became of it, the class and heading the
+// estimator chose, and the row (null when there is none to show).
+json FrameJson(const char* result, const PoseEstimate* estimate, const PoseModel& model,
+               const std::array<double, canonical::kChannelCount>* row) {
+  json out = {{"result", result}};
+  if (estimate && estimate->result == FrameResult::kOk) {
+    out["class"] = model.classes()[estimate->class_index].name;
+    out["heading"] = std::round(estimate->heading_degrees * 100.0) / 100.0;
+  }
+  out["row"] = row ? RowJson(*row) : json(nullptr);
+  return out;
+}
+
+Reply JsonReply(int status, json body) {
+  Reply r;
+  r.status = status;
+  r.body = std::move(body);
+  return r;
+}
+
+Reply BadRequest(const std::string& code, const Status& status) { return ErrorReply(400, code, status.message()); }
+
+}  // namespace
+
+std::string Reply::error_code() const {
+  const auto e = body.find("error");
+  if (e == body.end() || !e->is_object() || !e->contains("code")) return "";
+  return (*e)["code"].get<std::string>();
+}
+
+Reply ErrorReply(int status, const std::string& code, const std::string& message) {
+  Reply r;
+  r.status = status;
+  r.body = {{"error", {{"code", code}, {"message", message}}}};
+  return r;
+}
+
+Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, const ServerOptions& options,
+                 Metrics* metrics, Logger* log)
+    : options_(options), metrics_(metrics), log_(log), sessions_(options.sessions) {
+  for (auto& model : models) {
+    const double lambda = model->lambda();
+    auto batcher = std::make_unique<BatchingEstimator>(
+        model, options.batching, [metrics, lambda](int frames) { metrics->CountBatch(lambda, frames); });
+    engines_[lambda] = Engine{std::move(model), std::move(batcher)};
+  }
+  // lambda 1.0 (the paper's choice and the more accurate model) when loaded.
+  default_lambda_ = engines_.count(1.0) ? 1.0 : engines_.begin()->first;
+}
+
+Reply Service::Health() const { return JsonReply(200, {{"status", "alive"}}); }
+
+Reply Service::Ready() const {
+  if (shutting_down_) return ErrorReply(503, "shutting_down", "the server is shutting down");
+  json lambdas = json::array();
+  for (const auto& [lambda, engine] : engines_) lambdas.push_back(lambda);
+  return JsonReply(200, {{"status", "ready"}, {"lambdas", lambdas}});
+}
+
+Reply Service::MetricsText() const {
+  Reply r;
+  r.file = metrics_->Prometheus();
+  r.content_type = "text/plain; version=0.0.4; charset=utf-8";
+  return r;
+}
+
+Reply Service::Models() const {
+  json models = json::array();
+  const Armature& armature = CanonicalArmature();
+  int end_sites = 0;
+  for (const std::string& name : armature.names) end_sites += name.ends_with("/End");
+  for (const auto& [lambda, engine] : engines_) {
+    json classes = json::array();
+    for (const PoseClass& c : engine.model->classes()) {
+      classes.push_back({{"name", c.name},
+                         {"heading_center", c.ry_center},
+                         {"heading_half_width", c.ry_half_width},
+                         {"angle_encoders", c.angle_channels.size()}});
+    }
+    models.push_back({{"lambda", lambda},
+                      {"default", lambda == default_lambda_},
+                      {"parameters", engine.model->ParameterCount()},
+                      {"classes", classes},
+                      {"armature", {{"name", "cmu-daz-canonical"},
+                                    {"joints", armature.joint_count() - end_sites},
+                                    {"end_sites", end_sites},
+                                    {"channels", canonical::kChannelCount},
+                                    {"units", "mm"}}}});
+  }
+  return JsonReply(200, {{"default_lambda", default_lambda_}, {"models", models}});
+}
+
+Reply Service::Skeleton() const {
+  const Armature& armature = CanonicalArmature();
+  json channels = json::array();
+  for (int c = 0; c < canonical::kChannelCount; ++c) channels.push_back(armature.ChannelName(c));
+  return JsonReply(200, {{"hierarchy", FormatBvhHierarchy(armature)}, {"channels", channels}});
+}
+
+Result<Service::Engine*> Service::EngineFor(const json& request, double* lambda) {
+  Result<double> asked = NumberField(request, "lambda", 0.01, 100, default_lambda_);
+  if (!asked.ok()) return asked.status();
+  for (auto& [l, engine] : engines_) {
+    if (std::fabs(l - *asked) < 1e-6) {
+      *lambda = l;
+      return &engine;
+    }
+  }
+  std::string loaded;
+  for (const auto& [l, engine] : engines_) loaded += (loaded.empty() ? "" : ", ") + LambdaLabel(l);
+  return Status::NotFound("no model for lambda " + LambdaLabel(*asked) + " (loaded: " + loaded + ")");
+}
+
+std::optional<Reply> Service::ReadFrameValues(const json& request, std::vector<const json*>* values) const {
+  Result<std::vector<const json*>> found = FrameValues(request);
+  if (!found.ok()) return BadRequest("invalid_request", found.status());
+  if (static_cast<int>(found->size()) > options_.max_frames_per_request) {
+    return ErrorReply(413, "too_many_frames",
+                      std::to_string(found->size()) + " frames in one request; the limit is " +
+                          std::to_string(options_.max_frames_per_request));
+  }
+  *values = std::move(*found);
+  return std::nullopt;
+}
+
+Reply Service::Estimate(const json& request) {
+  const auto start = Clock::now();
+  if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
+  double lambda = 0;
+  Result<Engine*> engine = EngineFor(request, &lambda);
+  if (!engine.ok()) {
+    return BadRequest(engine.status().code() == Status::Code::kNotFound ? "unknown_lambda" : "invalid_request",
+                      engine.status());
+  }
+  Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
+  Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
+  Result<std::optional<KeypointFormat>> format = FormatField(request);
+  for (const Status& s : {width.status(), height.status(), threshold.status(), format.status()}) {
+    if (!s.ok()) return BadRequest("invalid_request", s);
+  }
+  std::vector<const json*> values;
+  if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return *refused;
+  Result<ParsedFrames> frames =
+      ParseFrames(values, *format, Camera::ForFrame(*width, *height), static_cast<float>(*threshold));
+  if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
+  const double parse_ms = Milliseconds(start);
+
+  std::vector<PoseEstimate> estimates(frames->points.size());
+  const auto estimate_start = Clock::now();
+  (*engine)->batcher->Estimate(frames->points, estimates);
+  const double estimate_ms = Milliseconds(estimate_start);
+
+  json out = json::array();
+  const PoseModel& model = *(*engine)->model;
+  for (int s : frames->source) {
+    if (s < 0) {
+      out.push_back(FrameJson("no_person", nullptr, model, nullptr));
+      continue;
+    }
+    const PoseEstimate& e = estimates[s];
+    out.push_back(FrameJson(ResultName(e.result), &e, model, e.result == FrameResult::kOk ? &e.channels : nullptr));
+  }
+  return JsonReply(200,
+               {{"lambda", lambda},
+                {"frames", out},
+                {"timing", {{"parse_ms", parse_ms}, {"estimate_ms", estimate_ms}, {"total_ms", Milliseconds(start)}}}});
+}
+
+Reply Service::OpenSession(const json& request) {
+  if (shutting_down_) return ErrorReply(503, "shutting_down", "the server is shutting down");
+  if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
+  SessionSettings settings;
+  Result<Engine*> engine = EngineFor(request, &settings.lambda);
+  if (!engine.ok()) {
+    return BadRequest(engine.status().code() == Status::Code::kNotFound ? "unknown_lambda" : "invalid_request",
+                      engine.status());
+  }
+  Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
+  Result<double> fps = NumberField(request, "fps", 0.1, 10000, 30.0);
+  Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
+  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status()}) {
+    if (!s.ok()) return BadRequest("invalid_request", s);
+  }
+  settings.width = *width;
+  settings.height = *height;
+  settings.fps = *fps;
+  settings.threshold = static_cast<float>(*threshold);
+  Result<std::shared_ptr<Session>> session = sessions_.Open(settings);
+  if (!session.ok()) return ErrorReply(503, "too_many_sessions", session.status().message());
+  metrics_->CountSessionOpened();
+  metrics_->SetOpenSessions(sessions_.open());
+  log_->Log(LogLevel::kInfo, "session_opened",
+            {{"session", (*session)->id}, {"lambda", LambdaLabel(settings.lambda)}, {"fps", settings.fps}});
+  return JsonReply(201,
+          {{"session", (*session)->id},
+           {"lambda", settings.lambda},
+           {"width", settings.width},
+           {"height", settings.height},
+           {"fps", settings.fps},
+           {"threshold", settings.threshold},
+           {"max_frames", options_.sessions.max_frames},
+           {"idle_timeout_s", options_.sessions.idle_timeout.count()}});
+}
+
+Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, Reply* error) {
+  Result<std::shared_ptr<Session>> session = sessions_.Find(id);
+  if (!session.ok()) {
+    const bool expired = sessions_.Expired(id);
+    *error = ErrorReply(expired ? 410 : 404, expired ? "session_expired" : "unknown_session",
+                        session.status().message());
+  }
+  return session;
+}
+
+Reply Service::AppendFrames(const std::string& id, const json& request) {
+  Reply error;
+  Result<std::shared_ptr<Session>> found = FindSession(id, &error);
+  if (!found.ok()) return error;
+  Session& session = **found;
+  if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
+  std::vector<const json*> values;
+  if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return *refused;
+  Result<int> first_frame = IntegerField(request, "first_frame", 0, options_.sessions.max_frames, -1);
+  Result<std::optional<KeypointFormat>> format = FormatField(request);
+  for (const Status& s : {first_frame.status(), format.status()}) {
+    if (!s.ok()) return BadRequest("invalid_request", s);
+  }
+  Result<ParsedFrames> frames = ParseFrames(values, *format, session.camera, session.settings.threshold);
+  if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
+  double lambda = 0;
+  Result<Engine*> engine = EngineFor({{"lambda", session.settings.lambda}}, &lambda);
+  if (!engine.ok()) return ErrorReply(500, "internal", engine.status().message());
+  return AppendLocked(session, **engine, *frames, *first_frame);
+}
+
+Reply Service::AppendLocked(Session& session, const Engine& engine, const ParsedFrames& frames, int first_frame) {
+  std::unique_lock<std::mutex> lock(session.mutex);
+  session.last_used = Clock::now();
+  if (first_frame >= 0 && first_frame > session.motion.frames()) {
+    const int had = session.motion.frames();
+    if (!session.WaitForTurn(lock, first_frame, options_.reorder_wait) && !session.closed) {
+      return ErrorReply(409, "out_of_order",
+                        "frames " + std::to_string(had) + ".." + std::to_string(first_frame - 1) +
+                            " did not arrive within " + std::to_string(options_.reorder_wait.count()) +
+                            " ms before this append of frame " + std::to_string(first_frame) + " onwards");
+    }
+  }
+  if (session.closed) return ErrorReply(404, "unknown_session", "session " + session.id + " was closed");
+  if (first_frame >= 0 && first_frame != session.motion.frames()) {
+    return ErrorReply(409, "out_of_order",
+                      "first_frame " + std::to_string(first_frame) + " was already appended; the next frame is " +
+                          std::to_string(session.motion.frames()));
+  }
+  if (session.motion.frames() + frames.frames() > options_.sessions.max_frames) {
+    return ErrorReply(413, "session_full",
+                      "the session holds " + std::to_string(session.motion.frames()) + " frames; " +
+                          std::to_string(frames.frames()) + " more would pass the limit of " +
+                          std::to_string(options_.sessions.max_frames));
+  }
+  std::vector<PoseEstimate> estimates(frames.points.size());
+  engine.batcher->Estimate(frames.points, estimates);
+
+  const int first = session.motion.frames();
+  json out = json::array();
+  for (int s : frames.source) {
+    const PoseEstimate* e = s >= 0 ? &estimates[s] : nullptr;
+    if (e) session.motion.AddEstimate(*e);
+    else session.motion.AddMissing(true);
+    const char* result = e ? ResultName(e->result) : "no_person";
+    out.push_back(FrameJson(result, e, *engine.model, session.motion.LastPose()));
+  }
+  session.last_used = Clock::now();
+  session.NotifyAppended();
+  return JsonReply(200, {{"session", session.id}, {"first_frame", first}, {"frames", out},
+                     {"total_frames", session.motion.frames()}});
+}
+
+Reply Service::SessionBvh(const std::string& id) {
+  Reply error;
+  Result<std::shared_ptr<Session>> found = FindSession(id, &error);
+  if (!found.ok()) return error;
+  Session& session = **found;
+  std::lock_guard<std::mutex> lock(session.mutex);
+  session.last_used = Clock::now();
+  Reply r;
+  r.file = FormatBvh(session.motion.Finish());
+  r.content_type = "application/x-bvh";
+  r.body = {{"session", session.id}, {"frames", session.motion.frames()}, {"filename", "mocapnet-" + session.id + ".bvh"}};
+  return r;
+}
+
+Reply Service::CloseSession(const std::string& id) {
+  Reply error;
+  Result<std::shared_ptr<Session>> found = FindSession(id, &error);
+  if (!found.ok()) return error;
+  int frames = 0;
+  {
+    std::lock_guard<std::mutex> lock((*found)->mutex);
+    frames = (*found)->motion.frames();
+  }
+  if (!sessions_.Close(id)) return ErrorReply(404, "unknown_session", "session " + id + " was closed");
+  metrics_->SetOpenSessions(sessions_.open());
+  log_->Log(LogLevel::kInfo, "session_closed", {{"session", id}, {"frames", frames}});
+  return JsonReply(200, {{"session", id}, {"closed", true}, {"frames", frames}});
+}
+
+void Service::ExpireIdleSessions() {
+  const int expired = sessions_.ExpireIdle(Clock::now());
+  if (expired == 0) return;
+  metrics_->CountSessionsExpired(expired);
+  metrics_->SetOpenSessions(sessions_.open());
+  log_->Log(LogLevel::kInfo, "sessions_expired", {{"count", expired}});
+}
+
+}  // namespace mocapnet::server

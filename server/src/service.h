@@ -1,0 +1,92 @@
+// Service: the operations of the API, independent of the protocol.
+//
+// The HTTP and ZeroMQ fronts parse a request into JSON, call one of these
+// operations and send its Reply back: the same validation, the same errors
+// and the same results whichever protocol a client uses. Every error reply
+// is {"error": {"code": ..., "message": ...}} with an HTTP status:
+//   400 invalid_json, invalid_request, invalid_keypoints, unknown_lambda
+//   404 unknown_session, not_found        410 session_expired
+//   409 out_of_order                       413 body_too_large, too_many_frames, session_full
+//   503 too_many_sessions, shutting_down   500 internal
+// Motion rows are the canonical armature's 132 channels in the skeleton's
+// channel order, rounded to the BVH writer's 4 decimals, so a row equals
+// the same frame in the session's BVH file.
+//
+// Thread safety: every operation may be called from any number of threads.
+#pragma once
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "batcher.h"
+#include "log.h"
+#include "metrics.h"
+#include "request.h"
+#include "mocapnet/pose_model.h"
+#include "mocapnet/server/server.h"
+#include "sessions.h"
+
+namespace mocapnet::server {
+
+using nlohmann::json;
+
+struct Reply {
+  int status = 200;
+  json body = json::object();  // the JSON reply, or metadata of a file reply
+  std::string file;            // a file reply's contents (BVH, metrics text)
+  std::string content_type;    // of `file`
+  std::string error_code() const;  // body.error.code, or "" for a success
+};
+
+Reply ErrorReply(int status, const std::string& code, const std::string& message);
+
+class Service {
+ public:
+  Service(std::vector<std::shared_ptr<const PoseModel>> models, const ServerOptions& options, Metrics* metrics,
+          Logger* log);
+
+  Reply Health() const;
+  Reply Ready() const;
+  Reply MetricsText() const;
+  Reply Models() const;
+  Reply Skeleton() const;
+  Reply Estimate(const json& request);
+  Reply OpenSession(const json& request);
+  Reply AppendFrames(const std::string& id, const json& request);
+  Reply SessionBvh(const std::string& id);
+  Reply CloseSession(const std::string& id);
+
+  // Closes idle sessions (called periodically by the server).
+  void ExpireIdleSessions();
+  // From now on Ready() says 503 and new sessions are refused.
+  void BeginShutdown() { shutting_down_ = true; }
+
+  const ServerOptions& options() const { return options_; }
+
+ private:
+  struct Engine {
+    std::shared_ptr<const PoseModel> model;
+    std::unique_ptr<BatchingEstimator> batcher;
+  };
+
+  // The engine a request asks for ("lambda", default the default lambda).
+  Result<Engine*> EngineFor(const json& request, double* lambda);
+  // The request's frames, unparsed; or the refusal (missing, too many).
+  std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
+  Result<std::shared_ptr<Session>> FindSession(const std::string& id, Reply* error);
+  Reply AppendLocked(Session& session, const Engine& engine, const ParsedFrames& frames, int first_frame);
+
+  const ServerOptions options_;
+  Metrics* const metrics_;
+  Logger* const log_;
+  std::map<double, Engine> engines_;
+  double default_lambda_ = 1.0;
+  SessionStore sessions_;
+  std::atomic<bool> shutting_down_{false};
+};
+
+}  // namespace mocapnet::server

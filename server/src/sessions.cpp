@@ -1,0 +1,97 @@
+#include "sessions.h"
+
+#include <cstdio>
+
+namespace mocapnet::server {
+
+bool Session::WaitForTurn(std::unique_lock<std::mutex>& lock, int first_frame, std::chrono::milliseconds timeout) {
+  return turn_.wait_for(lock, timeout, [&] { return closed || motion.frames() >= first_frame; }) && !closed;
+}
+
+SessionStore::SessionStore(SessionLimits limits) : limits_(limits), random_(std::random_device{}()) {}
+
+std::string SessionStore::NewId() {
+  char text[33];
+  std::snprintf(text, sizeof text, "%016llx%016llx", static_cast<unsigned long long>(random_()),
+                static_cast<unsigned long long>(random_()));
+  return text;
+}
+
+Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) {
+    return Status::Unavailable("too many open sessions (the limit is " + std::to_string(limits_.max_sessions) +
+                               "); close one or retry later");
+  }
+  std::string id = NewId();
+  while (sessions_.count(id) || expired_.count(id)) id = NewId();
+  auto session = std::make_shared<Session>(id, settings);
+  session->last_used = Clock::now();
+  sessions_[id] = session;
+  return session;
+}
+
+Result<std::shared_ptr<Session>> SessionStore::Find(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sessions_.find(id);
+  if (it != sessions_.end()) return it->second;
+  if (expired_.count(id)) {
+    return Status::NotFound("session " + id + " expired after " + std::to_string(limits_.idle_timeout.count()) +
+                            " s without requests");
+  }
+  return Status::NotFound("no session " + id.substr(0, 64));
+}
+
+bool SessionStore::Expired(const std::string& id) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return expired_.count(id) > 0;
+}
+
+bool SessionStore::Close(const std::string& id) {
+  std::shared_ptr<Session> session;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = sessions_.find(id);
+    if (it == sessions_.end()) return false;
+    session = it->second;
+    sessions_.erase(it);
+  }
+  std::lock_guard<std::mutex> lock(session->mutex);
+  session->closed = true;
+  session->NotifyAppended();
+  return true;
+}
+
+int SessionStore::ExpireIdle(Clock::time_point now) {
+  std::vector<std::shared_ptr<Session>> idle;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [id, session] : sessions_) {
+      // A session busy with a request is not idle; try_lock skips it.
+      std::unique_lock<std::mutex> busy(session->mutex, std::try_to_lock);
+      if (busy && now - session->last_used > limits_.idle_timeout) idle.push_back(session);
+    }
+    for (const auto& session : idle) {
+      sessions_.erase(session->id);
+      expired_.insert(session->id);
+      expired_order_.push_back(session->id);
+      if (expired_order_.size() > kRememberedExpired) {
+        expired_.erase(expired_order_.front());
+        expired_order_.pop_front();
+      }
+    }
+  }
+  for (const auto& session : idle) {
+    std::lock_guard<std::mutex> lock(session->mutex);
+    session->closed = true;
+    session->NotifyAppended();
+  }
+  return static_cast<int>(idle.size());
+}
+
+int SessionStore::open() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int>(sessions_.size());
+}
+
+}  // namespace mocapnet::server

@@ -1,0 +1,104 @@
+// Streaming sessions: a client appends frames in order and may fetch the
+// complete BVH of everything so far at any time.
+//
+// A session keeps its settings (model, frame size, fps, threshold) and a
+// MotionAssembler holding one row per frame appended. Appends are applied
+// one at a time, in order (Session::mutex is held for the whole append,
+// estimation included), so no frame is dropped or reordered. A client that
+// pipelines appends numbers them (first_frame): an append that arrives
+// before an earlier one waits for it up to a bounded time (WaitForTurn).
+//
+// Limits: at most max_sessions open at once (Open fails with kUnavailable),
+// at most max_frames per session (the append is refused whole), and a
+// session idle for longer than idle_timeout is closed by ExpireIdle(). The
+// ids of the last kRememberedExpired expired sessions are remembered, so a
+// client is told "expired" rather than "unknown".
+//
+// Thread safety: SessionStore methods may be called from any thread; a
+// Session's mutable state is guarded by its own mutex.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <random>
+#include <set>
+#include <string>
+
+#include "mocapnet/camera.h"
+#include "mocapnet/sequence.h"
+#include "mocapnet/server/server.h"
+#include "mocapnet/status.h"
+
+namespace mocapnet::server {
+
+using Clock = std::chrono::steady_clock;
+
+struct SessionSettings {
+  double lambda = 1.0;
+  int width = 0, height = 0;
+  double fps = 30;
+  float threshold = 0.1f;
+};
+
+class Session {
+ public:
+  Session(std::string id, SessionSettings settings)
+      : id(std::move(id)), settings(settings), camera(Camera::ForFrame(settings.width, settings.height)),
+        motion(1.0 / settings.fps) {}
+
+  const std::string id;
+  const SessionSettings settings;
+  const Camera camera;
+
+  // Waits (lock held on `mutex`) until the session's next frame is
+  // `first_frame`, up to `timeout`. Returns false on timeout or when the
+  // session was closed meanwhile.
+  bool WaitForTurn(std::unique_lock<std::mutex>& lock, int first_frame, std::chrono::milliseconds timeout);
+  // Wakes appends waiting for their turn (call after an append, lock held or not).
+  void NotifyAppended() { turn_.notify_all(); }
+
+  std::mutex mutex;
+  MotionAssembler motion;         // guarded by mutex
+  Clock::time_point last_used{};  // guarded by mutex
+  bool closed = false;            // guarded by mutex
+
+ private:
+  std::condition_variable turn_;
+};
+
+class SessionStore {
+ public:
+  static constexpr size_t kRememberedExpired = 4096;
+
+  explicit SessionStore(SessionLimits limits);
+
+  // A new session with a random 128-bit id; kUnavailable when full.
+  Result<std::shared_ptr<Session>> Open(const SessionSettings& settings);
+  // kNotFound for an unknown id; the message says when it expired instead.
+  Result<std::shared_ptr<Session>> Find(const std::string& id);
+  // Whether `id` is one of the remembered expired sessions.
+  bool Expired(const std::string& id) const;
+  // Removes the session; false if it was not open.
+  bool Close(const std::string& id);
+  // Closes sessions idle since before now - idle_timeout; returns how many.
+  int ExpireIdle(Clock::time_point now);
+
+  int open() const;
+  const SessionLimits& limits() const { return limits_; }
+
+ private:
+  std::string NewId();  // mutex_ held
+
+  const SessionLimits limits_;
+  mutable std::mutex mutex_;
+  std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::deque<std::string> expired_order_;
+  std::set<std::string> expired_;
+  std::mt19937_64 random_;
+};
+
+}  // namespace mocapnet::server

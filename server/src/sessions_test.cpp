@@ -1,0 +1,73 @@
+#include "sessions.h"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+namespace mocapnet::server {
+namespace {
+
+SessionSettings Settings() {
+  SessionSettings s;
+  s.width = 640;
+  s.height = 480;
+  return s;
+}
+
+TEST(SessionStore, OpensUpToTheLimitWithDistinctIds) {
+  SessionStore store(SessionLimits{3, 100, std::chrono::seconds(60)});
+  std::set<std::string> ids;
+  for (int i = 0; i < 3; ++i) {
+    Result<std::shared_ptr<Session>> s = store.Open(Settings());
+    ASSERT_TRUE(s.ok());
+    EXPECT_EQ((*s)->id.size(), 32u);
+    ids.insert((*s)->id);
+  }
+  EXPECT_EQ(ids.size(), 3u);
+  Result<std::shared_ptr<Session>> full = store.Open(Settings());
+  ASSERT_FALSE(full.ok());
+  EXPECT_EQ(full.status().code(), Status::Code::kUnavailable);
+  EXPECT_NE(full.status().message().find("limit is 3"), std::string::npos);
+  EXPECT_TRUE(store.Close(*ids.begin()));
+  EXPECT_FALSE(store.Close(*ids.begin()));
+  EXPECT_TRUE(store.Open(Settings()).ok());
+}
+
+TEST(SessionStore, ExpiresIdleSessionsAndRemembersThem) {
+  SessionStore store(SessionLimits{8, 100, std::chrono::seconds(10)});
+  const std::string idle = (*store.Open(Settings()))->id;
+  std::shared_ptr<Session> busy = *store.Open(Settings());
+  const Clock::time_point later = Clock::now() + std::chrono::seconds(11);
+  {
+    std::lock_guard<std::mutex> lock(busy->mutex);  // a request is working on it
+    EXPECT_EQ(store.ExpireIdle(later), 1);
+  }
+  EXPECT_EQ(store.open(), 1);
+  Result<std::shared_ptr<Session>> gone = store.Find(idle);
+  ASSERT_FALSE(gone.ok());
+  EXPECT_TRUE(store.Expired(idle));
+  EXPECT_NE(gone.status().message().find("expired"), std::string::npos);
+  EXPECT_FALSE(store.Expired("0123"));
+  EXPECT_NE(store.Find("0123").status().message().find("no session 0123"), std::string::npos);
+  EXPECT_TRUE(store.Find(busy->id).ok());
+}
+
+TEST(Session, AnAppendWaitsForItsTurnAndTimesOut) {
+  Session session("s", Settings());
+  std::thread earlier([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::lock_guard<std::mutex> lock(session.mutex);
+    session.motion.AddMissing(true);
+    session.NotifyAppended();
+  });
+  {
+    std::unique_lock<std::mutex> lock(session.mutex);
+    EXPECT_TRUE(session.WaitForTurn(lock, 1, std::chrono::milliseconds(5000)));
+    EXPECT_EQ(session.motion.frames(), 1);
+    EXPECT_FALSE(session.WaitForTurn(lock, 5, std::chrono::milliseconds(20)));
+  }
+  earlier.join();
+}
+
+}  // namespace
+}  // namespace mocapnet::server

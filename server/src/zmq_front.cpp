@@ -1,0 +1,218 @@
+#include "zmq_front.h"
+
+#include <chrono>
+#include <zmq_addon.hpp>
+
+#include "mocapnet/keypoint_json.h"
+
+namespace mocapnet::server {
+
+namespace {
+
+constexpr size_t kMaxIdBytes = 256;
+
+std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+
+std::string ErrorMessage(const json& id, const Reply& r) {
+  json body = r.body;
+  body["id"] = id;
+  body["status"] = r.status;
+  return Dump(body);
+}
+
+constexpr const char* kOps[] = {"health",       "ready",          "metrics",     "models",       "skeleton",
+                                "estimate",     "session.open",   "session.append", "session.bvh", "session.close"};
+
+bool IsKnownOp(const std::string& op) {
+  for (const char* known : kOps) {
+    if (op == known) return true;
+  }
+  return false;
+}
+
+// Dispatches one parsed request to the Service.
+Reply Dispatch(Service* service, const std::string& op, const json& request) {
+  auto session_id = [&]() -> std::string {
+    const auto s = request.find("session");
+    return s != request.end() && s->is_string() ? s->get<std::string>() : "";
+  };
+  if (op == "health") return service->Health();
+  if (op == "ready") return service->Ready();
+  if (op == "metrics") return service->MetricsText();
+  if (op == "models") return service->Models();
+  if (op == "skeleton") return service->Skeleton();
+  if (op == "estimate") return service->Estimate(request);
+  if (op == "session.open") return service->OpenSession(request);
+  if (op.starts_with("session.")) {
+    const std::string id = session_id();
+    if (id.empty()) return ErrorReply(400, "invalid_request", "\"" + op + "\" needs a \"session\" string");
+    if (op == "session.append") return service->AppendFrames(id, request);
+    if (op == "session.bvh") return service->SessionBvh(id);
+    if (op == "session.close") return service->CloseSession(id);
+  }
+  return ErrorReply(400, "invalid_request",
+                    "unknown op \"" + op.substr(0, 64) +
+                        "\" (health, ready, metrics, models, skeleton, estimate, session.open, session.append, "
+                        "session.bvh, session.close)");
+}
+
+}  // namespace
+
+ZmqFront::ZmqFront(Service* service, Metrics* metrics, Logger* log)
+    : service_(service), metrics_(metrics), log_(log), context_(1),
+      front_(context_, zmq::socket_type::router), replies_(context_, zmq::socket_type::pull) {
+  // Messages far larger than the body limit are cut off by libzmq itself
+  // (the peer is disconnected); those just over it get a JSON error.
+  const size_t limit = service->options().max_body_bytes;
+  front_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * limit + 4096));
+  front_.set(zmq::sockopt::linger, 1000);
+  front_.set(zmq::sockopt::sndhwm, 100000);
+  replies_endpoint_ = "inproc://mocapnet-replies-" + std::to_string(reinterpret_cast<uintptr_t>(this));
+  replies_.bind(replies_endpoint_);
+}
+
+ZmqFront::~ZmqFront() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    workers_stop_ = true;
+  }
+  work_ready_.notify_all();
+  for (std::thread& t : workers_) t.join();
+}
+
+Status ZmqFront::Bind(const std::string& endpoint) {
+  std::string bind_to = endpoint;
+  if (bind_to.ends_with(":0")) bind_to.replace(bind_to.size() - 1, 1, "*");
+  try {
+    front_.bind(bind_to);
+  } catch (const zmq::error_t& e) {
+    return Status::Unavailable("cannot bind ZeroMQ to '" + endpoint + "': " + e.what());
+  }
+  endpoint_ = front_.get(zmq::sockopt::last_endpoint);
+  for (int i = 0; i < service_->options().zmq_threads; ++i) workers_.emplace_back([this, i] { WorkerLoop(i); });
+  return Status::Ok();
+}
+
+std::string ZmqFront::Handle(const std::string& payload, std::string* route, int* status, std::string* error_code) {
+  json id = nullptr;
+  *route = "invalid";
+  Reply reply = [&]() -> Reply {
+    if (payload.size() > service_->options().max_body_bytes) {
+      return ErrorReply(413, "body_too_large",
+                        "the message holds " + std::to_string(payload.size()) + " bytes; the limit is " +
+                            std::to_string(service_->options().max_body_bytes));
+    }
+    Result<json> request = ParseJson(payload, "message");
+    if (!request.ok()) return ErrorReply(400, "invalid_json", request.status().message());
+    if (!request->is_object()) return ErrorReply(400, "invalid_request", "the message must be a JSON object");
+    if (const auto i = request->find("id"); i != request->end()) {
+      if (Dump(*i).size() > kMaxIdBytes) {
+        return ErrorReply(400, "invalid_request", "\"id\" is longer than " + std::to_string(kMaxIdBytes) + " bytes");
+      }
+      id = *i;
+    }
+    const auto op = request->find("op");
+    if (op == request->end() || !op->is_string()) {
+      return ErrorReply(400, "invalid_request", "missing \"op\" string (e.g. \"estimate\")");
+    }
+    const std::string name = op->get<std::string>();
+    if (IsKnownOp(name)) *route = name;  // unknown names never become metric labels
+    return Dispatch(service_, name, *request);
+  }();
+  *status = reply.status;
+  *error_code = reply.error_code();
+  if (!reply.content_type.empty()) {
+    reply.body[reply.content_type == "application/x-bvh" ? "bvh" : "text"] = reply.file;
+  }
+  return ErrorMessage(id, reply);
+}
+
+void ZmqFront::WorkerLoop(int index) {
+  zmq::socket_t out(context_, zmq::socket_type::push);
+  out.set(zmq::sockopt::sndhwm, 0);  // never drop a reply
+  out.connect(replies_endpoint_);
+  (void)index;
+  while (true) {
+    Job job;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      work_ready_.wait(lock, [&] { return workers_stop_ || !jobs_.empty(); });
+      if (jobs_.empty()) return;
+      job = std::move(jobs_.front());
+      jobs_.pop_front();
+    }
+    const auto start = std::chrono::steady_clock::now();
+    std::string route, error_code;
+    int status = 0;
+    const std::string reply = Handle(job.payload, &route, &status, &error_code);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    metrics_->CountRequest("zmq", route, status, seconds);
+    if (status >= 400) metrics_->CountError("zmq", route, error_code);
+    std::vector<zmq::message_t> parts;
+    for (zmq::message_t& e : job.envelope) parts.push_back(std::move(e));
+    parts.emplace_back(reply.data(), reply.size());
+    zmq::send_multipart(out, parts);
+  }
+}
+
+void ZmqFront::SendReply(std::vector<zmq::message_t>& envelope, const std::string& reply) {
+  std::vector<zmq::message_t> parts;
+  for (zmq::message_t& e : envelope) parts.push_back(std::move(e));
+  parts.emplace_back(reply.data(), reply.size());
+  zmq::send_multipart(front_, parts, zmq::send_flags::dontwait);
+}
+
+void ZmqFront::Accept(std::vector<zmq::message_t> parts) {
+  // parts: [identity, request] from a DEALER, [identity, "", request] from a REQ.
+  std::vector<zmq::message_t> envelope;
+  envelope.push_back(std::move(parts[0]));
+  const bool delimited = parts.size() >= 2 && parts[1].size() == 0;
+  if (delimited) envelope.emplace_back();
+  const size_t expected = delimited ? 3 : 2;
+  if (parts.size() != expected) {
+    const Reply r = ErrorReply(400, "invalid_message",
+                               "expected one message part holding a JSON request after the envelope, got " +
+                                   std::to_string(parts.size() - envelope.size()));
+    metrics_->CountRequest("zmq", "invalid", 400, 0);
+    metrics_->CountError("zmq", "invalid", "invalid_message");
+    SendReply(envelope, ErrorMessage(nullptr, r));
+    return;
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (jobs_.size() >= kMaxQueuedRequests) {
+    metrics_->CountRequest("zmq", "invalid", 503, 0);
+    metrics_->CountError("zmq", "invalid", "server_busy");
+    SendReply(envelope, ErrorMessage(nullptr, ErrorReply(503, "server_busy", "too many requests queued; retry later")));
+    return;
+  }
+  jobs_.push_back(Job{std::move(envelope), parts.back().to_string()});
+  ++in_flight_;
+  work_ready_.notify_one();
+}
+
+void ZmqFront::Run() {
+  bool accepting = true;
+  while (true) {
+    if (stopping_ && accepting) {
+      accepting = false;
+      log_->Log(LogLevel::kInfo, "zmq_draining", {{"in_flight", in_flight_}});
+    }
+    if (!accepting && in_flight_ == 0) break;
+    std::vector<zmq::pollitem_t> items = {{replies_.handle(), 0, ZMQ_POLLIN, 0}};
+    if (accepting) items.push_back({front_.handle(), 0, ZMQ_POLLIN, 0});
+    zmq::poll(items, std::chrono::milliseconds(50));
+    for (std::vector<zmq::message_t> reply;
+         zmq::recv_multipart(replies_, std::back_inserter(reply), zmq::recv_flags::dontwait); reply.clear()) {
+      zmq::send_multipart(front_, reply, zmq::send_flags::dontwait);  // a gone peer's reply is dropped
+      --in_flight_;
+    }
+    if (!accepting || !(items[1].revents & ZMQ_POLLIN)) continue;
+    for (std::vector<zmq::message_t> parts;
+         zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait); parts.clear()) {
+      Accept(std::move(parts));
+    }
+  }
+  front_.close();
+}
+
+}  // namespace mocapnet::server
