@@ -57,6 +57,7 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   Route("GET", "/v1/models", "/v1/models", [this](const httplib::Request&) { return service_->Models(); });
   Route("GET", "/v1/skeleton", "/v1/skeleton", [this](const httplib::Request&) { return service_->Skeleton(); });
   Route("POST", "/v1/estimate", "/v1/estimate", with_body(&Service::Estimate, service_));
+  Route("POST", "/v1/bvh", "/v1/bvh", with_body(&Service::Convert, service_));
   Route("POST", "/v1/sessions", "/v1/sessions", with_body(&Service::OpenSession, service_));
   Route("POST", R"(/v1/sessions/([^/]+)/frames)", "/v1/sessions/{id}/frames",
         [this](const httplib::Request& req) {

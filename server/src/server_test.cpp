@@ -254,6 +254,25 @@ TEST_F(ServerTest, ASessionReturnsACompleteBvhWithEveryFrameInOrder) {
   EXPECT_EQ(after.body["error"]["code"], "unknown_session");
 }
 
+TEST_F(ServerTest, OneShotConversionEqualsASessionOfTheSameFrames) {
+  Http http(server_->http_port());
+  json frames = testing::FramesJson(*walk_, 3, 9);
+  frames.insert(frames.begin(), json::object({{"people", json::array()}}));  // leading frame without a person
+  const HttpReply bvh = http.Post("/v1/bvh", {{"width", 1920}, {"height", 1080}, {"fps", 24}, {"frames", frames}});
+  ASSERT_EQ(bvh.status, 200) << bvh.text;
+  EXPECT_EQ(bvh.header("Content-Type"), "application/x-bvh");
+
+  const std::string id = OpenSession(http, 24);
+  ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", frames}}).status, 200);
+  EXPECT_EQ(bvh.text, http.Get("/v1/sessions/" + id + "/bvh").text);
+  http.Delete("/v1/sessions/" + id);
+
+  Dealer dealer(server_->zmq_endpoint());
+  const json over_zmq =
+      dealer.Call({{"op", "convert"}, {"width", 1920}, {"height", 1080}, {"fps", 24}, {"frames", frames}});
+  EXPECT_EQ(over_zmq["bvh"], bvh.text);
+}
+
 TEST_F(ServerTest, ConcurrentSessionsFromManyThreadsKeepTheirFramesInOrder) {
   constexpr int kThreads = 8, kAppends = 12;
   std::vector<std::thread> threads;

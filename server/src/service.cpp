@@ -153,15 +153,20 @@ std::optional<Reply> Service::ReadFrameValues(const json& request, std::vector<c
   return std::nullopt;
 }
 
-Reply Service::Estimate(const json& request) {
+std::optional<Reply> Service::FindEngine(const json& request, Engine** engine, double* lambda) {
+  Result<Engine*> found = EngineFor(request, lambda);
+  if (found.ok()) {
+    *engine = *found;
+    return std::nullopt;
+  }
+  return BadRequest(found.status().code() == Status::Code::kNotFound ? "unknown_lambda" : "invalid_request",
+                    found.status());
+}
+
+std::optional<Reply> Service::EstimateStateless(const json& request, StatelessFrames* out) {
   const auto start = Clock::now();
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
-  double lambda = 0;
-  Result<Engine*> engine = EngineFor(request, &lambda);
-  if (!engine.ok()) {
-    return BadRequest(engine.status().code() == Status::Code::kNotFound ? "unknown_lambda" : "invalid_request",
-                      engine.status());
-  }
+  if (std::optional<Reply> refused = FindEngine(request, &out->engine, &out->lambda)) return refused;
   Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
   Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
   Result<std::optional<KeypointFormat>> format = FormatField(request);
@@ -169,42 +174,63 @@ Reply Service::Estimate(const json& request) {
     if (!s.ok()) return BadRequest("invalid_request", s);
   }
   std::vector<const json*> values;
-  if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return *refused;
+  if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return refused;
   Result<ParsedFrames> frames =
       ParseFrames(values, *format, Camera::ForFrame(*width, *height), static_cast<float>(*threshold));
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
-  const double parse_ms = Milliseconds(start);
-
-  std::vector<PoseEstimate> estimates(frames->points.size());
+  out->frames = std::move(*frames);
+  out->parse_ms = Milliseconds(start);
+  out->estimates.resize(out->frames.points.size());
   const auto estimate_start = Clock::now();
-  (*engine)->batcher->Estimate(frames->points, estimates);
-  const double estimate_ms = Milliseconds(estimate_start);
+  out->engine->batcher->Estimate(out->frames.points, out->estimates);
+  out->estimate_ms = Milliseconds(estimate_start);
+  return std::nullopt;
+}
 
+Reply Service::Estimate(const json& request) {
+  const auto start = Clock::now();
+  StatelessFrames e;
+  if (std::optional<Reply> refused = EstimateStateless(request, &e)) return *refused;
   json out = json::array();
-  const PoseModel& model = *(*engine)->model;
-  for (int s : frames->source) {
+  const PoseModel& model = *e.engine->model;
+  for (int s : e.frames.source) {
     if (s < 0) {
       out.push_back(FrameJson("no_person", nullptr, model, nullptr));
       continue;
     }
-    const PoseEstimate& e = estimates[s];
-    out.push_back(FrameJson(ResultName(e.result), &e, model, e.result == FrameResult::kOk ? &e.channels : nullptr));
+    const PoseEstimate& p = e.estimates[s];
+    out.push_back(FrameJson(ResultName(p.result), &p, model, p.result == FrameResult::kOk ? &p.channels : nullptr));
   }
-  return JsonReply(200,
-               {{"lambda", lambda},
-                {"frames", out},
-                {"timing", {{"parse_ms", parse_ms}, {"estimate_ms", estimate_ms}, {"total_ms", Milliseconds(start)}}}});
+  return JsonReply(200, {{"lambda", e.lambda},
+                         {"frames", out},
+                         {"timing", {{"parse_ms", e.parse_ms},
+                                     {"estimate_ms", e.estimate_ms},
+                                     {"total_ms", Milliseconds(start)}}}});
+}
+
+Reply Service::Convert(const json& request) {
+  Result<double> fps = NumberField(request.is_object() ? request : json::object(), "fps", 0.1, 10000, 30.0);
+  if (!fps.ok()) return BadRequest("invalid_request", fps.status());
+  StatelessFrames e;
+  if (std::optional<Reply> refused = EstimateStateless(request, &e)) return *refused;
+  MotionAssembler motion(1.0 / *fps);
+  for (int s : e.frames.source) {
+    if (s < 0) motion.AddMissing(true);
+    else motion.AddEstimate(e.estimates[s]);
+  }
+  Reply r;
+  r.file = FormatBvh(motion.Finish());
+  r.content_type = kBvhContentType;
+  r.body = {{"frames", motion.frames()}, {"estimated", motion.estimated()}, {"filename", "mocapnet.bvh"}};
+  return r;
 }
 
 Reply Service::OpenSession(const json& request) {
   if (shutting_down_) return ErrorReply(503, "shutting_down", "the server is shutting down");
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
   SessionSettings settings;
-  Result<Engine*> engine = EngineFor(request, &settings.lambda);
-  if (!engine.ok()) {
-    return BadRequest(engine.status().code() == Status::Code::kNotFound ? "unknown_lambda" : "invalid_request",
-                      engine.status());
-  }
+  Engine* engine = nullptr;
+  if (std::optional<Reply> refused = FindEngine(request, &engine, &settings.lambda)) return *refused;
   Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
   Result<double> fps = NumberField(request, "fps", 0.1, 10000, 30.0);
   Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
@@ -314,7 +340,7 @@ Reply Service::SessionBvh(const std::string& id) {
   session.last_used = Clock::now();
   Reply r;
   r.file = FormatBvh(session.motion.Finish());
-  r.content_type = "application/x-bvh";
+  r.content_type = kBvhContentType;
   r.body = {{"session", session.id}, {"frames", session.motion.frames()}, {"filename", "mocapnet-" + session.id + ".bvh"}};
   return r;
 }

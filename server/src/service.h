@@ -44,6 +44,8 @@ struct Reply {
 
 Reply ErrorReply(int status, const std::string& code, const std::string& message);
 
+inline constexpr const char* kBvhContentType = "application/x-bvh";
+
 class Service {
  public:
   Service(std::vector<std::shared_ptr<const PoseModel>> models, const ServerOptions& options, Metrics* metrics,
@@ -55,6 +57,8 @@ class Service {
   Reply Models() const;
   Reply Skeleton() const;
   Reply Estimate(const json& request);
+  // Frames in, the complete BVH of them out (one request, no session).
+  Reply Convert(const json& request);
   Reply OpenSession(const json& request);
   Reply AppendFrames(const std::string& id, const json& request);
   Reply SessionBvh(const std::string& id);
@@ -73,8 +77,21 @@ class Service {
     std::unique_ptr<BatchingEstimator> batcher;
   };
 
+  // A stateless request's frames, estimated.
+  struct StatelessFrames {
+    Engine* engine = nullptr;
+    double lambda = 0;
+    ParsedFrames frames;
+    std::vector<PoseEstimate> estimates;  // one per frame with a person
+    double parse_ms = 0, estimate_ms = 0;
+  };
+
   // The engine a request asks for ("lambda", default the default lambda).
   Result<Engine*> EngineFor(const json& request, double* lambda);
+  // The same, or the refusal (unknown lambda, not a number).
+  std::optional<Reply> FindEngine(const json& request, Engine** engine, double* lambda);
+  // Validates and estimates an estimate / convert request; or the refusal.
+  std::optional<Reply> EstimateStateless(const json& request, StatelessFrames* out);
   // The request's frames, unparsed; or the refusal (missing, too many).
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
   Result<std::shared_ptr<Session>> FindSession(const std::string& id, Reply* error);

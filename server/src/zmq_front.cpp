@@ -21,7 +21,7 @@ std::string ErrorMessage(const json& id, const Reply& r) {
 }
 
 constexpr const char* kOps[] = {"health",       "ready",          "metrics",     "models",       "skeleton",
-                                "estimate",     "session.open",   "session.append", "session.bvh", "session.close"};
+                                "estimate",     "convert",     "session.open",   "session.append", "session.bvh", "session.close"};
 
 bool IsKnownOp(const std::string& op) {
   for (const char* known : kOps) {
@@ -42,6 +42,7 @@ Reply Dispatch(Service* service, const std::string& op, const json& request) {
   if (op == "models") return service->Models();
   if (op == "skeleton") return service->Skeleton();
   if (op == "estimate") return service->Estimate(request);
+  if (op == "convert") return service->Convert(request);
   if (op == "session.open") return service->OpenSession(request);
   if (op.starts_with("session.")) {
     const std::string id = session_id();
@@ -52,7 +53,7 @@ Reply Dispatch(Service* service, const std::string& op, const json& request) {
   }
   return ErrorReply(400, "invalid_request",
                     "unknown op \"" + op.substr(0, 64) +
-                        "\" (health, ready, metrics, models, skeleton, estimate, session.open, session.append, "
+                        "\" (health, ready, metrics, models, skeleton, estimate, convert, session.open, session.append, "
                         "session.bvh, session.close)");
 }
 
@@ -122,7 +123,7 @@ std::string ZmqFront::Handle(const std::string& payload, std::string* route, int
   *status = reply.status;
   *error_code = reply.error_code();
   if (!reply.content_type.empty()) {
-    reply.body[reply.content_type == "application/x-bvh" ? "bvh" : "text"] = reply.file;
+    reply.body[reply.content_type == std::string(kBvhContentType) ? "bvh" : "text"] = reply.file;
   }
   return ErrorMessage(id, reply);
 }
