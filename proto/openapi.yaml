@@ -1,0 +1,193 @@
+openapi: 3.1.0
+info:
+  title: mocapnet-server HTTP/JSON API
+  version: "1"
+  description: |
+    2D human keypoints in, 3D motion out as BVH motion rows on the canonical
+    armature (132 channels, GET /v1/skeleton). The same operations exist over
+    ZeroMQ (zmq.md). Request and reply bodies are described by the JSON
+    Schemas in schemas/ (one file per shape, shared with the ZeroMQ
+    document); the server's tests validate real replies against them
+    (server/src/proto_test.cpp).
+
+    Every refused request gets a 4xx/5xx status and an error body
+    (schemas/error.schema.json) whose code is one of:
+    400 invalid_json, invalid_request, invalid_keypoints, unknown_lambda;
+    404 unknown_session, not_found; 410 session_expired; 409 out_of_order;
+    413 body_too_large, too_many_frames, session_full;
+    503 too_many_sessions, shutting_down (with Retry-After); 500 internal.
+
+    Limits (mocapnet-server --help; defaults): body 8 MiB, 1024 frames per
+    request, 64 open sessions, 18000 frames per session, sessions closed
+    after 300 s without requests.
+servers:
+  - url: http://127.0.0.1:8080
+paths:
+  /healthz:
+    get:
+      summary: The process is alive.
+      responses:
+        "200":
+          description: alive
+          content:
+            application/json:
+              schema: {type: object, required: [status], properties: {status: {const: alive}}}
+  /readyz:
+    get:
+      summary: Models are loaded and the server accepts work.
+      responses:
+        "200":
+          description: ready, with the loaded lambdas
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status, lambdas]
+                properties:
+                  status: {const: ready}
+                  lambdas: {type: array, items: {type: number}}
+        "503":
+          description: shutting down
+          content:
+            application/json:
+              schema: {$ref: "schemas/error.schema.json"}
+  /metrics:
+    get:
+      summary: Prometheus metrics (text format 0.0.4).
+      description: |
+        mocapnet_requests_total{protocol,route,code}, mocapnet_request_errors_total{protocol,route,error},
+        mocapnet_request_duration_seconds{protocol,route} (histogram), mocapnet_batch_frames{lambda}
+        (histogram of frames per forward pass), mocapnet_frames_estimated_total{lambda},
+        mocapnet_sessions_open, mocapnet_sessions_opened_total, mocapnet_sessions_expired_total.
+      responses:
+        "200":
+          description: metrics
+          content:
+            text/plain:
+              schema: {type: string}
+  /v1/models:
+    get:
+      summary: The loaded models (lambda, classes, parameter counts, armature).
+      responses:
+        "200":
+          description: models
+          content:
+            application/json:
+              schema: {$ref: "schemas/models-reply.schema.json"}
+  /v1/skeleton:
+    get:
+      summary: The BVH HIERARCHY the motion rows belong to, and the name of each row value.
+      responses:
+        "200":
+          description: skeleton
+          content:
+            application/json:
+              schema: {$ref: "schemas/skeleton-reply.schema.json"}
+  /v1/estimate:
+    post:
+      summary: One frame or a list of frames of 2D keypoints to BVH motion rows.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/estimate-request.schema.json"}
+      responses:
+        "200":
+          description: one result per frame, in order
+          content:
+            application/json:
+              schema: {$ref: "schemas/estimate-reply.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/Error"}
+  /v1/bvh:
+    post:
+      summary: Frames to a complete BVH file in one request (no session).
+      description: The file equals the BVH of a session that received the same frames.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/estimate-request.schema.json"}
+      responses:
+        "200":
+          description: a BVH file (T-pose first frame, then one frame per input frame)
+          headers:
+            Content-Disposition: {schema: {type: string}, description: attachment; filename="mocapnet.bvh"}
+          content:
+            application/x-bvh:
+              schema: {type: string}
+        "400": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/Error"}
+  /v1/sessions:
+    post:
+      summary: Open a streaming session.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/session-open-request.schema.json"}
+      responses:
+        "201":
+          description: the session
+          content:
+            application/json:
+              schema: {$ref: "schemas/session-opened.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
+  /v1/sessions/{id}/frames:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    post:
+      summary: Append frames in order; returns their rows.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "schemas/append-request.schema.json"}
+      responses:
+        "200":
+          description: the rows of the appended frames
+          content:
+            application/json:
+              schema: {$ref: "schemas/append-reply.schema.json"}
+        "400": {$ref: "#/components/responses/Error"}
+        "404": {$ref: "#/components/responses/Error"}
+        "409": {$ref: "#/components/responses/Error"}
+        "410": {$ref: "#/components/responses/Error"}
+        "413": {$ref: "#/components/responses/Error"}
+  /v1/sessions/{id}/bvh:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      summary: The complete BVH file of the session so far.
+      description: Header, a T-pose first frame, then every appended frame in order; Frames counts them all and Frame Time is 1/fps.
+      responses:
+        "200":
+          description: a BVH file
+          headers:
+            Content-Disposition: {schema: {type: string}, description: attachment; filename="mocapnet-<id>.bvh"}
+          content:
+            application/x-bvh:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/Error"}
+        "410": {$ref: "#/components/responses/Error"}
+  /v1/sessions/{id}:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    delete:
+      summary: End the session.
+      responses:
+        "200":
+          description: closed
+          content:
+            application/json:
+              schema: {$ref: "schemas/session-closed.schema.json"}
+        "404": {$ref: "#/components/responses/Error"}
+        "410": {$ref: "#/components/responses/Error"}
+components:
+  responses:
+    Error:
+      description: the request was refused; the body says why and where
+      content:
+        application/json:
+          schema: {$ref: "schemas/error.schema.json"}

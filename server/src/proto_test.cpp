@@ -1,0 +1,135 @@
+// The documented protocols (proto/) against the real server: replies of a
+// running server, and the requests the tests send, match the JSON Schemas;
+// openapi.yaml documents every route the server serves; zmq.md every op.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "schema_check.h"
+#include "test_clients.h"
+
+namespace mocapnet::server {
+namespace {
+
+using nlohmann::json;
+using testing::Dealer;
+using testing::Http;
+
+const std::string kProto = MOCAPNET_SOURCE_DIR "/proto";
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class ProtoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = testing::StartServer(testing::TestOptions());
+    ASSERT_TRUE(server_);
+  }
+  void ExpectMatches(const json& value, const std::string& schema) {
+    EXPECT_EQ(schemas_.Check(value, schema), "") << schema << " vs " << value.dump().substr(0, 300);
+  }
+  std::unique_ptr<Server> server_;
+  testing::SchemaChecker schemas_{kProto + "/schemas"};
+  testing::WalkFrames walk_ = testing::MakeWalkFrames(4);
+};
+
+TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
+  Http http(server_->http_port());
+  ExpectMatches(http.Get("/v1/models").body, "models-reply.schema.json");
+  ExpectMatches(http.Get("/v1/skeleton").body, "skeleton-reply.schema.json");
+
+  json frames = testing::FramesJson(walk_, 0, 3);
+  frames.push_back(json::object({{"people", json::array()}}));
+  const json estimate = {{"width", 1920}, {"height", 1080}, {"lambda", 2.0}, {"frames", frames}};
+  ExpectMatches(estimate, "estimate-request.schema.json");
+  ExpectMatches(http.Post("/v1/estimate", estimate).body, "estimate-reply.schema.json");
+
+  const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}};
+  ExpectMatches(open, "session-open-request.schema.json");
+  const json opened = http.Post("/v1/sessions", open).body;
+  ExpectMatches(opened, "session-opened.schema.json");
+  const std::string id = opened["session"];
+  const json append = {{"first_frame", 0}, {"frames", frames}};
+  ExpectMatches(append, "append-request.schema.json");
+  ExpectMatches(http.Post("/v1/sessions/" + id + "/frames", append).body, "append-reply.schema.json");
+  ExpectMatches(http.Delete("/v1/sessions/" + id).body, "session-closed.schema.json");
+
+  for (const json& error : {http.PostText("/v1/estimate", "{").body, http.Post("/v1/estimate", {{"width", 1}}).body,
+                            http.Get("/v1/sessions/" + id + "/bvh").body, http.Get("/nowhere").body}) {
+    ExpectMatches(error, "error.schema.json");
+  }
+}
+
+TEST_F(ProtoTest, ZeroMqRepliesMatchTheirSchemas) {
+  Dealer dealer(server_->zmq_endpoint());
+  const json schema_ops =
+      json::parse(ReadText(kProto + "/schemas/zmq-request.schema.json"))["properties"]["op"]["enum"];
+  ASSERT_FALSE(schema_ops.empty());
+  const std::string zmq_doc = ReadText(kProto + "/zmq.md");
+  for (const json& op : schema_ops) {  // every documented op is served and described
+    json request = {{"op", op}, {"id", op}, {"session", "0"}};
+    ExpectMatches(request, "zmq-request.schema.json");
+    const json reply = dealer.Call(request);
+    ExpectMatches(reply, "zmq-reply.schema.json");
+    EXPECT_EQ(reply["id"], op);
+    EXPECT_EQ(reply.dump().find("unknown op"), std::string::npos) << op;
+    EXPECT_NE(zmq_doc.find("| `" + op.get<std::string>() + "` |"), std::string::npos) << op << " not in zmq.md";
+  }
+  json estimate = {{"op", "estimate"}, {"id", 7}, {"width", 1920}, {"height", 1080}, {"frames", testing::FramesJson(walk_, 0, 2)}};
+  const json reply = dealer.Call(estimate);
+  ExpectMatches(reply, "zmq-reply.schema.json");
+  ExpectMatches(reply, "estimate-reply.schema.json");
+  const json opened = dealer.Call({{"op", "session.open"}, {"width", 640}, {"height", 480}});
+  ExpectMatches(opened, "session-opened.schema.json");
+  const json bvh = dealer.Call({{"op", "session.bvh"}, {"session", opened["session"]}});
+  ExpectMatches(bvh, "zmq-reply.schema.json");
+  ExpectMatches(dealer.Call({{"op", "nope"}}), "error.schema.json");
+}
+
+TEST(ProtoDocuments, TheCheckerRefusesWhatTheSchemasExclude) {
+  testing::SchemaChecker schemas(kProto + "/schemas");
+  const json row(std::vector<double>(131, 0.0));
+  const json reply = {{"lambda", 1.0},
+                      {"frames", {{{"result", "ok"}, {"row", row}}}},
+                      {"timing", {{"parse_ms", 0}, {"estimate_ms", 0}, {"total_ms", 0}}}};
+  EXPECT_NE(schemas.Check(reply, "estimate-reply.schema.json").find("/frames/0/row: matches none of anyOf"),
+            std::string::npos);
+  EXPECT_NE(schemas.Check({{"error", {{"code", "oops"}, {"message", "m"}}}}, "error.schema.json").find("not one of"),
+            std::string::npos);
+  EXPECT_NE(schemas.Check({{"session", "XYZ"}}, "session-opened.schema.json").find("missing"), std::string::npos);
+}
+
+TEST(ProtoDocuments, OpenApiDocumentsEveryRouteAndItsSchemasExist) {
+  const std::string openapi = ReadText(kProto + "/openapi.yaml");
+  const std::string front = ReadText(MOCAPNET_SOURCE_DIR "/server/src/http_front.cpp");
+  const std::regex route(R"re(Route\("(GET|POST|DELETE)", [^,]+, "([^"]+)")re");
+  int routes = 0;
+  for (std::sregex_iterator it(front.begin(), front.end(), route), end; it != end; ++it, ++routes) {
+    const std::string path = (*it)[2], method = (*it)[1];
+    const size_t at = openapi.find("\n  " + path + ":\n");
+    ASSERT_NE(at, std::string::npos) << path << " is not in openapi.yaml";
+    std::string lower = method;
+    for (char& c : lower) c = static_cast<char>(std::tolower(c));
+    const size_t next_path = openapi.find("\n  /", at + 1);
+    EXPECT_NE(openapi.substr(at, next_path - at).find("\n    " + lower + ":"), std::string::npos)
+        << method << " " << path << " is not documented";
+  }
+  EXPECT_GE(routes, 11);
+  const std::regex ref(R"re(\$ref: "(schemas/[^"]+)")re");
+  for (std::sregex_iterator it(openapi.begin(), openapi.end(), ref), end; it != end; ++it) {
+    const std::string file = kProto + "/" + std::string((*it)[1]);
+    EXPECT_TRUE(std::filesystem::exists(file)) << file;
+    EXPECT_NO_THROW(json::parse(ReadText(file))) << file;
+  }
+}
+
+}  // namespace
+}  // namespace mocapnet::server
