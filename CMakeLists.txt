@@ -37,6 +37,11 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
+# The network libraries of the server and client (cpp-httplib is a compiled
+# Debian library found by pkg-config; its flags must match the build).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
+find_package(cppzmq REQUIRED)
 if(MOCAPNET_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()

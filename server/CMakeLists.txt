@@ -1,8 +1,4 @@
 # mocapnet-server: the service library (mocapnet_server), its binary and tests.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
-find_package(cppzmq REQUIRED)
-
 add_library(mocapnet_server
   src/batcher.cpp
   src/http_front.cpp
@@ -36,4 +32,11 @@ if(MOCAPNET_BUILD_TESTS)
   target_link_libraries(server_tests PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq
                         GTest::gtest_main)
   gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()
+
+if(MOCAPNET_BUILD_BENCHMARKS)
+  add_executable(request_bench src/request_bench.cpp)
+  target_include_directories(request_bench PRIVATE src)
+  target_compile_definitions(request_bench PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(request_bench PRIVATE mocapnet_server mocapnet_offline benchmark::benchmark)
 endif()

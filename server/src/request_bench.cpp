@@ -1,0 +1,59 @@
+// Does JSON dominate? The cost of reading an estimate request (parse the
+// JSON text, check it, map the keypoints) against the cost of estimating its
+// frames, per frame, for 1 and 64 frames per request.
+//   build/bin/request_bench
+#include <benchmark/benchmark.h>
+
+#include "mocapnet/estimator.h"
+#include "mocapnet/keypoint_json.h"
+#include "request.h"
+#include "testing.h"
+
+namespace mocapnet::server {
+namespace {
+
+const testing::WalkFrames& Walk() {
+  static const testing::WalkFrames walk = testing::MakeWalkFrames(64);
+  return walk;
+}
+
+std::string RequestText(int frames) {
+  return json({{"width", 1920}, {"height", 1080}, {"frames", testing::FramesJson(Walk(), 0, frames)}}).dump();
+}
+
+void BM_ReadEstimateRequest(benchmark::State& state) {
+  const int frames = static_cast<int>(state.range(0));
+  const std::string text = RequestText(frames);
+  for (auto _ : state) {
+    Result<json> request = ParseJson(text, "request");
+    Result<ParsedFrames> parsed = ParseFrames(*FrameValues(*request), std::nullopt, Walk().camera, 0.1f);
+    benchmark::DoNotOptimize(parsed->points.data());
+  }
+  state.SetItemsProcessed(state.iterations() * frames);
+  state.counters["bytes_per_frame"] = static_cast<double>(text.size()) / frames;
+}
+BENCHMARK(BM_ReadEstimateRequest)->Arg(1)->Arg(64);
+
+void BM_Estimate(benchmark::State& state) {
+  const int frames = static_cast<int>(state.range(0));
+  const std::string dir = state.range(1) == 10 ? "/models/lambda-1.0" : "/models/lambda-2.0";
+  static std::map<std::string, std::shared_ptr<const PoseModel>> models;
+  if (!models.count(dir)) models[dir] = *PoseModel::Load(MOCAPNET_SOURCE_DIR + dir);
+  const Estimator estimator(models[dir]);
+  std::vector<Keypoints2D> points;
+  for (int i = 0; i < frames; ++i) points.push_back(*ToInternal(Walk().people[i], Walk().camera));
+  std::vector<PoseEstimate> out(frames);
+  Estimator::Workspace ws;
+  for (auto _ : state) {
+    estimator.Estimate(points, out, &ws);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * frames);
+}
+// Args: frames per request, 10 x lambda.
+BENCHMARK(BM_Estimate)->Args({1, 10})->Args({64, 10})->Args({1, 20})->Args({64, 20})->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace mocapnet::server
+
+BENCHMARK_MAIN();
