@@ -15,6 +15,7 @@ add_library(mocapnet_runtime
   src/pose_model.cpp
   src/estimator.cpp
   src/sequence.cpp
+  src/temporal.cpp
 )
 target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
@@ -41,6 +42,7 @@ add_executable(mocapnet
   tools/cmd_bench.cpp
   tools/cmd_eval.cpp
   tools/model_options.cpp
+  tools/temporal_options.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime)
@@ -57,6 +59,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/offline/evaluate_test.cpp
     src/pose_model_test.cpp
     src/sequence_test.cpp
+    src/temporal_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

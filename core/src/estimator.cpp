@@ -1,6 +1,8 @@
 #include "mocapnet/estimator.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include "mocapnet/nsdm.h"
 
@@ -12,21 +14,6 @@ constexpr double kDegrees = 180.0 / M_PI;
 
 void Grow(std::vector<float>* v, size_t n) {
   if (v->size() < n) v->resize(n);
-}
-
-int ClassOf(const PoseModel& model, double ry) {
-  const std::vector<PoseClass>& classes = model.classes();
-  int best = 0;
-  double best_distance = 1e9;
-  for (size_t k = 0; k < classes.size(); ++k) {
-    double d = std::fabs(std::fmod(ry - classes[k].ry_center, 360.0));
-    if (d > 180.0) d = 360.0 - d;
-    if (d < best_distance) {
-      best_distance = d;
-      best = static_cast<int>(k);
-    }
-  }
-  return best;
 }
 
 }  // namespace
@@ -55,35 +42,68 @@ PoseEstimate Estimator::EstimateOne(const Keypoints2D& frame, Workspace* ws) con
   return out;
 }
 
-void Estimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, Workspace* ws) const {
+int Estimator::RunOrientation(std::span<const Keypoints2D> frames, Workspace* ws) const {
   const int n = static_cast<int>(frames.size());
   const int d = nsdm::kInputSize;
   Grow(&ws->raw, static_cast<size_t>(n) * d);
   Grow(&ws->scaled, static_cast<size_t>(n) * d);
   ws->routed.assign(n, -1);
-
-  // Network inputs and the orientation encoder, over estimable frames only.
+  ws->heading.assign(n, 0.0f);
   int usable = 0;
-  std::vector<int>& order = ws->routed;
   for (int i = 0; i < n; ++i) {
-    out[i] = PoseEstimate{};
-    out[i].channels = FallbackChannels();
     if (!Estimable(frames[i])) continue;
     BuildNetworkInput(frames[i], ws->raw.data() + static_cast<size_t>(i) * d);
     model_->orientation().scaler.Apply(ws->raw.data() + static_cast<size_t>(i) * d,
                                         ws->scaled.data() + static_cast<size_t>(usable) * d);
-    order[i] = usable++;
+    ws->routed[i] = usable++;
   }
-  if (usable == 0) return;
+  if (usable == 0) return 0;
   Grow(&ws->out_heading, 2 * static_cast<size_t>(usable));
   model_->orientation().heading.Forward({ws->scaled.data(), d, usable}, {ws->out_heading.data(), 2, usable}, &ws->bank);
+  for (int i = 0; i < n; ++i) {
+    const int row = ws->routed[i];
+    if (row < 0) continue;
+    ws->heading[i] = static_cast<float>(std::atan2(ws->out_heading[2 * row], ws->out_heading[2 * row + 1]) * kDegrees);
+  }
+  return usable;
+}
+
+void Estimator::EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Heading> out, Workspace* ws) const {
+  RunOrientation(frames, ws);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const bool estimable = ws->routed[i] >= 0;
+    out[i] = Heading{estimable ? FrameResult::kOk : FrameResult::kTooFewPoints, ws->heading[i]};
+  }
+}
+
+void Estimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, Workspace* ws,
+                         std::span<const int> classes) const {
+  const int n = static_cast<int>(frames.size());
+  const int d = nsdm::kInputSize;
+  const int class_count = static_cast<int>(model_->classes().size());
+  if (!classes.empty() && classes.size() != frames.size()) {
+    std::fprintf(stderr, "Estimator::Estimate: %zu forced classes for %d frames\n", classes.size(), n);
+    std::abort();
+  }
+  for (int forced : classes) {
+    if (forced < -1 || forced >= class_count) {
+      std::fprintf(stderr, "Estimator::Estimate: forced class %d, the model has %d\n", forced, class_count);
+      std::abort();
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    out[i] = PoseEstimate{};
+    out[i].channels = FallbackChannels();
+  }
+  if (RunOrientation(frames, ws) == 0) return;
+  std::vector<int>& order = ws->routed;
   std::vector<int>& class_of = ws->class_of;
   class_of.assign(n, -1);
   for (int i = 0; i < n; ++i) {
     if (order[i] < 0) continue;
-    const float s = ws->out_heading[2 * order[i]], c = ws->out_heading[2 * order[i] + 1];
-    out[i].heading_degrees = static_cast<float>(std::atan2(s, c) * kDegrees);
-    class_of[i] = ClassOf(*model_, out[i].heading_degrees);
+    out[i].heading_degrees = ws->heading[i];
+    const bool forced = !classes.empty() && classes[i] >= 0;
+    class_of[i] = forced ? classes[i] : model_->ClassOfHeading(out[i].heading_degrees);
   }
 
   for (size_t k = 0; k < model_->classes().size(); ++k) {

@@ -1,5 +1,6 @@
 #include "mocapnet/pose_model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -329,6 +330,28 @@ Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& dire
   TrainingNotes notes{m.contains("training") ? m["training"].dump() : "{}"};
   return std::shared_ptr<const PoseModel>(std::make_shared<PoseModel>(
       lambda, OrientationModel{std::move(*a_scaler), std::move(*heading)}, std::move(classes), std::move(notes)));
+}
+
+namespace {
+// |a - b| on the circle, in [0, 180].
+double CircleDistance(double a, double b) { return std::fabs(std::remainder(a - b, 360.0)); }
+}  // namespace
+
+double PoseClass::DegreesOutside(double ry_degrees) const {
+  return std::max(0.0, CircleDistance(ry_degrees, ry_center) - ry_half_width);
+}
+
+int PoseModel::ClassOfHeading(double ry_degrees) const {
+  int best = 0;
+  double best_distance = 1e9;
+  for (size_t k = 0; k < classes_.size(); ++k) {
+    const double d = CircleDistance(ry_degrees, classes_[k].ry_center);
+    if (d < best_distance) {
+      best_distance = d;
+      best = static_cast<int>(k);
+    }
+  }
+  return best;
 }
 
 }  // namespace mocapnet

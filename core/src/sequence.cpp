@@ -2,14 +2,18 @@
 
 namespace mocapnet {
 
-void MotionAssembler::AddEstimate(const PoseEstimate& estimate) {
-  if (estimate.result != FrameResult::kOk) {
-    AddMissing(false);
+void MotionAssembler::AddEstimate(const PoseEstimate& estimate, bool no_person) {
+  if (estimate.result == FrameResult::kTooFewPoints) {
+    AddMissing(no_person);
     return;
   }
   rows_.push_back(estimate.channels);
   kinds_.push_back(static_cast<int>(rows_.size()) - 1);
-  ++estimated_;
+  if (estimate.result == FrameResult::kOk) {
+    ++estimated_;
+  } else {
+    ++(no_person ? no_person_ : too_few_);
+  }
 }
 
 void MotionAssembler::AddMissing(bool no_person) {

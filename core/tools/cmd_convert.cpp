@@ -9,12 +9,17 @@
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/sequence.h"
+#include "mocapnet/temporal.h"
+#include "temporal_options.h"
 
 namespace mocapnet::tools {
 
 namespace {
 
 constexpr int kBatch = 256;
+// The whole sequence is known, so the zero-lag pass is the default (see
+// models/README.md, "Sequences").
+constexpr FilterMode kDefaultFilter = FilterMode::kOffline;
 
 void ShowProgress(int done, int total) {
   const int width = 40, filled = total ? width * done / total : width;
@@ -28,8 +33,10 @@ void ShowProgress(int done, int total) {
 int RunConvert(const std::vector<std::string>& argv) {
   Args args("mocapnet convert --from PATH --size W H -o OUT.bvh [options]",
             "Estimates 3D motion from 2D keypoints and writes a complete BVH file on the canonical\n"
-            "armature: a T-pose first frame, then one frame per input frame. Frames without a person or\n"
-            "with too few visible joints repeat the previous pose; the summary counts them.");
+            "armature: a T-pose first frame, then one frame per input frame. The class (back or front) switches\n"
+            "only past a hysteresis margin, and the motion is smoothed over time (mocapnet/temporal.h). Frames\n"
+            "without a person or with too few visible joints are interpolated between their neighbours with\n"
+            "--filter offline, else repeat the previous pose; the summary counts them and records the settings.");
   args.Option("--from", 1, "", "OpenPose JSON file, folder of OpenPose JSON files, or MocapNET CSV")
       .Option("--size", 2, "", "frame width and height in pixels of the video the keypoints come from")
       .Option("--fps", 1, "30", "frame rate of the output BVH")
@@ -37,6 +44,7 @@ int RunConvert(const std::vector<std::string>& argv) {
       .Option("-o", 1, "", "output BVH file")
       .Option("--quiet", 0, "", "no progress bar and no summary");
   AddModelOptions(&args);
+  AddTemporalOptions(&args, kDefaultFilter);
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
   if (!args.Has("--from") || !args.Has("--size") || !args.Has("-o")) {
     return Fail("convert", Status::InvalidArgument("--from, --size and -o are required"));
@@ -44,7 +52,8 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<int> width = args.Integer("--size", 1, 65536, 0), height = args.Integer("--size", 1, 65536, 1);
   Result<double> fps = args.Number("--fps", 0.1, 10000);
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
-  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status()}) {
+  Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
+  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status()}) {
     if (!s.ok()) return Fail("convert", s);
   }
   const auto start = std::chrono::steady_clock::now();
@@ -74,30 +83,50 @@ int RunConvert(const std::vector<std::string>& argv) {
   if (!model.ok()) return Fail("convert", model.status());
   const bool progress = !args.Has("--quiet") && isatty(STDERR_FILENO);
   const Estimator estimator(*model);
+  Result<SequenceFilter> filter = SequenceFilter::Create(*temporal, *fps, **model);
+  if (!filter.ok()) return Fail("convert", filter.status());
   Estimator::Workspace ws;
-  std::vector<PoseEstimate> estimates(points.size());
   const auto estimate_start = std::chrono::steady_clock::now();
+  // Class A over every frame first, then the classes in frame order (frames
+  // without a person are not estimable, so they would not change them).
+  std::vector<Estimator::Heading> headings(points.size());
   for (size_t first = 0; first < points.size(); first += kBatch) {
     const size_t n = std::min<size_t>(kBatch, points.size() - first);
-    estimator.Estimate({points.data() + first, n}, {estimates.data() + first, n}, &ws);
+    estimator.EstimateHeadings({points.data() + first, n}, {headings.data() + first, n}, &ws);
+  }
+  std::vector<int> classes(points.size());
+  filter->ChooseClasses(headings, classes);
+  std::vector<PoseEstimate> estimates(points.size());
+  for (size_t first = 0; first < points.size(); first += kBatch) {
+    const size_t n = std::min<size_t>(kBatch, points.size() - first);
+    estimator.Estimate({points.data() + first, n}, {estimates.data() + first, n}, &ws, {classes.data() + first, n});
     if (progress) ShowProgress(static_cast<int>(first + n), static_cast<int>(points.size()));
   }
   const double estimate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
 
-  MotionAssembler assembler(1.0 / *fps);
-  for (int s : source) {
-    if (s < 0) assembler.AddMissing(true);
-    else assembler.AddEstimate(estimates[s]);
+  // Every input frame in order, frames without a person as not estimable.
+  PoseEstimate nobody;
+  nobody.channels = Estimator::FallbackChannels();
+  std::vector<PoseEstimate> timeline;
+  timeline.reserve(source.size());
+  for (int s : source) timeline.push_back(s < 0 ? nobody : estimates[s]);
+  if (temporal->filter == FilterMode::kOffline) {
+    SmoothOffline(*temporal, *fps, timeline);
+  } else {
+    filter->Filter(timeline);
   }
+  MotionAssembler assembler(1.0 / *fps);
+  for (size_t f = 0; f < timeline.size(); ++f) assembler.AddEstimate(timeline[f], source[f] < 0);
   const std::string out = args.Get("-o");
   if (Status s = WriteBvhFile(out, assembler.Finish()); !s.ok()) return Fail("convert", s);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!args.Has("--quiet")) {
     std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints; "
-                "lambda %.1f, %.2f s in all, estimator %.0f frames/s\n",
+                "lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s\n",
                 out.c_str(), assembler.frames(), assembler.estimated(), assembler.no_person(),
                 assembler.too_few_points(), (*model)->lambda(), seconds,
-                points.empty() ? 0.0 : points.size() / std::max(1e-9, estimate_seconds));
+                points.empty() ? 0.0 : points.size() / std::max(1e-9, estimate_seconds),
+                DescribeTemporalOptions(*temporal).c_str());
   }
   return 0;
 }

@@ -2,9 +2,13 @@
 //
 // The pipeline per frame: internal keypoints -> network input (NSDM + raw,
 // nsdm.h) -> orientation encoder (heading ry) -> the class whose heading
-// sector holds ry -> its angle and root-position encoders -> 132 channels.
+// sector holds ry (PoseModel::ClassOfHeading), or the class the caller
+// forces -> its angle and root-position encoders -> 132 channels.
 // Frames are batched: each network runs once over all frames routed to it,
-// and the batch and single-frame paths give identical results.
+// and the batch and single-frame paths give identical results, forced or
+// not. Forcing a frame to the class it would have chosen gives the same
+// result, bit for bit, as not forcing it. Sequence users force classes to
+// keep a side-on person from flipping between classes (temporal.h).
 //
 // A frame is estimated only when its torso is measurable (neck and midhip
 // visible) and at least kMinVisibleBodyPoints of the 25 body points are
@@ -29,7 +33,11 @@ namespace mocapnet {
 
 inline constexpr int kMinVisibleBodyPoints = 8;
 
-enum class FrameResult { kOk, kTooFewPoints };
+enum class FrameResult {
+  kOk,            // estimated
+  kTooFewPoints,  // not estimable; channels are FallbackChannels()
+  kFilled,        // not estimated; channels filled in from its neighbours by a temporal filter (temporal.h)
+};
 
 struct PoseEstimate {
   FrameResult result = FrameResult::kTooFewPoints;
@@ -44,9 +52,22 @@ class Estimator {
 
   explicit Estimator(std::shared_ptr<const PoseModel> model);
 
-  // Estimates frames.size() frames into out (same size).
-  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, Workspace* ws) const;
+  // Estimates frames.size() frames into out (same size). `classes` is
+  // empty (every frame chooses its class by heading) or holds one entry per
+  // frame: -1 to choose by heading, else the index of the class to use
+  // (< model().classes().size(); anything else is a caller bug and aborts).
+  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, Workspace* ws,
+                std::span<const int> classes = {}) const;
   PoseEstimate EstimateOne(const Keypoints2D& frame, Workspace* ws) const;
+
+  // Runs only the orientation encoder (class A, about 1/55 of a frame's
+  // work): out[i].result is kOk or kTooFewPoints as Estimate would report,
+  // out[i].degrees the heading Estimate would report (bit for bit).
+  struct Heading {
+    FrameResult result = FrameResult::kTooFewPoints;
+    float degrees = 0;
+  };
+  void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Heading> out, Workspace* ws) const;
 
   const PoseModel& model() const { return *model_; }
 
@@ -56,6 +77,9 @@ class Estimator {
   static bool Estimable(const Keypoints2D& frame);
 
  private:
+  // Network inputs and headings of the estimable frames; returns how many.
+  int RunOrientation(std::span<const Keypoints2D> frames, Workspace* ws) const;
+
   std::shared_ptr<const PoseModel> model_;
 };
 
@@ -66,7 +90,8 @@ class Estimator::Workspace {
  private:
   friend class Estimator;
   std::vector<float> raw, scaled, raw_part, out_angles, out_position, out_heading;
-  std::vector<int> routed, class_of;
+  std::vector<int> routed, class_of;  // per frame: row among the estimable frames (-1: none), class
+  std::vector<float> heading;         // per frame: degrees
   MlpBank::Workspace bank;
 };
 

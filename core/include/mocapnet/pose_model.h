@@ -71,6 +71,10 @@ struct PoseClass {
   MlpBank position;                 // 3 x [171, h', h', 1] on the scaled raw inputs
   std::array<float, 3> position_mean{}, position_std{1, 1, 1};
   std::array<double, canonical::kChannelCount> constants{};  // channels without encoder
+
+  // How far heading `ry_degrees` lies outside this class's sector, in
+  // degrees along the circle (0 inside it).
+  double DegreesOutside(double ry_degrees) const;
 };
 
 struct OrientationModel {
@@ -94,6 +98,9 @@ class PoseModel {
   const OrientationModel& orientation() const { return orientation_; }
   const std::vector<PoseClass>& classes() const { return classes_; }
   const TrainingNotes& notes() const { return notes_; }
+  // The class whose sector centre is nearest heading `ry_degrees` (on the
+  // circle): the class the estimator uses unless the caller forces one.
+  int ClassOfHeading(double ry_degrees) const;
   // Parameters of every network of the model.
   int64_t ParameterCount() const;
 

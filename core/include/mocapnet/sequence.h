@@ -4,6 +4,8 @@
 // estimated root position): importers such as Blender take it as the rest
 // pose cue (paper section 3). Then one row per input frame, in order:
 //   * an estimated frame gives its channels;
+//   * a frame a temporal filter filled in (kFilled, temporal.h: held or
+//     interpolated) gives its channels but counts as missing;
 //   * a frame with no person, or too few visible joints, repeats the last
 //     estimated pose (frames before the first estimate take the first
 //     estimate), so the motion never jumps to a default pose;
@@ -25,7 +27,9 @@ class MotionAssembler {
  public:
   explicit MotionAssembler(double frame_time) : frame_time_(frame_time) {}
 
-  void AddEstimate(const PoseEstimate& estimate);
+  // A frame's estimate; a frame without one (result not kOk) counts as
+  // having no person if no_person, else as having too few joints.
+  void AddEstimate(const PoseEstimate& estimate, bool no_person = false);
   void AddMissing(bool no_person);  // no person, or the detector saw too little
 
   int frames() const { return static_cast<int>(kinds_.size()); }
@@ -38,7 +42,7 @@ class MotionAssembler {
 
  private:
   double frame_time_;
-  std::vector<std::array<double, canonical::kChannelCount>> rows_;  // estimated rows only
+  std::vector<std::array<double, canonical::kChannelCount>> rows_;  // estimated and filled rows
   std::vector<int> kinds_;  // per frame: index into rows_ of the pose it shows, or -1 before the first
   int estimated_ = 0, no_person_ = 0, too_few_ = 0;
 };
