@@ -26,6 +26,7 @@ add_library(mocapnet_offline
   src/offline/dataset.cpp
   src/offline/procedural.cpp
   src/offline/evaluate.cpp
+  src/offline/sequence_evaluate.cpp
   src/offline/ensemble_trainer.cpp
 )
 target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offline Threads::Threads

@@ -1,7 +1,7 @@
 # Integration and end-to-end tests (real files, real processes, real sockets).
 if(MOCAPNET_BUILD_TESTS)
   add_executable(cli_tests cli_test.cpp)
-  target_link_libraries(cli_tests PRIVATE mocapnet_runtime GTest::gtest_main)
+  target_link_libraries(cli_tests PRIVATE mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE MOCAPNET_BIN="$<TARGET_FILE:mocapnet>"
                                                 MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(cli_tests mocapnet)

@@ -9,6 +9,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+
+#include <nlohmann/json.hpp>
 
 #include "mocapnet/bvh.h"
 
@@ -129,6 +132,93 @@ TEST_F(Cli, EvalReportsTablesAndAnOracleScoresZero) {
   EXPECT_NE(json.output.find("\"estimator_frames_per_second\""), std::string::npos);
 }
 
+// Mean |second difference| of the rotation channels (on the circle) of frames 1.. of a BVH motion.
+double RotationJitter(const Motion& m) {
+  double sum = 0;
+  int n = 0;
+  for (int f = 2; f + 1 < m.frame_count(); ++f) {
+    for (int c = 3; c < canonical::kChannelCount; ++c) {
+      const double a = std::remainder(m.frames(f + 1, c) - m.frames(f, c), 360.0);
+      const double b = std::remainder(m.frames(f, c) - m.frames(f - 1, c), 360.0);
+      sum += std::fabs(a - b);
+      ++n;
+    }
+  }
+  return sum / n;
+}
+
+TEST_F(Cli, ConvertSmoothsSequencesAndRecordsItsSettings) {
+  ASSERT_EQ(Mocapnet("synth --procedural 120 --count 90 --sequence --noisy --heading 150 -o " + Path("kp")).exit_code, 0);
+  // Frame 40 has nobody in it.
+  std::ofstream(dir_ / "kp" / "sample_000000000040_keypoints.json", std::ios::trunc) << "{\"version\": 1.3, \"people\": []}";
+  std::map<std::string, Motion> out;
+  for (const char* filter : {"off", "causal", "offline"}) {
+    const std::string bvh = Path(std::string(filter) + ".bvh");
+    CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --lambda 2.0 --models " + models() +
+                               " --filter " + filter + " -o " + bvh);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("90 frames (+ T-pose), 89 estimated, 1 without a person"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(std::string("temporal: filter=") + filter + " filter.min_cutoff="), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("hysteresis.degrees="), std::string::npos) << r.output;
+    Result<Motion> m = ReadBvhFile(bvh);
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    ASSERT_EQ(m->frame_count(), 91);
+    EXPECT_TRUE(m->frames.allFinite());
+    out[filter] = *m;
+  }
+  // Both filters reduce the frame-to-frame jitter of the per-frame output.
+  const double off = RotationJitter(out["off"]);
+  EXPECT_LT(RotationJitter(out["causal"]), 0.7 * off);
+  EXPECT_LT(RotationJitter(out["offline"]), 0.7 * off);
+  // The frame without a person (BVH row 41, after the T-pose): held live, interpolated offline.
+  EXPECT_EQ(out["off"].frames.row(41), out["off"].frames.row(40));
+  EXPECT_EQ(out["causal"].frames.row(41), out["causal"].frames.row(40));
+  EXPECT_NE(out["offline"].frames.row(41), out["offline"].frames.row(40));
+  EXPECT_NE(out["offline"].frames.row(41), out["offline"].frames.row(42));
+  // Hysteresis and the One Euro parameters are options too.
+  CommandResult tuned = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --lambda 2.0 --models " + models() +
+                                 " --filter causal --hysteresis 5 --hysteresis-frames 2 --min-cutoff 3 --beta 0 "
+                                 "--position-min-cutoff 2 -o " + Path("tuned.bvh"));
+  ASSERT_EQ(tuned.exit_code, 0) << tuned.output;
+  EXPECT_NE(tuned.output.find("filter.min_cutoff=3 filter.beta=0 "), std::string::npos) << tuned.output;
+  EXPECT_NE(tuned.output.find("hysteresis.degrees=5 hysteresis.frames=2"), std::string::npos) << tuned.output;
+
+  for (const char* bad : {"--filter smooth", "--min-cutoff 0", "--beta -1", "--hysteresis-frames 0", "--hysteresis x"}) {
+    CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --models " + models() + " " + bad +
+                               " -o " + Path("never.bvh"));
+    EXPECT_EQ(r.exit_code, 1) << bad << ": " << r.output;
+    const std::string option = std::string(bad).substr(0, std::string(bad).find(' '));
+    EXPECT_EQ(r.output.rfind("mocapnet convert: " + option + ": ", 0), 0u) << r.output;
+    EXPECT_FALSE(fs::exists(Path("never.bvh")));
+  }
+}
+
+TEST_F(Cli, SequenceEvalScoresEveryTemporalSetting) {
+  ASSERT_EQ(Mocapnet("synth --procedural 240 --count 240 --sequence -o " + Path("truth")).exit_code, 0);
+  CommandResult md = Mocapnet("eval --sequence --data " + Path("truth") + " --models " + models() +
+                              " --lambda 2.0 --noise 0,10 --stride 2");
+  ASSERT_EQ(md.exit_code, 0) << md.output;
+  EXPECT_NE(md.output.find("- ground_truth.bvh: 120 frames at"), std::string::npos) << md.output;
+  EXPECT_NE(md.output.find("| setting | noise σ (px) | frames | not estimated | MPJPE-PA (mm) | jitter"), std::string::npos);
+  for (const char* setting : {"| per frame | 10 |", "| hysteresis | 10 |", "| causal | 10 |", "| offline | 10 |"}) {
+    EXPECT_NE(md.output.find(setting), std::string::npos) << setting << "\n" << md.output;
+  }
+  CommandResult js = Mocapnet("eval --sequence --data " + Path("truth") + " --models " + models() +
+                              " --lambda 2.0 --noise 10 --stride 2 --format json --min-cutoff 0.8");
+  ASSERT_EQ(js.exit_code, 0) << js.output;
+  const nlohmann::json j = nlohmann::json::parse(js.output);
+  EXPECT_NE(j["temporal"].get<std::string>().find("filter.min_cutoff=0.8"), std::string::npos);
+  std::map<std::string, nlohmann::json> rows;
+  for (const nlohmann::json& r : j["rows"]) rows[r["setting"].get<std::string>()] = r;
+  ASSERT_EQ(rows.size(), 4u);
+  const double raw = rows["per frame"]["jitter_mm_per_frame2"].get<double>();
+  EXPECT_LT(rows["causal"]["jitter_mm_per_frame2"].get<double>(), raw);
+  EXPECT_LT(rows["offline"]["jitter_mm_per_frame2"].get<double>(), raw);
+  EXPECT_GT(rows["causal"]["lag_frames"].get<double>(), 0.0);  // a causal filter lags
+  EXPECT_LT(std::fabs(rows["offline"]["lag_frames"].get<double>()), 0.5);
+  EXPECT_GT(rows["per frame"]["truth_jitter_mm_per_frame2"].get<double>(), 0.0);
+}
+
 TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
   const std::string train = "train --procedural 120 --lambda 6 --samples-per-epoch 1024 --validation-samples 256 "
                             "--batch 64 --minutes 5 --orientation-minutes 5 --out " + Path("model");
@@ -156,7 +246,9 @@ TEST_F(Cli, EveryCommandDocumentsItsOptions) {
     EXPECT_NE(help.output.find("usage: mocapnet " + std::string(command)), std::string::npos) << help.output;
   }
   CommandResult convert = Mocapnet("convert --help");
-  for (const char* option : {"--from", "--size", "--fps", "--lambda", "--models", "-o", "--threshold"}) {
+  for (const char* option : {"--from", "--size", "--fps", "--lambda", "--models", "-o", "--threshold", "--filter",
+                             "--hysteresis", "--hysteresis-frames", "--min-cutoff", "--beta", "--d-cutoff",
+                             "--position-min-cutoff", "--position-beta", "--position-d-cutoff"}) {
     EXPECT_NE(convert.output.find(option), std::string::npos) << option;
   }
 }

@@ -5,6 +5,8 @@
 #include "commands.h"
 #include "model_options.h"
 #include "mocapnet/offline/evaluate.h"
+#include "mocapnet/offline/sequence_evaluate.h"
+#include "temporal_options.h"
 
 namespace mocapnet::tools {
 
@@ -30,6 +32,28 @@ Result<std::vector<std::string>> CanonicalFilesUnder(const std::string& dir) {
   return files;
 }
 
+int RunSequence(const Args& args, const Estimator& estimator, const std::vector<std::string>& files,
+                const EvaluationOptions& frames, const std::string& format) {
+  SequenceEvaluationOptions o;
+  o.noise_pixels = frames.noise_pixels;
+  o.stride = frames.stride;
+  o.seed = frames.seed;
+  o.limit_frames = frames.limit_frames;
+  Result<double> joint_drop = args.Number("--joint-drop", 0, 1), frame_drop = args.Number("--frame-drop", 0, 1);
+  Result<TemporalOptions> temporal = ParseTemporalOptions(args, FilterMode::kCausal);
+  for (const Status& s : {joint_drop.status(), frame_drop.status(), temporal.status()}) {
+    if (!s.ok()) return Fail("eval", s);
+  }
+  o.joint_drop_probability = *joint_drop;
+  o.frame_drop_probability = *frame_drop;
+  o.temporal = *temporal;
+  Result<SequenceReport> report = RunSequenceEvaluation(estimator, files, o);
+  if (!report.ok()) return Fail("eval", report.status());
+  const std::string text = format == "json" ? FormatSequenceJson(*report) : FormatSequenceMarkdown(*report);
+  std::fputs(text.c_str(), stdout);
+  return 0;
+}
+
 }  // namespace
 
 int RunEval(const std::vector<std::string>& argv) {
@@ -40,7 +64,11 @@ int RunEval(const std::vector<std::string>& argv) {
             "noise level and overall, with the mean-pose and nearest-neighbour baselines on the same frames.\n"
             "With --split, DIR is the data root, the split's validation files are evaluated and its\n"
             "training files feed the baselines; without it every canonical BVH file under DIR is\n"
-            "evaluated and baselines need --baseline-split.");
+            "evaluated and baselines need --baseline-split.\n"
+            "With --sequence, each file is instead one video: consecutive frames (every stride-th, at the clip's\n"
+            "true frame rate) seen by one random fixed camera, with pixel noise, dropped joints and dropped\n"
+            "frames, scored per temporal setting (per frame, hysteresis, causal, offline) for MPJPE-PA, jitter,\n"
+            "front/back flips and lag (see offline/sequence_evaluate.h).");
   args.Option("--data", 1, "", "folder of BVH files, or the data root with --split")
       .Option("--bvh", 1, "", "comma-separated BVH files instead of --data")
       .Option("--split", 1, "", "split list (e.g. models/cmu-split.txt)")
@@ -52,8 +80,12 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--stride", 1, "8", "take every n-th frame of a 120 fps file")
       .Option("--seed", 1, "1", "random seed of the camera placements and noise")
       .Option("--limit-frames", 1, "0", "at most this many frames per file (0 = all)")
-      .Option("--format", 1, "md", "md (Markdown for people) or json (for scripts)");
+      .Option("--format", 1, "md", "md (Markdown for people) or json (for scripts)")
+      .Option("--sequence", 0, "", "evaluate whole clips as videos through the temporal filters")
+      .Option("--joint-drop", 1, "0.05", "with --sequence: probability that a detector misses a joint")
+      .Option("--frame-drop", 1, "0.02", "with --sequence: probability that a detector misses a whole frame");
   AddModelOptions(&args);
+  AddTemporalOptions(&args, FilterMode::kCausal, false);
   if (int code = ParseOrExit("eval", &args, argv); code >= 0) return code;
   EvaluationOptions o;
   Result<std::vector<double>> noise = args.NumberList("--noise", 0, 200);
@@ -88,7 +120,7 @@ int RunEval(const std::vector<std::string>& argv) {
     baseline_root = args.Get("--baseline-data");
   }
   std::optional<PoseLibrary> baseline;
-  if (!args.Has("--no-baselines") && !baseline_split.empty()) {
+  if (!args.Has("--no-baselines") && !args.Has("--sequence") && !baseline_split.empty()) {
     Result<std::vector<std::string>> train = ReadSplitList(baseline_split, baseline_root, "train");
     if (!train.ok()) return Fail("eval", train.status());
     LibraryOptions lo;
@@ -100,6 +132,7 @@ int RunEval(const std::vector<std::string>& argv) {
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
   if (!model.ok()) return Fail("eval", model.status());
   const Estimator estimator(*model);
+  if (args.Has("--sequence")) return RunSequence(args, estimator, *files, o, format);
   Result<EvaluationReport> report = RunEvaluation(estimator, *files, baseline ? &*baseline : nullptr, o);
   if (!report.ok()) return Fail("eval", report.status());
   const std::string text = format == "json" ? FormatEvaluationJson(*report) : FormatEvaluationMarkdown(*report);

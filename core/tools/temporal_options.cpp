@@ -32,15 +32,17 @@ TemporalOptions Defaults(FilterMode default_filter) {
 
 }  // namespace
 
-void AddTemporalOptions(Args* args, FilterMode default_filter) {
+void AddTemporalOptions(Args* args, FilterMode default_filter, bool with_mode) {
   const TemporalOptions defaults = Defaults(default_filter);
-  for (const Flag& f : kFlags) args->Option(f.option, 1, TemporalOptionValue(defaults, f.field), f.help);
+  for (const Flag& f : kFlags) {
+    if (with_mode || f.field != "filter") args->Option(f.option, 1, TemporalOptionValue(defaults, f.field), f.help);
+  }
 }
 
 Result<TemporalOptions> ParseTemporalOptions(const Args& args, FilterMode default_filter) {
   TemporalOptions o = Defaults(default_filter);
   for (const Flag& f : kFlags) {
-    if (!args.Has(f.option)) continue;
+    if (!args.Has(f.option)) continue;  // also options the command did not declare
     if (Status s = SetTemporalOption(f.field, args.Get(f.option), &o); !s.ok()) {
       return Status::InvalidArgument(std::string(f.option) + ": " + s.message());
     }

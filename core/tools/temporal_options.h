@@ -8,8 +8,9 @@
 
 namespace mocapnet::tools {
 
-// `default_filter` replaces the default filter mode in --help and parsing.
-void AddTemporalOptions(Args* args, FilterMode default_filter);
+// `default_filter` replaces the default filter mode in --help and parsing;
+// without with_mode there is no --filter option (eval scores every mode).
+void AddTemporalOptions(Args* args, FilterMode default_filter, bool with_mode = true);
 // Errors name the option and the field: "--min-cutoff: filter.min_cutoff must be > 0 ...".
 Result<TemporalOptions> ParseTemporalOptions(const Args& args, FilterMode default_filter);
 

@@ -155,13 +155,17 @@ Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const
     }
     const std::string base = std::filesystem::path(path).filename().string();
     int stride = options.stride;
+    double frame_time = motion->frame_time;
     for (const std::string& prefix : options.sixty_fps_prefixes) {
-      if (base.rfind(prefix, 0) == 0) stride = std::max(1, stride / 2);
+      if (base.rfind(prefix, 0) != 0) continue;
+      stride = std::max(1, stride / 2);
+      frame_time = kSixtyFpsFrameTime;
     }
     const MotionMatrix& f = motion->frames;
     const bool tpose = f(0, root.rx) == 0.0 && f(0, root.ry) == 0.0 && f(0, root.rz) == 0.0;
     library.clip_names.push_back(path);
     library.clip_first_pose.push_back(total);
+    library.clip_pose_interval.push_back(frame_time * stride);
     for (int r = tpose ? 1 : 0; r < f.rows(); r += stride) {
       for (int c = 0; c < f.cols(); ++c) {
         const bool position = !IsRotation(canonical_armature.channel_types[c]);

@@ -230,6 +230,7 @@ TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {
   Motion m;
   m.armature = CanonicalArmature();  // offsets in mm; the file's units are irrelevant here
   m.frames = MotionMatrix::Zero(9, canonical::kChannelCount);
+  m.frame_time = 1.0 / 120;
   for (int f = 1; f < 9; ++f) {
     m.frames(f, 0) = 10.0 * f;  // Xposition in daz centimetres
     m.frames(f, 3) = 1.0;       // hip Zrotation: not a T-pose
@@ -246,6 +247,9 @@ TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {
   EXPECT_DOUBLE_EQ(lib->poses(1, 0), 500.0);
   EXPECT_DOUBLE_EQ(lib->poses(3, 0), 300.0);
   EXPECT_EQ(lib->clip_first_pose[1], 2);
+  // Both keep a pose every 1/30 s: the 60 fps file's header says 120.
+  EXPECT_NEAR(lib->clip_pose_interval[0], 4.0 / 120, 1e-6);
+  EXPECT_DOUBLE_EQ(lib->clip_pose_interval[1], 2.0 / 60);
   // Another hierarchy is refused, naming the file.
   Result<PoseLibrary> other = LoadPoseLibrary({"/usr/share/assimp/models/BVH/01_01.bvh"}, lo);
   ASSERT_FALSE(other.ok());

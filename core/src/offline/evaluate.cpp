@@ -47,6 +47,23 @@ Eigen::Matrix<double, 3, kEvalJointCount> EvalJointPositions(const JointTransfor
   return p;
 }
 
+Eigen::Matrix<double, 3, kEvalJointCount> EvalJointPositions(const double* row) {
+  JointTransforms pose;
+  ForwardKinematics(CanonicalArmature(), row, &pose);
+  return EvalJointPositions(pose);
+}
+
+Keypoints2D AddPixelNoise(const Keypoints2D& k, double sigma_pixels, const Camera& camera, std::mt19937_64* rng) {
+  if (sigma_pixels <= 0) return k;
+  std::normal_distribution<double> n(0.0, sigma_pixels * camera.width / 1920.0);
+  Keypoints2D out = k;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (!k.visible(p)) continue;
+    out.Set(p, static_cast<float>(k.u(p) + n(*rng) / camera.fx), static_cast<float>(k.v(p) + n(*rng) / camera.fy));
+  }
+  return out;
+}
+
 JointErrors ProcrustesError(const Eigen::Matrix<double, 3, kEvalJointCount>& predicted,
                             const Eigen::Matrix<double, 3, kEvalJointCount>& truth) {
   const Eigen::Matrix4d t = Eigen::umeyama(predicted, truth, true);
@@ -99,11 +116,6 @@ struct Tally {
 
 using Joints = Eigen::Matrix<double, 3, kEvalJointCount>;
 
-Joints JointsOf(const double* channels) {
-  JointTransforms pose;
-  ForwardKinematics(CanonicalArmature(), channels, &pose);
-  return EvalJointPositions(pose);
-}
 
 // The baselines' training knowledge.
 struct Baselines {
@@ -148,17 +160,6 @@ Baselines BuildBaselines(const PoseLibrary& train, const EvaluationOptions& o) {
   return b;
 }
 
-Keypoints2D AddNoise(const Keypoints2D& k, double sigma_pixels, const Camera& camera, std::mt19937_64* rng) {
-  if (sigma_pixels <= 0) return k;
-  std::normal_distribution<double> n(0.0, sigma_pixels * camera.width / 1920.0);
-  Keypoints2D out = k;
-  for (int p = 0; p < keypoints::kPointCount; ++p) {
-    if (!k.visible(p)) continue;
-    out.Set(p, static_cast<float>(k.u(p) + n(*rng) / camera.fx), static_cast<float>(k.v(p) + n(*rng) / camera.fy));
-  }
-  return out;
-}
-
 std::string FileLabel(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
 }  // namespace
@@ -199,14 +200,14 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
     }
     for (size_t ni = 0; ni < o.noise_pixels.size(); ++ni) {
       std::vector<Keypoints2D> queries;
-      for (const Sample& q : samples) queries.push_back(AddNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
+      for (const Sample& q : samples) queries.push_back(AddPixelNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
       std::vector<PoseEstimate> estimates(queries.size());
       const auto t0 = std::chrono::steady_clock::now();
       estimator.Estimate(queries, estimates, &ws);
       estimate_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       estimated_frames += static_cast<std::int64_t>(queries.size());
       for (size_t k = 0; k < samples.size(); ++k) {
-        const Joints truth = JointsOf(samples[k].target.data());
+        const Joints truth = EvalJointPositions(samples[k].target.data());
         Tally& net = tallies[{0, static_cast<int>(ni)}];
         net.s.method = methods[0];
         net.s.noise = o.noise_pixels[ni];
@@ -214,7 +215,7 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
         if (estimates[k].result != FrameResult::kOk) {
           ++net.s.failed;
         } else {
-          const Joints predicted = JointsOf(estimates[k].channels.data());
+          const Joints predicted = EvalJointPositions(estimates[k].channels.data());
           net.Add(ProcrustesError(predicted, truth), RootAlignedError(predicted, truth));
           net.s.class_correct += SectorOf(estimates[k].heading_degrees, report.classes) ==
                                  SectorOf(samples[k].target[ry], report.classes);
@@ -223,11 +224,11 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
           Tally& oracle = tallies[{3, static_cast<int>(ni)}];
           oracle.s.method = methods[3];
           oracle.s.noise = o.noise_pixels[ni];
-          const Joints same = JointsOf(samples[k].target.data());
+          const Joints same = EvalJointPositions(samples[k].target.data());
           oracle.Add(ProcrustesError(same, truth), RootAlignedError(same, truth));
         }
         if (!baselines) continue;
-        const Joints mean = JointsOf(baselines->mean_pose.data());
+        const Joints mean = EvalJointPositions(baselines->mean_pose.data());
         Tally& mp = tallies[{1, static_cast<int>(ni)}];
         mp.s.method = methods[1];
         mp.s.noise = o.noise_pixels[ni];
@@ -240,7 +241,7 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
           ++nn.s.failed;
           continue;
         }
-        const Joints nearest = JointsOf(baselines->poses[baselines->Nearest(query.data())].data());
+        const Joints nearest = EvalJointPositions(baselines->poses[baselines->Nearest(query.data())].data());
         nn.Add(ProcrustesError(nearest, truth), RootAlignedError(nearest, truth));
       }
     }

@@ -38,7 +38,9 @@ PoseLibrary ProceduralWalkLibrary(int frames) {
   PoseLibrary library;
   library.clip_names = {"procedural walk"};
   library.clip_first_pose = {0};
-  library.poses = ProceduralWalk(frames).frames;
+  const Motion walk = ProceduralWalk(frames);
+  library.clip_pose_interval = {walk.frame_time};
+  library.poses = walk.frames;
   return library;
 }
 

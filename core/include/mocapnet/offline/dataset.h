@@ -67,6 +67,7 @@ double WrapDegrees(double degrees);
 struct PoseLibrary {
   std::vector<std::string> clip_names;   // one per source file
   std::vector<int> clip_first_pose;      // index of each clip's first pose
+  std::vector<double> clip_pose_interval;  // seconds between consecutive poses of each clip (true frame rate)
   MotionMatrix poses;                    // canonical rows, positions in mm
   int pose_count() const { return static_cast<int>(poses.rows()); }
 };
@@ -78,6 +79,7 @@ struct LibraryOptions {
   // stride is halved so that the kept poses are as far apart in time.
   std::vector<std::string> sixty_fps_prefixes = {"60_", "61_"};
 };
+inline constexpr double kSixtyFpsFrameTime = 1.0 / 60;
 
 // Reads canonical (daz-friendly) BVH files. Each file must have exactly the
 // canonical hierarchy (names, parents and channel layout); its lengths are

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,12 @@ const char* EvalJointName(int k);
 
 // 3 x kEvalJointCount positions (mm) of the evaluation joints of a canonical pose.
 Eigen::Matrix<double, 3, kEvalJointCount> EvalJointPositions(const JointTransforms& canonical_pose);
+// The same for a canonical motion row (forward kinematics of the canonical armature).
+Eigen::Matrix<double, 3, kEvalJointCount> EvalJointPositions(const double* canonical_row);
+
+// Detector-like pixel noise: Gaussian, sigma pixels per 1920 pixels of frame
+// width, on every visible point.
+Keypoints2D AddPixelNoise(const Keypoints2D& points, double sigma_pixels, const Camera& camera, std::mt19937_64* rng);
 
 struct JointErrors {
   double mean = 0;                                 // mm
