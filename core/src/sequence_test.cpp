@@ -2,15 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include "test_models.h"
+
 namespace mocapnet {
 namespace {
 
-PoseEstimate Estimated(double value) {
-  PoseEstimate e;
-  e.result = FrameResult::kOk;
-  e.channels.fill(value);
-  return e;
-}
+using testing_models::Estimated;
 
 TEST(MotionAssembler, TPoseFirstThenHoldsThePreviousPose) {
   MotionAssembler a(1.0 / 25);
@@ -33,6 +30,21 @@ TEST(MotionAssembler, TPoseFirstThenHoldsThePreviousPose) {
   for (int c = 3; c < canonical::kChannelCount; ++c) EXPECT_EQ(m.frames(0, c), 0.0);
   const double expected[6] = {1, 1, 1, 1, 2, 2};
   for (int f = 0; f < 6; ++f) EXPECT_EQ(m.frames(f + 1, 50), expected[f]) << f;
+}
+
+TEST(MotionAssembler, FilledFramesShowTheirChannelsButCountAsMissing) {
+  MotionAssembler a(1.0 / 30);
+  a.AddEstimate(Estimated(1));
+  PoseEstimate filled = Estimated(5);
+  filled.result = FrameResult::kFilled;  // e.g. interpolated by SmoothOffline
+  a.AddEstimate(filled, /*no_person=*/true);
+  a.AddEstimate(filled);
+  const Motion m = a.Finish();
+  EXPECT_EQ(a.estimated(), 1);
+  EXPECT_EQ(a.no_person(), 1);
+  EXPECT_EQ(a.too_few_points(), 1);
+  EXPECT_EQ(m.frames(2, 50), 5.0);
+  EXPECT_EQ(m.frames(3, 50), 5.0);
 }
 
 TEST(MotionAssembler, NothingEstimatedGivesTheFallbackEverywhere) {

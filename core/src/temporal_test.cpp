@@ -12,6 +12,7 @@ namespace {
 
 using testing_models::SmallModel;
 using testing_models::WalkKeypoints;
+using testing_models::Estimated;
 
 constexpr double kFps = 30;
 constexpr double kDt = 1.0 / kFps;
@@ -108,18 +109,12 @@ TEST(SequenceFilter, HysteresisHoldsTheClassNearTheBoundaryAndSwitchesBeyondIt) 
   EXPECT_EQ(Classes(&per_frame, Headings({80, 100, 85, 95, -170})), (std::vector<int>{0, 1, 0, 1, 1}));
 }
 
-PoseEstimate Estimate(double value) {
-  PoseEstimate e;
-  e.result = FrameResult::kOk;
-  e.channels.fill(value);
-  return e;
-}
 
 TEST(SequenceFilter, HoldsMissingFramesAndDoesNotDependOnChunking) {
   const auto model = SmallModel();
   TemporalOptions o;
-  std::vector<PoseEstimate> frames = {PoseEstimate{}, Estimate(10), Estimate(12), PoseEstimate{},
-                                      PoseEstimate{}, Estimate(20), Estimate(21)};
+  std::vector<PoseEstimate> frames = {PoseEstimate{}, Estimated(10), Estimated(12), PoseEstimate{},
+                                      PoseEstimate{}, Estimated(20), Estimated(21)};
   std::vector<PoseEstimate> whole = frames, chunked = frames;
   SequenceFilter a = std::move(SequenceFilter::Create(o, kFps, *model).value());
   a.Filter(whole);
@@ -153,7 +148,7 @@ TEST(SequenceFilter, HoldsMissingFramesAndDoesNotDependOnChunking) {
 TEST(SmoothOffline, ASymmetricBumpStaysCentredWhileTheCausalFilterLags) {
   const int n = 61, centre = 30, channel = 50;  // a rotation channel
   std::vector<PoseEstimate> bump(n);
-  for (int i = 0; i < n; ++i) bump[i] = Estimate(0), bump[i].channels[channel] = 60.0 * std::exp(-0.02 * (i - centre) * (i - centre));
+  for (int i = 0; i < n; ++i) bump[i] = Estimated(0), bump[i].channels[channel] = 60.0 * std::exp(-0.02 * (i - centre) * (i - centre));
   TemporalOptions o;
   std::vector<PoseEstimate> offline = bump, causal = bump;
   SmoothOffline(o, kFps, offline);
@@ -177,7 +172,7 @@ TEST(SmoothOffline, InterpolatesMissingFramesTheShortWayAndHoldsTheEnds) {
   TemporalOptions sharp;  // a cutoff far above the frame rate: no smoothing to speak of
   sharp.angles = {1000, 0, 1000};
   sharp.position = {1000, 0, 1000};
-  std::vector<PoseEstimate> v = {PoseEstimate{}, Estimate(170), PoseEstimate{}, PoseEstimate{}, Estimate(-160),
+  std::vector<PoseEstimate> v = {PoseEstimate{}, Estimated(170), PoseEstimate{}, PoseEstimate{}, Estimated(-160),
                                  PoseEstimate{}};
   v[1].channels[0] = 1000;  // root Xposition, mm
   v[4].channels[0] = 1300;

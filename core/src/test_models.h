@@ -1,5 +1,5 @@
 // Test fixtures shared by the core unit tests: a small random model with
-// the two paper classes, and keypoints of the procedural walk.
+// the two paper classes, keypoints of the procedural walk, and constant estimates.
 #pragma once
 
 #include <memory>
@@ -49,6 +49,14 @@ inline std::vector<Keypoints2D> WalkKeypoints(int count) {
     if (gen.Generate(0, i, &s)) out.push_back(s.keypoints);
   }
   return out;
+}
+
+// An estimate whose every channel is `value`.
+inline PoseEstimate Estimated(double value) {
+  PoseEstimate e;
+  e.result = FrameResult::kOk;
+  e.channels.fill(value);
+  return e;
 }
 
 }  // namespace mocapnet::testing_models

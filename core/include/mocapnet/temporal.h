@@ -77,8 +77,8 @@ struct TemporalOptions {
   FilterMode filter = FilterMode::kCausal;
   OneEuroParameters angles{1.0, 0.02, 1.0};     // degrees
   OneEuroParameters position{0.5, 0.002, 1.0};  // mm
-  double hysteresis_degrees = 20;
-  int hysteresis_frames = 8;
+  double hysteresis_degrees = 15;
+  int hysteresis_frames = 6;
 };
 
 // Field names, as used by SetTemporalOption, the messages and the server's
