@@ -102,6 +102,9 @@ int RunEval(const std::vector<std::string>& argv) {
   o.seed = static_cast<std::uint64_t>(*seed);
   o.limit_frames = *limit;
   o.oracle = args.Has("--oracle");
+  if (args.Has("--sequence") && (o.oracle || args.Has("--baseline-split"))) {
+    return Fail("eval", Status::InvalidArgument("--sequence scores temporal settings: no --oracle or baselines"));
+  }
 
   Result<std::vector<std::string>> files = Status::InvalidArgument("give --data DIR or --bvh FILES");
   std::string baseline_root, baseline_split;

@@ -60,9 +60,10 @@ class Estimator {
                 std::span<const int> classes = {}) const;
   PoseEstimate EstimateOne(const Keypoints2D& frame, Workspace* ws) const;
 
-  // Runs only the orientation encoder (class A, about 1/55 of a frame's
-  // work): out[i].result is kOk or kTooFewPoints as Estimate would report,
-  // out[i].degrees the heading Estimate would report (bit for bit).
+  // Runs only the orientation encoder (class A: one encoder against a
+  // class's 54; 1/39 of the weights a frame uses at lambda 1.0, 1/16 at
+  // 2.0): out (same size as frames) gets per frame the result (kOk or
+  // kTooFewPoints) and the heading that Estimate would report, bit for bit.
   struct Heading {
     FrameResult result = FrameResult::kTooFewPoints;
     float degrees = 0;

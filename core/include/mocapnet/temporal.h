@@ -151,10 +151,13 @@ class SequenceFilter {
   // outlive the filter.
   static Result<SequenceFilter> Create(const TemporalOptions& options, double fps, const PoseModel& model);
 
-  // The class each of the next headings.size() frames must use (-1 for a
-  // frame that is not estimable: it does not change the state).
+  // The class each of the next headings.size() frames must use, into
+  // classes (same size): -1 for a frame that is not estimable, which does
+  // not change the state.
   void ChooseClasses(std::span<const Estimator::Heading> headings, std::span<int> classes);
-  // Filters the next estimates.size() frames in place (see above).
+  // Filters the next estimates.size() frames in place (see above): the One
+  // Euro filter when options().filter is kCausal; with kOff and kOffline
+  // only the hold of missing frames (the offline pass is SmoothOffline).
   void Filter(std::span<PoseEstimate> estimates);
 
   const TemporalOptions& options() const { return options_; }
