@@ -70,7 +70,6 @@ Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int
   const Camera& camera = gen.options().camera;
   const Eigen::Vector3d anchor = CameraToWorld(camera.BackProject(camera.cx, camera.cy, 4000.0));
   const Eigen::Matrix3d turn = AxisRotation(ChannelType::kYrotation, heading);
-  const int ry = CanonicalArmature().FindChannel(0, ChannelType::kYrotation);
   std::mt19937_64 rng(seed);
   Sample s;
   for (int f = 0; f < count; ++f) {
@@ -80,7 +79,7 @@ Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int
     const Eigen::Vector3d moved = library.poses.row(pose).head<3>().transpose() - library.poses.row(0).head<3>().transpose();
     const Eigen::Vector3d root = anchor + turn * moved;
     for (int c = 0; c < 3; ++c) row[c] = root[c];
-    row[ry] = WrapDegrees(row[ry] + heading);
+    TurnRootAboutVertical(heading, row.data());
     if (!gen.Render(row.data(), &s, &rng, false, realism)) {
       return Status::InvalidArgument("frame " + std::to_string(f) + " leaves the image");
     }

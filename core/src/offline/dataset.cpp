@@ -117,6 +117,21 @@ double WrapDegrees(double degrees) {
   return d;
 }
 
+void TurnRootAboutVertical(double heading, double* row) {
+  const Armature& a = CanonicalArmature();
+  const int z = a.FindChannel(0, ChannelType::kZrotation), y = a.FindChannel(0, ChannelType::kYrotation),
+            x = a.FindChannel(0, ChannelType::kXrotation);
+  const Eigen::Matrix3d r = AxisRotation(ChannelType::kYrotation, heading) * LocalRotation(a, 0, row);
+  constexpr double kDegrees = 180.0 / M_PI;
+  const double b = std::asin(std::clamp(-r(2, 0), -1.0, 1.0)) * kDegrees;
+  const double za = std::atan2(r(1, 0), r(0, 0)) * kDegrees, xa = std::atan2(r(2, 1), r(2, 2)) * kDegrees;
+  const double zb = WrapDegrees(za + 180.0), xb = WrapDegrees(xa + 180.0);
+  const bool first = std::fabs(za) + std::fabs(xa) <= std::fabs(zb) + std::fabs(xb);
+  row[z] = first ? za : zb;
+  row[y] = first ? b : WrapDegrees(180.0 - b);
+  row[x] = first ? xa : xb;
+}
+
 OrientationClass ClassA() { return OrientationClass{"A", 0.0, 180.0, 35.0, 35.0}; }
 
 std::vector<OrientationClass> HeadingSectors(int classes) {

@@ -224,6 +224,28 @@ TEST(Dataset, AnEpochVisitsEveryPoseRepeatsTimes) {
   for (int v : visits) EXPECT_EQ(v, 3);
 }
 
+TEST(Dataset, TurningTheRootIsAWorldTurnWrittenUpright) {
+  const Armature& a = CanonicalArmature();
+  const int z = a.FindChannel(0, ChannelType::kZrotation), y = a.FindChannel(0, ChannelType::kYrotation),
+            x = a.FindChannel(0, ChannelType::kXrotation);
+  std::array<double, canonical::kChannelCount> row{};
+  // A person facing backwards stored the way CMU files often do: Z and X near 180.
+  for (const auto& [rz, ry, rx, heading] : std::vector<std::array<double, 4>>{
+           {178.0, 20.0, -175.0, 30.0}, {0.0, 170.0, 0.0, 40.0}, {10.0, -60.0, 5.0, -150.0}}) {
+    row[z] = rz, row[y] = ry, row[x] = rx;
+    const Eigen::Matrix3d turned = AxisRotation(ChannelType::kYrotation, heading) * LocalRotation(a, 0, row.data());
+    TurnRootAboutVertical(heading, row.data());
+    EXPECT_LT((LocalRotation(a, 0, row.data()) - turned).norm(), 1e-9);
+    EXPECT_LE(std::fabs(row[z]), 90.0);
+    EXPECT_LE(std::fabs(row[x]), 90.0);
+  }
+  // Upright already: the heading adds to Y.
+  row[z] = row[x] = 0.0;
+  row[y] = 170.0;
+  TurnRootAboutVertical(40.0, row.data());
+  EXPECT_NEAR(row[y], -150.0, 1e-9);
+}
+
 TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {
   const fs::path dir = fs::temp_directory_path() / "mocapnet_dataset_test";
   fs::create_directories(dir);

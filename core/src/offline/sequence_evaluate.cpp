@@ -33,25 +33,6 @@ struct Clip {
 
 double Uniform(std::mt19937_64* rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(*rng); }
 
-// Turns the root by `heading` degrees about the world vertical and writes
-// its rotation back as the hip's Z, Y, X channels (R = Rz Ry Rx), choosing
-// of the two Euler solutions the upright one (small Z and X, any Y), the
-// form the training generator uses: so Y is the heading that class A learnt.
-void TurnRoot(double heading, Row* row) {
-  const Armature& a = CanonicalArmature();
-  const int z = a.FindChannel(0, ChannelType::kZrotation), y = a.FindChannel(0, ChannelType::kYrotation),
-            x = a.FindChannel(0, ChannelType::kXrotation);
-  const Eigen::Matrix3d r = AxisRotation(ChannelType::kYrotation, heading) * LocalRotation(a, 0, row->data());
-  constexpr double kDegrees = 180.0 / M_PI;
-  const double b = std::asin(std::clamp(-r(2, 0), -1.0, 1.0)) * kDegrees;
-  const double za = std::atan2(r(1, 0), r(0, 0)) * kDegrees, xa = std::atan2(r(2, 1), r(2, 2)) * kDegrees;
-  const double zb = WrapDegrees(za + 180.0), xb = WrapDegrees(xa + 180.0);
-  const bool first = std::fabs(za) + std::fabs(xa) <= std::fabs(zb) + std::fabs(xb);
-  (*row)[z] = first ? za : zb;
-  (*row)[y] = first ? b : WrapDegrees(180.0 - b);
-  (*row)[x] = first ? xa : xb;
-}
-
 // Places the whole clip with one camera (see the header): up to kPlacements
 // tries, the first that keeps every frame in the image, else the best.
 Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen, std::mt19937_64* rng) {
@@ -79,7 +60,7 @@ Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen
       const Eigen::Vector3d moved = Eigen::Vector3d(row[position[0]], row[position[1]], row[position[2]]) - mean;
       const Eigen::Vector3d root = anchor + turn * moved;
       for (int k = 0; k < 3; ++k) row[position[k]] = root[k];
-      TurnRoot(heading, &row);
+      TurnRootAboutVertical(heading, row.data());
       const bool in_image = gen.Render(row.data(), &s, rng, false, false);
       clip.truth.push_back(row);
       clip.seen.push_back(in_image ? std::optional<Keypoints2D>(s.keypoints) : std::nullopt);

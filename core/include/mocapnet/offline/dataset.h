@@ -64,6 +64,15 @@ int SectorOf(double ry_degrees, int classes);
 // Wraps an angle to (-180, 180].
 double WrapDegrees(double degrees);
 
+// Turns a canonical row's root rotation by `heading` degrees about the world
+// vertical (R' = Ry(heading) R) and writes it back as the hip's Z, Y, X
+// channels (R = Rz Ry Rx), choosing of the two Euler solutions the upright
+// one (small Z and X, any Y): the form the training generator uses, so Y is
+// the heading class A learnt. (Adding the heading to the Y channel is not a
+// turn unless Z is 0, and CMU files often store a person facing backwards
+// as Z and X near 180.) The root position is left alone.
+void TurnRootAboutVertical(double heading, double* row);
+
 struct PoseLibrary {
   std::vector<std::string> clip_names;   // one per source file
   std::vector<int> clip_first_pose;      // index of each clip's first pose
