@@ -64,9 +64,19 @@ int SectorOf(double ry_degrees, int classes);
 // Wraps an angle to (-180, 180].
 double WrapDegrees(double degrees);
 
+// Turns a canonical row's root rotation by `heading` degrees about the world
+// vertical (R' = Ry(heading) R) and writes it back as the hip's Z, Y, X
+// channels (R = Rz Ry Rx), choosing of the two Euler solutions the upright
+// one (small Z and X, any Y): the form the training generator uses, so Y is
+// the heading class A learnt. (Adding the heading to the Y channel is not a
+// turn unless Z is 0, and CMU files often store a person facing backwards
+// as Z and X near 180.) The root position is left alone.
+void TurnRootAboutVertical(double heading, double* row);
+
 struct PoseLibrary {
   std::vector<std::string> clip_names;   // one per source file
   std::vector<int> clip_first_pose;      // index of each clip's first pose
+  std::vector<double> clip_pose_interval;  // seconds between consecutive poses of each clip (true frame rate)
   MotionMatrix poses;                    // canonical rows, positions in mm
   int pose_count() const { return static_cast<int>(poses.rows()); }
 };
@@ -78,6 +88,7 @@ struct LibraryOptions {
   // stride is halved so that the kept poses are as far apart in time.
   std::vector<std::string> sixty_fps_prefixes = {"60_", "61_"};
 };
+inline constexpr double kSixtyFpsFrameTime = 1.0 / 60;
 
 // Reads canonical (daz-friendly) BVH files. Each file must have exactly the
 // canonical hierarchy (names, parents and channel layout); its lengths are
