@@ -15,6 +15,7 @@ add_library(mocapnet_runtime
   src/pose_model.cpp
   src/estimator.cpp
   src/sequence.cpp
+  src/sequence_motion.cpp
   src/temporal.cpp
 )
 target_include_directories(mocapnet_runtime PUBLIC include)

@@ -8,7 +8,7 @@
 #include "model_options.h"
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
-#include "mocapnet/sequence.h"
+#include "mocapnet/sequence_motion.h"
 #include "mocapnet/temporal.h"
 #include "temporal_options.h"
 
@@ -83,19 +83,17 @@ int RunConvert(const std::vector<std::string>& argv) {
   if (!model.ok()) return Fail("convert", model.status());
   const bool progress = !args.Has("--quiet") && isatty(STDERR_FILENO);
   const Estimator estimator(*model);
-  Result<SequenceFilter> filter = SequenceFilter::Create(*temporal, *fps, **model);
-  if (!filter.ok()) return Fail("convert", filter.status());
+  Result<SequenceMotion> motion = SequenceMotion::Create(*temporal, *fps, **model);
+  if (!motion.ok()) return Fail("convert", motion.status());
   Estimator::Workspace ws;
   const auto estimate_start = std::chrono::steady_clock::now();
-  // Class A over every frame first, then the classes in frame order (frames
-  // without a person are not estimable, so they would not change them).
   std::vector<Estimator::Heading> headings(points.size());
   for (size_t first = 0; first < points.size(); first += kBatch) {
     const size_t n = std::min<size_t>(kBatch, points.size() - first);
     estimator.EstimateHeadings({points.data() + first, n}, {headings.data() + first, n}, &ws);
   }
   std::vector<int> classes(points.size());
-  filter->ChooseClasses(headings, classes);
+  motion->ChooseClasses(headings, classes);
   std::vector<PoseEstimate> estimates(points.size());
   for (size_t first = 0; first < points.size(); first += kBatch) {
     const size_t n = std::min<size_t>(kBatch, points.size() - first);
@@ -103,22 +101,10 @@ int RunConvert(const std::vector<std::string>& argv) {
     if (progress) ShowProgress(static_cast<int>(first + n), static_cast<int>(points.size()));
   }
   const double estimate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
-
-  // Every input frame in order, frames without a person as not estimable.
-  PoseEstimate nobody;
-  nobody.channels = Estimator::FallbackChannels();
-  std::vector<PoseEstimate> timeline;
-  timeline.reserve(source.size());
-  for (int s : source) timeline.push_back(s < 0 ? nobody : estimates[s]);
-  if (temporal->filter == FilterMode::kOffline) {
-    SmoothOffline(*temporal, *fps, timeline);
-  } else {
-    filter->Filter(timeline);
-  }
-  MotionAssembler assembler(1.0 / *fps);
-  for (size_t f = 0; f < timeline.size(); ++f) assembler.AddEstimate(timeline[f], source[f] < 0);
+  motion->Append(estimates, source);
+  const MotionAssembler& assembler = motion->assembler();
   const std::string out = args.Get("-o");
-  if (Status s = WriteBvhFile(out, assembler.Finish()); !s.ok()) return Fail("convert", s);
+  if (Status s = WriteBvhFile(out, motion->Finish()); !s.ok()) return Fail("convert", s);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!args.Has("--quiet")) {
     std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints; "

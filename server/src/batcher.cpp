@@ -18,13 +18,17 @@ BatchingEstimator::~BatchingEstimator() {
   for (std::thread& t : workers_) t.join();
 }
 
-void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out) {
+void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
+                                 std::span<const int> classes) {
   if (frames.empty()) return;
   if (!options_.enabled) {
-    EstimateUnbatched(frames, out);
+    std::unique_ptr<Estimator::Workspace> ws = TakeWorkspace();
+    estimator_.Estimate(frames, out, ws.get(), classes);
+    if (on_batch_) on_batch_(static_cast<int>(frames.size()));
+    ReturnWorkspace(std::move(ws));
     return;
   }
-  Request request{frames, out, std::chrono::steady_clock::now()};
+  Request request{frames, out, classes, std::chrono::steady_clock::now()};
   std::unique_lock<std::mutex> lock(mutex_);
   queue_.push_back(&request);
   queued_frames_ += static_cast<int>(frames.size());
@@ -32,18 +36,21 @@ void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<
   work_done_.wait(lock, [&] { return request.done; });
 }
 
-void BatchingEstimator::EstimateUnbatched(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out) {
-  std::unique_ptr<Estimator::Workspace> ws;
-  {
-    std::lock_guard<std::mutex> lock(pool_mutex_);
-    if (!pool_.empty()) {
-      ws = std::move(pool_.back());
-      pool_.pop_back();
-    }
-  }
-  if (!ws) ws = std::make_unique<Estimator::Workspace>();
-  estimator_.Estimate(frames, out, ws.get());
-  if (on_batch_) on_batch_(static_cast<int>(frames.size()));
+void BatchingEstimator::EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) {
+  std::unique_ptr<Estimator::Workspace> ws = TakeWorkspace();
+  estimator_.EstimateHeadings(frames, out, ws.get());
+  ReturnWorkspace(std::move(ws));
+}
+
+std::unique_ptr<Estimator::Workspace> BatchingEstimator::TakeWorkspace() {
+  std::lock_guard<std::mutex> lock(pool_mutex_);
+  if (pool_.empty()) return std::make_unique<Estimator::Workspace>();
+  std::unique_ptr<Estimator::Workspace> ws = std::move(pool_.back());
+  pool_.pop_back();
+  return ws;
+}
+
+void BatchingEstimator::ReturnWorkspace(std::unique_ptr<Estimator::Workspace> ws) {
   std::lock_guard<std::mutex> lock(pool_mutex_);
   pool_.push_back(std::move(ws));
 }
@@ -69,29 +76,31 @@ std::vector<BatchingEstimator::Request*> BatchingEstimator::TakeBatch(std::uniqu
   return batch;
 }
 
-void BatchingEstimator::RunBatch(const std::vector<Request*>& batch, Estimator::Workspace* ws,
-                                 std::vector<Keypoints2D>* frames, std::vector<PoseEstimate>* out) {
+void BatchingEstimator::RunBatch(const std::vector<Request*>& batch, BatchBuffers* b) {
   if (batch.size() == 1) {
-    estimator_.Estimate(batch[0]->frames, batch[0]->out, ws);
+    estimator_.Estimate(batch[0]->frames, batch[0]->out, &b->ws, batch[0]->classes);
     if (on_batch_) on_batch_(static_cast<int>(batch[0]->frames.size()));
     return;
   }
-  frames->clear();
-  for (const Request* r : batch) frames->insert(frames->end(), r->frames.begin(), r->frames.end());
-  out->resize(frames->size());
-  estimator_.Estimate(*frames, *out, ws);
+  b->frames.clear();
+  b->classes.clear();
+  for (const Request* r : batch) {
+    b->frames.insert(b->frames.end(), r->frames.begin(), r->frames.end());
+    if (r->classes.empty()) b->classes.insert(b->classes.end(), r->frames.size(), -1);
+    else b->classes.insert(b->classes.end(), r->classes.begin(), r->classes.end());
+  }
+  b->out.resize(b->frames.size());
+  estimator_.Estimate(b->frames, b->out, &b->ws, b->classes);
   size_t next = 0;
   for (Request* r : batch) {
-    std::copy(out->begin() + next, out->begin() + next + r->out.size(), r->out.begin());
+    std::copy(b->out.begin() + next, b->out.begin() + next + r->out.size(), r->out.begin());
     next += r->out.size();
   }
-  if (on_batch_) on_batch_(static_cast<int>(frames->size()));
+  if (on_batch_) on_batch_(static_cast<int>(b->frames.size()));
 }
 
 void BatchingEstimator::WorkerLoop() {
-  Estimator::Workspace ws;
-  std::vector<Keypoints2D> frames;
-  std::vector<PoseEstimate> out;
+  BatchBuffers buffers;
   std::unique_lock<std::mutex> lock(mutex_);
   while (true) {
     work_ready_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
@@ -99,7 +108,7 @@ void BatchingEstimator::WorkerLoop() {
     std::vector<Request*> batch = TakeBatch(lock);
     if (batch.empty()) continue;  // another worker took them while this one waited
     lock.unlock();
-    RunBatch(batch, &ws, &frames, &out);
+    RunBatch(batch, &buffers);
     lock.lock();
     for (Request* r : batch) r->done = true;
     work_done_.notify_all();

@@ -44,7 +44,11 @@ class BatchingEstimator {
   BatchingEstimator& operator=(const BatchingEstimator&) = delete;
 
   // Estimates frames.size() frames into out (same size); blocks until done.
-  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out);
+  // `classes` is empty or forces each frame's class (Estimator::Estimate).
+  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
+                std::span<const int> classes = {});
+  // The orientation encoder alone (cheap: one network), on the caller's thread.
+  void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out);
 
   const Estimator& estimator() const { return estimator_; }
 
@@ -52,6 +56,7 @@ class BatchingEstimator {
   struct Request {
     std::span<const Keypoints2D> frames;
     std::span<PoseEstimate> out;
+    std::span<const int> classes;
     std::chrono::steady_clock::time_point arrived;
     bool done = false;
   };
@@ -59,9 +64,16 @@ class BatchingEstimator {
   void WorkerLoop();
   // Takes the requests of the next batch off the queue (lock held).
   std::vector<Request*> TakeBatch(std::unique_lock<std::mutex>& lock);
-  void RunBatch(const std::vector<Request*>& batch, Estimator::Workspace* ws, std::vector<Keypoints2D>* frames,
-                std::vector<PoseEstimate>* out);
-  void EstimateUnbatched(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out);
+  // Buffers a worker reuses from batch to batch.
+  struct BatchBuffers {
+    Estimator::Workspace ws;
+    std::vector<Keypoints2D> frames;
+    std::vector<PoseEstimate> out;
+    std::vector<int> classes;
+  };
+  void RunBatch(const std::vector<Request*>& batch, BatchBuffers* buffers);
+  std::unique_ptr<Estimator::Workspace> TakeWorkspace();
+  void ReturnWorkspace(std::unique_ptr<Estimator::Workspace> ws);
 
   const Estimator estimator_;
   const BatchingOptions options_;

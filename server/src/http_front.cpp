@@ -111,6 +111,9 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
   res.status = reply.status;
   if (reply.status == 503) res.set_header("Retry-After", "1");
   if (!reply.content_type.empty()) {
+    if (reply.body.contains("temporal") && reply.body["temporal"].is_string()) {
+      res.set_header("X-Mocapnet-Temporal", reply.body["temporal"].get<std::string>());
+    }
     if (reply.body.contains("filename")) {
       res.set_header("Content-Disposition",
                      "attachment; filename=\"" + reply.body["filename"].get<std::string>() + "\"");

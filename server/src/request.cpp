@@ -85,6 +85,34 @@ Result<std::vector<const json*>> FrameValues(const json& request) {
   return out;
 }
 
+Result<TemporalOptions> TemporalField(const json& request, const TemporalOptions& defaults) {
+  TemporalOptions options = defaults;
+  const json* temporal = FindField(request, "temporal");
+  if (!temporal) return options;
+  if (!temporal->is_object()) {
+    return Status::InvalidArgument("\"temporal\" is " + TypeName(*temporal) + ", expected an object");
+  }
+  for (const auto& [field, value] : temporal->items()) {
+    std::string text;
+    if (value.is_string()) text = value.get<std::string>();
+    else if (value.is_number()) text = value.dump();
+    else return Status::InvalidArgument("temporal \"" + field.substr(0, 64) + "\" is " + TypeName(value) +
+                                        ", expected a number or a string");
+    if (Status s = SetTemporalOption(field, text, &options); !s.ok()) return s.WithContext("temporal");
+  }
+  return options;
+}
+
+json TemporalJson(const TemporalOptions& options) {
+  json out = json::object();
+  for (std::string_view field : TemporalOptionFields()) {
+    const std::string value = TemporalOptionValue(options, field);
+    const json number = json::parse(value, nullptr, false);
+    out[std::string(field)] = number.is_number() ? number : json(value);
+  }
+  return out;
+}
+
 Result<std::optional<KeypointFormat>> FormatField(const json& request) {
   const json* value = FindField(request, "format");
   if (!value) return std::optional<KeypointFormat>();

@@ -25,6 +25,7 @@
 #include "mocapnet/keypoint_json.h"
 #include "mocapnet/keypoints.h"
 #include "mocapnet/status.h"
+#include "mocapnet/temporal.h"
 
 namespace mocapnet::server {
 
@@ -50,6 +51,13 @@ struct ParsedFrames {
 
 Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, std::optional<KeypointFormat> format,
                                  const Camera& camera, float threshold);
+
+// The optional "temporal" object: {"filter": "causal", "filter.min_cutoff":
+// 1.0, "hysteresis.degrees": 15, ...} (field names of mocapnet/temporal.h);
+// unset fields keep `defaults`. Errors name the field.
+Result<TemporalOptions> TemporalField(const json& request, const TemporalOptions& defaults);
+// The options as that object, every field set.
+json TemporalJson(const TemporalOptions& options);
 
 // The optional "format" field.
 Result<std::optional<KeypointFormat>> FormatField(const json& request);

@@ -166,19 +166,39 @@ TEST_F(ServerTest, OneShotConversionEqualsASessionOfTheSameFrames) {
   Http http(server_->http_port());
   json frames = testing::FramesJson(*walk_, 3, 9);
   frames.insert(frames.begin(), json::object({{"people", json::array()}}));  // leading frame without a person
-  const HttpReply bvh = http.Post("/v1/bvh", {{"width", 1920}, {"height", 1080}, {"fps", 24}, {"frames", frames}});
-  ASSERT_EQ(bvh.status, 200) << bvh.text;
+  const json request = {{"width", 1920}, {"height", 1080}, {"fps", 24}, {"frames", frames}};
+  const HttpReply bvh = http.Post("/v1/bvh", request);  // smoothed offline by default, as mocapnet convert
+  ASSERT_EQ(bvh.status, 200) << bvh.text.substr(0, 300);
   EXPECT_EQ(bvh.header("Content-Type"), "application/x-bvh");
+  EXPECT_NE(bvh.header("X-Mocapnet-Temporal").find("filter=offline"), std::string::npos);
 
-  const std::string id = OpenSession(http, 24);
-  ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", frames}}).status, 200);
-  EXPECT_EQ(bvh.text, http.Get("/v1/sessions/" + id + "/bvh").text);
-  http.Delete("/v1/sessions/" + id);
+  for (const char* mode : {"offline", "causal", "off"}) {
+    json one_shot = request;
+    one_shot["temporal"] = {{"filter", mode}};
+    const HttpReply expected = http.Post("/v1/bvh", one_shot);
+    const HttpReply opened =
+        http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"fps", 24}, {"temporal", {{"filter", mode}}}});
+    ASSERT_EQ(opened.status, 201) << opened.text;
+    EXPECT_EQ(opened.body["temporal"]["filter"], mode);
+    const std::string id = opened.body["session"];
+    ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin(), frames.begin() + 4)}}).status, 200);
+    ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin() + 4, frames.end())}}).status, 200);
+    EXPECT_TRUE(expected.text == http.Get("/v1/sessions/" + id + "/bvh").text) << mode;
+    if (std::string(mode) == "offline") EXPECT_TRUE(expected.text == bvh.text);
+    if (std::string(mode) == "off") EXPECT_FALSE(expected.text == bvh.text);  // the filter does something
+    http.Delete("/v1/sessions/" + id);
+  }
 
   Dealer dealer(server_->zmq_endpoint());
-  const json over_zmq =
-      dealer.Call({{"op", "convert"}, {"width", 1920}, {"height", 1080}, {"fps", 24}, {"frames", frames}});
-  EXPECT_EQ(over_zmq["bvh"], bvh.text);
+  json over_zmq = request;
+  over_zmq["op"] = "convert";
+  EXPECT_TRUE(dealer.Call(over_zmq)["bvh"] == bvh.text);
+
+  json bad = request;
+  bad["temporal"] = {{"filter.beta", -1}};
+  const HttpReply refused = http.Post("/v1/bvh", bad);
+  EXPECT_EQ(refused.status, 400);
+  EXPECT_NE(refused.body["error"]["message"].get<std::string>().find("filter.beta"), std::string::npos) << refused.text;
 }
 
 TEST_F(ServerTest, ConcurrentSessionsFromManyThreadsKeepTheirFramesInOrder) {

@@ -26,6 +26,8 @@ json RowJson(const std::array<double, canonical::kChannelCount>& row) {
   return out;
 }
 
+// What became of a frame with a person: estimated, or too few points to
+// estimate (then held or interpolated by a sequence: kFilled).
 const char* ResultName(FrameResult result) { return result == FrameResult::kOk ? "ok" : "too_few_points"; }
 
 // One frame of a reply: what became of it, the class and heading the
@@ -163,7 +165,7 @@ std::optional<Reply> Service::FindEngine(const json& request, Engine** engine, d
                     found.status());
 }
 
-std::optional<Reply> Service::EstimateStateless(const json& request, StatelessFrames* out) {
+std::optional<Reply> Service::ReadStateless(const json& request, StatelessFrames* out) {
   const auto start = Clock::now();
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
   if (std::optional<Reply> refused = FindEngine(request, &out->engine, &out->lambda)) return refused;
@@ -180,17 +182,33 @@ std::optional<Reply> Service::EstimateStateless(const json& request, StatelessFr
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
   out->frames = std::move(*frames);
   out->parse_ms = Milliseconds(start);
-  out->estimates.resize(out->frames.points.size());
-  const auto estimate_start = Clock::now();
-  out->engine->batcher->Estimate(out->frames.points, out->estimates);
-  out->estimate_ms = Milliseconds(estimate_start);
   return std::nullopt;
+}
+
+json Service::AppendToMotion(const Engine& engine, const ParsedFrames& frames, SequenceMotion* motion) {
+  const std::vector<Keypoints2D>& points = frames.points;
+  std::vector<Estimator::Heading> headings(points.size());
+  engine.batcher->EstimateHeadings(points, headings);
+  std::vector<int> classes(points.size());
+  motion->ChooseClasses(headings, classes);
+  std::vector<PoseEstimate> estimates(points.size());
+  engine.batcher->Estimate(points, estimates, classes);
+  json out = json::array();
+  motion->Append(estimates, frames.source,
+                 [&](const PoseEstimate& frame, bool no_person, const std::array<double, canonical::kChannelCount>* pose) {
+                   out.push_back(FrameJson(no_person ? "no_person" : ResultName(frame.result), &frame, *engine.model, pose));
+                 });
+  return out;
 }
 
 Reply Service::Estimate(const json& request) {
   const auto start = Clock::now();
   StatelessFrames e;
-  if (std::optional<Reply> refused = EstimateStateless(request, &e)) return *refused;
+  if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
+  std::vector<PoseEstimate> estimates(e.frames.points.size());
+  const auto estimate_start = Clock::now();
+  e.engine->batcher->Estimate(e.frames.points, estimates);
+  const double estimate_ms = Milliseconds(estimate_start);
   json out = json::array();
   const PoseModel& model = *e.engine->model;
   for (int s : e.frames.source) {
@@ -198,30 +216,37 @@ Reply Service::Estimate(const json& request) {
       out.push_back(FrameJson("no_person", nullptr, model, nullptr));
       continue;
     }
-    const PoseEstimate& p = e.estimates[s];
+    const PoseEstimate& p = estimates[s];
     out.push_back(FrameJson(ResultName(p.result), &p, model, p.result == FrameResult::kOk ? &p.channels : nullptr));
   }
   return JsonReply(200, {{"lambda", e.lambda},
                          {"frames", out},
                          {"timing", {{"parse_ms", e.parse_ms},
-                                     {"estimate_ms", e.estimate_ms},
+                                     {"estimate_ms", estimate_ms},
                                      {"total_ms", Milliseconds(start)}}}});
 }
 
 Reply Service::Convert(const json& request) {
-  Result<double> fps = NumberField(request.is_object() ? request : json::object(), "fps", 0.1, 10000, 30.0);
+  const json& fields = request.is_object() ? request : json::object();
+  Result<double> fps = NumberField(fields, "fps", 0.1, 10000, 30.0);
   if (!fps.ok()) return BadRequest("invalid_request", fps.status());
+  // The whole sequence is known: smoothed as `mocapnet convert` does by default.
+  TemporalOptions defaults;
+  defaults.filter = FilterMode::kOffline;
+  Result<TemporalOptions> temporal = TemporalField(fields, defaults);
+  if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
   StatelessFrames e;
-  if (std::optional<Reply> refused = EstimateStateless(request, &e)) return *refused;
-  MotionAssembler motion(1.0 / *fps);
-  for (int s : e.frames.source) {
-    if (s < 0) motion.AddMissing(true);
-    else motion.AddEstimate(e.estimates[s]);
-  }
+  if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
+  Result<SequenceMotion> motion = SequenceMotion::Create(*temporal, *fps, *e.engine->model);
+  if (!motion.ok()) return BadRequest("invalid_request", motion.status());
+  AppendToMotion(*e.engine, e.frames, &*motion);
   Reply r;
-  r.file = FormatBvh(motion.Finish());
+  r.file = FormatBvh(motion->Finish());
   r.content_type = kBvhContentType;
-  r.body = {{"frames", motion.frames()}, {"estimated", motion.estimated()}, {"filename", "mocapnet.bvh"}};
+  r.body = {{"frames", motion->frames()},
+            {"estimated", motion->assembler().estimated()},
+            {"filename", "mocapnet.bvh"},
+            {"temporal", DescribeTemporalOptions(*temporal)}};
   return r;
 }
 
@@ -241,7 +266,12 @@ Reply Service::OpenSession(const json& request) {
   settings.height = *height;
   settings.fps = *fps;
   settings.threshold = static_cast<float>(*threshold);
-  Result<std::shared_ptr<Session>> session = sessions_.Open(settings);
+  Result<TemporalOptions> temporal = TemporalField(request, TemporalOptions{});
+  if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
+  settings.temporal = *temporal;
+  Result<SequenceMotion> motion = SequenceMotion::Create(settings.temporal, settings.fps, *engine->model);
+  if (!motion.ok()) return BadRequest("invalid_request", motion.status());
+  Result<std::shared_ptr<Session>> session = sessions_.Open(settings, std::move(*motion));
   if (!session.ok()) return ErrorReply(503, "too_many_sessions", session.status().message());
   metrics_->CountSessionOpened();
   metrics_->SetOpenSessions(sessions_.open());
@@ -255,7 +285,9 @@ Reply Service::OpenSession(const json& request) {
            {"fps", settings.fps},
            {"threshold", settings.threshold},
            {"max_frames", options_.sessions.max_frames},
-           {"idle_timeout_s", options_.sessions.idle_timeout.count()}});
+           {"idle_timeout_s", options_.sessions.idle_timeout.count()},
+           {"temporal", TemporalJson(settings.temporal)},
+           {"temporal_description", DescribeTemporalOptions(settings.temporal)}});
 }
 
 Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, Reply* error) {
@@ -313,18 +345,8 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Parsed
                           std::to_string(frames.frames()) + " more would pass the limit of " +
                           std::to_string(options_.sessions.max_frames));
   }
-  std::vector<PoseEstimate> estimates(frames.points.size());
-  engine.batcher->Estimate(frames.points, estimates);
-
   const int first = session.motion.frames();
-  json out = json::array();
-  for (int s : frames.source) {
-    const PoseEstimate* e = s >= 0 ? &estimates[s] : nullptr;
-    if (e) session.motion.AddEstimate(*e);
-    else session.motion.AddMissing(true);
-    const char* result = e ? ResultName(e->result) : "no_person";
-    out.push_back(FrameJson(result, e, *engine.model, session.motion.LastPose()));
-  }
+  const json out = AppendToMotion(engine, frames, &session.motion);
   session.last_used = Clock::now();
   session.NotifyAppended();
   return JsonReply(200, {{"session", session.id}, {"first_frame", first}, {"frames", out},
@@ -341,7 +363,10 @@ Reply Service::SessionBvh(const std::string& id) {
   Reply r;
   r.file = FormatBvh(session.motion.Finish());
   r.content_type = kBvhContentType;
-  r.body = {{"session", session.id}, {"frames", session.motion.frames()}, {"filename", "mocapnet-" + session.id + ".bvh"}};
+  r.body = {{"session", session.id},
+            {"frames", session.motion.frames()},
+            {"filename", "mocapnet-" + session.id + ".bvh"},
+            {"temporal", DescribeTemporalOptions(session.settings.temporal)}};
   return r;
 }
 

@@ -82,16 +82,18 @@ class Service {
     Engine* engine = nullptr;
     double lambda = 0;
     ParsedFrames frames;
-    std::vector<PoseEstimate> estimates;  // one per frame with a person
-    double parse_ms = 0, estimate_ms = 0;
+    double parse_ms = 0;
   };
 
   // The engine a request asks for ("lambda", default the default lambda).
   Result<Engine*> EngineFor(const json& request, double* lambda);
   // The same, or the refusal (unknown lambda, not a number).
   std::optional<Reply> FindEngine(const json& request, Engine** engine, double* lambda);
-  // Validates and estimates an estimate / convert request; or the refusal.
-  std::optional<Reply> EstimateStateless(const json& request, StatelessFrames* out);
+  // Validates and reads an estimate / convert request; or the refusal.
+  std::optional<Reply> ReadStateless(const json& request, StatelessFrames* out);
+  // Estimates frames as the next frames of `motion` (hysteresis, filter) and
+  // appends them; returns the per-frame results of the reply.
+  static json AppendToMotion(const Engine& engine, const ParsedFrames& frames, SequenceMotion* motion);
   // The request's frames, unparsed; or the refusal (missing, too many).
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
   Result<std::shared_ptr<Session>> FindSession(const std::string& id, Reply* error);

@@ -17,7 +17,7 @@ std::string SessionStore::NewId() {
   return text;
 }
 
-Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings) {
+Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings, SequenceMotion motion) {
   std::lock_guard<std::mutex> lock(mutex_);
   if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) {
     return Status::Unavailable("too many open sessions (the limit is " + std::to_string(limits_.max_sessions) +
@@ -25,7 +25,7 @@ Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& setti
   }
   std::string id = NewId();
   while (sessions_.count(id) || expired_.count(id)) id = NewId();
-  auto session = std::make_shared<Session>(id, settings);
+  auto session = std::make_shared<Session>(id, settings, std::move(motion));
   session->last_used = Clock::now();
   sessions_[id] = session;
   return session;

@@ -1,8 +1,8 @@
 // Streaming sessions: a client appends frames in order and may fetch the
 // complete BVH of everything so far at any time.
 //
-// A session keeps its settings (model, frame size, fps, threshold) and a
-// MotionAssembler holding one row per frame appended. Appends are applied
+// A session keeps its settings (model, frame size, fps, threshold, temporal
+// filtering) and a SequenceMotion holding one row per frame appended. Appends are applied
 // one at a time, in order (Session::mutex is held for the whole append,
 // estimation included), so no frame is dropped or reordered. A client that
 // pipelines appends numbers them (first_frame): an append that arrives
@@ -29,7 +29,7 @@
 #include <string>
 
 #include "mocapnet/camera.h"
-#include "mocapnet/sequence.h"
+#include "mocapnet/sequence_motion.h"
 #include "mocapnet/server/server.h"
 #include "mocapnet/status.h"
 
@@ -42,13 +42,14 @@ struct SessionSettings {
   int width = 0, height = 0;
   double fps = 30;
   float threshold = 0.1f;
+  TemporalOptions temporal;
 };
 
 class Session {
  public:
-  Session(std::string id, SessionSettings settings)
+  Session(std::string id, SessionSettings settings, SequenceMotion motion)
       : id(std::move(id)), settings(settings), camera(Camera::ForFrame(settings.width, settings.height)),
-        motion(1.0 / settings.fps) {}
+        motion(std::move(motion)) {}
 
   const std::string id;
   const SessionSettings settings;
@@ -62,7 +63,7 @@ class Session {
   void NotifyAppended() { turn_.notify_all(); }
 
   std::mutex mutex;
-  MotionAssembler motion;         // guarded by mutex
+  SequenceMotion motion;          // guarded by mutex
   Clock::time_point last_used{};  // guarded by mutex
   bool closed = false;            // guarded by mutex
 
@@ -77,7 +78,7 @@ class SessionStore {
   explicit SessionStore(SessionLimits limits);
 
   // A new session with a random 128-bit id; kUnavailable when full.
-  Result<std::shared_ptr<Session>> Open(const SessionSettings& settings);
+  Result<std::shared_ptr<Session>> Open(const SessionSettings& settings, SequenceMotion motion);
   // kNotFound for an unknown id; the message says when it expired instead.
   Result<std::shared_ptr<Session>> Find(const std::string& id);
   // Whether `id` is one of the remembered expired sessions.

@@ -4,8 +4,17 @@
 
 #include <thread>
 
+#include "mocapnet/pose_model.h"
+
 namespace mocapnet::server {
 namespace {
+
+const PoseModel& Model() {
+  static std::shared_ptr<const PoseModel> model = *PoseModel::Load(MOCAPNET_SOURCE_DIR "/models/lambda-2.0");
+  return *model;
+}
+
+SequenceMotion Motion() { return *SequenceMotion::Create(TemporalOptions{}, 30, Model()); }
 
 SessionSettings Settings() {
   SessionSettings s;
@@ -18,25 +27,25 @@ TEST(SessionStore, OpensUpToTheLimitWithDistinctIds) {
   SessionStore store(SessionLimits{3, 100, std::chrono::seconds(60)});
   std::set<std::string> ids;
   for (int i = 0; i < 3; ++i) {
-    Result<std::shared_ptr<Session>> s = store.Open(Settings());
+    Result<std::shared_ptr<Session>> s = store.Open(Settings(), Motion());
     ASSERT_TRUE(s.ok());
     EXPECT_EQ((*s)->id.size(), 32u);
     ids.insert((*s)->id);
   }
   EXPECT_EQ(ids.size(), 3u);
-  Result<std::shared_ptr<Session>> full = store.Open(Settings());
+  Result<std::shared_ptr<Session>> full = store.Open(Settings(), Motion());
   ASSERT_FALSE(full.ok());
   EXPECT_EQ(full.status().code(), Status::Code::kUnavailable);
   EXPECT_NE(full.status().message().find("limit is 3"), std::string::npos);
   EXPECT_TRUE(store.Close(*ids.begin()));
   EXPECT_FALSE(store.Close(*ids.begin()));
-  EXPECT_TRUE(store.Open(Settings()).ok());
+  EXPECT_TRUE(store.Open(Settings(), Motion()).ok());
 }
 
 TEST(SessionStore, ExpiresIdleSessionsAndRemembersThem) {
   SessionStore store(SessionLimits{8, 100, std::chrono::seconds(10)});
-  const std::string idle = (*store.Open(Settings()))->id;
-  std::shared_ptr<Session> busy = *store.Open(Settings());
+  const std::string idle = (*store.Open(Settings(), Motion()))->id;
+  std::shared_ptr<Session> busy = *store.Open(Settings(), Motion());
   const Clock::time_point later = Clock::now() + std::chrono::seconds(11);
   {
     std::lock_guard<std::mutex> lock(busy->mutex);  // a request is working on it
@@ -53,11 +62,12 @@ TEST(SessionStore, ExpiresIdleSessionsAndRemembersThem) {
 }
 
 TEST(Session, AnAppendWaitsForItsTurnAndTimesOut) {
-  Session session("s", Settings());
+  Session session("s", Settings(), Motion());
   std::thread earlier([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     std::lock_guard<std::mutex> lock(session.mutex);
-    session.motion.AddMissing(true);
+    const int no_person[] = {-1};
+    session.motion.Append({}, no_person);
     session.NotifyAppended();
   });
   {
