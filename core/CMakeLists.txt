@@ -26,6 +26,8 @@ add_library(mocapnet_offline
   src/offline/procedural.cpp
   src/offline/evaluate.cpp
   src/offline/ensemble_trainer.cpp
+  src/offline/asf_amc.cpp
+  src/offline/retarget.cpp
 )
 target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offline Threads::Threads
                       PRIVATE nlohmann_json::nlohmann_json)
@@ -41,6 +43,7 @@ add_executable(mocapnet
   tools/cmd_bench.cpp
   tools/cmd_eval.cpp
   tools/model_options.cpp
+  tools/cmd_retarget.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime)
@@ -55,6 +58,8 @@ if(MOCAPNET_BUILD_TESTS)
     src/nsdm_test.cpp
     src/offline/dataset_test.cpp
     src/offline/evaluate_test.cpp
+    src/offline/asf_amc_test.cpp
+    src/offline/retarget_test.cpp
     src/pose_model_test.cpp
     src/sequence_test.cpp
   )

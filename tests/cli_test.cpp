@@ -149,8 +149,38 @@ TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
   EXPECT_EQ(convert.exit_code, 0) << convert.output;
 }
 
+// Debian's assimp-testmodels clip: CMU 01_01, cgspeed Motionbuilder-friendly.
+TEST_F(Cli, RetargetWritesCanonicalBvhAndComparesCopies) {
+  const std::string clip = "/usr/share/assimp/models/BVH/01_01.bvh";
+  const std::string out = Path("01_01_canonical.bvh");
+  CommandResult r = Mocapnet("retarget --from " + clip + " -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("cgspeed-mb"), std::string::npos) << r.output;
+  Result<Motion> m = ReadBvhFile(out);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->frame_count(), 2752);
+  EXPECT_EQ(m->armature.channel_count(), 132);
+  // The canonical output compared with the clip it came from agrees exactly.
+  CommandResult same = Mocapnet("retarget --from " + clip + " --compare " + out);
+  ASSERT_EQ(same.exit_code, 0) << same.output;
+  EXPECT_NE(same.output.find("2751 frames, offset 0: MPJPE-PA mean 0.0 mm"), std::string::npos) << same.output;
+  // A bad input: one line naming the file and its line, nothing written.
+  std::ofstream(Path("bad.amc")) << "1\nroot 0 0 0 0 0 nan\n";
+  std::ofstream(Path("bad.asf")) << ":bonedata\n:hierarchy\n  begin\n  end\n";
+  const std::string never = Path("never.bvh");
+  CommandResult bad = Mocapnet("retarget --from " + Path("bad.amc") + " -o " + never);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.output.find("bad.amc:2:"), std::string::npos) << bad.output;
+  EXPECT_EQ(std::count(bad.output.begin(), bad.output.end(), '\n'), 1) << bad.output;
+  EXPECT_FALSE(fs::exists(never));
+  EXPECT_FALSE(fs::exists(never + ".partial"));
+  CommandResult neither = Mocapnet("retarget --from " + clip);
+  EXPECT_EQ(neither.exit_code, 1);
+  EXPECT_NE(neither.output.find("-o"), std::string::npos) << neither.output;
+}
+
 TEST_F(Cli, EveryCommandDocumentsItsOptions) {
-  for (const char* command : {"convert", "train", "eval", "bench", "synth", "keypoints", "inspect"}) {
+  for (const char* command : {"convert", "train", "eval", "bench", "synth", "keypoints", "inspect", "retarget"}) {
     CommandResult help = Mocapnet(std::string(command) + " --help");
     EXPECT_EQ(help.exit_code, 0) << command;
     EXPECT_NE(help.output.find("usage: mocapnet " + std::string(command)), std::string::npos) << help.output;

@@ -1,6 +1,5 @@
 #include "mocapnet/bvh.h"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,19 +7,14 @@
 #include <sstream>
 #include <vector>
 
+#include "text_scan.h"
+
 namespace mocapnet {
 
 namespace {
 
-// Parses one decimal number; accepts a leading '+', rejects NaN and Inf.
-bool ParseFiniteDouble(std::string_view token, double* value) {
-  if (!token.empty() && token.front() == '+') token.remove_prefix(1);
-  const char* end = token.data() + token.size();
-  auto [ptr, ec] = std::from_chars(token.data(), end, *value);
-  return ec == std::errc() && ptr == end && std::isfinite(*value);
-}
-
-bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\f' || c == '\v'; }
+using text::IsSpace;
+using text::ParseFiniteDouble;
 
 // Splits BVH text into whitespace-separated tokens and tracks line numbers.
 class Tokenizer {
@@ -204,21 +198,10 @@ Status ParseMotionRows(std::string_view rest, int first_line, const std::string&
     return Status::InvalidArgument(source + ":" + std::to_string(line) + ": " + what);
   };
   while (pos < rest.size()) {
-    size_t end = rest.find_first_of("\r\n", pos);
-    if (end == std::string_view::npos) end = rest.size();
-    std::string_view text = rest.substr(pos, end - pos);
-    pos = end;
-    if (pos < rest.size() && rest[pos] == '\r') ++pos;
-    if (pos < rest.size() && rest[pos] == '\n') ++pos;
-
+    const std::string_view row_text = text::NextLine(rest, &pos);
     int column = 0;
     size_t i = 0;
-    while (true) {
-      while (i < text.size() && IsSpace(text[i])) ++i;
-      if (i >= text.size()) break;
-      const size_t start = i;
-      while (i < text.size() && !IsSpace(text[i])) ++i;
-      const std::string_view token = text.substr(start, i - start);
+    for (std::string_view token; !(token = text::NextToken(row_text, &i, IsSpace)).empty();) {
       if (row >= frames) return error("extra data after the declared " + std::to_string(frames) + " frames");
       if (column >= channels) {
         return error("frame " + std::to_string(row) + " has more than the expected " + std::to_string(channels) +

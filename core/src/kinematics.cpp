@@ -1,5 +1,6 @@
 #include "mocapnet/kinematics.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace mocapnet {
@@ -22,6 +23,39 @@ Eigen::Matrix3d LocalRotation(const Armature& armature, int joint, const double*
     if (IsRotation(type)) r = r * AxisRotation(type, row[first + k]);
   }
   return r;
+}
+
+bool SetLocalRotation(const Armature& armature, int joint, const Eigen::Matrix3d& r, double* row) {
+  int channel[3], axis[3], found = 0;
+  const int first = armature.first_channel[joint];
+  for (int k = 0; k < armature.channel_counts[joint]; ++k) {
+    const ChannelType type = armature.channel_types[first + k];
+    if (!IsRotation(type)) continue;
+    if (found == 3) return false;
+    channel[found] = first + k;
+    axis[found++] = static_cast<int>(type) - static_cast<int>(ChannelType::kXrotation);
+  }
+  if (found != 3 || axis[0] == axis[1] || axis[1] == axis[2] || axis[0] == axis[2]) return false;
+  // R = R_i(a) R_j(b) R_k(c). s = +1 when (i, j, k) is a cyclic order of
+  // (x, y, z), -1 otherwise; then R(i,k) = s sin b, and a, c follow from the
+  // row i and column k entries.
+  const int i = axis[0], j = axis[1], k = axis[2];
+  const double s = ((j - i + 3) % 3 == 1) ? 1.0 : -1.0;
+  const double sin_b = std::clamp(s * r(i, k), -1.0, 1.0);
+  double a, c;
+  const double b = std::asin(sin_b);
+  if (std::fabs(sin_b) < 1.0 - 1e-12) {
+    a = std::atan2(-s * r(j, k), r(k, k));
+    c = std::atan2(-s * r(i, j), r(i, i));
+  } else {  // gimbal lock: only a + c (or a - c) is defined; put it all in a
+    c = 0.0;
+    a = std::atan2(s * r(k, j), r(j, j));
+  }
+  constexpr double kDegrees = 180.0 / M_PI;
+  row[channel[0]] = a * kDegrees;
+  row[channel[1]] = b * kDegrees;
+  row[channel[2]] = c * kDegrees;
+  return true;
 }
 
 namespace {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 
 namespace mocapnet {
 namespace {
@@ -95,6 +96,36 @@ TEST(ForwardKinematics, BatchEqualsSingleFrames) {
       EXPECT_TRUE(from_batch.isApprox(pose.positions[j]));
     }
   }
+}
+
+TEST(SetLocalRotation, InvertsLocalRotationForEveryOrderIncludingGimbalLock) {
+  const std::array<std::array<C, 3>, 6> orders = {{{C::kXrotation, C::kYrotation, C::kZrotation},
+                                                   {C::kXrotation, C::kZrotation, C::kYrotation},
+                                                   {C::kYrotation, C::kXrotation, C::kZrotation},
+                                                   {C::kYrotation, C::kZrotation, C::kXrotation},
+                                                   {C::kZrotation, C::kXrotation, C::kYrotation},
+                                                   {C::kZrotation, C::kYrotation, C::kXrotation}}};
+  const double angles[][3] = {{10, 20, 30}, {-170, 89, 120}, {45, 90, -30}, {0, -90, 60}, {179, -45, -179}};
+  for (const auto& order : orders) {
+    const Armature a = TwoJoints(order, Eigen::Vector3d(0, 1, 0));
+    for (const auto& angle : angles) {
+      std::vector<double> row(a.channel_count(), 0.0);
+      for (int k = 0; k < 3; ++k) row[3 + k] = angle[k];
+      const Eigen::Matrix3d r = LocalRotation(a, 0, row.data());
+      std::vector<double> back(a.channel_count(), 0.0);
+      ASSERT_TRUE(SetLocalRotation(a, 0, r, back.data()));
+      EXPECT_TRUE(LocalRotation(a, 0, back.data()).isApprox(r, 1e-9)) << angle[0] << " " << angle[1] << " " << angle[2];
+      EXPECT_LE(std::fabs(back[4]), 90.0 + 1e-9);
+      if (std::fabs(angle[1]) < 89) {  // unique away from gimbal lock
+        EXPECT_NEAR(back[3], angle[0], 1e-9);
+      }
+    }
+  }
+  // A joint without three distinct rotation channels is refused.
+  Armature one;
+  one.AddJoint("a", -1, Eigen::Vector3d::Zero(), {C::kZrotation});
+  double row[1] = {0};
+  EXPECT_FALSE(SetLocalRotation(one, 0, Eigen::Matrix3d::Identity(), row));
 }
 
 }  // namespace

@@ -16,6 +16,8 @@ const char* kUsage =
     "  eval                 accuracy (MPJPE-PA) on held-out BVH motion, with baselines\n"
     "  bench                estimator speed per lambda: single-frame latency, batched throughput\n"
     "  inspect FILE.bvh     print a BVH file's joints, channels and frames\n"
+    "  retarget             CMU motion of another skeleton convention (cgspeed MB/3dsMax BVH, ASF/AMC)\n"
+    "                       -> canonical BVH, or its agreement with another copy of the trial\n"
     "  keypoints            read 2D keypoints (OpenPose JSON file or folder, MocapNET CSV) and summarize them\n"
     "  synth                render training-style samples of BVH motion as OpenPose BODY25 JSON files\n"
     "                       plus the ground-truth BVH\n"
@@ -59,6 +61,7 @@ int main(int argc, char** argv) {
   if (command == "convert") return RunConvert(args);
   if (command == "bench") return RunBench(args);
   if (command == "eval") return RunEval(args);
+  if (command == "retarget") return RunRetarget(args);
   std::fprintf(stderr, "mocapnet: unknown command '%s'\n%s", command.c_str(), kUsage);
   return 2;
 }

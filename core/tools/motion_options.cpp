@@ -8,7 +8,8 @@
 namespace mocapnet::tools {
 
 void AddMotionOptions(Args* args, const std::string& default_which) {
-  args->Option("--bvh", 1, "", "comma-separated canonical (daz-friendly) BVH files")
+  args->Option("--bvh", 1, "", "comma-separated motion files: BVH (daz-friendly, cgspeed Motionbuilder- or\n"
+              "3dsMax-friendly; retargeted on load) or CMU .amc (with <subject>.asf beside it)")
       .Option("--data", 1, "", "data root holding cmu/ and cmu_variants/ (e.g. ../shared/data)")
       .Option("--split", 1, "models/cmu-split.txt", "split list naming the train/validation files under --data")
       .Option("--which", 1, default_which, "which part of the split: train or validation")

@@ -30,6 +30,14 @@ Eigen::Matrix3d AxisRotation(ChannelType axis, double degrees);
 // Local rotation of `joint` from its rotation channels in `row`.
 Eigen::Matrix3d LocalRotation(const Armature& armature, int joint, const double* row);
 
+// The inverse of LocalRotation: writes joint `joint`'s rotation channels in
+// `row` so that LocalRotation(armature, joint, row) equals the rotation `r`
+// (to rounding). The joint must have exactly three rotation channels about
+// distinct axes, else nothing is written and false is returned. The middle
+// angle is in [-90, 90], the others in (-180, 180]; in gimbal lock (middle
+// angle +-90) the last angle is 0.
+bool SetLocalRotation(const Armature& armature, int joint, const Eigen::Matrix3d& r, double* row);
+
 // Fills `out` (resized to the joint count) for the motion row `row`, which
 // must hold armature.channel_count() values.
 void ForwardKinematics(const Armature& armature, const double* row, JointTransforms* out);

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "mocapnet/kinematics.h"
+#include "mocapnet/offline/retarget.h"
 
 namespace mocapnet {
 
@@ -79,11 +80,6 @@ const RootChannels& Root() {
   return r;
 }
 
-bool SameHierarchy(const Armature& a, const Armature& b) {
-  return a.names == b.names && a.parents == b.parents && a.channel_types == b.channel_types &&
-         a.channel_counts == b.channel_counts;
-}
-
 // Möller-Trumbore along the ray from the camera centre to `p`: returns the
 // fraction t of |p| at which triangle (a, b, c) is hit, or a value > 1.
 double RayHit(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
@@ -142,31 +138,22 @@ int SectorOf(double ry_degrees, int classes) {
 Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const LibraryOptions& options) {
   if (options.stride < 1) return Status::InvalidArgument("stride must be at least 1");
   if (paths.empty()) return Status::InvalidArgument("no motion files given");
-  const Armature& canonical_armature = CanonicalArmature();
-  const RootChannels& root = Root();
   std::vector<double> rows;
   PoseLibrary library;
   int total = 0;
   for (const std::string& path : paths) {
-    Result<Motion> motion = ReadBvhFile(path);
-    if (!motion.ok()) return motion.status();
-    if (!SameHierarchy(motion->armature, canonical_armature)) {
-      return Status::InvalidArgument(path + ": not the canonical daz-friendly hierarchy (43 joints, 132 channels)");
-    }
+    Result<CanonicalClip> clip = ReadCanonicalClip(path);
+    if (!clip.ok()) return clip.status();
     const std::string base = std::filesystem::path(path).filename().string();
     int stride = options.stride;
     for (const std::string& prefix : options.sixty_fps_prefixes) {
       if (base.rfind(prefix, 0) == 0) stride = std::max(1, stride / 2);
     }
-    const MotionMatrix& f = motion->frames;
-    const bool tpose = f(0, root.rx) == 0.0 && f(0, root.ry) == 0.0 && f(0, root.rz) == 0.0;
+    const MotionMatrix& f = clip->motion.frames;
     library.clip_names.push_back(path);
     library.clip_first_pose.push_back(total);
-    for (int r = tpose ? 1 : 0; r < f.rows(); r += stride) {
-      for (int c = 0; c < f.cols(); ++c) {
-        const bool position = !IsRotation(canonical_armature.channel_types[c]);
-        rows.push_back(position ? f(r, c) * canonical::kMillimetresPerDazUnit : f(r, c));
-      }
+    for (int r = clip->tpose_first ? 1 : 0; r < f.rows(); r += stride) {
+      rows.insert(rows.end(), f.row(r).data(), f.row(r).data() + f.cols());
       ++total;
     }
   }

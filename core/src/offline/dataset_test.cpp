@@ -224,7 +224,7 @@ TEST(Dataset, AnEpochVisitsEveryPoseRepeatsTimes) {
   for (int v : visits) EXPECT_EQ(v, 3);
 }
 
-TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {
+TEST(Dataset, LoadsMotionFilesSkippingTheTPoseAndScalingToMillimetres) {
   const fs::path dir = fs::temp_directory_path() / "mocapnet_dataset_test";
   fs::create_directories(dir);
   Motion m;
@@ -246,10 +246,20 @@ TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {
   EXPECT_DOUBLE_EQ(lib->poses(1, 0), 500.0);
   EXPECT_DOUBLE_EQ(lib->poses(3, 0), 300.0);
   EXPECT_EQ(lib->clip_first_pose[1], 2);
-  // Another hierarchy is refused, naming the file.
-  Result<PoseLibrary> other = LoadPoseLibrary({"/usr/share/assimp/models/BVH/01_01.bvh"}, lo);
+  // A cgspeed Motionbuilder-friendly file (2752 frames, the first its added
+  // T-pose) is retargeted on load; a skeleton of no known convention is
+  // refused, naming the file.
+  Result<PoseLibrary> mb = LoadPoseLibrary({"/usr/share/assimp/models/BVH/01_01.bvh"}, lo);
+  ASSERT_TRUE(mb.ok()) << mb.status().ToString();
+  EXPECT_EQ(mb->pose_count(), (2751 + 3) / 4);
+  EXPECT_NE(mb->poses.row(0).segment(3, 3).norm(), 0.0);  // not the T-pose
+  Motion other_skeleton = m;
+  other_skeleton.armature.names[1] = "belly";
+  ASSERT_TRUE(WriteBvhFile((dir / "other.bvh").string(), other_skeleton).ok());
+  Result<PoseLibrary> other = LoadPoseLibrary({(dir / "other.bvh").string()}, lo);
   ASSERT_FALSE(other.ok());
-  EXPECT_NE(other.status().message().find("01_01.bvh"), std::string::npos);
+  EXPECT_NE(other.status().message().find("other.bvh"), std::string::npos);
+  EXPECT_NE(other.status().message().find("no known skeleton convention"), std::string::npos);
   fs::remove_all(dir);
 }
 

@@ -1,9 +1,9 @@
 // Training data: the paper's randomization, projection and self-occlusion
 // (section 3, "Preparing the training and test data", "Data augmentation").
 //
-// A PoseLibrary holds canonical motion rows read from cgspeed daz-friendly
-// BVH files, converted to millimetres. A SampleGenerator turns pose k of an
-// epoch into one training sample:
+// A PoseLibrary holds canonical motion rows read from CMU motion files
+// (daz-friendly BVH, or other conventions retargeted), in millimetres. A
+// SampleGenerator turns pose k of an epoch into one training sample:
 //   1. perturb r/l shoulder, elbow, hand, hip, knee and foot rotations by a
 //      uniform amount of at most +-perturb_degrees on each channel;
 //   2. replace the root rotation by one drawn for the orientation class
@@ -79,11 +79,13 @@ struct LibraryOptions {
   std::vector<std::string> sixty_fps_prefixes = {"60_", "61_"};
 };
 
-// Reads canonical (daz-friendly) BVH files. Each file must have exactly the
-// canonical hierarchy (names, parents and channel layout); its lengths are
-// converted with canonical::kMillimetresPerDazUnit. A first frame whose hip
-// rotation is exactly zero is the T-pose that cgspeed prepends, and is
-// skipped.
+// Reads motion files of any convention retarget.h knows (ReadCanonicalClip):
+// daz-friendly BVH (the canonical hierarchy; lengths converted with
+// canonical::kMillimetresPerDazUnit), cgspeed Motionbuilder- and
+// 3dsMax-friendly BVH and CMU AMC (with the ASF beside it), the latter
+// retargeted to the canonical armature on load; the convention is detected
+// from the joint names. A first frame whose root rotation is exactly zero is
+// the T-pose that cgspeed prepends, and is skipped.
 Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const LibraryOptions& options);
 
 // Reads a split list: lines "train <path>" / "validation <path>" / "exclude <path>"

@@ -1,0 +1,369 @@
+#include "mocapnet/offline/retarget.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <filesystem>
+
+#include "mocapnet/kinematics.h"
+#include "mocapnet/offline/asf_amc.h"
+#include "mocapnet/offline/evaluate.h"
+
+namespace mocapnet {
+
+namespace {
+
+// Canonical bones: joint -> the joint (or end site) its bone points at.
+constexpr std::pair<const char*, const char*> kCanonicalBones[] = {
+    {"abdomen", "chest"},        {"chest", "neck"},           {"neck", "head"},
+    {"rCollar", "rShldr"},       {"rShldr", "rForeArm"},      {"rForeArm", "rHand"},
+    {"rHand", "rMid1"},          {"lCollar", "lShldr"},       {"lShldr", "lForeArm"},
+    {"lForeArm", "lHand"},       {"lHand", "lMid1"},          {"rThigh", "rShin"},
+    {"rShin", "rFoot"},          {"rFoot", "rFoot/End"},      {"lThigh", "lShin"},
+    {"lShin", "lFoot"},          {"lFoot", "lFoot/End"},
+};
+
+// The tables below give each driven canonical joint its source joint, and an
+// aim (the source joint's child) for the bones whose direction is matched:
+// the lower spine (abdomen), upper arms, thighs, shins and feet. The chest,
+// neck, head, forearms and hands keep the source's rotation relative to
+// their parent: the daz rest pose bends them where the ASF's is straight
+// (the forearm points 17 degrees forward of the upper arm), and the cgspeed
+// daz-friendly files treat the two rest poses as corresponding; matching
+// their directions instead puts the wrists 7 cm from the daz copies of the
+// same trials, against 3-4 cm this way (retarget --compare, models/README.md).
+// The collars are not driven: the daz files keep them at rest (their channels
+// are zero in every frame), and so do the buttocks, eyes and fingers.
+
+// cgspeed Motionbuilder-friendly: the ASF skeleton with the thorax and wrist
+// bones shortened to zero: LowerBack (lowerback), Spine (upperback), Spine1
+// (thorax), Neck (lowerneck), Neck1 (upperneck), Head; RightArm (humerus),
+// RightForeArm (radius), RightHand (wrist), RightFingerBase (hand).
+const std::vector<JointCorrespondence> kMotionBuilder = {
+    {"hip", "Hips", ""},
+    {"abdomen", "Spine", "Spine1"},
+    {"chest", "Spine1", ""},
+    {"neck", "Neck", ""},
+    {"head", "Head", ""},
+    {"rShldr", "RightArm", "RightForeArm"},
+    {"rForeArm", "RightForeArm", ""},
+    {"rHand", "RightHand", ""},
+    {"lShldr", "LeftArm", "LeftForeArm"},
+    {"lForeArm", "LeftForeArm", ""},
+    {"lHand", "LeftHand", ""},
+    {"rThigh", "RightUpLeg", "RightLeg"},
+    {"rShin", "RightLeg", "RightFoot"},
+    {"rFoot", "RightFoot", "RightToeBase"},
+    {"lThigh", "LeftUpLeg", "LeftLeg"},
+    {"lShin", "LeftLeg", "LeftFoot"},
+    {"lFoot", "LeftFoot", "LeftToeBase"},
+};
+
+// cgspeed 3dsMax-friendly: the Motionbuilder skeleton under other names
+// (lowerback, Chest, Chest2, lowerneck, Neck, Head; RightCollar,
+// RightShoulder, RightElbow, RightWrist, rhand), with the arms hanging down
+// at rest.
+const std::vector<JointCorrespondence> k3dsMax = {
+    {"hip", "Hips", ""},
+    {"abdomen", "Chest", "Chest2"},
+    {"chest", "Chest2", ""},
+    {"neck", "lowerneck", ""},
+    {"head", "Head", ""},
+    {"rShldr", "RightShoulder", "RightElbow"},
+    {"rForeArm", "RightElbow", ""},
+    {"rHand", "RightWrist", ""},
+    {"lShldr", "LeftShoulder", "LeftElbow"},
+    {"lForeArm", "LeftElbow", ""},
+    {"lHand", "LeftWrist", ""},
+    {"rThigh", "RightHip", "RightKnee"},
+    {"rShin", "RightKnee", "RightAnkle"},
+    {"rFoot", "RightAnkle", "RightToe"},
+    {"lThigh", "LeftHip", "LeftKnee"},
+    {"lShin", "LeftKnee", "LeftAnkle"},
+    {"lFoot", "LeftAnkle", "LeftToe"},
+};
+
+// CMU ASF/AMC (asf_amc.h names each joint after the bone starting there).
+const std::vector<JointCorrespondence> kAsf = {
+    {"hip", "root", ""},
+    {"abdomen", "upperback", "thorax"},
+    {"chest", "thorax", ""},
+    {"neck", "lowerneck", ""},
+    {"head", "head", ""},
+    {"rShldr", "rhumerus", "rradius"},
+    {"rForeArm", "rradius", ""},
+    {"rHand", "rwrist", ""},
+    {"lShldr", "lhumerus", "lradius"},
+    {"lForeArm", "lradius", ""},
+    {"lHand", "lwrist", ""},
+    {"rThigh", "rfemur", "rtibia"},
+    {"rShin", "rtibia", "rfoot"},
+    {"rFoot", "rfoot", "rtoes"},
+    {"lThigh", "lfemur", "ltibia"},
+    {"lShin", "ltibia", "lfoot"},
+    {"lFoot", "lfoot", "ltoes"},
+};
+
+std::vector<JointCorrespondence> BuildIdentity() {
+  const Armature& a = CanonicalArmature();
+  std::vector<JointCorrespondence> out;
+  for (int j = 0; j < a.joint_count(); ++j) {
+    if (a.is_end_site[j]) continue;
+    out.push_back({a.names[j].c_str(), a.names[j].c_str(), ""});
+  }
+  return out;
+}
+
+bool SameHierarchy(const Armature& a, const Armature& b) {
+  return a.names == b.names && a.parents == b.parents && a.channel_types == b.channel_types &&
+         a.channel_counts == b.channel_counts;
+}
+
+// The height of the root above the ankles when standing straight: the rest
+// height of the root above the hip joints (thigh) plus the lengths of thigh
+// and shin, both legs averaged. `thigh`, `knee`, `ankle` hold the two legs'
+// joints; `rest` is the armature's rest pose.
+double HipHeight(const JointTransforms& rest, const int thigh[2], const int knee[2], const int ankle[2]) {
+  double sum = 0;
+  for (int leg = 0; leg < 2; ++leg) {
+    sum += rest.positions[0].y() - rest.positions[thigh[leg]].y() +
+           (rest.positions[knee[leg]] - rest.positions[thigh[leg]]).norm() +
+           (rest.positions[ankle[leg]] - rest.positions[knee[leg]]).norm();
+  }
+  return sum / 2;
+}
+
+// A correspondence resolved to joint indices, with each mapped joint's
+// constant rest alignment.
+struct Mapping {
+  std::vector<int> source;              // per canonical joint: source joint, -1 if unmapped
+  std::vector<int> aim;                 // per canonical joint: source aim joint, -1 if none
+  std::vector<Eigen::Matrix3d> q_inv;   // per canonical joint: Q^-1
+  int source_root = -1;
+  double scale = 1;                     // canonical hip height per source hip height
+};
+
+Result<Mapping> BuildMapping(const Armature& from, Convention convention, const std::string& source) {
+  const Armature& to = CanonicalArmature();
+  const int n = to.joint_count();
+  Mapping m;
+  m.source.assign(n, -1);
+  m.aim.assign(n, -1);
+  m.q_inv.assign(n, Eigen::Matrix3d::Identity());
+  for (const JointCorrespondence& c : Correspondence(convention)) {
+    const int j = canonical::Joint(c.canonical);
+    m.source[j] = from.FindJoint(c.source);
+    m.aim[j] = c.aim[0] ? from.FindJoint(c.aim) : -1;
+    if (m.source[j] < 0 || (c.aim[0] && (m.aim[j] < 0 || from.parents[m.aim[j]] != m.source[j]))) {
+      return Status::InvalidArgument(source + ": joint " + std::string(m.source[j] < 0 ? c.source : c.aim) +
+                                     " is missing or not where the " + std::string(ConventionName(convention)) +
+                                     " skeleton has it");
+    }
+  }
+  m.source_root = m.source[0];
+  const std::vector<double> zeros_from(from.channel_count(), 0.0), zeros_to(to.channel_count(), 0.0);
+  JointTransforms rest_from, rest_to;
+  ForwardKinematics(from, zeros_from.data(), &rest_from);
+  ForwardKinematics(to, zeros_to.data(), &rest_to);
+  for (int j = 0; j < n; ++j) {
+    const int parent = to.parents[j];
+    if (parent >= 0) m.q_inv[j] = m.q_inv[parent];  // no aim: the parent's alignment
+    const int aim = CanonicalAim(j);
+    if (m.aim[j] < 0 || aim < 0) continue;
+    const Eigen::Vector3d u_source = rest_from.positions[m.aim[j]] - rest_from.positions[m.source[j]];
+    const Eigen::Vector3d u_canonical = rest_to.positions[aim] - rest_to.positions[j];
+    if (u_source.norm() < 1e-9 || u_canonical.norm() < 1e-9) continue;
+    m.q_inv[j] = Eigen::Quaterniond::FromTwoVectors(u_source, u_canonical).toRotationMatrix().transpose();
+  }
+  const int thigh[2] = {canonical::Joint("rThigh"), canonical::Joint("lThigh")};
+  const int knee[2] = {canonical::Joint("rShin"), canonical::Joint("lShin")};
+  const int ankle[2] = {canonical::Joint("rFoot"), canonical::Joint("lFoot")};
+  const int from_thigh[2] = {m.source[thigh[0]], m.source[thigh[1]]};
+  const int from_knee[2] = {m.source[knee[0]], m.source[knee[1]]};
+  const int from_ankle[2] = {m.source[ankle[0]], m.source[ankle[1]]};
+  const double from_height = HipHeight(rest_from, from_thigh, from_knee, from_ankle);
+  if (from_height < 1e-9) return Status::InvalidArgument(source + ": the legs have zero length");
+  m.scale = HipHeight(rest_to, thigh, knee, ankle) / from_height;
+  return m;
+}
+
+void RetargetFrame(const Armature& from, const Mapping& m, const double* in, JointTransforms* scratch,
+                   std::vector<Eigen::Matrix3d>* world, double* out) {
+  const Armature& to = CanonicalArmature();
+  ForwardKinematics(from, in, scratch);
+  const std::vector<Eigen::Matrix3d>& ws = scratch->rotations;
+  for (int j = 0; j < to.joint_count(); ++j) {
+    if (to.is_end_site[j]) continue;
+    const int parent = to.parents[j];
+    Eigen::Matrix3d w;
+    if (m.source[j] < 0) {
+      w = parent < 0 ? Eigen::Matrix3d::Identity() : (*world)[parent];
+    } else {
+      w = ws[m.source[j]] * m.q_inv[j];
+    }
+    (*world)[j] = w;
+    SetLocalRotation(to, j, parent < 0 ? w : Eigen::Matrix3d((*world)[parent].transpose() * w), out);
+  }
+  const Eigen::Vector3d root = m.scale * scratch->positions[m.source_root] - to.offsets[0];
+  for (int k = 0; k < 3; ++k) out[to.FindChannel(0, static_cast<ChannelType>(k))] = root[k];
+}
+
+}  // namespace
+
+std::string_view ConventionName(Convention convention) {
+  switch (convention) {
+    case Convention::kCanonical: return "daz";
+    case Convention::kCgspeedMotionBuilder: return "cgspeed-mb";
+    case Convention::kCgspeed3dsMax: return "cgspeed-max";
+    case Convention::kAsfAmc: return "cmu-asf";
+  }
+  return "?";
+}
+
+const std::vector<JointCorrespondence>& Correspondence(Convention convention) {
+  static const std::vector<JointCorrespondence> identity = BuildIdentity();
+  switch (convention) {
+    case Convention::kCgspeedMotionBuilder: return kMotionBuilder;
+    case Convention::kCgspeed3dsMax: return k3dsMax;
+    case Convention::kAsfAmc: return kAsf;
+    case Convention::kCanonical: break;
+  }
+  return identity;
+}
+
+int CanonicalAim(int canonical_joint) {
+  const std::string& name = CanonicalArmature().names[canonical_joint];
+  for (const auto& [joint, aim] : kCanonicalBones) {
+    if (name == joint) return canonical::Joint(aim);
+  }
+  return -1;
+}
+
+Result<Convention> DetectConvention(const Armature& armature, const std::string& source) {
+  if (SameHierarchy(armature, CanonicalArmature())) return Convention::kCanonical;
+  for (Convention c : kAllConventions) {
+    if (c == Convention::kCanonical) continue;
+    const std::vector<JointCorrespondence>& table = Correspondence(c);
+    const bool all = std::all_of(table.begin(), table.end(), [&](const JointCorrespondence& e) {
+      return armature.FindJoint(e.source) >= 0 && (!e.aim[0] || armature.FindJoint(e.aim) >= 0);
+    });
+    if (all) return c;
+  }
+  return Status::InvalidArgument(source + ": the joint names match no known skeleton convention (daz, cgspeed-mb, "
+                                          "cgspeed-max, cmu-asf)");
+}
+
+Result<Motion> RetargetToCanonical(const Motion& motion, const std::string& source) {
+  Result<Convention> convention = DetectConvention(motion.armature, source);
+  if (!convention.ok()) return convention.status();
+  Result<Mapping> mapping = BuildMapping(motion.armature, *convention, source);
+  if (!mapping.ok()) return mapping.status();
+  Motion out;
+  out.armature = CanonicalArmature();
+  out.frame_time = motion.frame_time;
+  out.frames = MotionMatrix::Zero(motion.frame_count(), canonical::kChannelCount);
+  JointTransforms scratch;
+  std::vector<Eigen::Matrix3d> world(out.armature.joint_count());
+  for (int f = 0; f < motion.frame_count(); ++f) {
+    RetargetFrame(motion.armature, *mapping, motion.frames.row(f).data(), &scratch, &world, out.frames.row(f).data());
+  }
+  return out;
+}
+
+bool StartsWithTPose(const Motion& motion) {
+  if (motion.frame_count() == 0 || motion.armature.joint_count() == 0) return false;
+  const Armature& a = motion.armature;
+  bool any = false;
+  for (int k = 0; k < a.channel_counts[0]; ++k) {
+    const int c = a.first_channel[0] + k;
+    if (!IsRotation(a.channel_types[c])) continue;
+    any = true;
+    if (motion.frames(0, c) != 0.0) return false;
+  }
+  return any;
+}
+
+Result<CanonicalClip> ReadCanonicalClip(const std::string& path, const std::string& asf_path) {
+  Result<Motion> motion = Status::Internal("unread");
+  const bool amc = std::filesystem::path(path).extension() == ".amc";
+  if (amc) {
+    std::string asf = asf_path;
+    if (asf.empty()) {
+      Result<std::string> found = FindAsfFor(path);
+      if (!found.ok()) return found.status();
+      asf = *found;
+    }
+    motion = ReadAmcFile(path, asf);
+  } else {
+    motion = ReadBvhFile(path);
+  }
+  if (!motion.ok()) return motion.status();
+  Result<Convention> convention = DetectConvention(motion->armature, path);
+  if (!convention.ok()) return convention.status();
+  // cgspeed prepends its T-pose to BVH files only.
+  CanonicalClip clip{Motion{}, *convention, !amc && StartsWithTPose(*motion)};
+  if (*convention == Convention::kCanonical) {
+    clip.motion = std::move(*motion);
+    clip.motion.armature = CanonicalArmature();
+    for (int c = 0; c < canonical::kChannelCount; ++c) {
+      if (!IsRotation(clip.motion.armature.channel_types[c])) clip.motion.frames.col(c) *= canonical::kMillimetresPerDazUnit;
+    }
+    return clip;
+  }
+  Result<Motion> retargeted = RetargetToCanonical(*motion, path);
+  if (!retargeted.ok()) return retargeted.status();
+  clip.motion = std::move(*retargeted);
+  return clip;
+}
+
+Result<Agreement> CompareCanonicalMotions(const Motion& reference, const Motion& candidate, int max_offset) {
+  using Joints = Eigen::Matrix<double, 3, kEvalJointCount>;
+  auto positions = [](const Motion& m) {
+    std::vector<Joints> out(m.frame_count());
+    JointTransforms pose;
+    for (int f = 0; f < m.frame_count(); ++f) {
+      ForwardKinematics(CanonicalArmature(), m.frames.row(f).data(), &pose);
+      out[f] = EvalJointPositions(pose);
+    }
+    return out;
+  };
+  const std::vector<Joints> ref = positions(reference), cand = positions(candidate);
+  // Per-frame errors of candidate frame i against reference frame i + offset,
+  // every `step`-th frame of the overlap.
+  Eigen::Matrix<double, 1, kEvalJointCount> per_joint = Eigen::Matrix<double, 1, kEvalJointCount>::Zero();
+  auto errors = [&](int offset, int step) {
+    std::vector<double> e;
+    per_joint.setZero();
+    for (int i = std::max(0, -offset); i < static_cast<int>(cand.size()) && i + offset < static_cast<int>(ref.size());
+         i += step) {
+      const JointErrors frame = ProcrustesError(cand[i], ref[i + offset]);
+      e.push_back(frame.mean);
+      per_joint += frame.per_joint;
+    }
+    return e;
+  };
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return v.empty() ? 1e300 : s / v.size();
+  };
+  int best = 0;
+  double best_mean = 1e300;
+  for (int offset = -max_offset; offset <= max_offset; ++offset) {
+    const double m = mean(errors(offset, 10));
+    if (m < best_mean) best_mean = m, best = offset;
+  }
+  std::vector<double> e = errors(best, 1);
+  if (e.empty()) return Status::InvalidArgument("the motions do not overlap at any offset within +-" + std::to_string(max_offset));
+  Agreement a;
+  a.frames = static_cast<int>(e.size());
+  a.offset = best;
+  a.mean_mm = mean(e);
+  for (int k = 0; k < kEvalJointCount; ++k) a.per_joint_mm.push_back(per_joint[k] / e.size());
+  std::sort(e.begin(), e.end());
+  a.median_mm = e[e.size() / 2];
+  a.p95_mm = e[std::min(e.size() - 1, static_cast<size_t>(0.95 * e.size()))];
+  a.max_mm = e.back();
+  return a;
+}
+
+}  // namespace mocapnet
