@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Trains the shipped models from the CMU daz-friendly files:
+# Trains the shipped models from the CMU files of models/cmu-split.txt
+# (daz-friendly BVH, and the other conventions retargeted on load):
 # models/lambda-2.0, then models/lambda-1.0, which reuses lambda 2.0's
 # orientation encoder (class A does not depend on lambda).
 # Usage: scripts/train-default-models.sh DATA_ROOT [LAMBDA ...]   (default: 2.0 1.0)

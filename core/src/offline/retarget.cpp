@@ -327,14 +327,14 @@ Result<Agreement> CompareCanonicalMotions(const Motion& reference, const Motion&
     return out;
   };
   const std::vector<Joints> ref = positions(reference), cand = positions(candidate);
-  // Per-frame errors of candidate frame i against reference frame i + offset,
-  // every `step`-th frame of the overlap.
+  // Per-frame errors of candidate frame i against reference frame i + offset
+  // over the overlap.
   Eigen::Matrix<double, 1, kEvalJointCount> per_joint = Eigen::Matrix<double, 1, kEvalJointCount>::Zero();
-  auto errors = [&](int offset, int step) {
+  auto errors = [&](int offset) {
     std::vector<double> e;
     per_joint.setZero();
     for (int i = std::max(0, -offset); i < static_cast<int>(cand.size()) && i + offset < static_cast<int>(ref.size());
-         i += step) {
+         ++i) {
       const JointErrors frame = ProcrustesError(cand[i], ref[i + offset]);
       e.push_back(frame.mean);
       per_joint += frame.per_joint;
@@ -349,10 +349,10 @@ Result<Agreement> CompareCanonicalMotions(const Motion& reference, const Motion&
   int best = 0;
   double best_mean = 1e300;
   for (int offset = -max_offset; offset <= max_offset; ++offset) {
-    const double m = mean(errors(offset, 10));
+    const double m = mean(errors(offset));
     if (m < best_mean) best_mean = m, best = offset;
   }
-  std::vector<double> e = errors(best, 1);
+  std::vector<double> e = errors(best);
   if (e.empty()) return Status::InvalidArgument("the motions do not overlap at any offset within +-" + std::to_string(max_offset));
   Agreement a;
   a.frames = static_cast<int>(e.size());
