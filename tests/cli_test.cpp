@@ -174,6 +174,9 @@ TEST_F(Cli, RetargetWritesCanonicalBvhAndComparesCopies) {
   EXPECT_EQ(std::count(bad.output.begin(), bad.output.end(), '\n'), 1) << bad.output;
   EXPECT_FALSE(fs::exists(never));
   EXPECT_FALSE(fs::exists(never + ".partial"));
+  CommandResult asf = Mocapnet("retarget --from " + clip + " --asf " + Path("bad.asf") + " -o " + never);
+  EXPECT_EQ(asf.exit_code, 1);
+  EXPECT_NE(asf.output.find("--asf is for .amc files"), std::string::npos) << asf.output;
   CommandResult neither = Mocapnet("retarget --from " + clip);
   EXPECT_EQ(neither.exit_code, 1);
   EXPECT_NE(neither.output.find("-o"), std::string::npos) << neither.output;

@@ -1,6 +1,7 @@
 // mocapnet retarget: CMU motion of any convention -> canonical BVH, and the
 // agreement of two conventions' copies of one trial.
 #include <cstdio>
+#include <filesystem>
 
 #include "commands.h"
 #include "mocapnet/offline/evaluate.h"
@@ -41,6 +42,9 @@ int RunRetarget(const std::vector<std::string>& argv) {
   Result<int> max_offset = args.Integer("--max-offset", 0, 100000);
   if (!max_offset.ok()) return Fail("retarget", max_offset.status());
   const std::string from = args.Get("--from");
+  if (args.Has("--asf") && std::filesystem::path(from).extension() != ".amc") {
+    return Fail("retarget", Status::InvalidArgument("--asf is for .amc files; " + from + " is not one"));
+  }
   Result<CanonicalClip> clip = ReadCanonicalClip(from, args.Get("--asf"));
   if (!clip.ok()) return Fail("retarget", clip.status());
   if (args.Has("-o")) {

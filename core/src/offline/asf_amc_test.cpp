@@ -162,6 +162,11 @@ TEST(AsfAmc, RadiansAndPartialFrames) {
   JointTransforms pose;
   ForwardKinematics(m->armature, m->frames.row(1).data(), &pose);
   EXPECT_TRUE(pose.positions[m->armature.FindJoint("spine/End")].isApprox(Eigen::Vector3d(-2, 0, 0), 1e-9));
+  // ":DEGREES" in the AMC overrides the ASF's radians.
+  Result<Motion> degrees = ParseAmc(":DEGREES\n1\nroot 0 0 0 0 0 0\nspine 0 0 90\nlfemur 0\n", "t.amc", *s);
+  ASSERT_TRUE(degrees.ok()) << degrees.status().ToString();
+  ForwardKinematics(degrees->armature, degrees->frames.row(0).data(), &pose);
+  EXPECT_TRUE(pose.positions[degrees->armature.FindJoint("spine/End")].isApprox(Eigen::Vector3d(-2, 0, 0), 1e-9));
 }
 
 TEST(AsfAmc, MalformedSkeletonsNameTheLine) {
