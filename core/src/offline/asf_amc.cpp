@@ -118,6 +118,7 @@ class AsfParser {
         have_bones = true;
       } else if (key == ":hierarchy") {
         if (!have_bones) return Error(line.number, "':hierarchy' before ':bonedata'");
+        if (have_hierarchy) return Error(line.number, "':hierarchy' given twice");
         MOCAPNET_RETURN_IF_ERROR(ParseHierarchy(line.number));
         have_hierarchy = true;
       } else {

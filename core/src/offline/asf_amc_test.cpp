@@ -192,6 +192,8 @@ TEST(AsfAmc, MalformedSkeletonsNameTheLine) {
   ExpectAsfError(asf.substr(0, asf.find("  end\n  begin\n     id 3")), 34, "expected 'end'");  // truncated in a bone
   ExpectAsfError(asf.substr(0, asf.find(":hierarchy")), 42, "':hierarchy' section");
   ExpectAsfError(asf.substr(0, asf.rfind("  end")), 46, "'end' of ':hierarchy'");
+  ExpectAsfError(asf + ":hierarchy\n  begin\n  end\n", 48, "':hierarchy' given twice");
+  ExpectAsfError(Replace(asf, ":bonedata", ":bonedata\n  begn"), 16, "expected 'begin'");
 }
 
 TEST(AsfAmc, MalformedMotionNamesTheLine) {
