@@ -104,6 +104,37 @@ bool IsHandPointOf(int point, int wrist) {
   return false;
 }
 
+// Rows [first, end) of clip `clip`.
+std::pair<int, int> ClipRows(const PoseLibrary& library, size_t clip) {
+  const int end = clip + 1 < library.clip_first_pose.size() ? library.clip_first_pose[clip + 1] : library.pose_count();
+  return {library.clip_first_pose[clip], end};
+}
+
+// The daz files hold the joints retargeting leaves at rest (fingers, eyes,
+// collars, buttocks) at one constant pose, not always zero (the fingers are
+// slightly curled). So that those channels stay constant over the library
+// (the trainer gives encoders only to channels that vary), the retargeted
+// clips' rows take the daz rows' mean there; without daz clips they stay at rest.
+void FillUndrivenChannels(const std::vector<Convention>& conventions, PoseLibrary* library) {
+  Eigen::RowVectorXd daz_sum = Eigen::RowVectorXd::Zero(canonical::kChannelCount);
+  int daz_rows = 0;
+  for (size_t clip = 0; clip < conventions.size(); ++clip) {
+    if (conventions[clip] != Convention::kCanonical) continue;
+    const auto [first, end] = ClipRows(*library, clip);
+    daz_sum += library->poses.middleRows(first, end - first).colwise().sum();
+    daz_rows += end - first;
+  }
+  if (daz_rows == 0) return;
+  const Armature& a = CanonicalArmature();
+  for (size_t clip = 0; clip < conventions.size(); ++clip) {
+    const auto [first, end] = ClipRows(*library, clip);
+    for (int c = 0; c < canonical::kChannelCount; ++c) {
+      if (DrivesJoint(conventions[clip], a.channel_joints[c])) continue;
+      library->poses.col(c).segment(first, end - first).setConstant(daz_sum[c] / daz_rows);
+    }
+  }
+}
+
 }  // namespace
 
 double WrapDegrees(double degrees) {
@@ -141,9 +172,11 @@ Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const
   std::vector<double> rows;
   PoseLibrary library;
   int total = 0;
+  std::vector<Convention> conventions;  // per clip
   for (const std::string& path : paths) {
     Result<CanonicalClip> clip = ReadCanonicalClip(path);
     if (!clip.ok()) return clip.status();
+    conventions.push_back(clip->convention);
     const std::string base = std::filesystem::path(path).filename().string();
     int stride = options.stride;
     for (const std::string& prefix : options.sixty_fps_prefixes) {
@@ -158,6 +191,7 @@ Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const
     }
   }
   library.poses = Eigen::Map<MotionMatrix>(rows.data(), total, canonical::kChannelCount);
+  FillUndrivenChannels(conventions, &library);
   return library;
 }
 

@@ -230,9 +230,11 @@ TEST(Dataset, LoadsMotionFilesSkippingTheTPoseAndScalingToMillimetres) {
   Motion m;
   m.armature = CanonicalArmature();  // offsets in mm; the file's units are irrelevant here
   m.frames = MotionMatrix::Zero(9, canonical::kChannelCount);
+  const int finger = m.armature.first_channel[canonical::Joint("rIndex2")];
   for (int f = 1; f < 9; ++f) {
     m.frames(f, 0) = 10.0 * f;  // Xposition in daz centimetres
     m.frames(f, 3) = 1.0;       // hip Zrotation: not a T-pose
+    m.frames(f, finger) = 7.5;  // the daz files' constant finger curl
   }
   ASSERT_TRUE(WriteBvhFile((dir / "10_01.bvh").string(), m).ok());
   ASSERT_TRUE(WriteBvhFile((dir / "60_01.bvh").string(), m).ok());
@@ -253,6 +255,16 @@ TEST(Dataset, LoadsMotionFilesSkippingTheTPoseAndScalingToMillimetres) {
   ASSERT_TRUE(mb.ok()) << mb.status().ToString();
   EXPECT_EQ(mb->pose_count(), (2751 + 3) / 4);
   EXPECT_NE(mb->poses.row(0).segment(3, 3).norm(), 0.0);  // not the T-pose
+  EXPECT_EQ(mb->poses.col(finger).cwiseAbs().maxCoeff(), 0.0);  // no daz clip: fingers at rest
+  // With a daz clip beside it, the retargeted rows take the daz fingers.
+  Result<PoseLibrary> mixed =
+      LoadPoseLibrary({(dir / "10_01.bvh").string(), "/usr/share/assimp/models/BVH/01_01.bvh"}, lo);
+  ASSERT_TRUE(mixed.ok()) << mixed.status().ToString();
+  EXPECT_EQ(mixed->pose_count(), 2 + mb->pose_count());
+  EXPECT_EQ(mixed->poses.col(finger).minCoeff(), 7.5);
+  EXPECT_EQ(mixed->poses.col(finger).maxCoeff(), 7.5);
+  const int shoulder = m.armature.first_channel[canonical::Joint("rShldr")];
+  EXPECT_EQ(mixed->poses.block(2, shoulder, mb->pose_count(), 3), mb->poses.block(0, shoulder, mb->pose_count(), 3));
   Motion other_skeleton = m;
   other_skeleton.armature.names[1] = "belly";
   ASSERT_TRUE(WriteBvhFile((dir / "other.bvh").string(), other_skeleton).ok());

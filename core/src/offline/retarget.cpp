@@ -194,12 +194,11 @@ void RetargetFrame(const Armature& from, const Mapping& m, const double* in, Joi
   for (int j = 0; j < to.joint_count(); ++j) {
     if (to.is_end_site[j]) continue;
     const int parent = to.parents[j];
-    Eigen::Matrix3d w;
-    if (m.source[j] < 0) {
-      w = parent < 0 ? Eigen::Matrix3d::Identity() : (*world)[parent];
-    } else {
-      w = ws[m.source[j]] * m.q_inv[j];
+    if (m.source[j] < 0) {  // at rest: the rotation channels stay exactly zero
+      (*world)[j] = parent < 0 ? Eigen::Matrix3d::Identity() : (*world)[parent];
+      continue;
     }
+    const Eigen::Matrix3d w = ws[m.source[j]] * m.q_inv[j];
     (*world)[j] = w;
     SetLocalRotation(to, j, parent < 0 ? w : Eigen::Matrix3d((*world)[parent].transpose() * w), out);
   }
@@ -228,6 +227,12 @@ const std::vector<JointCorrespondence>& Correspondence(Convention convention) {
     case Convention::kCanonical: break;
   }
   return identity;
+}
+
+bool DrivesJoint(Convention convention, int canonical_joint) {
+  const std::string& name = CanonicalArmature().names[canonical_joint];
+  const std::vector<JointCorrespondence>& table = Correspondence(convention);
+  return std::any_of(table.begin(), table.end(), [&](const JointCorrespondence& e) { return name == e.canonical; });
 }
 
 int CanonicalAim(int canonical_joint) {

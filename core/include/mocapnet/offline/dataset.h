@@ -85,7 +85,10 @@ struct LibraryOptions {
 // 3dsMax-friendly BVH and CMU AMC (with the ASF beside it), the latter
 // retargeted to the canonical armature on load; the convention is detected
 // from the joint names. A first frame whose root rotation is exactly zero is
-// the T-pose that cgspeed prepends, and is skipped.
+// the T-pose that cgspeed prepends, and is skipped. The joints a retargeted
+// clip leaves at rest (fingers, eyes, collars, buttocks) take the mean value
+// the library's daz clips hold there (a constant pose), so that those
+// channels stay constant over the library.
 Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const LibraryOptions& options);
 
 // Reads a split list: lines "train <path>" / "validation <path>" / "exclude <path>"

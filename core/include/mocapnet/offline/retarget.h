@@ -59,6 +59,10 @@ struct JointCorrespondence {
 // The correspondence of `convention` (kCanonical: every joint to itself).
 const std::vector<JointCorrespondence>& Correspondence(Convention convention);
 
+// True if the correspondence of `convention` drives canonical joint
+// `canonical_joint` (kCanonical: every joint); the others stay at rest.
+bool DrivesJoint(Convention convention, int canonical_joint);
+
 // The canonical joint (or end site) a canonical joint's bone points at, or
 // -1 where it has no single bone (hip, head, eyes, fingers).
 int CanonicalAim(int canonical_joint);
