@@ -213,6 +213,31 @@ TEST(AsfAmc, MalformedMotionNamesTheLine) {
   ExpectAmcError("root 0 0 0 0 0 0\n", 1, "expected a frame number");
 }
 
+// Every prefix of a valid file either parses or fails with a located
+// message: truncation anywhere never crashes or hangs the readers.
+TEST(AsfAmc, EveryTruncationIsAcceptedOrLocated) {
+  const std::string asf = kAsf, amc = kAmc;
+  for (size_t n = 0; n < asf.size(); ++n) {
+    Result<AsfSkeleton> s = ParseAsf(asf.substr(0, n), "t.asf");
+    if (!s.ok()) EXPECT_EQ(s.status().message().rfind("t.asf:", 0), 0u) << n << ": " << s.status().message();
+  }
+  Result<AsfSkeleton> skeleton = ParseAsf(asf, "t.asf");
+  ASSERT_TRUE(skeleton.ok());
+  int accepted = 0;
+  for (size_t n = 0; n < amc.size(); ++n) {
+    Result<Motion> m = ParseAmc(amc.substr(0, n), "t.amc", *skeleton);
+    if (m.ok()) {
+      ++accepted;
+    } else {
+      EXPECT_EQ(m.status().message().rfind("t.amc:", 0), 0u) << n << ": " << m.status().message();
+    }
+  }
+  // AMC files declare no frame count, so a cut just after a frame's last
+  // value ("lfemur 9", "lfemur 90", "lfemur 90\n") is a complete, shorter
+  // file: at most 3 such cuts per frame, of the 2 frames.
+  EXPECT_LE(accepted, 6);
+}
+
 TEST(AsfAmc, FindsTheSkeletonBesideTheMotion) {
   const fs::path dir = fs::temp_directory_path() / "mocapnet_asf_test";
   fs::remove_all(dir);
