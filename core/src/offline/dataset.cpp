@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "mocapnet/kinematics.h"
+#include "mocapnet/offline/retarget.h"
 
 namespace mocapnet {
 
@@ -79,11 +80,6 @@ const RootChannels& Root() {
   return r;
 }
 
-bool SameHierarchy(const Armature& a, const Armature& b) {
-  return a.names == b.names && a.parents == b.parents && a.channel_types == b.channel_types &&
-         a.channel_counts == b.channel_counts;
-}
-
 // Möller-Trumbore along the ray from the camera centre to `p`: returns the
 // fraction t of |p| at which triangle (a, b, c) is hit, or a value > 1.
 double RayHit(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
@@ -106,6 +102,37 @@ bool IsHandPointOf(int point, int wrist) {
   if (wrist == K::kLWrist) return point >= keypoints::kLeftHandFirst && point < keypoints::kRightHandFirst;
   if (wrist == K::kRWrist) return point >= keypoints::kRightHandFirst;
   return false;
+}
+
+// Rows [first, end) of clip `clip`.
+std::pair<int, int> ClipRows(const PoseLibrary& library, size_t clip) {
+  const int end = clip + 1 < library.clip_first_pose.size() ? library.clip_first_pose[clip + 1] : library.pose_count();
+  return {library.clip_first_pose[clip], end};
+}
+
+// The daz files hold the joints retargeting leaves at rest (fingers, eyes,
+// collars, buttocks) at one constant pose, not always zero (the fingers are
+// slightly curled). So that those channels stay constant over the library
+// (the trainer gives encoders only to channels that vary), the retargeted
+// clips' rows take the daz rows' mean there; without daz clips they stay at rest.
+void FillUndrivenChannels(const std::vector<Convention>& conventions, PoseLibrary* library) {
+  Eigen::RowVectorXd daz_sum = Eigen::RowVectorXd::Zero(canonical::kChannelCount);
+  int daz_rows = 0;
+  for (size_t clip = 0; clip < conventions.size(); ++clip) {
+    if (conventions[clip] != Convention::kCanonical) continue;
+    const auto [first, end] = ClipRows(*library, clip);
+    daz_sum += library->poses.middleRows(first, end - first).colwise().sum();
+    daz_rows += end - first;
+  }
+  if (daz_rows == 0) return;
+  const Armature& a = CanonicalArmature();
+  for (size_t clip = 0; clip < conventions.size(); ++clip) {
+    const auto [first, end] = ClipRows(*library, clip);
+    for (int c = 0; c < canonical::kChannelCount; ++c) {
+      if (DrivesJoint(conventions[clip], a.channel_joints[c])) continue;
+      library->poses.col(c).segment(first, end - first).setConstant(daz_sum[c] / daz_rows);
+    }
+  }
 }
 
 }  // namespace
@@ -157,39 +184,33 @@ int SectorOf(double ry_degrees, int classes) {
 Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const LibraryOptions& options) {
   if (options.stride < 1) return Status::InvalidArgument("stride must be at least 1");
   if (paths.empty()) return Status::InvalidArgument("no motion files given");
-  const Armature& canonical_armature = CanonicalArmature();
-  const RootChannels& root = Root();
   std::vector<double> rows;
   PoseLibrary library;
   int total = 0;
+  std::vector<Convention> conventions;  // per clip
   for (const std::string& path : paths) {
-    Result<Motion> motion = ReadBvhFile(path);
-    if (!motion.ok()) return motion.status();
-    if (!SameHierarchy(motion->armature, canonical_armature)) {
-      return Status::InvalidArgument(path + ": not the canonical daz-friendly hierarchy (43 joints, 132 channels)");
-    }
+    Result<CanonicalClip> clip = ReadCanonicalClip(path);
+    if (!clip.ok()) return clip.status();
+    conventions.push_back(clip->convention);
     const std::string base = std::filesystem::path(path).filename().string();
     int stride = options.stride;
-    double frame_time = motion->frame_time;
+    double frame_time = clip->motion.frame_time;
     for (const std::string& prefix : options.sixty_fps_prefixes) {
       if (base.rfind(prefix, 0) != 0) continue;
       stride = std::max(1, stride / 2);
       frame_time = kSixtyFpsFrameTime;
     }
-    const MotionMatrix& f = motion->frames;
-    const bool tpose = f(0, root.rx) == 0.0 && f(0, root.ry) == 0.0 && f(0, root.rz) == 0.0;
+    const MotionMatrix& f = clip->motion.frames;
     library.clip_names.push_back(path);
     library.clip_first_pose.push_back(total);
     library.clip_pose_interval.push_back(frame_time * stride);
-    for (int r = tpose ? 1 : 0; r < f.rows(); r += stride) {
-      for (int c = 0; c < f.cols(); ++c) {
-        const bool position = !IsRotation(canonical_armature.channel_types[c]);
-        rows.push_back(position ? f(r, c) * canonical::kMillimetresPerDazUnit : f(r, c));
-      }
+    for (int r = clip->tpose_first ? 1 : 0; r < f.rows(); r += stride) {
+      rows.insert(rows.end(), f.row(r).data(), f.row(r).data() + f.cols());
       ++total;
     }
   }
   library.poses = Eigen::Map<MotionMatrix>(rows.data(), total, canonical::kChannelCount);
+  FillUndrivenChannels(conventions, &library);
   return library;
 }
 

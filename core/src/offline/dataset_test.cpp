@@ -246,16 +246,18 @@ TEST(Dataset, TurningTheRootIsAWorldTurnWrittenUpright) {
   EXPECT_NEAR(row[y], -150.0, 1e-9);
 }
 
-TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {
+TEST(Dataset, LoadsMotionFilesSkippingTheTPoseAndScalingToMillimetres) {
   const fs::path dir = fs::temp_directory_path() / "mocapnet_dataset_test";
   fs::create_directories(dir);
   Motion m;
   m.armature = CanonicalArmature();  // offsets in mm; the file's units are irrelevant here
   m.frames = MotionMatrix::Zero(9, canonical::kChannelCount);
   m.frame_time = 1.0 / 120;
+  const int finger = m.armature.first_channel[canonical::Joint("rIndex2")];
   for (int f = 1; f < 9; ++f) {
     m.frames(f, 0) = 10.0 * f;  // Xposition in daz centimetres
     m.frames(f, 3) = 1.0;       // hip Zrotation: not a T-pose
+    m.frames(f, finger) = 7.5;  // the daz files' constant finger curl
   }
   ASSERT_TRUE(WriteBvhFile((dir / "10_01.bvh").string(), m).ok());
   ASSERT_TRUE(WriteBvhFile((dir / "60_01.bvh").string(), m).ok());
@@ -272,10 +274,30 @@ TEST(Dataset, LoadsCanonicalFilesSkippingTheTPoseAndScalingToMillimetres) {
   // Both keep a pose every 1/30 s: the 60 fps file's header says 120.
   EXPECT_NEAR(lib->clip_pose_interval[0], 4.0 / 120, 1e-6);
   EXPECT_DOUBLE_EQ(lib->clip_pose_interval[1], 2.0 / 60);
-  // Another hierarchy is refused, naming the file.
-  Result<PoseLibrary> other = LoadPoseLibrary({"/usr/share/assimp/models/BVH/01_01.bvh"}, lo);
+  // A cgspeed Motionbuilder-friendly file (2752 frames, the first its added
+  // T-pose) is retargeted on load; a skeleton of no known convention is
+  // refused, naming the file.
+  Result<PoseLibrary> mb = LoadPoseLibrary({"/usr/share/assimp/models/BVH/01_01.bvh"}, lo);
+  ASSERT_TRUE(mb.ok()) << mb.status().ToString();
+  EXPECT_EQ(mb->pose_count(), (2751 + 3) / 4);
+  EXPECT_NE(mb->poses.row(0).segment(3, 3).norm(), 0.0);  // not the T-pose
+  EXPECT_EQ(mb->poses.col(finger).cwiseAbs().maxCoeff(), 0.0);  // no daz clip: fingers at rest
+  // With a daz clip beside it, the retargeted rows take the daz fingers.
+  Result<PoseLibrary> mixed =
+      LoadPoseLibrary({(dir / "10_01.bvh").string(), "/usr/share/assimp/models/BVH/01_01.bvh"}, lo);
+  ASSERT_TRUE(mixed.ok()) << mixed.status().ToString();
+  EXPECT_EQ(mixed->pose_count(), 2 + mb->pose_count());
+  EXPECT_EQ(mixed->poses.col(finger).minCoeff(), 7.5);
+  EXPECT_EQ(mixed->poses.col(finger).maxCoeff(), 7.5);
+  const int shoulder = m.armature.first_channel[canonical::Joint("rShldr")];
+  EXPECT_EQ(mixed->poses.block(2, shoulder, mb->pose_count(), 3), mb->poses.block(0, shoulder, mb->pose_count(), 3));
+  Motion other_skeleton = m;
+  other_skeleton.armature.names[1] = "belly";
+  ASSERT_TRUE(WriteBvhFile((dir / "other.bvh").string(), other_skeleton).ok());
+  Result<PoseLibrary> other = LoadPoseLibrary({(dir / "other.bvh").string()}, lo);
   ASSERT_FALSE(other.ok());
-  EXPECT_NE(other.status().message().find("01_01.bvh"), std::string::npos);
+  EXPECT_NE(other.status().message().find("other.bvh"), std::string::npos);
+  EXPECT_NE(other.status().message().find("no known skeleton convention"), std::string::npos);
   fs::remove_all(dir);
 }
 
