@@ -10,6 +10,7 @@ namespace mocapnet::server {
 namespace {
 
 const char* kJson = "application/json";
+const char* kSessionIdHeader = "X-Mocapnet-Session-Id";
 
 // Parses a request body into JSON (an empty body reads as {}).
 Result<json> BodyJson(const httplib::Request& req) {
@@ -58,7 +59,14 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   Route("GET", "/v1/skeleton", "/v1/skeleton", [this](const httplib::Request&) { return service_->Skeleton(); });
   Route("POST", "/v1/estimate", "/v1/estimate", with_body(&Service::Estimate, service_));
   Route("POST", "/v1/bvh", "/v1/bvh", with_body(&Service::Convert, service_));
-  Route("POST", "/v1/sessions", "/v1/sessions", with_body(&Service::OpenSession, service_));
+  // A load balancer that routes sessions by id proposes the id in a header
+  // (docker/nginx.conf), so that the session is created where its id hashes.
+  Route("POST", "/v1/sessions", "/v1/sessions", [this](const httplib::Request& req) {
+    Result<json> body = BodyJson(req);
+    if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
+    if (req.has_header(kSessionIdHeader) && body->is_object()) (*body)["session"] = req.get_header_value(kSessionIdHeader);
+    return service_->OpenSession(*body);
+  });
   Route("POST", R"(/v1/sessions/([^/]+)/frames)", "/v1/sessions/{id}/frames",
         [this](const httplib::Request& req) {
           Result<json> body = BodyJson(req);

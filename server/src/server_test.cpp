@@ -312,6 +312,17 @@ TEST(ServerLimits, SizesCountsSessionsExpiryAndOrderAreEnforced) {
   EXPECT_EQ(r.body["error"]["code"], "session_full");
   EXPECT_EQ(http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 4, 2)}}).status, 200);
 
+  // A proposed id (a load balancer's): used when well-formed and free.
+  ASSERT_TRUE(http.Delete("/v1/sessions/" + a).status == 200);
+  const std::string chosen = "0123456789abcdef0123456789abcdef";
+  r = http.Post("/v1/sessions", {{"width", 640}, {"height", 480}, {"session", chosen}});
+  EXPECT_EQ(r.status, 201) << r.text;
+  EXPECT_EQ(r.body["session"], chosen);
+  ASSERT_EQ(http.Delete("/v1/sessions/" + chosen).status, 200);
+  r = http.Post("/v1/sessions", {{"width", 640}, {"height", 480}, {"session", "../etc"}});
+  EXPECT_EQ(r.status, 400);
+  EXPECT_NE(r.body["error"]["message"].get<std::string>().find("not 32 lowercase hex digits"), std::string::npos);
+
   // Expiry: b is idle from now on; the reaper runs every second. Watched
   // through the metrics, since a request to b would keep it alive.
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);

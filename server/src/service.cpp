@@ -271,8 +271,16 @@ Reply Service::OpenSession(const json& request) {
   settings.temporal = *temporal;
   Result<SequenceMotion> motion = SequenceMotion::Create(settings.temporal, settings.fps, *engine->model);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
-  Result<std::shared_ptr<Session>> session = sessions_.Open(settings, std::move(*motion));
-  if (!session.ok()) return ErrorReply(503, "too_many_sessions", session.status().message());
+  const auto proposed = request.find("session");
+  if (proposed != request.end() && !proposed->is_string()) {
+    return ErrorReply(400, "invalid_request", "\"session\" must be a string of 32 hex digits");
+  }
+  Result<std::shared_ptr<Session>> session =
+      sessions_.Open(settings, std::move(*motion), proposed == request.end() ? "" : proposed->get<std::string>());
+  if (!session.ok()) {
+    if (session.status().code() == Status::Code::kInvalidArgument) return BadRequest("invalid_request", session.status());
+    return ErrorReply(503, "too_many_sessions", session.status().message());
+  }
   metrics_->CountSessionOpened();
   metrics_->SetOpenSessions(sessions_.open());
   log_->Log(LogLevel::kInfo, "session_opened",

@@ -17,13 +17,24 @@ std::string SessionStore::NewId() {
   return text;
 }
 
-Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings, SequenceMotion motion) {
+bool IsSessionId(const std::string& id) {
+  return id.size() == 32 && id.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
+Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings, SequenceMotion motion,
+                                                    const std::string& proposed) {
+  if (!proposed.empty() && !IsSessionId(proposed)) {
+    return Status::InvalidArgument("session id '" + proposed.substr(0, 64) + "' is not 32 lowercase hex digits");
+  }
   std::lock_guard<std::mutex> lock(mutex_);
   if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) {
     return Status::Unavailable("too many open sessions (the limit is " + std::to_string(limits_.max_sessions) +
                                "); close one or retry later");
   }
-  std::string id = NewId();
+  if (!proposed.empty() && (sessions_.count(proposed) || expired_.count(proposed))) {
+    return Status::InvalidArgument("session id " + proposed + " is already in use");
+  }
+  std::string id = proposed.empty() ? NewId() : proposed;
   while (sessions_.count(id) || expired_.count(id)) id = NewId();
   auto session = std::make_shared<Session>(id, settings, std::move(motion));
   session->last_used = Clock::now();

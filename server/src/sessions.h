@@ -77,8 +77,12 @@ class SessionStore {
 
   explicit SessionStore(SessionLimits limits);
 
-  // A new session with a random 128-bit id; kUnavailable when full.
-  Result<std::shared_ptr<Session>> Open(const SessionSettings& settings, SequenceMotion motion);
+  // A new session with a random 128-bit id, or with `id` when given (32
+  // lowercase hex digits, not in use: a load balancer that routes by id
+  // chooses it, so the session lands on the replica its id hashes to).
+  // kUnavailable when full; kInvalidArgument for a malformed or taken id.
+  Result<std::shared_ptr<Session>> Open(const SessionSettings& settings, SequenceMotion motion,
+                                        const std::string& id = "");
   // kNotFound for an unknown id; the message says when it expired instead.
   Result<std::shared_ptr<Session>> Find(const std::string& id);
   // Whether `id` is one of the remembered expired sessions.
