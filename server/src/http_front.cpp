@@ -22,7 +22,14 @@ Result<json> BodyJson(const httplib::Request& req) {
 Reply LibraryError(const httplib::Request& req, int status) {
   switch (status) {
     case 404: return ErrorReply(404, "not_found", "no route " + req.method + " " + req.path.substr(0, 200));
-    case 413: return ErrorReply(413, "body_too_large", "the request body is larger than the server's limit");
+    case 413:
+      // cpp-httplib caps form-encoded bodies (curl --data's default type) at 8 KiB.
+      if (req.get_header_value("Content-Type").starts_with("application/x-www-form-urlencoded")) {
+        return ErrorReply(413, "body_too_large",
+                          "form-encoded bodies are limited to 8192 bytes: send the JSON with "
+                          "Content-Type: application/json");
+      }
+      return ErrorReply(413, "body_too_large", "the request body is larger than the server's limit");
     case 400: return ErrorReply(400, "invalid_request", "malformed HTTP request");
     default: return ErrorReply(status, "http_" + std::to_string(status), "the HTTP request could not be served");
   }

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <thread>
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
@@ -199,6 +201,24 @@ TEST_F(ServerTest, OneShotConversionEqualsASessionOfTheSameFrames) {
   const HttpReply refused = http.Post("/v1/bvh", bad);
   EXPECT_EQ(refused.status, 400);
   EXPECT_NE(refused.body["error"]["message"].get<std::string>().find("filter.beta"), std::string::npos) << refused.text;
+}
+
+TEST_F(ServerTest, TheBundledExampleConvertsAndFormBodiesAreExplained) {
+  std::ifstream in(MOCAPNET_SOURCE_DIR "/proto/examples/walk-request.json");
+  const std::string body((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(body.size(), 8192u);
+  Http http(server_->http_port());
+  const HttpReply bvh = http.PostText("/v1/bvh", body);
+  ASSERT_EQ(bvh.status, 200) << bvh.text.substr(0, 300);
+  Result<Motion> motion = ParseBvh(bvh.text, "example BVH");
+  ASSERT_TRUE(motion.ok()) << motion.status().message();
+  EXPECT_EQ(motion->frame_count(), 121);
+
+  httplib::Client form("127.0.0.1", server_->http_port());  // curl --data's default content type
+  const auto refused = form.Post("/v1/bvh", body, "application/x-www-form-urlencoded");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 413);
+  EXPECT_NE(refused->body.find("Content-Type: application/json"), std::string::npos) << refused->body;
 }
 
 TEST_F(ServerTest, ConcurrentSessionsFromManyThreadsKeepTheirFramesInOrder) {
