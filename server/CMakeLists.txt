@@ -1,5 +1,6 @@
 # mocapnet-server: the service library (mocapnet_server), its binary and tests.
 add_library(mocapnet_server
+  src/access.cpp
   src/batcher.cpp
   src/http_front.cpp
   src/log.cpp

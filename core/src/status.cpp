@@ -11,6 +11,7 @@ const char* CodeName(Status::Code code) {
     case Status::Code::kIoError: return "io error";
     case Status::Code::kCorrupt: return "corrupt";
     case Status::Code::kUnavailable: return "unavailable";
+    case Status::Code::kResourceExhausted: return "resource exhausted";
     case Status::Code::kInternal: return "internal error";
   }
   return "unknown";

@@ -18,6 +18,13 @@ Result<json> BodyJson(const httplib::Request& req) {
   return ParseJson(req.body, "request body");
 }
 
+// The key of "Authorization: Bearer <key>", or "".
+std::string BearerToken(const httplib::Request& req) {
+  const std::string value = req.get_header_value("Authorization");
+  constexpr std::string_view kBearer = "Bearer ";
+  return value.starts_with(kBearer) ? value.substr(kBearer.size()) : "";
+}
+
 // The JSON error for a status the library set by itself.
 Reply LibraryError(const httplib::Request& req, int status) {
   switch (status) {
@@ -50,32 +57,32 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   http_.set_tcp_nodelay(true);
 
   auto with_body = [](Reply (Service::*op)(const json&), Service* s) {
-    return [op, s](const httplib::Request& req) {
+    return [op, s](const httplib::Request& req, const std::string&) {
       Result<json> body = BodyJson(req);
       if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
       return (s->*op)(*body);
     };
   };
   auto with_id = [](Reply (Service::*op)(const std::string&), Service* s) {
-    return [op, s](const httplib::Request& req) { return (s->*op)(req.matches[1]); };
+    return [op, s](const httplib::Request& req, const std::string&) { return (s->*op)(req.matches[1]); };
   };
-  Route("GET", "/healthz", "/healthz", [this](const httplib::Request&) { return service_->Health(); });
-  Route("GET", "/readyz", "/readyz", [this](const httplib::Request&) { return service_->Ready(); });
-  Route("GET", "/metrics", "/metrics", [this](const httplib::Request&) { return service_->MetricsText(); });
-  Route("GET", "/v1/models", "/v1/models", [this](const httplib::Request&) { return service_->Models(); });
-  Route("GET", "/v1/skeleton", "/v1/skeleton", [this](const httplib::Request&) { return service_->Skeleton(); });
+  Route("GET", "/healthz", "/healthz", [this](const httplib::Request&, const std::string&) { return service_->Health(); });
+  Route("GET", "/readyz", "/readyz", [this](const httplib::Request&, const std::string&) { return service_->Ready(); });
+  Route("GET", "/metrics", "/metrics", [this](const httplib::Request&, const std::string&) { return service_->MetricsText(); });
+  Route("GET", "/v1/models", "/v1/models", [this](const httplib::Request&, const std::string&) { return service_->Models(); });
+  Route("GET", "/v1/skeleton", "/v1/skeleton", [this](const httplib::Request&, const std::string&) { return service_->Skeleton(); });
   Route("POST", "/v1/estimate", "/v1/estimate", with_body(&Service::Estimate, service_));
   Route("POST", "/v1/bvh", "/v1/bvh", with_body(&Service::Convert, service_));
   // A load balancer that routes sessions by id proposes the id in a header
   // (docker/nginx.conf), so that the session is created where its id hashes.
-  Route("POST", "/v1/sessions", "/v1/sessions", [this](const httplib::Request& req) {
+  Route("POST", "/v1/sessions", "/v1/sessions", [this](const httplib::Request& req, const std::string& client) {
     Result<json> body = BodyJson(req);
     if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
     if (req.has_header(kSessionIdHeader) && body->is_object()) (*body)["session"] = req.get_header_value(kSessionIdHeader);
-    return service_->OpenSession(*body);
+    return service_->OpenSession(*body, client);
   });
   Route("POST", R"(/v1/sessions/([^/]+)/frames)", "/v1/sessions/{id}/frames",
-        [this](const httplib::Request& req) {
+        [this](const httplib::Request& req, const std::string&) {
           Result<json> body = BodyJson(req);
           if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
           return service_->AppendFrames(req.matches[1], *body);
@@ -104,9 +111,13 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
 }
 
 void HttpFront::Route(const char* method, const std::string& pattern, const std::string& route, Operation op) {
-  httplib::Server::Handler handler = [this, route, op](const httplib::Request& req, httplib::Response& res) {
+  const bool probe = route == "/healthz" || route == "/readyz";  // orchestrators probe without keys
+  httplib::Server::Handler handler = [this, route, op, probe](const httplib::Request& req, httplib::Response& res) {
     const auto start = std::chrono::steady_clock::now();
-    const Reply reply = op(req);
+    std::string client;
+    std::optional<Reply> refused;
+    if (!probe) refused = service_->Admit(BearerToken(req), req.remote_addr, &client);
+    const Reply reply = refused ? *refused : op(req, client);
     Send(reply, res);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     metrics_->CountRequest("http", route, reply.status, seconds);
@@ -124,7 +135,8 @@ void HttpFront::Route(const char* method, const std::string& pattern, const std:
 
 void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
   res.status = reply.status;
-  if (reply.status == 503) res.set_header("Retry-After", "1");
+  if (reply.retry_after_s > 0) res.set_header("Retry-After", std::to_string(reply.retry_after_s));
+  if (reply.status == 401) res.set_header("WWW-Authenticate", "Bearer");
   if (!reply.content_type.empty()) {
     if (reply.body.contains("temporal") && reply.body["temporal"].is_string()) {
       res.set_header("X-Mocapnet-Temporal", reply.body["temporal"].get<std::string>());

@@ -35,7 +35,8 @@ class HttpFront {
   int port() const { return port_; }
 
  private:
-  using Operation = std::function<Reply(const httplib::Request&)>;
+  // An operation on a request from `client` (AccessControl's name).
+  using Operation = std::function<Reply(const httplib::Request&, const std::string& client)>;
   void Route(const char* method, const std::string& pattern, const std::string& route, Operation op);
   void Send(const Reply& reply, httplib::Response& res) const;
 

@@ -72,6 +72,8 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
   if (options.http.empty() && options.zmq.empty()) {
     return Status::InvalidArgument("neither HTTP nor ZeroMQ is enabled");
   }
+  Result<AccessControl> access = AccessControl::Create(options.access);
+  if (!access.ok()) return access.status();
   Result<std::vector<std::shared_ptr<const PoseModel>>> models = LoadModels(options.models_dir, log);
   if (!models.ok()) return models.status();
 
@@ -79,7 +81,7 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
   server->impl_ = std::make_unique<Impl>();
   Impl& s = *server->impl_;
   s.log = log;
-  s.service = std::make_unique<Service>(std::move(*models), options, &s.metrics, log);
+  s.service = std::make_unique<Service>(std::move(*models), std::move(*access), options, &s.metrics, log);
   if (!options.http.empty()) {
     s.http = std::make_unique<HttpFront>(s.service.get(), &s.metrics, log);
     MOCAPNET_RETURN_IF_ERROR(s.http->Bind(options.http));
@@ -101,7 +103,9 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
             {"zmq_threads", options.zmq_threads},
             {"batching", options.batching.enabled},
             {"max_batch_frames", options.batching.max_batch_frames},
-            {"max_wait_us", options.batching.max_wait_us}});
+            {"max_wait_us", options.batching.max_wait_us},
+            {"api_keys", !options.access.keys_file.empty() || !options.access.keys.empty()},
+            {"rate_limit", options.access.rate_per_second}});
   return server;
 }
 

@@ -50,6 +50,12 @@ Reply JsonReply(int status, json body) {
   return r;
 }
 
+Reply ShuttingDown() {
+  Reply r = ErrorReply(503, "shutting_down", "the server is shutting down");
+  r.retry_after_s = 1;
+  return r;
+}
+
 Reply BadRequest(const std::string& code, const Status& status) { return ErrorReply(400, code, status.message()); }
 
 }  // namespace
@@ -67,9 +73,9 @@ Reply ErrorReply(int status, const std::string& code, const std::string& message
   return r;
 }
 
-Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, const ServerOptions& options,
-                 Metrics* metrics, Logger* log)
-    : options_(options), metrics_(metrics), log_(log), sessions_(options.sessions) {
+Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessControl access,
+                 const ServerOptions& options, Metrics* metrics, Logger* log)
+    : options_(options), metrics_(metrics), log_(log), access_(std::move(access)), sessions_(options.sessions) {
   for (auto& model : models) {
     const double lambda = model->lambda();
     auto batcher = std::make_unique<BatchingEstimator>(
@@ -80,10 +86,23 @@ Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, const Ser
   default_lambda_ = engines_.count(1.0) ? 1.0 : engines_.begin()->first;
 }
 
+std::optional<Reply> Service::Admit(const std::string& key, const std::string& address, std::string* client) {
+  Result<std::string> name = access_.Authenticate(key, address);
+  if (!name.ok()) return ErrorReply(401, "unauthorized", name.status().message());
+  if (const int wait = access_.Admit(*name); wait > 0) {
+    Reply r = ErrorReply(429, "rate_limited", "too many requests from " + *name + "; retry in " +
+                                                  std::to_string(wait) + " s");
+    r.retry_after_s = wait;
+    return r;
+  }
+  *client = *name;
+  return std::nullopt;
+}
+
 Reply Service::Health() const { return JsonReply(200, {{"status", "alive"}}); }
 
 Reply Service::Ready() const {
-  if (shutting_down_) return ErrorReply(503, "shutting_down", "the server is shutting down");
+  if (shutting_down_) return ShuttingDown();
   json lambdas = json::array();
   for (const auto& [lambda, engine] : engines_) lambdas.push_back(lambda);
   return JsonReply(200, {{"status", "ready"}, {"lambdas", lambdas}});
@@ -250,8 +269,8 @@ Reply Service::Convert(const json& request) {
   return r;
 }
 
-Reply Service::OpenSession(const json& request) {
-  if (shutting_down_) return ErrorReply(503, "shutting_down", "the server is shutting down");
+Reply Service::OpenSession(const json& request, const std::string& client) {
+  if (shutting_down_) return ShuttingDown();
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
   SessionSettings settings;
   Engine* engine = nullptr;
@@ -276,10 +295,21 @@ Reply Service::OpenSession(const json& request) {
     return ErrorReply(400, "invalid_request", "\"session\" must be a string of 32 hex digits");
   }
   Result<std::shared_ptr<Session>> session =
-      sessions_.Open(settings, std::move(*motion), proposed == request.end() ? "" : proposed->get<std::string>());
+      sessions_.Open(settings, std::move(*motion), proposed == request.end() ? "" : proposed->get<std::string>(), client);
   if (!session.ok()) {
-    if (session.status().code() == Status::Code::kInvalidArgument) return BadRequest("invalid_request", session.status());
-    return ErrorReply(503, "too_many_sessions", session.status().message());
+    switch (session.status().code()) {
+      case Status::Code::kInvalidArgument: return BadRequest("invalid_request", session.status());
+      case Status::Code::kResourceExhausted: {
+        Reply r = ErrorReply(429, "too_many_client_sessions", session.status().message());
+        r.retry_after_s = 1;
+        return r;
+      }
+      default: {
+        Reply r = ErrorReply(503, "too_many_sessions", session.status().message());
+        r.retry_after_s = 1;
+        return r;
+      }
+    }
   }
   metrics_->CountSessionOpened();
   metrics_->SetOpenSessions(sessions_.open());

@@ -7,6 +7,7 @@
 //   400 invalid_json, invalid_request, invalid_keypoints, unknown_lambda
 //   404 unknown_session, not_found        410 session_expired
 //   409 out_of_order                       413 body_too_large, too_many_frames, session_full
+//   401 unauthorized                       429 rate_limited, too_many_client_sessions
 //   503 too_many_sessions, shutting_down   500 internal
 // Motion rows are the canonical armature's 132 channels in the skeleton's
 // channel order, rounded to the BVH writer's 4 decimals, so a row equals
@@ -22,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "access.h"
 #include "batcher.h"
 #include "log.h"
 #include "metrics.h"
@@ -39,6 +41,7 @@ struct Reply {
   json body = json::object();  // the JSON reply, or metadata of a file reply
   std::string file;            // a file reply's contents (BVH, metrics text)
   std::string content_type;    // of `file`
+  int retry_after_s = 0;       // > 0: the client should wait this long (429, 503)
   std::string error_code() const;  // body.error.code, or "" for a success
 };
 
@@ -48,8 +51,13 @@ inline constexpr const char* kBvhContentType = "application/x-bvh";
 
 class Service {
  public:
-  Service(std::vector<std::shared_ptr<const PoseModel>> models, const ServerOptions& options, Metrics* metrics,
-          Logger* log);
+  Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessControl access, const ServerOptions& options,
+          Metrics* metrics, Logger* log);
+
+  // Access control before any operation but the probes: the API key the
+  // request presented ("" if none) and the peer's address. Sets `client` (the
+  // name per-client limits use) or returns the 401 / 429 refusal.
+  std::optional<Reply> Admit(const std::string& key, const std::string& address, std::string* client);
 
   Reply Health() const;
   Reply Ready() const;
@@ -59,7 +67,7 @@ class Service {
   Reply Estimate(const json& request);
   // Frames in, the complete BVH of them out (one request, no session).
   Reply Convert(const json& request);
-  Reply OpenSession(const json& request);
+  Reply OpenSession(const json& request, const std::string& client = "");
   Reply AppendFrames(const std::string& id, const json& request);
   Reply SessionBvh(const std::string& id);
   Reply CloseSession(const std::string& id);
@@ -102,6 +110,7 @@ class Service {
   const ServerOptions options_;
   Metrics* const metrics_;
   Logger* const log_;
+  AccessControl access_;
   std::map<double, Engine> engines_;
   double default_lambda_ = 1.0;
   SessionStore sessions_;

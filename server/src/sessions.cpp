@@ -22,7 +22,7 @@ bool IsSessionId(const std::string& id) {
 }
 
 Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings, SequenceMotion motion,
-                                                    const std::string& proposed) {
+                                                    const std::string& proposed, const std::string& owner) {
   if (!proposed.empty() && !IsSessionId(proposed)) {
     return Status::InvalidArgument("session id '" + proposed.substr(0, 64) + "' is not 32 lowercase hex digits");
   }
@@ -31,14 +31,19 @@ Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& setti
     return Status::Unavailable("too many open sessions (the limit is " + std::to_string(limits_.max_sessions) +
                                "); close one or retry later");
   }
+  if (const auto n = open_by_owner_.find(owner); n != open_by_owner_.end() && n->second >= limits_.max_per_client) {
+    return Status::ResourceExhausted("client " + owner + " has " + std::to_string(n->second) +
+                                     " sessions open, its limit; close one first");
+  }
   if (!proposed.empty() && (sessions_.count(proposed) || expired_.count(proposed))) {
     return Status::InvalidArgument("session id " + proposed + " is already in use");
   }
   std::string id = proposed.empty() ? NewId() : proposed;
   while (sessions_.count(id) || expired_.count(id)) id = NewId();
-  auto session = std::make_shared<Session>(id, settings, std::move(motion));
+  auto session = std::make_shared<Session>(id, settings, std::move(motion), owner);
   session->last_used = Clock::now();
   sessions_[id] = session;
+  ++open_by_owner_[owner];
   return session;
 }
 
@@ -51,6 +56,11 @@ Result<std::shared_ptr<Session>> SessionStore::Find(const std::string& id) {
                             " s without requests");
   }
   return Status::NotFound("no session " + id.substr(0, 64));
+}
+
+void SessionStore::Forget(const Session& session) {
+  const auto n = open_by_owner_.find(session.owner);
+  if (n != open_by_owner_.end() && --n->second <= 0) open_by_owner_.erase(n);
 }
 
 bool SessionStore::Expired(const std::string& id) const {
@@ -66,6 +76,7 @@ bool SessionStore::Close(const std::string& id) {
     if (it == sessions_.end()) return false;
     session = it->second;
     sessions_.erase(it);
+    Forget(*session);
   }
   std::lock_guard<std::mutex> lock(session->mutex);
   session->closed = true;
@@ -84,6 +95,7 @@ int SessionStore::ExpireIdle(Clock::time_point now) {
     }
     for (const auto& session : idle) {
       sessions_.erase(session->id);
+      Forget(*session);
       expired_.insert(session->id);
       expired_order_.push_back(session->id);
       if (expired_order_.size() > kRememberedExpired) {

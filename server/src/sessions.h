@@ -47,11 +47,12 @@ struct SessionSettings {
 
 class Session {
  public:
-  Session(std::string id, SessionSettings settings, SequenceMotion motion)
-      : id(std::move(id)), settings(settings), camera(Camera::ForFrame(settings.width, settings.height)),
-        motion(std::move(motion)) {}
+  Session(std::string id, SessionSettings settings, SequenceMotion motion, std::string owner = "")
+      : id(std::move(id)), owner(std::move(owner)), settings(settings),
+        camera(Camera::ForFrame(settings.width, settings.height)), motion(std::move(motion)) {}
 
   const std::string id;
+  const std::string owner;  // the client that opened it (AccessControl's name)
   const SessionSettings settings;
   const Camera camera;
 
@@ -80,9 +81,10 @@ class SessionStore {
   // A new session with a random 128-bit id, or with `id` when given (32
   // lowercase hex digits, not in use: a load balancer that routes by id
   // chooses it, so the session lands on the replica its id hashes to).
-  // kUnavailable when full; kInvalidArgument for a malformed or taken id.
+  // kUnavailable when full; kInvalidArgument for a malformed or taken id;
+  // kResourceExhausted when `owner` has max_per_client sessions open.
   Result<std::shared_ptr<Session>> Open(const SessionSettings& settings, SequenceMotion motion,
-                                        const std::string& id = "");
+                                        const std::string& id = "", const std::string& owner = "");
   // kNotFound for an unknown id; the message says when it expired instead.
   Result<std::shared_ptr<Session>> Find(const std::string& id);
   // Whether `id` is one of the remembered expired sessions.
@@ -97,10 +99,12 @@ class SessionStore {
 
  private:
   std::string NewId();  // mutex_ held
+  void Forget(const Session& session);  // mutex_ held: the owner's count
 
   const SessionLimits limits_;
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
+  std::map<std::string, int> open_by_owner_;
   std::deque<std::string> expired_order_;
   std::set<std::string> expired_;
   std::mt19937_64 random_;

@@ -31,7 +31,7 @@ bool IsKnownOp(const std::string& op) {
 }
 
 // Dispatches one parsed request to the Service.
-Reply Dispatch(Service* service, const std::string& op, const json& request) {
+Reply Dispatch(Service* service, const std::string& op, const json& request, const std::string& client) {
   auto session_id = [&]() -> std::string {
     const auto s = request.find("session");
     return s != request.end() && s->is_string() ? s->get<std::string>() : "";
@@ -43,7 +43,7 @@ Reply Dispatch(Service* service, const std::string& op, const json& request) {
   if (op == "skeleton") return service->Skeleton();
   if (op == "estimate") return service->Estimate(request);
   if (op == "convert") return service->Convert(request);
-  if (op == "session.open") return service->OpenSession(request);
+  if (op == "session.open") return service->OpenSession(request, client);
   if (op.starts_with("session.")) {
     const std::string id = session_id();
     if (id.empty()) return ErrorReply(400, "invalid_request", "\"" + op + "\" needs a \"session\" string");
@@ -94,7 +94,8 @@ Status ZmqFront::Bind(const std::string& endpoint) {
   return Status::Ok();
 }
 
-std::string ZmqFront::Handle(const std::string& payload, std::string* route, int* status, std::string* error_code) {
+std::string ZmqFront::Handle(const std::string& payload, const std::string& address, std::string* route, int* status,
+                             std::string* error_code) {
   json id = nullptr;
   *route = "invalid";
   Reply reply = [&]() -> Reply {
@@ -118,10 +119,17 @@ std::string ZmqFront::Handle(const std::string& payload, std::string* route, int
     }
     const std::string name = op->get<std::string>();
     if (IsKnownOp(name)) *route = name;  // unknown names never become metric labels
-    return Dispatch(service_, name, *request);
+    std::string client;
+    if (name != "health" && name != "ready") {
+      const auto key = request->find("key");
+      const std::string presented = key != request->end() && key->is_string() ? key->get<std::string>() : "";
+      if (std::optional<Reply> refused = service_->Admit(presented, address, &client)) return *refused;
+    }
+    return Dispatch(service_, name, *request, client);
   }();
   *status = reply.status;
   *error_code = reply.error_code();
+  if (reply.retry_after_s > 0) reply.body["retry_after_s"] = reply.retry_after_s;
   if (!reply.content_type.empty()) {
     reply.body[reply.content_type == std::string(kBvhContentType) ? "bvh" : "text"] = reply.file;
   }
@@ -145,7 +153,7 @@ void ZmqFront::WorkerLoop(int index) {
     const auto start = std::chrono::steady_clock::now();
     std::string route, error_code;
     int status = 0;
-    const std::string reply = Handle(job.payload, &route, &status, &error_code);
+    const std::string reply = Handle(job.payload, job.address, &route, &status, &error_code);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     metrics_->CountRequest("zmq", route, status, seconds);
     if (status >= 400) metrics_->CountError("zmq", route, error_code);
@@ -186,7 +194,9 @@ void ZmqFront::Accept(std::vector<zmq::message_t> parts) {
     SendReply(envelope, ErrorMessage(nullptr, ErrorReply(503, "server_busy", "too many requests queued; retry later")));
     return;
   }
-  jobs_.push_back(Job{std::move(envelope), parts.back().to_string()});
+  // The peer's IP address (libzmq's metadata on TCP messages); "zmq" otherwise.
+  const char* peer = parts.back().gets("Peer-Address");
+  jobs_.push_back(Job{std::move(envelope), parts.back().to_string(), peer ? peer : "zmq"});
   ++in_flight_;
   work_ready_.notify_one();
 }

@@ -1,7 +1,7 @@
 // ZmqFront: the ZeroMQ face of the Service.
 //
 // One ROUTER socket; each request is one message part holding a JSON object
-// {"op": ..., "id": ..., fields...} (proto/zmq.md), sent by a DEALER (parts:
+// {"op": ..., "id": ..., "key": ..., fields...} (proto/zmq.md), sent by a DEALER (parts:
 // [request]) or a REQ socket (parts: ["", request]). The reply goes back to
 // the same peer with the same envelope: the Service's JSON reply plus "id"
 // (echoed, so a DEALER can pipeline many requests and match the replies)
@@ -47,12 +47,15 @@ class ZmqFront {
   std::string endpoint() const { return endpoint_; }
 
   // The reply to one request message (exposed for tests of the message layer).
-  std::string Handle(const std::string& payload, std::string* route, int* status, std::string* error_code);
+  // `address` is the peer's (per-client limits when there are no API keys).
+  std::string Handle(const std::string& payload, const std::string& address, std::string* route, int* status,
+                     std::string* error_code);
 
  private:
   struct Job {
     std::vector<zmq::message_t> envelope;
     std::string payload;
+    std::string address;
   };
 
   void WorkerLoop(int index);

@@ -23,6 +23,7 @@ class Status {
     kIoError,          // the operating system refused a read or write
     kCorrupt,          // stored data fails validation (checksums, shapes)
     kUnavailable,      // a resource is temporarily not usable
+    kResourceExhausted,  // a quota or per-client limit is used up
     kInternal,         // a bug: an invariant was broken
   };
 
@@ -33,6 +34,7 @@ class Status {
   static Status IoError(std::string m) { return {Code::kIoError, std::move(m)}; }
   static Status Corrupt(std::string m) { return {Code::kCorrupt, std::move(m)}; }
   static Status Unavailable(std::string m) { return {Code::kUnavailable, std::move(m)}; }
+  static Status ResourceExhausted(std::string m) { return {Code::kResourceExhausted, std::move(m)}; }
   static Status Internal(std::string m) { return {Code::kInternal, std::move(m)}; }
 
   bool ok() const { return code_ == Code::kOk; }

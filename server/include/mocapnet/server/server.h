@@ -34,8 +34,17 @@ struct BatchingOptions {
 
 struct SessionLimits {
   int max_sessions = 64;                     // open at once
+  int max_per_client = 16;                   // open at once by one client (API key, or address without keys)
   int max_frames = 18000;                    // per session: 10 minutes at 30 fps
   std::chrono::seconds idle_timeout{300};    // a session without requests for this long is closed
+};
+
+// Optional API keys and per-client request rates (server/src/access.h).
+struct AccessOptions {
+  std::string keys_file;       // one key per line; '#' starts a comment
+  std::string keys;            // keys separated by commas or spaces
+  double rate_per_second = 0;  // requests per second per client; 0: no limit
+  int burst = 20;              // requests a client may send at once before the rate applies
 };
 
 struct ServerOptions {
@@ -50,6 +59,7 @@ struct ServerOptions {
   int http_read_timeout_s = 10;             // a client that sends nothing for this long is cut off
   BatchingOptions batching;
   SessionLimits sessions;
+  AccessOptions access;
 };
 
 class Service;
