@@ -48,6 +48,7 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(server)
+add_subdirectory(client)
 add_subdirectory(tests)
 if(MOCAPNET_BUILD_BENCHMARKS)
   add_subdirectory(bench)

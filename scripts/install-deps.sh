@@ -13,6 +13,7 @@ packages=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   assimp-testmodels
+  wrk jq
 )
 
 missing=()

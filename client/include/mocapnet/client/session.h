@@ -1,0 +1,75 @@
+// Remote streaming sessions: the frames a client sends, the requests of
+// the session operations and the rows the server answers.
+//
+// A SentFrame is what one input frame becomes on the wire: the main person
+// of the frame (SelectMainPerson, as `mocapnet convert` picks it) in pixels,
+// or no person. ReadFramesToSend reads a keypoint file or folder with the
+// project's readers and checks every frame the way `mocapnet convert` does
+// (ToInternal), so bad input fails before anything is sent and with the
+// same message.
+//
+// Thread safety: pure functions and plain values.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "mocapnet/armature.h"
+#include "mocapnet/bvh.h"
+#include "mocapnet/client/connection.h"
+#include "mocapnet/keypoint_io.h"
+
+namespace mocapnet::client {
+
+using SentFrame = std::optional<DetectedPerson>;  // nullopt: no person in the frame
+
+struct FrameSource {
+  std::string path;  // OpenPose JSON file or folder, or MocapNET CSV
+  int width = 0, height = 0;
+  float threshold = keypoints::kDefaultConfidenceThreshold;
+};
+Result<std::vector<SentFrame>> ReadFramesToSend(const FrameSource& source);
+
+// `count` frames of the procedural walk (offline/procedural.h) rendered
+// through the training generator's default camera of a width x height
+// frame, without noise: input for load tests that have no file.
+std::vector<SentFrame> GeneratedWalkFrames(int count, int width, int height);
+
+struct SessionSettings {
+  int width = 0, height = 0;
+  double fps = 30;
+  std::optional<double> lambda;     // the server's default when absent
+  std::optional<float> threshold;   // the server's default (0.1) when absent
+};
+
+// The request bodies.
+nlohmann::json FramesJson(std::span<const SentFrame> frames);
+Request EstimateRequest(int width, int height, std::optional<double> lambda, std::span<const SentFrame> frames);
+Request OpenSessionRequest(const SessionSettings& settings);
+// A numbered append of `frames`, the first of which is frame `first_frame` of the session.
+Request AppendRequest(const std::string& session, int first_frame, std::span<const SentFrame> frames);
+
+// One frame of an append reply.
+enum class RowKind { kEstimated, kNoPerson, kTooFewPoints };
+struct AnsweredFrame {
+  RowKind kind = RowKind::kEstimated;
+  std::array<double, canonical::kChannelCount> row{};  // for kEstimated
+};
+// The frames of an append reply, checked against what was sent.
+Result<std::vector<AnsweredFrame>> ParseAppendReply(const Reply& reply, int first_frame, int count);
+
+// A session on the server (session.open), the id it answered.
+Result<std::string> OpenSession(Connection& connection, const SessionSettings& settings);
+// The session's complete BVH text (session.bvh).
+Result<std::string> FetchSessionBvh(Connection& connection, const std::string& session);
+Status CloseSession(Connection& connection, const std::string& session);
+
+// The motion the server would write for these answered frames (rows as the
+// server rounds them), assembled as MotionAssembler does: what a client
+// keeps when the server is lost.
+Motion AssembleAnswered(std::span<const AnsweredFrame> frames, double fps);
+
+}  // namespace mocapnet::client

@@ -1,0 +1,127 @@
+#include "cli.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+
+namespace mocapnet::client::cli {
+
+int Fail(const std::string& command, const Status& status, int code) {
+  std::fprintf(stderr, "mocapnet-client %s: %s\n", command.c_str(), status.message().c_str());
+  return code;
+}
+
+int ParseOrExit(const std::string& command, tools::Args* args, const std::vector<std::string>& argv) {
+  if (args->Parse(argv)) return -1;
+  if (args->wants_help()) {
+    std::fputs(args->Help().c_str(), stdout);
+    return 0;
+  }
+  std::fprintf(stderr, "mocapnet-client %s: %s\n", command.c_str(), args->status().message().c_str());
+  return 2;
+}
+
+void AddServerOptions(tools::Args* args, const std::string& default_server, int default_retries) {
+  const ClientOptions d;
+  args->Option("--server", 1, default_server, "http://HOST:PORT (HTTP) or tcp://HOST:PORT (ZeroMQ)")
+      .Option("--timeout-ms", 1, std::to_string(d.timeout.count()), "how long to wait for each reply")
+      .Option("--connect-timeout-ms", 1, std::to_string(d.connect_timeout.count()),
+              "how long to wait for a connection to the server")
+      .Option("--retries", 1, std::to_string(default_retries),
+              "extra attempts for a request that failed harmlessly (see client/README.md)")
+      .Option("--retry-backoff-ms", 1, std::to_string(d.retry_backoff.count()),
+              "wait before the first retry; doubled for each further one");
+  args->FromEnv("--server", "MOCAPNET_SERVER");
+}
+
+Result<ClientOptions> ReadClientOptions(const tools::Args& args) {
+  Result<int> timeout = args.Integer("--timeout-ms", 1, 3600000);
+  Result<int> connect = args.Integer("--connect-timeout-ms", 1, 600000);
+  Result<int> retries = args.Integer("--retries", 0, 100);
+  Result<int> backoff = args.Integer("--retry-backoff-ms", 0, 600000);
+  for (const Status& s : {timeout.status(), connect.status(), retries.status(), backoff.status()}) {
+    if (!s.ok()) return s;
+  }
+  ClientOptions o;
+  o.timeout = std::chrono::milliseconds(*timeout);
+  o.connect_timeout = std::chrono::milliseconds(*connect);
+  o.retries = *retries;
+  o.retry_backoff = std::chrono::milliseconds(*backoff);
+  return o;
+}
+
+Result<Endpoint> ReadEndpoint(const tools::Args& args, const std::string& protocol) {
+  if (!protocol.empty() && protocol != "http" && protocol != "zmq") {
+    return Status::InvalidArgument("--protocol must be http or zmq, got '" + protocol + "'");
+  }
+  std::string url = args.Get("--server");
+  if (url.find("://") == std::string::npos && !protocol.empty()) url = (protocol == "http" ? "http://" : "tcp://") + url;
+  Result<Endpoint> e = ParseEndpoint(url);
+  if (!e.ok()) return e.status().WithContext("--server");
+  if (!protocol.empty() && protocol != ProtocolName(e->protocol)) {
+    return Status::InvalidArgument("--server " + url + " is " + ProtocolName(e->protocol) + ", but --protocol is " + protocol);
+  }
+  return e;
+}
+
+void AddInputOptions(tools::Args* args, bool required) {
+  args->Option("--from", 1, "",
+               std::string("OpenPose JSON file, folder of OpenPose JSON files, or MocapNET CSV") +
+                   (required ? "" : " (default: generated frames of a procedural walk)"))
+      .Option("--size", 2, required ? "" : "1920 1080", "frame width and height in pixels of the video")
+      .Option("--threshold", 1, "0.1", "keypoint confidence below which a point counts as not visible");
+}
+
+Result<FrameSource> ReadFrameSource(const tools::Args& args) {
+  if (!args.Has("--size") && args.Get("--size").empty()) return Status::InvalidArgument("--size W H is required");
+  Result<int> width = args.Integer("--size", 1, 65536, 0), height = args.Integer("--size", 1, 65536, 1);
+  Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
+  for (const Status& s : {width.status(), height.status(), threshold.status()}) {
+    if (!s.ok()) return s;
+  }
+  return FrameSource{args.Get("--from"), *width, *height, static_cast<float>(*threshold)};
+}
+
+Result<std::optional<double>> ReadLambda(const tools::Args& args) {
+  if (!args.Has("--lambda")) return std::optional<double>();
+  Result<double> lambda = args.Number("--lambda", 0.01, 100);
+  if (!lambda.ok()) return lambda.status();
+  return std::optional<double>(*lambda);
+}
+
+void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& d) {
+  AddServerOptions(args, d.server, ClientOptions().retries);
+  AddInputOptions(args, true);
+  args->Option("--lambda", 1, "", "model to use (default: the server's default model)")
+      .Option("--fps", 1, d.fps, d.fps_help)
+      .Option("--depth", 1, d.depth, d.depth_help)
+      .Option("-o", 1, "", "output BVH file (written atomically)")
+      .Option("--quiet", 0, "", "no progress line and no summary");
+}
+
+Result<SessionJob> ReadSessionJob(const tools::Args& args) {
+  const bool needs_fps = args.Get("--fps").empty();
+  if (!args.Has("--from") || !args.Has("--size") || !args.Has("-o") || needs_fps) {
+    return Status::InvalidArgument(std::string("--from, --size") + (needs_fps ? ", --fps" : "") + " and -o are required");
+  }
+  Result<FrameSource> source = ReadFrameSource(args);
+  Result<Endpoint> endpoint = ReadEndpoint(args);
+  Result<ClientOptions> client = ReadClientOptions(args);
+  Result<std::optional<double>> lambda = ReadLambda(args);
+  Result<double> fps = args.Number("--fps", 0.1, 10000);
+  Result<int> depth = args.Integer("--depth", 1, 256);
+  for (const Status& s :
+       {source.status(), endpoint.status(), client.status(), lambda.status(), fps.status(), depth.status()}) {
+    if (!s.ok()) return s;
+  }
+  Result<std::vector<SentFrame>> frames = ReadFramesToSend(*source);
+  if (!frames.ok()) return frames.status();
+  SessionJob job{*endpoint, *client, {source->width, source->height, *fps, *lambda, std::nullopt},
+                 std::move(*frames), *depth, args.Get("-o")};
+  if (args.Has("--threshold")) job.session.threshold = source->threshold;
+  return job;
+}
+
+bool ShowsProgress(const tools::Args& args) { return !args.Has("--quiet") && isatty(STDERR_FILENO); }
+
+}  // namespace mocapnet::client::cli

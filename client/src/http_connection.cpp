@@ -1,0 +1,100 @@
+#include "http_connection.h"
+
+#include <chrono>
+
+#include <httplib.h>  // after every header that pulls in Eigen (resolv.h's _res macro)
+
+namespace mocapnet::client {
+
+namespace {
+
+struct Route {
+  const char* method;
+  std::string path;
+};
+
+// The HTTP route of an operation (proto/openapi.yaml).
+Result<Route> RouteOf(const Request& r) {
+  if (r.op == "health") return Route{"GET", "/healthz"};
+  if (r.op == "ready") return Route{"GET", "/readyz"};
+  if (r.op == "metrics") return Route{"GET", "/metrics"};
+  if (r.op == "models") return Route{"GET", "/v1/models"};
+  if (r.op == "skeleton") return Route{"GET", "/v1/skeleton"};
+  if (r.op == "estimate") return Route{"POST", "/v1/estimate"};
+  if (r.op == "session.open") return Route{"POST", "/v1/sessions"};
+  const std::string session = "/v1/sessions/" + r.session;
+  if (r.op == "session.append") return Route{"POST", session + "/frames"};
+  if (r.op == "session.bvh") return Route{"GET", session + "/bvh"};
+  if (r.op == "session.close") return Route{"DELETE", session};
+  return Status::InvalidArgument("unknown operation '" + r.op + "'");
+}
+
+void SetTimeout(httplib::Client& c, void (httplib::Client::*set)(time_t, time_t), std::chrono::milliseconds t) {
+  (c.*set)(t.count() / 1000, (t.count() % 1000) * 1000);
+}
+
+Reply ReadReply(const httplib::Response& res) {
+  Reply r;
+  r.status = res.status;
+  if (res.get_header_value("Content-Type").starts_with("application/json")) {
+    r.body = nlohmann::json::parse(res.body, nullptr, false);
+    if (r.body.is_discarded()) r.body = nlohmann::json::object();
+  } else {
+    r.body = nlohmann::json::object();
+    r.text = res.body;
+  }
+  return r;
+}
+
+}  // namespace
+
+HttpConnection::HttpConnection(const Endpoint& endpoint, const ClientOptions& options)
+    : Connection(endpoint, options), http_(std::make_unique<httplib::Client>(endpoint.host, endpoint.port)) {
+  SetTimeout(*http_, &httplib::Client::set_connection_timeout, options.connect_timeout);
+  SetTimeout(*http_, &httplib::Client::set_read_timeout, options.timeout);
+  SetTimeout(*http_, &httplib::Client::set_write_timeout, options.timeout);
+  http_->set_keep_alive(true);
+  http_->set_tcp_nodelay(true);
+}
+
+HttpConnection::~HttpConnection() = default;
+
+Exchange HttpConnection::Attempt(const Request& request) {
+  Exchange e;
+  Result<Route> route = RouteOf(request);
+  if (!route.ok()) {
+    e.reply.status = 400;
+    e.reply.body = {{"error", {{"code", "invalid_request"}, {"message", route.status().message()}}}};
+    return e;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    const std::string m = route->method;
+    httplib::Result res = m == "GET"    ? http_->Get(route->path.c_str())
+                          : m == "POST" ? http_->Post(route->path.c_str(), request.body, "application/json")
+                                        : http_->Delete(route->path.c_str());
+    if (res) {
+      e.reply = ReadReply(*res);
+      return e;
+    }
+    const httplib::Error error = res.error();
+    const std::string where = endpoint().url + " (" + request.op + ")";
+    if (error == httplib::Error::Connection || error == httplib::Error::ConnectionTimeout) {
+      e.error = TransportError::kCannotConnect;
+      e.error_text = "cannot connect to " + endpoint().url +
+                     (error == httplib::Error::Connection ? " (refused or unreachable)" : " (timed out)");
+    } else if (std::chrono::steady_clock::now() - start >= options().timeout) {
+      e.error = TransportError::kTimedOut;
+      e.error_text = "no reply from " + where + " within " + std::to_string(options().timeout.count()) + " ms";
+    } else {
+      e.error = TransportError::kConnectionLost;
+      e.error_text = "connection to " + where + " lost: " + httplib::to_string(error);
+    }
+  } catch (const std::exception& ex) {
+    e.error = TransportError::kConnectionLost;
+    e.error_text = endpoint().url + ": " + ex.what();
+  }
+  return e;
+}
+
+}  // namespace mocapnet::client

@@ -1,0 +1,149 @@
+#include "mocapnet/client/session.h"
+
+#include "mocapnet/offline/dataset.h"
+#include "mocapnet/offline/procedural.h"
+#include "mocapnet/sequence.h"
+
+namespace mocapnet::client {
+
+using nlohmann::json;
+
+Result<std::vector<SentFrame>> ReadFramesToSend(const FrameSource& source) {
+  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(source.path, source.width, source.height);
+  if (!frames.ok()) return frames.status();
+  if (frames->empty()) return Status::InvalidArgument(source.path + ": no frames");
+  const Camera camera = Camera::ForFrame(source.width, source.height);
+  std::vector<SentFrame> out;
+  out.reserve(frames->size());
+  for (KeypointFrame& f : *frames) {
+    const int main = SelectMainPerson(f);
+    if (main < 0) {
+      out.emplace_back(std::nullopt);
+      continue;
+    }
+    Result<Keypoints2D> checked = ToInternal(f.people[main], camera, source.threshold,
+                                             source.path + " frame " + std::to_string(f.frame_number) + " person " +
+                                                 std::to_string(main));
+    if (!checked.ok()) return checked.status();
+    out.emplace_back(std::move(f.people[main]));
+  }
+  return out;
+}
+
+std::vector<SentFrame> GeneratedWalkFrames(int count, int width, int height) {
+  static const PoseLibrary library = ProceduralWalkLibrary(120);
+  GeneratorOptions options;
+  options.camera = Camera::ForFrame(width, height);
+  options.max_noise_pixels = 0;
+  options.drop_probability = 0;
+  const SampleGenerator generator(&library, options, ClassA(), 0);
+  std::vector<SentFrame> out;
+  Sample sample;
+  for (std::int64_t i = 0; static_cast<int>(out.size()) < count && i < 100LL * count; ++i) {
+    if (generator.Generate(0, i, &sample)) out.emplace_back(ToBody25(sample.keypoints, options.camera));
+  }
+  return out;
+}
+
+json FramesJson(std::span<const SentFrame> frames) {
+  json out = json::array();
+  for (const SentFrame& f : frames) {
+    if (!f) {
+      out.push_back({{"people", json::array()}});
+      continue;
+    }
+    json person = {{"body", f->body}};
+    if (!f->left_hand.empty()) person["left_hand"] = f->left_hand;
+    if (!f->right_hand.empty()) person["right_hand"] = f->right_hand;
+    out.push_back(std::move(person));
+  }
+  return out;
+}
+
+Request EstimateRequest(int width, int height, std::optional<double> lambda, std::span<const SentFrame> frames) {
+  json body = {{"width", width}, {"height", height}, {"frames", FramesJson(frames)}};
+  if (lambda) body["lambda"] = *lambda;
+  return MakeRequest("estimate", body);
+}
+
+Request OpenSessionRequest(const SessionSettings& s) {
+  json body = {{"width", s.width}, {"height", s.height}, {"fps", s.fps}};
+  if (s.lambda) body["lambda"] = *s.lambda;
+  if (s.threshold) body["threshold"] = *s.threshold;
+  return MakeRequest("session.open", body);
+}
+
+Request AppendRequest(const std::string& session, int first_frame, std::span<const SentFrame> frames) {
+  return MakeRequest("session.append", {{"first_frame", first_frame}, {"frames", FramesJson(frames)}}, session);
+}
+
+Result<std::vector<AnsweredFrame>> ParseAppendReply(const Reply& reply, int first_frame, int count) {
+  const json& body = reply.body;
+  const auto bad = [&](const std::string& what) {
+    return Status::Corrupt("append reply for frames " + std::to_string(first_frame) + "..: " + what);
+  };
+  if (body.value("first_frame", -1) != first_frame) return bad("first_frame is not " + std::to_string(first_frame));
+  const auto frames = body.find("frames");
+  if (frames == body.end() || !frames->is_array() || static_cast<int>(frames->size()) != count) {
+    return bad("expected " + std::to_string(count) + " frames");
+  }
+  std::vector<AnsweredFrame> out(count);
+  for (int i = 0; i < count; ++i) {
+    const json& f = (*frames)[i];
+    const std::string result = f.value("result", "");
+    if (result == "no_person") {
+      out[i].kind = RowKind::kNoPerson;
+    } else if (result == "too_few_points") {
+      out[i].kind = RowKind::kTooFewPoints;
+    } else if (result == "ok" && f.contains("row") && f["row"].is_array() &&
+               f["row"].size() == static_cast<size_t>(canonical::kChannelCount)) {
+      for (int c = 0; c < canonical::kChannelCount; ++c) {
+        if (!f["row"][c].is_number()) return bad("frame " + std::to_string(i) + " row holds a non-number");
+        out[i].row[c] = f["row"][c].get<double>();
+      }
+    } else {
+      return bad("frame " + std::to_string(i) + " has no result and row");
+    }
+  }
+  return out;
+}
+
+Result<std::string> OpenSession(Connection& connection, const SessionSettings& settings) {
+  Result<Reply> r = connection.CallOk(OpenSessionRequest(settings), "opening a session");
+  if (!r.ok()) return r.status();
+  if (!r->body.contains("session") || !r->body["session"].is_string()) {
+    return Status::Corrupt("opening a session: the reply names no session");
+  }
+  return r->body["session"].get<std::string>();
+}
+
+Result<std::string> FetchSessionBvh(Connection& connection, const std::string& session) {
+  Result<Reply> r = connection.CallOk(MakeRequest("session.bvh", json::object(), session), "fetching the BVH");
+  if (!r.ok()) return r.status();
+  if (!r->text.starts_with("HIERARCHY")) return Status::Corrupt("fetching the BVH: the reply is not a BVH file");
+  return std::move(r->text);
+}
+
+Status CloseSession(Connection& connection, const std::string& session) {
+  const Exchange e = connection.Call(MakeRequest("session.close", json::object(), session));
+  // A retry of a close that was applied finds the session gone: closed.
+  if (e.delivered() && e.attempts > 1 && e.reply.error_code() == "unknown_session") return Status::Ok();
+  return e.ToStatus("closing the session");
+}
+
+Motion AssembleAnswered(std::span<const AnsweredFrame> frames, double fps) {
+  MotionAssembler assembler(1.0 / fps);
+  for (const AnsweredFrame& f : frames) {
+    if (f.kind == RowKind::kEstimated) {
+      PoseEstimate e;
+      e.result = FrameResult::kOk;
+      e.channels = f.row;
+      assembler.AddEstimate(e);
+    } else {
+      assembler.AddMissing(f.kind == RowKind::kNoPerson);
+    }
+  }
+  return assembler.Finish();
+}
+
+}  // namespace mocapnet::client
