@@ -3,6 +3,7 @@
 // local `mocapnet convert` on the same synthesized input.
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -11,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <thread>
 
 #include "log.h"
 #include "mocapnet/bvh.h"
@@ -228,6 +230,47 @@ TEST_F(ClientTest, AStreamThatLosesTheServerKeepsTheFramesAnswered) {
   for (const std::string protocol : {"http", "zmq"}) StreamLosingTheServer(protocol, frames, local);
 }
 
+// The count of successful appends in the server's metrics.
+int AppendsAnswered(Connection& connection) {
+  const Exchange e = connection.Call(MakeRequest("metrics"));
+  const std::string key = "route=\"/v1/sessions/{id}/frames\",code=\"200\"} ";
+  const size_t at = e.reply.text.find(key);
+  return at == std::string::npos ? 0 : std::atoi(e.reply.text.c_str() + at + key.size());
+}
+
+TEST_F(ClientTest, SigtermEndsAStreamWithTheBvhOfTheFramesSent) {
+  std::unique_ptr<server::Server> server = StartServer();
+  ASSERT_TRUE(server);
+  const std::string out = Path("stopped.bvh"), log = Path("stopped.log");
+  const std::string command = std::string("exec ") + MOCAPNET_CLIENT_BIN + " stream --server " + HttpUrl(*server) +
+                              " --from " + Path("kp300") + " --size 1920 1080 --fps 50 -o " + out + " > " + log + " 2>&1";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_GT(pid, 0);
+  std::unique_ptr<Connection> metrics = std::move(Connection::Open(EndpointOf(HttpUrl(*server)), {})).value();
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (AppendsAnswered(*metrics) < 10 && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  const std::string output = FileText(log);
+  ASSERT_TRUE(WIFEXITED(status)) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << output;
+  const size_t at = output.find("stopped by SIGTERM after ");
+  ASSERT_NE(at, std::string::npos) << output;
+  const int sent = std::atoi(output.c_str() + at + 25);
+  EXPECT_GE(sent, 10);
+  EXPECT_LT(sent, 300);
+  const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50"));
+  ASSERT_EQ(kept.size(), static_cast<size_t>(sent) + 1) << output;
+  for (size_t i = 0; i < kept.size(); ++i) ASSERT_EQ(kept[i], all[i]) << "frame " << i;
+}
+
 TEST_F(ClientTest, LoadTestStopsAtItsRequestCountAndReportsSaneNumbers) {
   for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
     for (const bool sessions : {false, true}) {
@@ -281,7 +324,9 @@ TEST_F(ClientTest, ADeadServerIsReportedInOneLine) {
         Client("convert --server " + url + " --from " + Path("kp40") + " --size 1920 1080 -o " + out + quick);
     EXPECT_EQ(convert.exit_code, 1) << convert.output;
     EXPECT_NE(convert.output.find("cannot connect to " + url), std::string::npos) << convert.output;
-    EXPECT_NE(convert.output.find("(2 attempts)"), std::string::npos) << convert.output;
+    // HTTP retries a refused connection; ZeroMQ reconnected all along and does not.
+    const bool http = url.starts_with("http");
+    EXPECT_EQ(convert.output.find("(2 attempts)") != std::string::npos, http) << convert.output;
     EXPECT_EQ(std::count(convert.output.begin(), convert.output.end(), '\n'), 1) << convert.output;
     EXPECT_FALSE(fs::exists(out));
     const CommandResult load = Client("loadtest --server " + url + " --requests 5" + quick);

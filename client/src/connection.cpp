@@ -105,7 +105,7 @@ std::string Exchange::Kind() const {
 
 bool MayRetry(const Request& request, const Exchange& e) {
   if (e.delivered()) return e.reply.status == 503;  // refused before any work
-  if (e.error == TransportError::kCannotConnect) return true;  // never reached the server
+  if (e.error == TransportError::kCannotConnect) return true;  // never reached the server (ZeroMQ: see Call)
   // Maybe applied: only what is harmless to repeat.
   if (request.op == "session.open") return false;
   if (request.op == "session.append") return request.numbered;
@@ -130,6 +130,8 @@ Exchange Connection::Call(const Request& request) {
       return e;
     }
     if (attempt >= options_.retries || !MayRetry(request, e)) return e;
+    // libzmq kept reconnecting for the whole connect timeout: a retry would only wait longer.
+    if (e.error == TransportError::kCannotConnect && endpoint_.protocol == Protocol::kZmq) return e;
     std::this_thread::sleep_for(options_.retry_backoff * (1 << std::min(attempt, 10)));
   }
 }

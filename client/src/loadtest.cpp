@@ -171,10 +171,16 @@ Result<LoadTestReport> RunLoadTest(const LoadTestOptions& options) {
   std::atomic<std::int64_t> claim{0};
   std::vector<WorkerResult> results(options.concurrency);
   std::vector<std::thread> threads;
+  std::mutex connecting;  // workers connect one at a time: a burst would overflow a small listen queue
   for (int w = 0; w < options.concurrency; ++w) {
     threads.emplace_back([&, w] {
       Worker worker(options, windows);
-      if (!gate.Arrive(worker.SetUp())) return;
+      Status setup;
+      {
+        std::lock_guard<std::mutex> one_at_a_time(connecting);
+        setup = worker.SetUp();
+      }
+      if (!gate.Arrive(setup)) return;
       const auto deadline = options.duration ? gate.start() + *options.duration : Clock::time_point::max();
       results[w].last_reply = gate.start();
       worker.Run(&claim, deadline, &results[w]);

@@ -22,7 +22,8 @@
 //     says so.
 // Any other error reply is returned at once. Over ZeroMQ a server that is
 // not listening cannot be told apart from a slow one: it shows as "cannot
-// connect" after connect_timeout (the socket queues only to live peers).
+// connect" after connect_timeout (the socket queues only to live peers),
+// and that is not retried, since libzmq itself reconnected all along.
 //
 // Thread safety: a Connection is used by one thread at a time; open one per
 // thread (Pipeline does). Nothing here throws: library exceptions are
@@ -52,7 +53,9 @@ Result<Endpoint> ParseEndpoint(const std::string& url);
 const char* ProtocolName(Protocol protocol);  // "http", "zmq"
 
 struct ClientOptions {
-  std::chrono::milliseconds connect_timeout{1000};
+  // HTTP: longer than the kernel's first SYN retransmission (1 s), for a
+  // listen queue that overflowed; ZeroMQ: how long a dead server takes to show.
+  std::chrono::milliseconds connect_timeout{3000};
   std::chrono::milliseconds timeout{10000};  // for each reply
   int retries = 2;                           // extra attempts, as documented above
   std::chrono::milliseconds retry_backoff{100};

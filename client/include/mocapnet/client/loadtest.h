@@ -8,8 +8,9 @@
 // `sessions` a numbered append of that many frames to the worker's own
 // session (opened before the clock starts; a full session is closed and a
 // new one opened, off the clock). The frames cycle through `frames`. Each
-// worker makes one untimed request first (the connection is set up), then
-// the clock starts. Latency is per request, send to reply; errors are
+// worker makes one untimed request first (the connection is set up; the
+// workers connect one at a time, since a burst of connects can overflow
+// the server's listen queue), then the clock starts. Latency is per request, send to reply; errors are
 // counted by Exchange::Kind() ("timeout", "503 server_busy", ...).
 //
 // Thread safety: RunLoadTest blocks its caller and runs its own threads.
