@@ -5,11 +5,11 @@
 # dynamic batching on and off, for lambda 1.0 and 2.0; latency p50/p99 and
 # throughput in frames/s. The script starts the server itself (once per
 # batching mode, on the ports below) and stops it afterwards.
-# Usage: scripts/measure-server.sh [SECONDS_PER_CELL]   (default 3; 24 cells)
+# Usage: scripts/measure-server.sh [SECONDS_PER_CELL]   (default 5; 24 cells, about 2.5 minutes)
 # Environment: MEASURE_HTTP_PORT (default 18080), MEASURE_ZMQ_PORT (15555).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds="${1:-3}"
+seconds="${1:-5}"
 http_port="${MEASURE_HTTP_PORT:-18080}"
 zmq_port="${MEASURE_ZMQ_PORT:-15555}"
 server_bin=build/bin/mocapnet-server
@@ -48,7 +48,7 @@ for batch in on off; do
       for concurrency in 1 8 64; do
         report=$("$client_bin" loadtest --server "$server" --concurrency "$concurrency" --duration "$seconds" \
                    --frames-per-request 1 --lambda "$lambda" --timeout-ms 30000 --json || true)
-        jq -r --arg batch "$batch" '"| \($batch) | \(.protocol) | \(.lambda) | \(.concurrency) | " +
+        jq -r --arg batch "$batch" --arg lambda "$lambda" '"| \($batch) | \(.protocol) | \($lambda) | \(.concurrency) | " +
           "\(.latency_ms.p50 * 100 | round / 100) | \(.latency_ms.p99 * 100 | round / 100) | " +
           "\(.frames_per_second | round) | \(.requests - .succeeded) |"' <<<"$report"
       done
