@@ -230,37 +230,51 @@ TEST_F(ClientTest, AStreamThatLosesTheServerKeepsTheFramesAnswered) {
   for (const std::string protocol : {"http", "zmq"}) StreamLosingTheServer(protocol, frames, local);
 }
 
-// The count of successful appends in the server's metrics.
-int AppendsAnswered(Connection& connection) {
+// The count of successful appends over `route` in the server's metrics.
+int AppendsAnswered(Connection& connection, const std::string& route) {
   const Exchange e = connection.Call(MakeRequest("metrics"));
-  const std::string key = "route=\"/v1/sessions/{id}/frames\",code=\"200\"} ";
+  const std::string key = "route=\"" + route + "\",code=\"200\"} ";
   const size_t at = e.reply.text.find(key);
   return at == std::string::npos ? 0 : std::atoi(e.reply.text.c_str() + at + key.size());
+}
+
+// Starts `command` (a shell line) as a child process.
+pid_t Spawn(const std::string& command) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits (bounded) until the server answered `count` appends over `route`.
+void AwaitAppends(const server::Server& server, const std::string& route, int count) {
+  std::unique_ptr<Connection> metrics = std::move(Connection::Open(EndpointOf(HttpUrl(server)), {})).value();
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (AppendsAnswered(*metrics, route) < count && std::chrono::steady_clock::now() < give_up) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+int ExitCode(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 TEST_F(ClientTest, SigtermEndsAStreamWithTheBvhOfTheFramesSent) {
   std::unique_ptr<server::Server> server = StartServer();
   ASSERT_TRUE(server);
   const std::string out = Path("stopped.bvh"), log = Path("stopped.log");
-  const std::string command = std::string("exec ") + MOCAPNET_CLIENT_BIN + " stream --server " + HttpUrl(*server) +
-                              " --from " + Path("kp300") + " --size 1920 1080 --fps 50 -o " + out + " > " + log + " 2>&1";
-  const pid_t pid = fork();
-  if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
+  const pid_t pid = Spawn(std::string(MOCAPNET_CLIENT_BIN) + " stream --server " + HttpUrl(*server) + " --from " +
+                          Path("kp300") + " --size 1920 1080 --fps 50 -o " + out + " > " + log + " 2>&1");
   ASSERT_GT(pid, 0);
-  std::unique_ptr<Connection> metrics = std::move(Connection::Open(EndpointOf(HttpUrl(*server)), {})).value();
-  const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-  while (AppendsAnswered(*metrics) < 10 && std::chrono::steady_clock::now() < give_up) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
+  AwaitAppends(*server, "/v1/sessions/{id}/frames", 10);
   kill(pid, SIGTERM);
-  int status = 0;
-  waitpid(pid, &status, 0);
+  const int exit_code = ExitCode(pid);
   const std::string output = FileText(log);
-  ASSERT_TRUE(WIFEXITED(status)) << output;
-  EXPECT_EQ(WEXITSTATUS(status), 0) << output;
+  EXPECT_EQ(exit_code, 0) << output;
   const size_t at = output.find("stopped by SIGTERM after ");
   ASSERT_NE(at, std::string::npos) << output;
   const int sent = std::atoi(output.c_str() + at + 25);
@@ -269,6 +283,71 @@ TEST_F(ClientTest, SigtermEndsAStreamWithTheBvhOfTheFramesSent) {
   const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50"));
   ASSERT_EQ(kept.size(), static_cast<size_t>(sent) + 1) << output;
   for (size_t i = 0; i < kept.size(); ++i) ASSERT_EQ(kept[i], all[i]) << "frame " << i;
+}
+
+TEST_F(ClientTest, StreamCommandThatLosesTheServerWritesWhatItHasAndExits3) {
+  std::unique_ptr<server::Server> server = StartServer();
+  ASSERT_TRUE(server);
+  const std::string out = Path("lost.bvh"), log = Path("lost.log");
+  const pid_t pid = Spawn(std::string(MOCAPNET_CLIENT_BIN) + " stream --server " + server->zmq_endpoint() + " --from " +
+                          Path("kp300") + " --size 1920 1080 --fps 50 --connect-timeout-ms 300 -o " + out + " > " + log +
+                          " 2>&1");
+  ASSERT_GT(pid, 0);
+  AwaitAppends(*server, "session.append", 10);
+  server->Stop();
+  const int exit_code = ExitCode(pid);
+  const std::string output = FileText(log);
+  EXPECT_EQ(exit_code, 3) << output;
+  const size_t at = output.find("lost the server: ");
+  ASSERT_NE(at, std::string::npos) << output;
+  const size_t wrote = output.find("; wrote the ", at);
+  ASSERT_NE(wrote, std::string::npos) << output;
+  const int kept = std::atoi(output.c_str() + wrote + 12);
+  EXPECT_GE(kept, 10) << output;
+  const std::vector<std::string> lines = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50"));
+  ASSERT_EQ(lines.size(), static_cast<size_t>(kept) + 1) << output;
+  for (size_t i = 0; i < lines.size(); ++i) ASSERT_EQ(lines[i], all[i]) << "frame " << i;
+}
+
+// A loopback port that accepts connections (the kernel's queue) but never answers.
+class SilentListener {
+ public:
+  SilentListener() : fd_(socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    listen(fd_, 16);
+    socklen_t len = sizeof a;
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+    port_ = ntohs(a.sin_port);
+  }
+  ~SilentListener() { close(fd_); }
+  int port() const { return port_; }
+
+ private:
+  int fd_, port_ = 0;
+};
+
+TEST_F(ClientTest, ASilentServerTimesOutWithAClearLine) {
+  const SilentListener silent;
+  const std::string port = std::to_string(silent.port());
+  const std::string quick = " --connect-timeout-ms 300 --timeout-ms 300 --retries 1 --retry-backoff-ms 10 -o " + Path("x.bvh");
+  const CommandResult http = Client("convert --server http://127.0.0.1:" + port + " --from " + Path("kp40") +
+                                    " --size 1920 1080" + quick);
+  EXPECT_EQ(http.exit_code, 1) << http.output;
+  // Opening a session is never repeated after a timeout: it may have been applied.
+  EXPECT_NE(http.output.find("opening a session: no reply from http://127.0.0.1:" + port +
+                             " (session.open) within 300 ms\n"),
+            std::string::npos)
+      << http.output;
+  const CommandResult zmq = Client("convert --server tcp://127.0.0.1:" + port + " --from " + Path("kp40") +
+                                   " --size 1920 1080" + quick);
+  EXPECT_EQ(zmq.exit_code, 1) << zmq.output;
+  EXPECT_NE(zmq.output.find("cannot connect to tcp://127.0.0.1:" + port), std::string::npos) << zmq.output;
+  const CommandResult load = Client("loadtest --server http://127.0.0.1:" + port + " --requests 3 --timeout-ms 300");
+  EXPECT_EQ(load.exit_code, 1) << load.output;
+  EXPECT_NE(load.output.find("warm-up request: no reply from"), std::string::npos) << load.output;
 }
 
 TEST_F(ClientTest, LoadTestStopsAtItsRequestCountAndReportsSaneNumbers) {

@@ -48,6 +48,7 @@ void PrintSummary(const std::string& out, StreamOutcome& o) {
               "latency ms p50 %.2f p90 %.2f p99 %.2f max %.2f\n",
               out.c_str(), o.kept, o.sent, o.answered, o.seconds, o.seconds > 0 ? o.sent / o.seconds : 0.0, l.p50,
               l.p90, l.p99, l.max);
+  std::fflush(stdout);  // before an error line on stderr
 }
 
 }  // namespace

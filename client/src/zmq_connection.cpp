@@ -1,5 +1,6 @@
 #include "zmq_connection.h"
 
+#include <atomic>
 #include <zmq_addon.hpp>
 
 namespace mocapnet::client {
@@ -41,7 +42,9 @@ ZmqConnection::ZmqConnection(const Endpoint& endpoint, const ClientOptions& opti
   socket_.set(zmq::sockopt::immediate, 1);
   socket_.set(zmq::sockopt::sndtimeo, static_cast<int>(options.connect_timeout.count()));
   socket_.set(zmq::sockopt::reconnect_ivl, 100);
-  const std::string monitor = "inproc://mocapnet-client-monitor-" + std::to_string(reinterpret_cast<uintptr_t>(this));
+  // A name never used before: a closed socket's monitor endpoint is released asynchronously.
+  static std::atomic<std::uint64_t> monitors{0};
+  const std::string monitor = "inproc://mocapnet-client-monitor-" + std::to_string(++monitors);
   zmq_socket_monitor(socket_.handle(), monitor.c_str(), ZMQ_EVENT_DISCONNECTED);
   monitor_.set(zmq::sockopt::linger, 0);
   monitor_.connect(monitor);
