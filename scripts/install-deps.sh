@@ -13,7 +13,7 @@ packages=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   assimp-testmodels
-  curl
+  curl wrk jq
 )
 
 missing=()
