@@ -13,9 +13,16 @@ info:
     Every refused request gets a 4xx/5xx status and an error body
     (schemas/error.schema.json) whose code is one of:
     400 invalid_json, invalid_request, invalid_keypoints, unknown_lambda;
-    404 unknown_session, not_found; 410 session_expired; 409 out_of_order;
+    401 unauthorized (API keys configured and none or a wrong one given);
+    404 unknown_session, not_found; 410 session_expired;
+    409 out_of_order (earlier numbered frames never arrived),
+    already_appended (a numbered append repeated: harmless for a retry);
     413 body_too_large, too_many_frames, session_full;
+    429 rate_limited, too_many_client_sessions (with Retry-After);
     503 too_many_sessions, shutting_down (with Retry-After); 500 internal.
+
+    Access control (optional, mocapnet-server --api-keys-file): every route
+    but /healthz and /readyz then needs "Authorization: Bearer <key>".
 
     Limits (mocapnet-server --help; defaults): body 8 MiB, 1024 frames per
     request, 64 open sessions, 18000 frames per session, sessions closed

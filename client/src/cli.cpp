@@ -95,6 +95,8 @@ void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& d) {
   args->Option("--lambda", 1, "", "model to use (default: the server's default model)")
       .Option("--fps", 1, d.fps, d.fps_help)
       .Option("--depth", 1, d.depth, d.depth_help)
+      .Option("--filter", 1, d.filter, "temporal filter of the session: off, causal (live One Euro) or offline\n"
+              "                          (the whole sequence smoothed when the BVH is fetched)")
       .Option("-o", 1, "", "output BVH file (written atomically)")
       .Option("--quiet", 0, "", "no progress line and no summary");
 }
@@ -116,7 +118,11 @@ Result<SessionJob> ReadSessionJob(const tools::Args& args) {
   }
   Result<std::vector<SentFrame>> frames = ReadFramesToSend(*source);
   if (!frames.ok()) return frames.status();
-  SessionJob job{*endpoint, *client, {source->width, source->height, *fps, *lambda, std::nullopt},
+  const std::string filter = args.Get("--filter");
+  if (filter != "off" && filter != "causal" && filter != "offline") {
+    return Status::InvalidArgument("--filter: expected off, causal or offline, got '" + filter + "'");
+  }
+  SessionJob job{*endpoint, *client, {source->width, source->height, *fps, *lambda, std::nullopt, filter},
                  std::move(*frames), *depth, args.Get("-o")};
   if (args.Has("--threshold")) job.session.threshold = source->threshold;
   return job;

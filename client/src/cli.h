@@ -53,6 +53,7 @@ struct SessionJobDefaults {
   const char* fps_help;
   const char* depth;
   const char* depth_help;
+  const char* filter;  // the temporal filter the session asks for (mocapnet/temporal.h)
 };
 // The server, input, --lambda, --fps, --depth, -o and --quiet options.
 void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& defaults);

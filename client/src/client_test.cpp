@@ -122,11 +122,13 @@ class ClientTest : public ::testing::Test {
   static std::string Path(const std::string& name) { return (*dir_ / name).string(); }
 
   // `mocapnet convert` of input `kp` at `fps` with model `lambda`: the BVH text.
-  static std::string LocalBvh(const std::string& kp, const std::string& lambda, const std::string& fps = "30") {
-    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + ".bvh");
+  // What `mocapnet convert` writes; streams are compared with its causal filter (live).
+  static std::string LocalBvh(const std::string& kp, const std::string& lambda, const std::string& fps = "30",
+                              const std::string& filter = "offline") {
+    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + ".bvh");
     if (!fs::exists(out)) {
       const CommandResult r = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path(kp) + " --size 1920 1080 --models " +
-                                                    MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps +
+                                                    MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter +
                                                     " -o " + out);
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
@@ -164,10 +166,10 @@ TEST_F(ClientTest, ConvertOverBothProtocolsEqualsLocalConversionByteForByte) {
 TEST_F(ClientTest, AStreamAtAHighRateLosesAndReordersNothing) {
   const std::vector<SentFrame> frames = Frames("kp300");
   ASSERT_EQ(frames.size(), 300u);
-  const std::string local = LocalBvh("kp300", "1.0", "1000");
+  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal");
   for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
     StreamOptions options;
-    options.session = {1920, 1080, 1000.0, 1.0, std::nullopt};
+    options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal"};
     options.depth = 8;
     int progress_calls = 0;
     options.progress = [&](const StreamProgress& p) {
@@ -193,7 +195,7 @@ TEST_F(ClientTest, StreamCommandSavesTheCompleteBvh) {
                                  " --size 1920 1080 --fps 400 --lambda 2.0 -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("40 frames (+ T-pose); 40 sent, 40 answered"), std::string::npos) << r.output;
-  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "400"));
+  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "400", "causal"));
 }
 
 // Stops the server once `after` frames were answered; the stream keeps what it has.
@@ -202,7 +204,7 @@ void StreamLosingTheServer(const std::string& protocol, const std::vector<SentFr
   ASSERT_TRUE(server);
   const std::string url = protocol == "http" ? HttpUrl(*server) : server->zmq_endpoint();
   StreamOptions options;
-  options.session = {1920, 1080, 1000.0, 1.0, std::nullopt};
+  options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal"};
   options.depth = 4;
   options.progress = [&](const StreamProgress& p) {
     if (p.answered == 50) server->Stop();
@@ -226,7 +228,7 @@ void StreamLosingTheServer(const std::string& protocol, const std::vector<SentFr
 
 TEST_F(ClientTest, AStreamThatLosesTheServerKeepsTheFramesAnswered) {
   const std::vector<SentFrame> frames = Frames("kp300");
-  const std::string local = LocalBvh("kp300", "1.0", "1000");
+  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal");
   for (const std::string protocol : {"http", "zmq"}) StreamLosingTheServer(protocol, frames, local);
 }
 
@@ -280,7 +282,7 @@ TEST_F(ClientTest, SigtermEndsAStreamWithTheBvhOfTheFramesSent) {
   const int sent = std::atoi(output.c_str() + at + 25);
   EXPECT_GE(sent, 10);
   EXPECT_LT(sent, 300);
-  const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50"));
+  const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal"));
   ASSERT_EQ(kept.size(), static_cast<size_t>(sent) + 1) << output;
   for (size_t i = 0; i < kept.size(); ++i) ASSERT_EQ(kept[i], all[i]) << "frame " << i;
 }
@@ -304,7 +306,7 @@ TEST_F(ClientTest, StreamCommandThatLosesTheServerWritesWhatItHasAndExits3) {
   ASSERT_NE(wrote, std::string::npos) << output;
   const int kept = std::atoi(output.c_str() + wrote + 12);
   EXPECT_GE(kept, 10) << output;
-  const std::vector<std::string> lines = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50"));
+  const std::vector<std::string> lines = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal"));
   ASSERT_EQ(lines.size(), static_cast<size_t>(kept) + 1) << output;
   for (size_t i = 0; i < lines.size(); ++i) ASSERT_EQ(lines[i], all[i]) << "frame " << i;
 }

@@ -19,8 +19,7 @@ Status ReplyStatus(const Reply& r, const std::string& what, const std::string& u
 }
 
 bool IsDuplicateAppend(const Request& request, const Exchange& e) {
-  return request.numbered && e.delivered() && e.reply.status == 409 &&
-         e.reply.error_message().find("already appended") != std::string::npos;
+  return request.numbered && e.delivered() && e.reply.status == 409 && e.reply.error_code() == "already_appended";
 }
 
 }  // namespace

@@ -70,6 +70,7 @@ Request OpenSessionRequest(const SessionSettings& s) {
   json body = {{"width", s.width}, {"height", s.height}, {"fps", s.fps}};
   if (s.lambda) body["lambda"] = *s.lambda;
   if (s.threshold) body["threshold"] = *s.threshold;
+  if (!s.filter.empty()) body["temporal"] = {{"filter", s.filter}};
   return MakeRequest("session.open", body);
 }
 

@@ -1,5 +1,7 @@
 #include "http_front.h"
 
+#include <sys/socket.h>
+
 #include <chrono>
 #include <thread>
 
@@ -52,7 +54,9 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   http_.set_payload_max_length(o.max_body_bytes);
   http_.set_read_timeout(o.http_read_timeout_s, 0);
   http_.set_write_timeout(o.http_read_timeout_s, 0);
-  http_.set_keep_alive_timeout(5);
+  // Idle keep-alive connections hold a worker thread and delay a graceful
+  // stop by up to this long.
+  http_.set_keep_alive_timeout(2);
   http_.set_keep_alive_max_count(1000);
   http_.set_tcp_nodelay(true);
 
@@ -151,6 +155,8 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
   res.set_content(reply.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n", kJson);
 }
 
+bool ListeningServer::RaiseBacklog(int backlog) { return ::listen(svr_sock_, backlog) == 0; }
+
 Status HttpFront::Bind(const std::string& host_port) {
   const size_t colon = host_port.rfind(':');
   if (colon == std::string::npos || colon == 0) {
@@ -171,6 +177,7 @@ Status HttpFront::Bind(const std::string& host_port) {
     }
     port_ = static_cast<int>(port);
   }
+  if (!http_.RaiseBacklog(SOMAXCONN)) log_->Log(LogLevel::kWarn, "listen_backlog", {{"backlog", 5}});
   return Status::Ok();
 }
 

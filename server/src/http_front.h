@@ -22,6 +22,14 @@
 
 namespace mocapnet::server {
 
+// cpp-httplib listens with a backlog of 5 (compiled into Debian's library),
+// so a burst of connections loses SYNs and each lost one waits a second for
+// the kernel's retry. Listening again on the bound socket raises it.
+class ListeningServer : public httplib::Server {
+ public:
+  bool RaiseBacklog(int backlog);
+};
+
 class HttpFront {
  public:
   HttpFront(Service* service, Metrics* metrics, Logger* log);
@@ -43,7 +51,7 @@ class HttpFront {
   Service* const service_;
   Metrics* const metrics_;
   Logger* const log_;
-  httplib::Server http_;
+  ListeningServer http_;
   int port_ = 0;
 };
 

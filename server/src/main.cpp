@@ -46,6 +46,14 @@ void DeclareOptions(Args* args) {
               "how long an append numbered with first_frame waits for earlier appends")
       .Option("--read-timeout", 1, std::to_string(d.http_read_timeout_s),
               "seconds an HTTP client may stay silent mid-request")
+      .Option("--max-sessions-per-client", 1, std::to_string(d.sessions.max_per_client),
+              "streaming sessions one client (API key, or address) may have open")
+      .Option("--api-keys-file", 1, "", "file of API keys, one per line; then every route but /healthz and /readyz\n"
+              "                          needs 'Authorization: Bearer <key>' (ZeroMQ: a \"key\" field)")
+      .Option("--api-keys", 1, "", "API keys separated by commas (prefer the file: the environment is less exposed\n"
+              "                          than a command line, a file with mode 0600 less than both)")
+      .Option("--rate-limit", 1, "0", "requests per second per client (0: no limit); beyond it 429 with Retry-After")
+      .Option("--rate-burst", 1, std::to_string(d.access.burst), "requests a client may send at once before the rate applies")
       .Option("--log-level", 1, "info", "debug, info, warn, error or off")
       .Option("--log-json", 0, "", "log one JSON object per line instead of text");
   const char* env[][2] = {{"--models", "MOCAPNET_MODELS"},
@@ -64,6 +72,11 @@ void DeclareOptions(Args* args) {
                           {"--session-idle", "MOCAPNET_SESSION_IDLE"},
                           {"--reorder-wait-ms", "MOCAPNET_REORDER_WAIT_MS"},
                           {"--read-timeout", "MOCAPNET_READ_TIMEOUT"},
+                          {"--max-sessions-per-client", "MOCAPNET_MAX_SESSIONS_PER_CLIENT"},
+                          {"--api-keys-file", "MOCAPNET_API_KEYS_FILE"},
+                          {"--api-keys", "MOCAPNET_API_KEYS"},
+                          {"--rate-limit", "MOCAPNET_RATE_LIMIT"},
+                          {"--rate-burst", "MOCAPNET_RATE_BURST"},
                           {"--log-level", "MOCAPNET_LOG_LEVEL"},
                           {"--log-json", "MOCAPNET_LOG_JSON"}};
   for (const auto& [option, variable] : env) args->FromEnv(option, variable);
@@ -96,12 +109,19 @@ Result<ServerOptions> ReadOptions(const Args& args) {
       {"--session-idle", 1, 86400 * 7, &idle},
       {"--reorder-wait-ms", 0, 600000, &reorder},
       {"--read-timeout", 1, 3600, &o.http_read_timeout_s},
+      {"--max-sessions-per-client", 1, 1000000, &o.sessions.max_per_client},
+      {"--rate-burst", 1, 1000000, &o.access.burst},
   };
   for (const IntegerOption& i : integers) {
     Result<int> v = args.Integer(i.name, i.lo, i.hi);
     if (!v.ok()) return v.status();
     *i.out = *v;
   }
+  Result<double> rate = args.Number("--rate-limit", 0, 1e6);
+  if (!rate.ok()) return rate.status();
+  o.access.rate_per_second = *rate;
+  o.access.keys_file = args.Get("--api-keys-file");
+  o.access.keys = args.Get("--api-keys");
   o.max_body_bytes = static_cast<size_t>(max_body);
   o.sessions.idle_timeout = std::chrono::seconds(idle);
   o.reorder_wait = std::chrono::milliseconds(reorder);

@@ -323,7 +323,7 @@ TEST(ServerLimits, SizesCountsSessionsExpiryAndOrderAreEnforced) {
   EXPECT_EQ(r.status, 200) << r.text;
   r = http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 0, 1)}, {"first_frame", 2}});
   EXPECT_EQ(r.status, 409);
-  EXPECT_EQ(r.body["error"]["code"], "out_of_order");
+  EXPECT_EQ(r.body["error"]["code"], "already_appended");
   r = http.Post("/v1/sessions/" + a + "/frames", {{"frames", testing::FramesJson(walk, 0, 1)}, {"first_frame", 5}});
   EXPECT_EQ(r.status, 409);
   EXPECT_NE(r.body["error"]["message"].get<std::string>().find("did not arrive within 100 ms"), std::string::npos);
@@ -441,6 +441,59 @@ TEST_F(ServerTest, ZeroMqBadMessagesGetErrorReplies) {
   r = dealer.Call({{"op", "health"}, {"id", {{"any", "json"}}}});
   EXPECT_EQ(r["id"], json({{"any", "json"}}));
   EXPECT_EQ(r["status"], 200);
+}
+
+TEST(ServerAccess, KeysRatesAndPerClientSessionLimits) {
+  ServerOptions options = TestOptions();
+  const std::string key = "k3y-0123456789abcdef", other = "second-key-0123456789";
+  options.access.keys = key + "," + other;
+  options.access.rate_per_second = 1;
+  options.access.burst = 6;
+  options.sessions.max_per_client = 1;
+  std::unique_ptr<Server> server = StartServer(options);
+  ASSERT_TRUE(server);
+  httplib::Client http("127.0.0.1", server->http_port());
+  http.set_read_timeout(20);
+
+  EXPECT_EQ(http.Get("/healthz")->status, 200);  // probes need no key
+  EXPECT_EQ(http.Get("/readyz")->status, 200);
+  auto r = http.Get("/v1/models");
+  EXPECT_EQ(r->status, 401);
+  EXPECT_EQ(r->get_header_value("WWW-Authenticate"), "Bearer");
+  EXPECT_NE(r->body.find("an API key is required"), std::string::npos);
+  r = http.Get("/v1/models", {{"Authorization", "Bearer " + key + "x"}});
+  EXPECT_EQ(r->status, 401);
+  EXPECT_NE(r->body.find("unknown API key"), std::string::npos);
+  EXPECT_EQ(r->body.find(key), std::string::npos);  // keys never echoed
+
+  const httplib::Headers mine = {{"Authorization", "Bearer " + key}}, theirs = {{"Authorization", "Bearer " + other}};
+  const std::string open = R"({"width": 640, "height": 480})";
+  EXPECT_EQ(http.Post("/v1/sessions", mine, open, "application/json")->status, 201);
+  r = http.Post("/v1/sessions", mine, open, "application/json");  // one session per client
+  EXPECT_EQ(r->status, 429);
+  EXPECT_NE(r->body.find("too_many_client_sessions"), std::string::npos);
+  EXPECT_EQ(http.Post("/v1/sessions", theirs, open, "application/json")->status, 201);  // another client's own
+
+  // The burst of 6 is used up (3 above, 3 more here); then 429 with Retry-After.
+  int limited = 0;
+  std::string retry_after;
+  for (int i = 0; i < 6; ++i) {
+    r = http.Get("/v1/models", mine);
+    if (r->status == 429) {
+      ++limited;
+      retry_after = r->get_header_value("Retry-After");
+    }
+  }
+  EXPECT_GE(limited, 2);
+  EXPECT_EQ(retry_after, "1");
+  EXPECT_EQ(http.Get("/v1/models", theirs)->status, 200);  // rates are per client
+
+  Dealer dealer(server->zmq_endpoint());
+  json reply = dealer.Call({{"op", "models"}, {"id", 1}});
+  EXPECT_EQ(reply["status"], 401);
+  reply = dealer.Call({{"op", "models"}, {"id", 2}, {"key", other}});
+  EXPECT_EQ(reply["status"], 200);
+  EXPECT_EQ(dealer.Call({{"op", "health"}})["status"], 200);
 }
 
 TEST(ServerShutdown, StopFinishesRequestsInFlight) {

@@ -373,7 +373,7 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Parsed
   }
   if (session.closed) return ErrorReply(404, "unknown_session", "session " + session.id + " was closed");
   if (first_frame >= 0 && first_frame != session.motion.frames()) {
-    return ErrorReply(409, "out_of_order",
+    return ErrorReply(409, "already_appended",
                       "first_frame " + std::to_string(first_frame) + " was already appended; the next frame is " +
                           std::to_string(session.motion.frames()));
   }

@@ -6,7 +6,7 @@
 // is {"error": {"code": ..., "message": ...}} with an HTTP status:
 //   400 invalid_json, invalid_request, invalid_keypoints, unknown_lambda
 //   404 unknown_session, not_found        410 session_expired
-//   409 out_of_order                       413 body_too_large, too_many_frames, session_full
+//   409 out_of_order, already_appended                       413 body_too_large, too_many_frames, session_full
 //   401 unauthorized                       429 rate_limited, too_many_client_sessions
 //   503 too_many_sessions, shutting_down   500 internal
 // Motion rows are the canonical armature's 132 channels in the skeleton's

@@ -201,11 +201,23 @@ void ZmqFront::Accept(std::vector<zmq::message_t> parts) {
   work_ready_.notify_one();
 }
 
+void ZmqFront::RefuseWaiting() {
+  const std::string refusal = ErrorMessage(nullptr, ErrorReply(503, "shutting_down", "the server is shutting down"));
+  for (std::vector<zmq::message_t> parts;
+       zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait); parts.clear()) {
+    std::vector<zmq::message_t> envelope;
+    envelope.push_back(std::move(parts[0]));
+    if (parts.size() >= 2 && parts[1].size() == 0) envelope.emplace_back();
+    SendReply(envelope, refusal);
+  }
+}
+
 void ZmqFront::Run() {
   bool accepting = true;
   while (true) {
     if (stopping_ && accepting) {
       accepting = false;
+      RefuseWaiting();
       log_->Log(LogLevel::kInfo, "zmq_draining", {{"in_flight", in_flight_}});
     }
     if (!accepting && in_flight_ == 0) break;

@@ -61,6 +61,9 @@ class ZmqFront {
   void WorkerLoop(int index);
   void Accept(std::vector<zmq::message_t> parts);
   void SendReply(std::vector<zmq::message_t>& envelope, const std::string& reply);
+  // On stop: answers every request already received but not read yet with
+  // 503 shutting_down, so no client waits for a reply that never comes.
+  void RefuseWaiting();
 
   Service* const service_;
   Metrics* const metrics_;

@@ -17,9 +17,8 @@
 //   * it may have been applied (timeout, connection lost mid-request) and
 //     repeating it is harmless: every operation but session.open and
 //     un-numbered session.append. A numbered append ("first_frame") that was
-//     applied before the retry gets 409 out_of_order ("was already
-//     appended") and is never applied twice; Exchange::retried_duplicate
-//     says so.
+//     applied before the retry gets 409 already_appended and is never
+//     applied twice; Exchange::retried_duplicate says so.
 // Any other error reply is returned at once. Over ZeroMQ a server that is
 // not listening cannot be told apart from a slow one: it shows as "cannot
 // connect" after connect_timeout (the socket queues only to live peers),

@@ -43,6 +43,7 @@ struct SessionSettings {
   double fps = 30;
   std::optional<double> lambda;     // the server's default when absent
   std::optional<float> threshold;   // the server's default (0.1) when absent
+  std::string filter;               // temporal filter (off, causal, offline); "" the server's default (causal)
 };
 
 // The request bodies.
