@@ -23,6 +23,7 @@ target_link_libraries(mocapnet-server PRIVATE mocapnet_server mocapnet_args Thre
 if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
     src/batcher_test.cpp
+    src/fault_test.cpp
     src/proto_test.cpp
     src/request_test.cpp
     src/sessions_test.cpp
