@@ -1,19 +1,42 @@
 #!/usr/bin/env bash
-# Installs every build and test dependency of mocapnet from Debian's archive.
-# The README's two commands and .ci/run both call this script; it is the only
+# Installs mocapnet's dependencies from Debian's archive. The README's two
+# commands, .ci/run and docker/Dockerfile all call this script; it is the only
 # place that lists the packages.
+#
+#   bash scripts/install-deps.sh            build + test packages (CI, developers)
+#   bash scripts/install-deps.sh --no-tests build packages only (the image's build stage)
+#   bash scripts/install-deps.sh --deploy   also what scripts/scale-out-test.sh
+#                                           runs: nginx, and curl + jq for its client
 set -euo pipefail
 
-packages=(
+build_packages=(
   build-essential cmake pkg-config
   libeigen3-dev
   nlohmann-json3-dev
   libcpp-httplib-dev
   libzmq3-dev cppzmq-dev
+)
+test_packages=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   assimp-testmodels
 )
+# Not for CI: only the local scale-out test needs a real load balancer.
+deploy_packages=(
+  nginx
+  curl jq
+)
+
+packages=("${build_packages[@]}")
+with_tests=1
+for arg in "$@"; do
+  case "$arg" in
+    --no-tests) with_tests=0 ;;
+    --deploy) packages+=("${deploy_packages[@]}") ;;
+    *) echo "install-deps: unknown option '$arg' (--no-tests, --deploy)" >&2; exit 2 ;;
+  esac
+done
+if ((with_tests)); then packages+=("${test_packages[@]}"); fi
 
 missing=()
 for p in "${packages[@]}"; do

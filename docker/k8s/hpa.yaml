@@ -1,0 +1,34 @@
+# Scales the server pods on CPU (inference is CPU-bound; memory barely moves
+# with load, see docker/README.md). maxReplicas must not exceed the pods
+# listed in docker/nginx/servers-k8s.conf (6).
+#
+# Every change of the pod count moves a share of the session ids to other pods
+# (consistent hashing keeps it to about 1/N), and those sessions are lost:
+# their clients get 404 unknown_session. So scale up early and down slowly.
+apiVersion: autoscaling/v2
+kind: HorizontalPodAutoscaler
+metadata:
+  name: mocapnet
+spec:
+  scaleTargetRef:
+    apiVersion: apps/v1
+    kind: StatefulSet
+    name: mocapnet
+  minReplicas: 2
+  maxReplicas: 6
+  metrics:
+    - type: Resource
+      resource:
+        name: cpu
+        target:
+          type: Utilization
+          averageUtilization: 70
+  behavior:
+    scaleDown:
+      # Longer than the session idle timeout (MOCAPNET_SESSION_IDLE, 300 s),
+      # one pod at a time.
+      stabilizationWindowSeconds: 600
+      policies:
+        - type: Pods
+          value: 1
+          periodSeconds: 300
