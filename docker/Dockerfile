@@ -26,7 +26,8 @@ RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libcpp-httplib0.11 libzmq5 libstdc++6 libgcc-s1 \
  && rm -rf /var/lib/apt/lists/*
-RUN useradd --system --uid 10001 --home-dir /opt/mocapnet --shell /usr/sbin/nologin mocapnet
+RUN groupadd --system --gid 10001 mocapnet \
+ && useradd --system --uid 10001 --gid 10001 --home-dir /opt/mocapnet --shell /usr/sbin/nologin mocapnet
 WORKDIR /opt/mocapnet
 COPY --from=build /src/build/bin/mocapnet-server /src/build/bin/mocapnet /usr/local/bin/
 COPY models/ models/
@@ -40,7 +41,8 @@ ENV MOCAPNET_MODELS=/opt/mocapnet/models \
     MOCAPNET_ZMQ=tcp://0.0.0.0:5555 \
     MOCAPNET_LOG_JSON=1
 EXPOSE 8080 5555
-USER mocapnet
+# Numeric, so that Kubernetes' runAsNonRoot can check it.
+USER 10001:10001
 # Docker's check; Kubernetes uses its own httpGet probes (docker/k8s/).
 HEALTHCHECK --interval=10s --timeout=5s --start-period=30s --retries=3 CMD ["mocapnet-healthcheck"]
 # Exec form: the server is PID 1 and gets SIGTERM itself. It blocks SIGINT and

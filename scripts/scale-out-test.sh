@@ -314,5 +314,16 @@ mkdir -p "$work/after"
 worker 0 "$work/after" 0
 [[ -f "$work/after/0.ok" ]] && log "after the kill: a new session completes on the remaining replicas" ||
   { log "after the kill: a new session FAILED: $(cat "$work"/after/0.* 2>/dev/null | head -c 300)"; status=1; }
+# nginx, not the client, chooses session ids: a client's header is replaced.
+chosen=0123456789abcdef0123456789abcdef
+code=$(call "$work/after/chosen.json" POST /v1/sessions -H "X-Mocapnet-Session-Id: $chosen" \
+  --data "{\"width\":$width,\"height\":$height}")
+got=$(jq -r .session "$work/after/chosen.json" 2>/dev/null || echo none)
+if [[ "$code" == 201 && "$got" != "$chosen" ]]; then
+  log "a client's own X-Mocapnet-Session-Id is replaced by nginx's id"
+  call "$work/after/chosen-close.json" DELETE "/v1/sessions/$got" >/dev/null
+else
+  log "FAILED: POST /v1/sessions with a client's X-Mocapnet-Session-Id: HTTP $code, id $got"; status=1
+fi
 ((status == 0)) && log "PASSED" || log "FAILED"
 exit "$status"
