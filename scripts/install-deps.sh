@@ -20,6 +20,7 @@ test_packages=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   assimp-testmodels
+  curl wrk jq
 )
 # Not for CI: only the local scale-out test needs a real load balancer.
 deploy_packages=(

@@ -24,7 +24,7 @@ SessionSettings Settings() {
 }
 
 TEST(SessionStore, OpensUpToTheLimitWithDistinctIds) {
-  SessionStore store(SessionLimits{3, 100, std::chrono::seconds(60)});
+  SessionStore store(SessionLimits{3, 3, 100, std::chrono::seconds(60)});
   std::set<std::string> ids;
   for (int i = 0; i < 3; ++i) {
     Result<std::shared_ptr<Session>> s = store.Open(Settings(), Motion());
@@ -43,7 +43,7 @@ TEST(SessionStore, OpensUpToTheLimitWithDistinctIds) {
 }
 
 TEST(SessionStore, ExpiresIdleSessionsAndRemembersThem) {
-  SessionStore store(SessionLimits{8, 100, std::chrono::seconds(10)});
+  SessionStore store(SessionLimits{8, 8, 100, std::chrono::seconds(10)});
   const std::string idle = (*store.Open(Settings(), Motion()))->id;
   std::shared_ptr<Session> busy = *store.Open(Settings(), Motion());
   const Clock::time_point later = Clock::now() + std::chrono::seconds(11);
