@@ -29,7 +29,9 @@ RUN apt-get update \
 RUN groupadd --system --gid 10001 mocapnet \
  && useradd --system --uid 10001 --gid 10001 --home-dir /opt/mocapnet --shell /usr/sbin/nologin mocapnet
 WORKDIR /opt/mocapnet
-COPY --from=build /src/build/bin/mocapnet-server /src/build/bin/mocapnet /usr/local/bin/
+# The server, and the command line and client for use inside the container.
+COPY --from=build /src/build/bin/mocapnet-server /src/build/bin/mocapnet /src/build/bin/mocapnet-client \
+     /usr/local/bin/
 COPY models/ models/
 COPY docker/healthcheck.sh /usr/local/bin/mocapnet-healthcheck
 

@@ -5,8 +5,8 @@
 #
 #   bash scripts/install-deps.sh            build + test packages (CI, developers)
 #   bash scripts/install-deps.sh --no-tests build packages only (the image's build stage)
-#   bash scripts/install-deps.sh --deploy   also what scripts/scale-out-test.sh
-#                                           runs: nginx, and curl + jq for its client
+#   bash scripts/install-deps.sh --deploy   also nginx, for scripts/scale-out-test.sh
+#                                           (its curl + jq client uses the test packages)
 set -euo pipefail
 
 build_packages=(
@@ -25,7 +25,6 @@ test_packages=(
 # Not for CI: only the local scale-out test needs a real load balancer.
 deploy_packages=(
   nginx
-  curl jq
 )
 
 packages=("${build_packages[@]}")

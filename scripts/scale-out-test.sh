@@ -14,6 +14,8 @@
 # Phase 2: the same, slower, and one replica is killed (SIGKILL) mid-run:
 #   exactly the sessions that lived on it may fail, each reported by the
 #   client with the server's answer; every other session must complete.
+# Then, if build/bin/mocapnet-client is built, its session load test through
+# nginx, spread over the replicas.
 # Exit 0 only if all of that holds. Everything is bounded in time and every
 # process it starts is stopped on exit; the logs stay in the printed folder.
 set -euo pipefail
@@ -304,6 +306,21 @@ start=$SECONDS
 run_phase balanced 0
 summarize balanced || status=1
 log "balanced: $((SECONDS - start)) s"
+# The project's own client, when it is built: its session load test through
+# nginx (each worker opens a session and sends numbered appends to it).
+if [[ -x "$bin/mocapnet-client" ]]; then
+  snapshot
+  if timeout 180 "$bin/mocapnet-client" loadtest --server "$lb" --sessions --concurrency 6 --requests 600 \
+    --json >"$work/loadtest.json" 2>"$work/loadtest.err"; then
+    log "mocapnet-client loadtest --sessions: $(jq -c '{requests, succeeded, requests_per_second, latency_ms, errors}' "$work/loadtest.json")"
+  else
+    log "mocapnet-client loadtest FAILED: $(cat "$work/loadtest.err") $(cat "$work/loadtest.json")"
+    status=1
+  fi
+  table
+else
+  log "no $bin/mocapnet-client: its loadtest phase is skipped"
+fi
 victim=$((replicas - 1))
 start=$SECONDS
 run_phase kill 0.1 "$victim"
