@@ -16,6 +16,9 @@ services:
     # MOCAPNET_* variable (mocapnet-server --help).
     environment:
       MOCAPNET_LOG_LEVEL: info
+      # Every request comes through nginx (X-Forwarded-For): per-client limits
+      # count the real clients, not nginx.
+      MOCAPNET_TRUST_FORWARDED_FOR: "1"
     deploy:
       replicas: 3
     # No published ports: HTTP goes through nginx. ZeroMQ is not proxied

@@ -66,7 +66,7 @@ width=1920 height=1080  # synth's default camera
 ports=() server_pids=()
 for ((r = 0; r < replicas; r++)); do
   # Port 0: the server picks a free port and logs it ("listening" event).
-  "$bin/mocapnet-server" --http 127.0.0.1:0 --zmq off --log-json --models models \
+  "$bin/mocapnet-server" --http 127.0.0.1:0 --zmq off --log-json --models models --trust-forwarded-for \
     >"$work/server-$r.log" 2>&1 &
   server_pids+=($!) && pids+=($!)
 done

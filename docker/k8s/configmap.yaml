@@ -17,5 +17,8 @@ data:
   MOCAPNET_MAX_SESSIONS: "16"
   MOCAPNET_MAX_SESSION_FRAMES: "5400"
   MOCAPNET_SESSION_IDLE: "300"
+  # Every request comes through nginx, which sets X-Forwarded-For: per-client
+  # limits (sessions per client, --rate-limit) then count the real clients.
+  MOCAPNET_TRUST_FORWARDED_FOR: "1"
   # The forward-pass threads of a pod: match the CPU limit in statefulset.yaml.
   MOCAPNET_COMPUTE_THREADS: "2"

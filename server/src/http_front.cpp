@@ -27,6 +27,16 @@ std::string BearerToken(const httplib::Request& req) {
   return value.starts_with(kBearer) ? value.substr(kBearer.size()) : "";
 }
 
+// The first address of X-Forwarded-For (the original client, as a proxy
+// in front of the server writes it), or "".
+std::string ForwardedFor(const httplib::Request& req) {
+  const std::string value = req.get_header_value("X-Forwarded-For");
+  const size_t end = value.find(',');
+  const std::string first = value.substr(0, end);
+  const size_t a = first.find_first_not_of(' '), b = first.find_last_not_of(' ');
+  return a == std::string::npos ? "" : first.substr(a, b - a + 1).substr(0, 64);
+}
+
 // The JSON error for a status the library set by itself.
 Reply LibraryError(const httplib::Request& req, int status) {
   switch (status) {
@@ -114,13 +124,20 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   });
 }
 
+std::string HttpFront::ClientAddress(const httplib::Request& req) const {
+  if (service_->options().trust_forwarded_for) {
+    if (std::string forwarded = ForwardedFor(req); !forwarded.empty()) return forwarded;
+  }
+  return req.remote_addr;
+}
+
 void HttpFront::Route(const char* method, const std::string& pattern, const std::string& route, Operation op) {
   const bool probe = route == "/healthz" || route == "/readyz";  // orchestrators probe without keys
   httplib::Server::Handler handler = [this, route, op, probe](const httplib::Request& req, httplib::Response& res) {
     const auto start = std::chrono::steady_clock::now();
     std::string client;
     std::optional<Reply> refused;
-    if (!probe) refused = service_->Admit(BearerToken(req), req.remote_addr, &client);
+    if (!probe) refused = service_->Admit(BearerToken(req), ClientAddress(req), &client);
     const Reply reply = refused ? *refused : op(req, client);
     Send(reply, res);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

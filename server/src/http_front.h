@@ -47,6 +47,8 @@ class HttpFront {
   using Operation = std::function<Reply(const httplib::Request&, const std::string& client)>;
   void Route(const char* method, const std::string& pattern, const std::string& route, Operation op);
   void Send(const Reply& reply, httplib::Response& res) const;
+  // Who the request is from, for per-client limits without API keys.
+  std::string ClientAddress(const httplib::Request& req) const;
 
   Service* const service_;
   Metrics* const metrics_;

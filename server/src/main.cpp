@@ -54,6 +54,10 @@ void DeclareOptions(Args* args) {
               "                          than a command line, a file with mode 0600 less than both)")
       .Option("--rate-limit", 1, "0", "requests per second per client (0: no limit); beyond it 429 with Retry-After")
       .Option("--rate-burst", 1, std::to_string(d.access.burst), "requests a client may send at once before the rate applies")
+      .Option("--trust-forwarded-for", 0, "", "behind a proxy (nginx, docker/): a client is the first address of\n"
+              "                          X-Forwarded-For, not the proxy (only when every request comes through it)")
+      .Option("--drain-seconds", 1, "0", "on SIGTERM, first answer /readyz with 503 and refuse new sessions for this\n"
+              "                          long, so a load balancer stops routing here, then stop")
       .Option("--log-level", 1, "info", "debug, info, warn, error or off")
       .Option("--log-json", 0, "", "log one JSON object per line instead of text");
   const char* env[][2] = {{"--models", "MOCAPNET_MODELS"},
@@ -77,6 +81,8 @@ void DeclareOptions(Args* args) {
                           {"--api-keys", "MOCAPNET_API_KEYS"},
                           {"--rate-limit", "MOCAPNET_RATE_LIMIT"},
                           {"--rate-burst", "MOCAPNET_RATE_BURST"},
+                          {"--trust-forwarded-for", "MOCAPNET_TRUST_FORWARDED_FOR"},
+                          {"--drain-seconds", "MOCAPNET_DRAIN_SECONDS"},
                           {"--log-level", "MOCAPNET_LOG_LEVEL"},
                           {"--log-json", "MOCAPNET_LOG_JSON"}};
   for (const auto& [option, variable] : env) args->FromEnv(option, variable);
@@ -122,6 +128,7 @@ Result<ServerOptions> ReadOptions(const Args& args) {
   o.access.rate_per_second = *rate;
   o.access.keys_file = args.Get("--api-keys-file");
   o.access.keys = args.Get("--api-keys");
+  o.trust_forwarded_for = args.Has("--trust-forwarded-for");
   o.max_body_bytes = static_cast<size_t>(max_body);
   o.sessions.idle_timeout = std::chrono::seconds(idle);
   o.reorder_wait = std::chrono::milliseconds(reorder);
@@ -153,6 +160,11 @@ int main(int argc, char** argv) {
     }
   }
   mocapnet::server::Logger log(*level, args.Has("--log-json"));
+  Result<int> drain = args.Integer("--drain-seconds", 0, 3600);
+  if (!drain.ok()) {
+    std::fprintf(stderr, "mocapnet-server: %s\n", drain.status().message().c_str());
+    return 2;
+  }
 
   // Signals go to this thread only (sigwait below), never to a serving thread.
   sigset_t stop_signals;
@@ -171,6 +183,12 @@ int main(int argc, char** argv) {
   int signal_number = 0;
   sigwait(&stop_signals, &signal_number);
   log.Log(mocapnet::server::LogLevel::kInfo, "signal", {{"signal", signal_number == SIGINT ? "SIGINT" : "SIGTERM"}});
+  if (*drain > 0) {
+    (*server)->Drain();
+    // A second signal ends the drain at once.
+    timespec wait{*drain, 0};
+    sigtimedwait(&stop_signals, nullptr, &wait);
+  }
   (*server)->Stop();
   return 0;
 }

@@ -130,6 +130,11 @@ void Server::Stop() {
   s.log->Log(LogLevel::kInfo, "stopped");
 }
 
+void Server::Drain() {
+  impl_->log->Log(LogLevel::kInfo, "draining");
+  impl_->service->BeginShutdown();
+}
+
 int Server::http_port() const { return impl_->http ? impl_->http->port() : 0; }
 
 std::string Server::zmq_endpoint() const { return impl_->zmq ? impl_->zmq->endpoint() : ""; }

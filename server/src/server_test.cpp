@@ -496,6 +496,33 @@ TEST(ServerAccess, KeysRatesAndPerClientSessionLimits) {
   EXPECT_EQ(dealer.Call({{"op", "health"}})["status"], 200);
 }
 
+TEST(ServerAccess, BehindATrustedProxyClientsAreTheirForwardedAddresses) {
+  ServerOptions options = TestOptions();
+  options.sessions.max_per_client = 1;
+  options.trust_forwarded_for = true;
+  std::unique_ptr<Server> server = StartServer(options);
+  ASSERT_TRUE(server);
+  httplib::Client http("127.0.0.1", server->http_port());
+  const std::string open = R"({"width": 640, "height": 480})";
+  auto from = [](const char* address) { return httplib::Headers{{"X-Forwarded-For", address}}; };
+  EXPECT_EQ(http.Post("/v1/sessions", from("10.0.0.1"), open, "application/json")->status, 201);
+  EXPECT_EQ(http.Post("/v1/sessions", from("10.0.0.2, 10.9.9.9"), open, "application/json")->status, 201);
+  EXPECT_EQ(http.Post("/v1/sessions", from("10.0.0.1"), open, "application/json")->status, 429);
+}
+
+TEST(ServerShutdown, DrainingRefusesNewSessionsButServesTheRest) {
+  std::unique_ptr<Server> server = StartServer(TestOptions());
+  ASSERT_TRUE(server);
+  Http http(server->http_port());
+  const std::string id = http.Post("/v1/sessions", {{"width", 640}, {"height", 480}}).body["session"];
+  server->Drain();
+  EXPECT_EQ(http.Get("/readyz").status, 503);
+  const HttpReply refused = http.Post("/v1/sessions", {{"width", 640}, {"height", 480}});
+  EXPECT_EQ(refused.status, 503);
+  EXPECT_EQ(refused.header("Retry-After"), "1");
+  EXPECT_EQ(http.Get("/v1/sessions/" + id + "/bvh").status, 200);  // open sessions go on
+}
+
 TEST(ServerShutdown, StopFinishesRequestsInFlight) {
   ServerOptions options = TestOptions();
   options.batching.max_wait_us = 200000;  // requests sit in the batcher when Stop() comes

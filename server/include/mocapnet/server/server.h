@@ -57,6 +57,7 @@ struct ServerOptions {
   int max_frames_per_request = 1024;
   std::chrono::milliseconds reorder_wait{2000};  // how long a numbered append waits for earlier ones
   int http_read_timeout_s = 10;             // a client that sends nothing for this long is cut off
+  bool trust_forwarded_for = false;         // behind a proxy: the client is X-Forwarded-For's first address
   BatchingOptions batching;
   SessionLimits sessions;
   AccessOptions access;
@@ -77,6 +78,10 @@ class Server {
   // Graceful stop: refuse new connections and messages, finish every request
   // in flight, close the sockets. Idempotent.
   void Stop();
+  // The step before Stop() when a load balancer must notice first: /readyz
+  // answers 503 and new sessions are refused (503), everything else is
+  // still served.
+  void Drain();
 
   int http_port() const;             // the bound port (0 if HTTP is disabled)
   std::string zmq_endpoint() const;  // the bound endpoint ("" if ZeroMQ is disabled)
