@@ -10,6 +10,20 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# The fuzz build (fuzz/, scripts/fuzz.sh) is a separate clang configuration:
+# libFuzzer targets with AddressSanitizer and UndefinedBehaviorSanitizer,
+# -O1 -g instead of the flags below, and nothing else of the project.
+option(MOCAPNET_FUZZ "Build only the libFuzzer targets of fuzz/ (clang)" OFF)
+if(MOCAPNET_FUZZ)
+  find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+  find_package(nlohmann_json 3.10 REQUIRED)
+  find_package(Threads REQUIRED)
+  find_package(cppzmq REQUIRED)
+  set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 # Native builds use every instruction the build machine has; the portable
 # build targets x86-64-v3 (AVX2 + FMA) so one binary runs on any recent x86 CPU
 # (containers, other hosts).

@@ -14,6 +14,7 @@ packages=(
   libbenchmark-dev
   assimp-testmodels
   curl
+  clang libclang-rt-14-dev
 )
 
 missing=()

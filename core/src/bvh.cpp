@@ -1,5 +1,6 @@
 #include "mocapnet/bvh.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -184,10 +185,14 @@ Status ParseMotionHeader(Tokenizer* tok, int* frames, double* frame_time) {
     return tok->Error("expected 'Time:', found '" + std::string(token) + "'");
   }
   MOCAPNET_RETURN_IF_ERROR(tok->Number("the frame time", frame_time));
-  if (*frame_time <= 0) return tok->Error("frame time must be positive");
+  // The writer prints kBvhFrameTimeDecimals decimals: a shorter frame time
+  // would be written as 0 and its own file refused.
+  if (!(*frame_time >= 1e-8)) return tok->Error("frame time must be positive, at least 0.00000001 s");
   return Status::Ok();
 }
 
+// Reads `frames` rows into `out`, which has the channel columns and at least
+// one row, and grows (up to `frames` rows) as rows arrive.
 Status ParseMotionRows(std::string_view rest, int first_line, const std::string& source, int frames,
                        MotionMatrix* out) {
   const int channels = static_cast<int>(out->cols());
@@ -212,6 +217,9 @@ Status ParseMotionRows(std::string_view rest, int first_line, const std::string&
         return error("frame " + std::to_string(row) + ", value " + std::to_string(column + 1) +
                      ": expected a finite number, found '" + std::string(token) + "'");
       }
+      if (row == out->rows()) {  // doubling, up to the declared count
+        out->conservativeResize(std::min<Eigen::Index>(frames, 2 * out->rows()), Eigen::NoChange);
+      }
       (*out)(row, column++) = v;
     }
     if (column > 0) {
@@ -231,7 +239,9 @@ Status ParseMotionRows(std::string_view rest, int first_line, const std::string&
 }
 
 void AppendFixed(double v, int decimals, std::string* out) {
-  char buf[64];
+  // %f prints every digit before the point: up to 309 for a double, then
+  // the point and the decimals (a value of 1e300 is finite and accepted).
+  char buf[400];
   // Values that round to zero print as 0, never "-0.0000".
   if (std::fabs(v) < 0.5 * std::pow(10.0, -decimals)) v = 0.0;
   const int n = std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
@@ -279,7 +289,10 @@ Result<Motion> ParseBvh(std::string_view text, const std::string& source) {
   MOCAPNET_RETURN_IF_ERROR(ParseMotionHeader(&tok, &frames, &motion.frame_time));
   const int first_line = tok.line() + 1;
   std::string_view rest = tok.RestAfterCurrentLine();
-  motion.frames.resize(frames, motion.armature.channel_count());
+  // Not frames x channels at once: a 200-byte file may declare 10^8 frames.
+  // ParseMotionRows grows the matrix with the rows the text really holds.
+  constexpr int kFirstRows = 1024;
+  motion.frames.resize(std::min(frames, kFirstRows), motion.armature.channel_count());
   MOCAPNET_RETURN_IF_ERROR(ParseMotionRows(rest, first_line, source, frames, &motion.frames));
   return motion;
 }

@@ -119,6 +119,50 @@ TEST(Bvh, RejectsMalformedFilesWithLineAndReason) {
   ExpectError(Replace(ok, "Frame Time: 0.0333333", "Frame Time: -1"), 27, "positive");
 }
 
+// Found with fuzz/bvh_fuzz.cpp (which crashes on it without the fix): a
+// value whose %f form is longer than the writer's buffer (1e300 has 301
+// digits before the point) was appended from past the end of it.
+TEST(Bvh, HugeFiniteValuesRoundTrip) {
+  Result<Motion> m = ParseBvh(Replace(kSmall, "-1 -2 -3", "-1e300 -2 -3"), "huge");
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  const std::string written = FormatBvh(*m);
+  Result<Motion> back = ParseBvh(written, "written");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->frames(1, 0), -1e300);
+}
+
+// Found with fuzz/bvh_fuzz.cpp (which aborts on it without the fix): a
+// frame time the writer prints as 0.00000000 made a file that FormatBvh
+// writes and ParseBvh refuses.
+TEST(Bvh, FrameTimesBelowTheWritersPrecisionAreRefused) {
+  ExpectError(Replace(kSmall, "Frame Time: 0.0333333", "Frame Time: 1e-9"), 27, "at least 0.00000001 s");
+  Result<Motion> m = ParseBvh(Replace(kSmall, "Frame Time: 0.0333333", "Frame Time: 1e-8"), "short");
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_TRUE(ParseBvh(FormatBvh(*m), "written").ok());
+}
+
+// Found with fuzz/bvh_fuzz.cpp (out of memory without the fix): a short
+// file declaring 10^8 frames made the reader allocate frames x channels
+// values before finding it truncated; with 100 joints of 6 channels that
+// is 480 GB, more than any machine will lend (std::bad_alloc).
+TEST(Bvh, AHugeFrameCountInAShortFileIsTruncationNotAnAllocation) {
+  constexpr int kJoints = 100;
+  std::string text = "HIERARCHY\n";
+  for (int j = 0; j < kJoints; ++j) {
+    text += (j == 0 ? "ROOT j0" : "JOINT j" + std::to_string(j)) +
+            "\n{\nOFFSET 0 1 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
+  }
+  text += "End Site\n{\nOFFSET 0 1 0\n}\n";
+  for (int j = 0; j < kJoints; ++j) text += "}\n";
+  text += "MOTION\nFrames: 99999999\nFrame Time: 0.01\n";
+  for (int c = 0; c < 6 * kJoints; ++c) text += c ? " 0" : "0";
+  text += "\n";
+  Result<Motion> m = ParseBvh(text, "test.bvh");
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("declares 99999999 frames, the file has 1"), std::string::npos)
+      << m.status().message();
+}
+
 TEST(Bvh, MissingFileIsNotFound) {
   Result<Motion> m = ReadBvhFile("/nonexistent/clip.bvh");
   ASSERT_FALSE(m.ok());

@@ -20,6 +20,13 @@ constexpr const char* kArmatureName = "cmu-daz-43";
 constexpr double kMinInverseDepth = 0.05;  // 1000 / 20 m
 constexpr double kMaxInverseDepth = 5.0;   // 1000 / 0.2 m
 
+// Whether `j` holds `key` as the string `expected`. (j.value(key, "") would
+// throw for a value of another type, and nothing may escape Load.)
+bool HasString(const json& j, const char* key, const char* expected) {
+  const auto it = j.find(key);
+  return it != j.end() && it->is_string() && it->get_ref<const std::string&>() == expected;
+}
+
 std::vector<int> IntWidths(const MlpBankShape& shape) { return shape.widths; }
 
 // Bank tensors under `prefix`: widths (int32) and per layer weight and bias
@@ -287,7 +294,7 @@ Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& dire
   if (!text.ok()) return text.status();
   const json m = json::parse(*text, nullptr, false);
   if (m.is_discarded() || !m.is_object()) return Status::Corrupt(manifest_path + ": not valid JSON");
-  if (m.value("format", "") != kFormat) return Status::Corrupt(manifest_path + ": not a mocapnet model manifest");
+  if (!HasString(m, "format", kFormat)) return Status::Corrupt(manifest_path + ": not a mocapnet model manifest");
   if (!m.contains("version") || !m["version"].is_number_integer() || m["version"].get<int>() != kModelVersion) {
     return Status::Corrupt(manifest_path + ": unsupported model version");
   }
@@ -297,7 +304,7 @@ Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& dire
   }
   const double lambda = m["lambda"].get<double>();
   const json& arm = m.value("armature", json::object());
-  if (!arm.is_object() || arm.value("name", "") != kArmatureName || !arm.contains("channel_names") ||
+  if (!arm.is_object() || !HasString(arm, "name", kArmatureName) || !arm.contains("channel_names") ||
       !arm["channel_names"].is_array() || arm["channel_names"].size() != canonical::kChannelCount) {
     return Status::Corrupt(manifest_path + ": the model targets another armature than " + kArmatureName);
   }

@@ -102,6 +102,22 @@ TEST_F(PoseModelFiles, RefusesDamagedOrMismatchedFiles) {
   EXPECT_EQ(PoseModel::Load((dir_ / "missing").string()).status().code(), Status::Code::kNotFound);
 }
 
+// Found with fuzz/model_fuzz.cpp (which crashes on them without the fix):
+// a manifest whose "format" or armature "name" is not a string made Load
+// throw nlohmann's type_error instead of returning Corrupt.
+TEST_F(PoseModelFiles, ManifestFieldsOfTheWrongTypeAreCorruptNotAnException) {
+  ASSERT_TRUE(SmallModel()->Save(Dir()).ok());
+  std::ofstream(dir_ / "manifest.json") << "{\"format\": 5}";
+  Result<std::shared_ptr<const PoseModel>> m = PoseModel::Load(Dir());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("not a mocapnet model manifest"), std::string::npos) << m.status().message();
+  std::ofstream(dir_ / "manifest.json")
+      << "{\"format\": \"mocapnet-model\", \"version\": 1, \"lambda\": 4, \"armature\": {\"name\": [1]}}";
+  m = PoseModel::Load(Dir());
+  ASSERT_FALSE(m.ok());
+  EXPECT_NE(m.status().message().find("another armature"), std::string::npos) << m.status().message();
+}
+
 TEST(Estimator, BatchEqualsSingleFramesAndNeverNaN) {
   const Estimator estimator(SmallModel());
   const std::vector<Keypoints2D> frames = WalkKeypoints(40);

@@ -10,21 +10,9 @@
 #include "mocapnet/offline/dataset.h"
 #include "mocapnet/offline/procedural.h"
 #include "mocapnet/pose_model.h"
+#include "test_banks.h"
 
 namespace mocapnet::testing_models {
-
-inline MlpBank RandomBank(const MlpBankShape& shape, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> n(0.0f, 0.05f);
-  MlpBankParameters p = MlpBankParameters::Zeros(shape);
-  for (auto& w : p.weights) for (float& v : w) v = n(rng);
-  for (auto& b : p.biases) for (float& v : b) v = n(rng);
-  return std::move(MlpBank::Create(p).value());
-}
-
-inline InputScaler IdentityScaler() {
-  return InputScaler{std::vector<float>(nsdm::kInputSize, 0.0f), std::vector<float>(nsdm::kInputSize, 1.0f)};
-}
 
 inline std::shared_ptr<const PoseModel> SmallModel(double lambda = 4.0) {
   std::vector<PoseClass> classes;

@@ -441,6 +441,15 @@ TEST_F(ServerTest, ZeroMqBadMessagesGetErrorReplies) {
   r = dealer.Call({{"op", "health"}, {"id", {{"any", "json"}}}});
   EXPECT_EQ(r["id"], json({{"any", "json"}}));
   EXPECT_EQ(r["status"], 200);
+  // Found with fuzz/service_fuzz.cpp (which crashes on it without the
+  // fix): measuring an id nested a million levels deep by dumping it
+  // overflowed the worker's stack and killed the server.
+  constexpr int kDepth = 1000000;
+  dealer.SendParts({"{\"op\": \"health\", \"id\": " + std::string(kDepth, '[') + std::string(kDepth, ']') + "}"});
+  r = dealer.Receive();
+  EXPECT_EQ(r["status"], 400);
+  EXPECT_NE(r["error"]["message"].get<std::string>().find("\"id\" is longer than 256 bytes"), std::string::npos);
+  EXPECT_EQ(dealer.Call({{"op", "health"}})["status"], 200);
 }
 
 TEST(ServerShutdown, StopFinishesRequestsInFlight) {
