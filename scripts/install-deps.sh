@@ -21,6 +21,7 @@ test_packages=(
   libbenchmark-dev
   assimp-testmodels
   curl wrk jq
+  clang libclang-rt-14-dev
 )
 # Not for CI: only the local scale-out test needs a real load balancer.
 deploy_packages=(
