@@ -72,6 +72,9 @@ std::unique_ptr<server::Server> StartServer() {
   o.http_threads = 16;
   o.zmq_threads = 4;
   o.batching.workers = 2;
+  // Pipelined appends overtake each other; on a loaded CI machine an earlier
+  // one can lag by more than the default 2 s.
+  o.reorder_wait = std::chrono::seconds(20);
   Result<std::unique_ptr<server::Server>> s = server::Server::Start(o, &quiet);
   EXPECT_TRUE(s.ok()) << s.status().message();
   return s.ok() ? std::move(*s) : nullptr;

@@ -55,7 +55,7 @@ TEST(RequestFrames, ErrorsNameTheFrameAndTheField) {
   json huge = testing::PersonJson(walk.people[0]);
   huge["body"][0] = 1e300;
   EXPECT_NE(error({huge, huge}).find("does not fit a float"), std::string::npos);
-  EXPECT_NE(error({testing::PersonJson(walk.people[0])}, KeypointFormat::kCoco18).find("\"format\" coco18 has 54"),
+  EXPECT_NE(error(json::array({testing::PersonJson(walk.people[0])}), KeypointFormat::kCoco18).find("\"format\" coco18 has 54"),
             std::string::npos);
   EXPECT_EQ(error(json::array()), "\"frames\" is empty");
   EXPECT_EQ(error(json(3)), "\"frames\" is a number, expected an array of frames");
