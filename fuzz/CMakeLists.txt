@@ -26,7 +26,7 @@ target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlo
 # calls the Service with the parsed body, as the HTTP front does).
 set(server ${PROJECT_SOURCE_DIR}/server/src)
 add_library(mocapnet_fuzz_server STATIC
-  ${server}/batcher.cpp ${server}/log.cpp ${server}/metrics.cpp ${server}/request.cpp
+  ${server}/access.cpp ${server}/batcher.cpp ${server}/log.cpp ${server}/metrics.cpp ${server}/request.cpp
   ${server}/service.cpp ${server}/sessions.cpp ${server}/zmq_front.cpp
 )
 target_include_directories(mocapnet_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server/include ${server})

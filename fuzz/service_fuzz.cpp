@@ -74,7 +74,8 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
   options.zmq_threads = 0;                        // Handle() only, no workers
   metrics = new Metrics();
   logger = new Logger(LogLevel::kOff, false);
-  service = new Service({fuzzing::TinyModel()}, options, metrics, logger);
+  service = new Service({fuzzing::TinyModel()}, std::move(AccessControl::Create(options.access)).value(), options,
+                        metrics, logger);
   zmq_front = new ZmqFront(service, metrics, logger);
   return 0;
 }
@@ -86,7 +87,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (route == 4) {
     std::string op, error_code;
     int status = 0;
-    const std::string reply = zmq_front->Handle(text, &op, &status, &error_code);
+    const std::string reply = zmq_front->Handle(text, "fuzz", &op, &status, &error_code);
     const json parsed = json::parse(reply, nullptr, false);
     if (parsed.is_discarded() || !parsed.is_object()) Fail("the ZeroMQ reply is not a JSON object: " + reply);
     if (op == "session.open" && status == 201) (void)service->CloseSession(parsed["session"].get<std::string>());
