@@ -12,13 +12,7 @@ int Fail(const std::string& command, const Status& status, int code) {
 }
 
 int ParseOrExit(const std::string& command, tools::Args* args, const std::vector<std::string>& argv) {
-  if (args->Parse(argv)) return -1;
-  if (args->wants_help()) {
-    std::fputs(args->Help().c_str(), stdout);
-    return 0;
-  }
-  std::fprintf(stderr, "mocapnet-client %s: %s\n", command.c_str(), args->status().message().c_str());
-  return 2;
+  return args->ParseOrExit("mocapnet-client " + command, argv);
 }
 
 void AddServerOptions(tools::Args* args, const std::string& default_server, int default_retries) {

@@ -92,6 +92,16 @@ bool Args::Parse(const std::vector<std::string>& argv) {
   return ReadEnvironment();
 }
 
+int Args::ParseOrExit(const std::string& program, const std::vector<std::string>& argv) {
+  if (Parse(argv)) return -1;
+  if (wants_help_) {
+    std::fputs(Help().c_str(), stdout);
+    return 0;
+  }
+  std::fprintf(stderr, "%s: %s\n", program.c_str(), status_.message().c_str());
+  return 2;
+}
+
 std::string Args::Help() const {
   std::string out = "usage: " + usage_ + "\n\n" + summary_ + "\n\noptions:\n";
   for (const std::string& name : order_) {

@@ -34,6 +34,10 @@ class Args {
   bool wants_help() const { return wants_help_; }
   const Status& status() const { return status_; }
   std::string Help() const;
+  // Parse(), then what every program does with the outcome: -1 to go on;
+  // 0 after printing --help to stdout; 2 after printing
+  // "<program>: <message>" to stderr.
+  int ParseOrExit(const std::string& program, const std::vector<std::string>& argv);
 
   bool Has(const std::string& name) const { return values_.count(name) > 0; }
   // The option's i-th value, or its default's i-th word.

@@ -35,13 +35,7 @@ int Fail(const std::string& command, const Status& status) {
 }
 
 int ParseOrExit(const std::string& command, Args* args, const std::vector<std::string>& argv) {
-  if (args->Parse(argv)) return -1;
-  if (args->wants_help()) {
-    std::fputs(args->Help().c_str(), stdout);
-    return 0;
-  }
-  std::fprintf(stderr, "mocapnet %s: %s\n", command.c_str(), args->status().message().c_str());
-  return 2;
+  return args->ParseOrExit("mocapnet " + command, argv);
 }
 
 }  // namespace mocapnet::tools

@@ -143,13 +143,8 @@ int main(int argc, char** argv) {
             "Binds to 127.0.0.1 unless told otherwise. Every option can also be set by the environment\n"
             "variable in brackets; a command-line value wins. SIGINT or SIGTERM stops it gracefully.");
   DeclareOptions(&args);
-  if (!args.Parse(std::vector<std::string>(argv + 1, argv + argc))) {
-    if (args.wants_help()) {
-      std::fputs(args.Help().c_str(), stdout);
-      return 0;
-    }
-    std::fprintf(stderr, "mocapnet-server: %s\n", args.status().message().c_str());
-    return 2;
+  if (int code = args.ParseOrExit("mocapnet-server", std::vector<std::string>(argv + 1, argv + argc)); code >= 0) {
+    return code;
   }
   Result<ServerOptions> options = ReadOptions(args);
   Result<mocapnet::server::LogLevel> level = mocapnet::server::ParseLogLevel(args.Get("--log-level"));
