@@ -27,7 +27,7 @@ target_link_libraries(mocapnet-client PRIVATE mocapnet_client mocapnet_args Thre
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(client_tests src/client_test.cpp)
-  target_include_directories(client_tests PRIVATE src ${PROJECT_SOURCE_DIR}/server/src)
+  target_include_directories(client_tests PRIVATE src ${PROJECT_SOURCE_DIR}/server/src ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(client_tests PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              MOCAPNET_BIN="$<TARGET_FILE:mocapnet>" MOCAPNET_CLIENT_BIN="$<TARGET_FILE:mocapnet-client>")
   target_link_libraries(client_tests PRIVATE mocapnet_client mocapnet_server GTest::gtest_main)

@@ -14,26 +14,16 @@
 #include <nlohmann/json.hpp>
 
 #include "mocapnet/bvh.h"
+#include "run_command.h"
 
 namespace mocapnet {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CommandResult {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
+using test_support::CommandResult;
 
-CommandResult Mocapnet(const std::string& args) {
-  const std::string command = std::string(MOCAPNET_BIN) + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+CommandResult Mocapnet(const std::string& args) { return test_support::RunCommand(std::string(MOCAPNET_BIN) + " " + args); }
 
 class Cli : public ::testing::Test {
  protected:

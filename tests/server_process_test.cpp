@@ -19,23 +19,15 @@
 
 #include <httplib.h>
 
+#include "run_command.h"
+
 namespace {
 
 using nlohmann::json;
 
-struct CommandResult {
-  int exit_code;
-  std::string output;
-};
+using mocapnet::test_support::CommandResult;
 
-CommandResult Command(const std::string& command) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+CommandResult Command(const std::string& command) { return mocapnet::test_support::RunCommand(command); }
 
 const std::string kServer = MOCAPNET_SERVER_BIN;
 const std::string kModels = MOCAPNET_SOURCE_DIR "/models";

@@ -21,6 +21,7 @@
 #include "mocapnet/client/remote.h"
 #include "mocapnet/client/session.h"
 #include "mocapnet/server/server.h"
+#include "run_command.h"
 
 namespace mocapnet::client {
 namespace {
@@ -28,19 +29,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct CommandResult {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
+using test_support::CommandResult;
 
 CommandResult RunBinary(const std::string& binary, const std::string& args) {
-  const std::string command = binary + " " + args + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), pipe)) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return test_support::RunCommand(binary + " " + args);
 }
 
 CommandResult Client(const std::string& args) { return RunBinary(MOCAPNET_CLIENT_BIN, args); }
