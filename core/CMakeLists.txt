@@ -3,21 +3,8 @@
 include(nn.cmake)
 
 # Runtime: what inference needs (the server links only this).
-add_library(mocapnet_runtime
-  src/armature.cpp
-  src/bvh.cpp
-  src/kinematics.cpp
-  src/camera.cpp
-  src/keypoints.cpp
-  src/keypoint_io.cpp
-  src/observable_points.cpp
-  src/nsdm.cpp
-  src/pose_model.cpp
-  src/estimator.cpp
-  src/sequence.cpp
-  src/sequence_motion.cpp
-  src/temporal.cpp
-)
+include(sources.cmake)
+add_library(mocapnet_runtime ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
                       nlohmann_json::nlohmann_json PRIVATE Threads::Threads)

@@ -12,12 +12,9 @@ set(MOCAPNET_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undef
 set(MOCAPNET_FUZZ_COMPILE -O1 -g -fno-omit-frame-pointer ${MOCAPNET_SANITIZERS})
 
 set(core ${PROJECT_SOURCE_DIR}/core/src)
+include(${PROJECT_SOURCE_DIR}/core/sources.cmake)
 add_library(mocapnet_fuzz_core STATIC
-  ${core}/status.cpp ${core}/mlp_bank.cpp ${core}/tensor_file.cpp
-  ${core}/armature.cpp ${core}/bvh.cpp ${core}/kinematics.cpp ${core}/camera.cpp ${core}/keypoints.cpp
-  ${core}/keypoint_io.cpp ${core}/observable_points.cpp ${core}/nsdm.cpp ${core}/pose_model.cpp
-  ${core}/estimator.cpp ${core}/sequence.cpp ${core}/sequence_motion.cpp ${core}/temporal.cpp
-)
+  ${core}/status.cpp ${core}/mlp_bank.cpp ${core}/tensor_file.cpp ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/core/include)
 target_compile_options(mocapnet_fuzz_core PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
 target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
@@ -25,10 +22,8 @@ target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlo
 # The service and its ZeroMQ message layer (no HTTP library: the fuzzer
 # calls the Service with the parsed body, as the HTTP front does).
 set(server ${PROJECT_SOURCE_DIR}/server/src)
-add_library(mocapnet_fuzz_server STATIC
-  ${server}/access.cpp ${server}/batcher.cpp ${server}/log.cpp ${server}/metrics.cpp ${server}/request.cpp
-  ${server}/service.cpp ${server}/sessions.cpp ${server}/zmq_front.cpp
-)
+include(${PROJECT_SOURCE_DIR}/server/sources.cmake)
+add_library(mocapnet_fuzz_server STATIC ${MOCAPNET_SERVICE_SOURCES})
 target_include_directories(mocapnet_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server/include ${server})
 target_compile_options(mocapnet_fuzz_server PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
 target_link_libraries(mocapnet_fuzz_server PUBLIC mocapnet_fuzz_core cppzmq)

@@ -1,16 +1,6 @@
 # mocapnet-server: the service library (mocapnet_server), its binary and tests.
-add_library(mocapnet_server
-  src/access.cpp
-  src/batcher.cpp
-  src/http_front.cpp
-  src/log.cpp
-  src/metrics.cpp
-  src/request.cpp
-  src/server.cpp
-  src/service.cpp
-  src/sessions.cpp
-  src/zmq_front.cpp
-)
+include(sources.cmake)
+add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/server.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)

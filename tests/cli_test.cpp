@@ -220,6 +220,12 @@ TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
   EXPECT_NE(second.output.find("resumed at epoch 1"), std::string::npos) << second.output;
   EXPECT_NE(second.output.find("C epoch 2:"), std::string::npos) << second.output;
   EXPECT_EQ(second.output.find("C epoch 1:"), std::string::npos) << second.output;
+  // Other motion must not continue these checkpoints (a grown split would
+  // otherwise resume the old data's run without a word).
+  const std::string other = "train --procedural 90" + train.substr(train.find(" --lambda"));
+  CommandResult refused = Mocapnet(other + " --epochs 3");
+  EXPECT_NE(refused.exit_code, 0) << refused.output;
+  EXPECT_NE(refused.output.find("trained on other motion"), std::string::npos) << refused.output;
   // The result is a loadable model that converts keypoints.
   ASSERT_EQ(Mocapnet("synth --procedural 60 --count 4 -o " + Path("kp")).exit_code, 0);
   fs::create_directories(dir_ / "models");

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "mocapnet/bvh.h"
@@ -25,6 +27,24 @@ constexpr double kMaxInverseDepth = 5.0;   // 1000 / 0.2 m
 bool HasString(const json& j, const char* key, const char* expected) {
   const auto it = j.find(key);
   return it != j.end() && it->is_string() && it->get_ref<const std::string&>() == expected;
+}
+
+// The integer in `j` if it is one and lies in [lo, hi]. (get<int>() and
+// get<uint32_t>() wrap larger values silently: a manifest saying 2^32 + 4
+// encoders would read as 4.)
+std::optional<int64_t> IntegerIn(const json& j, int64_t lo, int64_t hi) {
+  int64_t v = 0;
+  if (j.is_number_unsigned()) {
+    const uint64_t u = j.get<uint64_t>();
+    if (u > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) return std::nullopt;
+    v = static_cast<int64_t>(u);
+  } else if (j.is_number_integer()) {
+    v = j.get<int64_t>();
+  } else {
+    return std::nullopt;
+  }
+  if (v < lo || v > hi) return std::nullopt;
+  return v;
 }
 
 std::vector<int> IntWidths(const MlpBankShape& shape) { return shape.widths; }
@@ -113,23 +133,27 @@ Result<TensorFile> ReadListed(const std::string& directory, const json& entry) {
   const std::string path = directory + "/" + name;
   Result<std::string> bytes = ReadWholeFile(path);
   if (!bytes.ok()) return bytes.status();
+  // Compared as 64-bit numbers: a recorded CRC beyond 32 bits never matches.
   if (bytes->size() != entry["bytes"].get<uint64_t>() ||
-      Crc32c(bytes->data(), bytes->size()) != entry["crc32c"].get<uint32_t>()) {
+      uint64_t{Crc32c(bytes->data(), bytes->size())} != entry["crc32c"].get<uint64_t>()) {
     return Status::Corrupt(path + ": size or checksum differs from manifest.json (mixed or damaged model files)");
   }
   return TensorFile::Parse(*bytes, path);
 }
 
 Result<MlpBankShape> ShapeFrom(const json& j, const std::string& where) {
-  if (!j.is_object() || !j.contains("encoders") || !j["encoders"].is_number_integer() || !j.contains("widths") ||
-      !j["widths"].is_array()) {
+  constexpr int64_t kMaxInt = std::numeric_limits<int>::max();
+  if (!j.is_object() || !j.contains("encoders") || !j.contains("widths") || !j["widths"].is_array()) {
     return Status::Corrupt(where + ": expected {encoders, widths}");
   }
+  const std::optional<int64_t> encoders = IntegerIn(j["encoders"], 0, kMaxInt);
+  if (!encoders) return Status::Corrupt(where + ": encoders must be a non-negative integer below 2^31");
   MlpBankShape s;
-  s.num_encoders = j["encoders"].get<int>();
+  s.num_encoders = static_cast<int>(*encoders);
   for (const json& w : j["widths"]) {
-    if (!w.is_number_integer()) return Status::Corrupt(where + ": widths must be integers");
-    s.widths.push_back(w.get<int>());
+    const std::optional<int64_t> width = IntegerIn(w, 0, kMaxInt);
+    if (!width) return Status::Corrupt(where + ": widths must be non-negative integers below 2^31");
+    s.widths.push_back(static_cast<int>(*width));
   }
   Status valid = s.Validate();
   if (!valid.ok()) return Status::Corrupt(where + ": " + valid.message());
@@ -295,7 +319,7 @@ Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& dire
   const json m = json::parse(*text, nullptr, false);
   if (m.is_discarded() || !m.is_object()) return Status::Corrupt(manifest_path + ": not valid JSON");
   if (!HasString(m, "format", kFormat)) return Status::Corrupt(manifest_path + ": not a mocapnet model manifest");
-  if (!m.contains("version") || !m["version"].is_number_integer() || m["version"].get<int>() != kModelVersion) {
+  if (!m.contains("version") || IntegerIn(m["version"], kModelVersion, kModelVersion) == std::nullopt) {
     return Status::Corrupt(manifest_path + ": unsupported model version");
   }
   if (!m.contains("lambda") || !m["lambda"].is_number() || !(m["lambda"].get<double>() > 0.05) ||

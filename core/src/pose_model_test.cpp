@@ -4,6 +4,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "mocapnet/estimator.h"
@@ -116,6 +118,36 @@ TEST_F(PoseModelFiles, ManifestFieldsOfTheWrongTypeAreCorruptNotAnException) {
   m = PoseModel::Load(Dir());
   ASSERT_FALSE(m.ok());
   EXPECT_NE(m.status().message().find("another armature"), std::string::npos) << m.status().message();
+}
+
+// nlohmann's get<int>() and get<uint32_t>() wrap: 2^32 + 4 encoders read
+// as 4, and a CRC recorded plus 2^32 matched. Each such manifest must be
+// refused, and the unchanged manifest still load.
+TEST_F(PoseModelFiles, ManifestIntegersBeyondTheirRangeAreCorruptNotWrapped) {
+  ASSERT_TRUE(SmallModel()->Save(Dir()).ok());
+  const fs::path path = dir_ / "manifest.json";
+  std::ifstream in(path);
+  const nlohmann::json saved = nlohmann::json::parse(in);
+  ASSERT_TRUE(PoseModel::Load(Dir()).ok());
+  const uint64_t wrap = uint64_t{1} << 32;
+  auto refused = [&](const std::function<void(nlohmann::json*)>& change) {
+    nlohmann::json m = saved;
+    change(&m);
+    std::ofstream(path) << m.dump();
+    Result<std::shared_ptr<const PoseModel>> loaded = PoseModel::Load(Dir());
+    return !loaded.ok() && loaded.status().code() == Status::Code::kCorrupt;
+  };
+  EXPECT_TRUE(refused([&](nlohmann::json* m) { (*m)["version"] = wrap + 1; }));
+  EXPECT_TRUE(refused([&](nlohmann::json* m) {
+    auto& crc = (*m)["orientation"]["crc32c"];
+    crc = crc.get<uint64_t>() + wrap;
+  }));
+  EXPECT_TRUE(refused([&](nlohmann::json* m) {
+    auto& encoders = (*m)["orientation"]["network"]["encoders"];
+    encoders = encoders.get<uint64_t>() + wrap;
+  }));
+  EXPECT_TRUE(refused([&](nlohmann::json* m) { (*m)["orientation"]["network"]["widths"][0] = -1; }));
+  EXPECT_FALSE(refused([](nlohmann::json*) {}));
 }
 
 TEST(Estimator, BatchEqualsSingleFramesAndNeverNaN) {

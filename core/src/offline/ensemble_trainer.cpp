@@ -159,7 +159,17 @@ struct GroupTraining {
   float learning_rate = 0;
   double best_validation = 1e30, last_validation = 0;
   int plateau = 0;
+  // MotionFingerprint of the run: a checkpoint resumes only the same motion.
+  uint32_t motion_crc = 0;
 };
+
+// Identifies the training and validation motion (files, stride, split).
+// Without it a run on a grown split would silently resume the old data's
+// checkpoint.
+uint32_t MotionFingerprint(const PoseLibrary& train, const PoseLibrary& validation) {
+  const uint32_t crc = Crc32c(train.poses.data(), sizeof(double) * train.poses.size());
+  return Crc32c(validation.poses.data(), sizeof(double) * validation.poses.size(), crc);
+}
 
 void ScheduleLearningRate(const EnsembleTrainingOptions& o, GroupTraining* t, std::string* note) {
   if (o.lr_plateau_factor >= 1.0) return;
@@ -190,6 +200,7 @@ Status SaveCheckpoint(const std::string& dir, const Group& g, const GroupTrainin
   MOCAPNET_RETURN_IF_ERROR(t.angles.SaveState(StatePath(dir, g.name, "angles")));
   if (t.position) MOCAPNET_RETURN_IF_ERROR(t.position->SaveState(StatePath(dir, g.name, "position")));
   TensorFileWriter meta;
+  MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("motion_crc32c", {1}, std::vector<int64_t>{t.motion_crc}));
   MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("epoch", {1}, std::vector<int64_t>{t.epoch}));
   MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("milliseconds", {1}, std::vector<int64_t>{static_cast<int64_t>(t.seconds * 1000)}));
   MOCAPNET_RETURN_IF_ERROR(meta.AddInt64("finished", {1}, std::vector<int64_t>{t.finished ? 1 : 0}));
@@ -205,14 +216,18 @@ Result<bool> LoadCheckpoint(const std::string& dir, const Group& g, GroupTrainin
   if (dir.empty() || !std::filesystem::exists(StatePath(dir, g.name, "meta"))) return false;
   Result<TensorFile> meta = TensorFile::ReadFile(StatePath(dir, g.name, "meta"));
   if (!meta.ok()) return meta.status();
+  Result<std::span<const int64_t>> motion = meta->Int64("motion_crc32c", {1});
+  if (!motion.ok() || (*motion)[0] != t->motion_crc) {
+    return Status::InvalidArgument(StatePath(dir, g.name, "meta") +
+                                   ": this checkpoint was trained on other motion (other files, stride or split) or "
+                                   "by an older trainer; delete it or give another --checkpoints folder");
+  }
   Result<std::span<const int64_t>> epoch = meta->Int64("epoch", {1});
   Result<std::span<const int64_t>> ms = meta->Int64("milliseconds", {1});
   Result<std::span<const int64_t>> finished = meta->Int64("finished", {1});
   for (const Status& s : {epoch.status(), ms.status(), finished.status()}) MOCAPNET_RETURN_IF_ERROR(s);
-  // Checkpoints written before the learning-rate schedule existed lack it.
-  const bool has_schedule = meta->Contains("plateau");
-  Result<std::span<const int64_t>> plateau = has_schedule ? meta->Int64("plateau", {1}) : Result<std::span<const int64_t>>(std::span<const int64_t>());
-  Result<std::span<const float>> schedule = has_schedule ? meta->Float32("schedule", {2}) : Result<std::span<const float>>(std::span<const float>());
+  Result<std::span<const int64_t>> plateau = meta->Int64("plateau", {1});
+  Result<std::span<const float>> schedule = meta->Float32("schedule", {2});
   MOCAPNET_RETURN_IF_ERROR(plateau.status());
   MOCAPNET_RETURN_IF_ERROR(schedule.status());
   Result<EarlyStopping> as = EarlyStopping::FromTensorFile(*meta, "angles.");
@@ -224,13 +239,11 @@ Result<bool> LoadCheckpoint(const std::string& dir, const Group& g, GroupTrainin
   t->epoch = static_cast<int>((*epoch)[0]);
   t->seconds = (*ms)[0] / 1000.0;
   t->finished = (*finished)[0] != 0;
-  if (has_schedule) {
-    t->plateau = static_cast<int>((*plateau)[0]);
-    t->learning_rate = (*schedule)[0];
-    t->best_validation = (*schedule)[1];
-    MOCAPNET_RETURN_IF_ERROR(t->angles.set_learning_rate(t->learning_rate));
-    if (t->position) MOCAPNET_RETURN_IF_ERROR(t->position->set_learning_rate(t->learning_rate));
-  }
+  t->plateau = static_cast<int>((*plateau)[0]);
+  t->learning_rate = (*schedule)[0];
+  t->best_validation = (*schedule)[1];
+  MOCAPNET_RETURN_IF_ERROR(t->angles.set_learning_rate(t->learning_rate));
+  if (t->position) MOCAPNET_RETURN_IF_ERROR(t->position->set_learning_rate(t->learning_rate));
   t->angle_stop = std::move(*as);
   t->position_stop = std::move(*ps);
   return true;
@@ -327,6 +340,7 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
   GroupTraining t{std::move(*angles), std::nullopt, EarlyStopping(e, o.early_stopping),
                   EarlyStopping(3, o.early_stopping)};
   t.learning_rate = o.optimizer.learning_rate;
+  t.motion_crc = MotionFingerprint(train, validation);
   if (!g.heading_only) {
     Result<MlpTrainer> position = MlpTrainer::Create(PositionBankShape(g.lambda), topt);
     if (!position.ok()) return position.status();

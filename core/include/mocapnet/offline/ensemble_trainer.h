@@ -14,7 +14,8 @@
 //   * after each epoch: validation loss, per-encoder early stopping
 //     (min_delta 0.001 over 5 epochs; the best weights are kept, not the
 //     last), a progress line, and a checkpoint in checkpoint_dir from which
-//     a restarted run resumes;
+//     a restarted run resumes (only on the same training and validation
+//     motion: a checkpoint of other motion is refused with InvalidArgument);
 //   * stops at max_epochs, when every encoder has stopped, or when the
 //     group's time budget is spent.
 // With warm_start, class k's encoders start from class k-1's trained weights

@@ -1,0 +1,19 @@
+# The runtime's own source files (what inference needs), in one place:
+# core/CMakeLists.txt builds mocapnet_runtime from them and fuzz/ compiles
+# them again with the sanitizers. A new runtime .cpp goes here only.
+set(MOCAPNET_RUNTIME_SOURCES
+  armature.cpp
+  bvh.cpp
+  kinematics.cpp
+  camera.cpp
+  keypoints.cpp
+  keypoint_io.cpp
+  observable_points.cpp
+  nsdm.cpp
+  pose_model.cpp
+  estimator.cpp
+  sequence.cpp
+  sequence_motion.cpp
+  temporal.cpp
+)
+list(TRANSFORM MOCAPNET_RUNTIME_SOURCES PREPEND ${CMAKE_CURRENT_LIST_DIR}/src/)
