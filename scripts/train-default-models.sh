@@ -5,7 +5,12 @@
 # orientation encoder (class A does not depend on lambda).
 # Usage: scripts/train-default-models.sh DATA_ROOT [LAMBDA ...]   (default: 2.0 1.0)
 # Checkpoints go to build/train/; running the script again resumes.
-# The budgets below are what fits one working session on a 2-core machine.
+# The budgets below are what fits one working session on a 2-core machine
+# (about 100 minutes for both); they are the first shipped models' budgets
+# plus about a third for the third more poses the retargeted files added,
+# so that each network sees about as many epochs.
+# A checkpoint of other motion (e.g. of an older split) is refused: delete
+# build/train/lambda-* to start over.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 data="${1:?usage: $0 DATA_ROOT [LAMBDA ...]}"
@@ -24,9 +29,9 @@ common=(--data "$data" --split models/cmu-split.txt --stride 2 --batch 256 --opt
 # 0.0001 keeps training while the loss still falls by a few percent.
 for lambda in "${lambdas[@]}"; do
   case "$lambda" in
-    2.0) build/train/mocapnet train "${common[@]}" --lambda 2.0 --orientation-minutes 8 --minutes 15 \
+    2.0) build/train/mocapnet train "${common[@]}" --lambda 2.0 --orientation-minutes 11 --minutes 20 \
            --checkpoints build/train/lambda-2.0 --out models/lambda-2.0 ;;
-    1.0) build/train/mocapnet train "${common[@]}" --lambda 1.0 --orientation-from models/lambda-2.0 --minutes 22 \
+    1.0) build/train/mocapnet train "${common[@]}" --lambda 1.0 --orientation-from models/lambda-2.0 --minutes 27 \
            --checkpoints build/train/lambda-1.0 --out models/lambda-1.0 ;;
     *) echo "no recipe for lambda $lambda" >&2; exit 2 ;;
   esac
