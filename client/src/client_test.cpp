@@ -14,7 +14,6 @@
 #include <fstream>
 #include <thread>
 
-#include "log.h"
 #include "mocapnet/bvh.h"
 #include "mocapnet/client/connection.h"
 #include "mocapnet/client/loadtest.h"
@@ -22,6 +21,7 @@
 #include "mocapnet/client/session.h"
 #include "mocapnet/server/server.h"
 #include "run_command.h"
+#include "test_clients.h"  // last: it includes httplib.h, which must follow every Eigen header
 
 namespace mocapnet::client {
 namespace {
@@ -56,20 +56,11 @@ int DeadPort() {
 }
 
 std::unique_ptr<server::Server> StartServer() {
-  static server::Logger quiet(server::LogLevel::kError, false);
-  server::ServerOptions o;
-  o.models_dir = MOCAPNET_SOURCE_DIR "/models";
-  o.http = "127.0.0.1:0";
-  o.zmq = "tcp://127.0.0.1:0";
-  o.http_threads = 16;
-  o.zmq_threads = 4;
-  o.batching.workers = 2;
+  server::ServerOptions o = server::testing::TestOptions();
   // Pipelined appends overtake each other; on a loaded CI machine an earlier
   // one can lag by more than the default 2 s.
   o.reorder_wait = std::chrono::seconds(20);
-  Result<std::unique_ptr<server::Server>> s = server::Server::Start(o, &quiet);
-  EXPECT_TRUE(s.ok()) << s.status().message();
-  return s.ok() ? std::move(*s) : nullptr;
+  return server::testing::StartServer(o);
 }
 
 std::string HttpUrl(const server::Server& s) { return "http://127.0.0.1:" + std::to_string(s.http_port()); }
