@@ -12,9 +12,10 @@
 # Usage: scripts/eval-models.sh DATA_ROOT MODELS_DIR OUT_PREFIX [LAMBDA ...]   (default: 1.0 2.0)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-data="${1:?usage: $0 DATA_ROOT MODELS_DIR OUT_PREFIX [LAMBDA ...]}"
-models="${2:?usage: $0 DATA_ROOT MODELS_DIR OUT_PREFIX [LAMBDA ...]}"
-out="${3:?usage: $0 DATA_ROOT MODELS_DIR OUT_PREFIX [LAMBDA ...]}"
+usage="usage: $0 DATA_ROOT MODELS_DIR OUT_PREFIX [LAMBDA ...]"
+data="${1:?$usage}"
+models="${2:?$usage}"
+out="${3:?$usage}"
 shift 3
 lambdas=("$@")
 [[ $# -eq 0 ]] && lambdas=(1.0 2.0)
