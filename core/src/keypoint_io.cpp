@@ -559,9 +559,31 @@ Status MalformedJson(std::string_view text, const std::string& source) {
 }
 
 Result<json> ParseJson(std::string_view text, const std::string& source) {
-  json doc = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
+  bool too_deep = false;
+  // `depth` is the number of arrays and objects around the event, so a
+  // container starting at depth kMaxJsonDepth is one level too many.
+  const json::parser_callback_t keep_shallow = [&too_deep](int depth, json::parse_event_t event, json&) {
+    const bool opens = event == json::parse_event_t::array_start || event == json::parse_event_t::object_start;
+    if (opens && depth >= kMaxJsonDepth) too_deep = true;
+    return !too_deep;
+  };
+  json doc = json::parse(text.begin(), text.end(), keep_shallow, /*allow_exceptions=*/false);
+  if (too_deep) {
+    return Status::InvalidArgument(source + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+  }
   if (doc.is_discarded()) return MalformedJson(text, source);
   return doc;
+}
+
+std::string DescribeJsonValue(const json& value) {
+  constexpr size_t kMaxChars = 40;
+  if (value.is_array()) return "an array of " + std::to_string(value.size()) + " values";
+  if (value.is_object()) return "an object of " + std::to_string(value.size()) + " fields";
+  if (value.is_string() && value.get_ref<const std::string&>().size() > kMaxChars) {
+    return json(value.get_ref<const std::string&>().substr(0, kMaxChars)).dump(-1, ' ', false,
+                                                                                json::error_handler_t::replace) + "...";
+  }
+  return value.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
 Result<DetectedPerson> PersonFromJson(const json& person, const PersonFields& fields, const std::string& where) {

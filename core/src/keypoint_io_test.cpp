@@ -1,4 +1,5 @@
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/keypoint_json.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -181,6 +182,18 @@ TEST(OpenPoseJsonTest, EmptyPeopleIsAFrameWithNoPerson) {
   EXPECT_EQ(frame->frame_number, 3);
   EXPECT_TRUE(frame->people.empty());
   EXPECT_EQ(SelectMainPerson(*frame), -1);
+}
+
+TEST(OpenPoseJsonTest, NestingBeyondTheBoundIsRefusedNotRecursedInto) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  EXPECT_TRUE(Contains(ErrorOf(ParseOpenPoseJson("{\"people\": " + deep + "}", "deep.json").status()),
+                       "deep.json: JSON nested deeper than 64 levels"));
+  const std::string at_bound = std::string(kMaxJsonDepth, '[') + "1" + std::string(kMaxJsonDepth, ']');
+  EXPECT_TRUE(ParseJson(at_bound, "bound.json").ok());
+  EXPECT_FALSE(ParseJson("[" + at_bound + "]", "beyond.json").ok());
+  EXPECT_EQ(DescribeJsonValue(nlohmann::json::parse("[[1], 2]")), "an array of 2 values");
+  EXPECT_EQ(DescribeJsonValue(nlohmann::json(std::string(100, 'a'))), "\"" + std::string(40, 'a') + "\"...");
+  EXPECT_EQ(DescribeJsonValue(nlohmann::json(7)), "7");
 }
 
 TEST(OpenPoseJsonTest, MalformedJsonNamesTheFileAndByte) {

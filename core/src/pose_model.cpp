@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mocapnet/bvh.h"
+#include "mocapnet/keypoint_json.h"
 #include "mocapnet/keypoints.h"
 #include "mocapnet/tensor_file.h"
 
@@ -316,8 +317,10 @@ Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& dire
   const std::string manifest_path = directory + "/manifest.json";
   Result<std::string> text = ReadWholeFile(manifest_path);
   if (!text.ok()) return text.status();
-  const json m = json::parse(*text, nullptr, false);
-  if (m.is_discarded() || !m.is_object()) return Status::Corrupt(manifest_path + ": not valid JSON");
+  Result<json> parsed = ParseJson(*text, manifest_path);
+  if (!parsed.ok()) return Status::Corrupt(parsed.status().message());
+  const json& m = *parsed;
+  if (!m.is_object()) return Status::Corrupt(manifest_path + ": not a JSON object");
   if (!HasString(m, "format", kFormat)) return Status::Corrupt(manifest_path + ": not a mocapnet model manifest");
   if (!m.contains("version") || IntegerIn(m["version"], kModelVersion, kModelVersion) == std::nullopt) {
     return Status::Corrupt(manifest_path + ": unsupported model version");

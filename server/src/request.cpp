@@ -118,7 +118,7 @@ Result<std::optional<KeypointFormat>> FormatField(const json& request) {
   if (!value) return std::optional<KeypointFormat>();
   KeypointFormat format;
   if (!value->is_string() || !ParseKeypointFormat(value->get<std::string>(), &format)) {
-    return Status::InvalidArgument("\"format\" is " + value->dump().substr(0, 40) +
+    return Status::InvalidArgument("\"format\" is " + DescribeJsonValue(*value) +
                                    ", expected \"body25\", \"coco18\", \"coco17\" or \"internal\"");
   }
   return std::optional<KeypointFormat>(format);

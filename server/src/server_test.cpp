@@ -441,15 +441,46 @@ TEST_F(ServerTest, ZeroMqBadMessagesGetErrorReplies) {
   r = dealer.Call({{"op", "health"}, {"id", {{"any", "json"}}}});
   EXPECT_EQ(r["id"], json({{"any", "json"}}));
   EXPECT_EQ(r["status"], 200);
+  r = dealer.Call({{"op", "health"}, {"id", std::string(300, 'x')}});
+  EXPECT_NE(r["error"]["message"].get<std::string>().find("\"id\" is longer than 256 bytes"), std::string::npos);
   // Found with fuzz/service_fuzz.cpp (which crashes on it without the
   // fix): measuring an id nested a million levels deep by dumping it
   // overflowed the worker's stack and killed the server.
-  constexpr int kDepth = 1000000;
-  dealer.SendParts({"{\"op\": \"health\", \"id\": " + std::string(kDepth, '[') + std::string(kDepth, ']') + "}"});
-  r = dealer.Receive();
-  EXPECT_EQ(r["status"], 400);
-  EXPECT_NE(r["error"]["message"].get<std::string>().find("\"id\" is longer than 256 bytes"), std::string::npos);
+  for (const char* field : {"id", "format"}) {
+    constexpr int kDepth = 1000000;
+    dealer.SendParts({"{\"op\": \"estimate\", \"" + std::string(field) + "\": " + std::string(kDepth, '[') +
+                      std::string(kDepth, ']') + "}"});
+    r = dealer.Receive();
+    EXPECT_EQ(r["status"], 400) << field;
+    EXPECT_NE(r["error"]["message"].get<std::string>().find("nested deeper than 64 levels"), std::string::npos) << field;
+  }
   EXPECT_EQ(dealer.Call({{"op", "health"}})["status"], 200);
+}
+
+// Hardening round 2, found by an adversarial client: a "format" nested
+// 60,000 arrays deep was dumped into its error message, recursing once per
+// level, and the stack overflow killed the server (HTTP and ZeroMQ alike).
+TEST_F(ServerTest, DeeplyNestedFieldsAreRefusedWithoutRecursion) {
+  Http http(server_->http_port());
+  constexpr int kDepth = 60000;
+  const std::string nested = std::string(kDepth, '[') + std::string(kDepth, ']');
+  for (const std::string path : {"/v1/estimate", "/v1/bvh", "/v1/sessions"}) {
+    const HttpReply r = http.PostText(path, R"({"width": 1920, "height": 1080, "format": )" + nested + "}");
+    EXPECT_EQ(r.status, 400) << path;
+    EXPECT_EQ(r.body["error"]["code"], "invalid_json") << r.text.substr(0, 200);
+    EXPECT_NE(r.body["error"]["message"].get<std::string>().find("nested deeper than 64 levels"), std::string::npos);
+  }
+  // Nesting within the bound reaches the field check, which describes the value without printing it.
+  const HttpReply shallow = http.PostText("/v1/estimate", R"({"width": 1920, "height": 1080, "format": )" +
+                                                              std::string(60, '[') + std::string(60, ']') + "}");
+  EXPECT_EQ(shallow.status, 400);
+  EXPECT_NE(shallow.body["error"]["message"].get<std::string>().find("\"format\" is an array of 1 values"),
+            std::string::npos)
+      << shallow.text;
+  Dealer dealer(server_->zmq_endpoint());
+  dealer.SendParts({R"({"op": "estimate", "width": 1920, "height": 1080, "format": )" + nested + "}"});
+  EXPECT_EQ(dealer.Receive()["error"]["code"], "invalid_json");
+  EXPECT_EQ(http.Get("/healthz").status, 200);
 }
 
 TEST(ServerAccess, KeysRatesAndPerClientSessionLimits) {

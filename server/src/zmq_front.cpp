@@ -13,21 +13,6 @@ constexpr size_t kMaxIdBytes = 256;
 
 std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
 
-// Whether `value` nests deeper than `limit` levels, found without recursion:
-// dump() recurses once per level, and a message of a few megabytes can nest
-// a million levels deep (a stack overflow of the worker thread).
-bool NestsDeeperThan(const json& value, int limit) {
-  std::vector<std::pair<const json*, int>> todo = {{&value, 0}};
-  while (!todo.empty()) {
-    const auto [v, depth] = todo.back();
-    todo.pop_back();
-    if (!v->is_structured()) continue;
-    if (depth == limit) return true;
-    for (const json& child : *v) todo.push_back({&child, depth + 1});
-  }
-  return false;
-}
-
 std::string ErrorMessage(const json& id, const Reply& r) {
   json body = r.body;
   body["id"] = id;
@@ -123,8 +108,8 @@ std::string ZmqFront::Handle(const std::string& payload, const std::string& addr
     if (!request.ok()) return ErrorReply(400, "invalid_json", request.status().message());
     if (!request->is_object()) return ErrorReply(400, "invalid_request", "the message must be a JSON object");
     if (const auto i = request->find("id"); i != request->end()) {
-      // Each level takes two bytes ("[]"), so a deeper id is too long anyway.
-      if (NestsDeeperThan(*i, kMaxIdBytes / 2) || Dump(*i).size() > kMaxIdBytes) {
+      // ParseJson bounds the nesting (kMaxJsonDepth), so dumping cannot overflow the stack.
+      if (Dump(*i).size() > kMaxIdBytes) {
         return ErrorReply(400, "invalid_request", "\"id\" is longer than " + std::to_string(kMaxIdBytes) + " bytes");
       }
       id = *i;

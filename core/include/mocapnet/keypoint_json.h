@@ -29,9 +29,22 @@ struct PersonFields {
 };
 inline constexpr PersonFields kOpenPoseFields{"pose_keypoints_2d", "hand_left_keypoints_2d", "hand_right_keypoints_2d"};
 
+// Deepest nesting ParseJson accepts. No mocapnet document nests deeper than
+// 4 levels; the bound exists because printing or comparing a value recurses
+// once per level, so a value nested 60,000 deep overflows a thread's stack.
+inline constexpr int kMaxJsonDepth = 64;
+
 // Parses JSON text; a malformed document's error gives the byte offset and
-// what was wrong there.
+// what was wrong there. A document nested deeper than kMaxJsonDepth is
+// refused ("nested deeper than 64 levels"); the parse itself never recurses,
+// and values below the bound are discarded as they are read, so the refusal
+// costs memory in proportion to what is kept, not to the input.
 Result<nlohmann::json> ParseJson(std::string_view text, const std::string& source);
+
+// A short, bounded description of a value for error messages: scalars as
+// JSON (strings cut to 40 characters), arrays and objects by type and size
+// ("an array of 3 values"). Never recurses into the value.
+std::string DescribeJsonValue(const nlohmann::json& value);
 
 Result<DetectedPerson> PersonFromJson(const nlohmann::json& person, const PersonFields& fields,
                                       const std::string& where);
