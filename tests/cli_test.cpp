@@ -235,6 +235,40 @@ TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
   EXPECT_EQ(convert.exit_code, 0) << convert.output;
 }
 
+// The "val mse" of `group`'s epoch `epoch` in a training log, or -1.
+double ValidationLoss(const std::string& log, const std::string& group, int epoch) {
+  const std::string key = group + " epoch " + std::to_string(epoch) + ":";
+  const size_t line = log.find(key);
+  if (line == std::string::npos) return -1;
+  const size_t at = log.find("val mse ", line);
+  return at == std::string::npos ? -1 : std::stod(log.substr(at + 8));
+}
+
+TEST_F(Cli, FineTuningStartsFromTheGivenModel) {
+  const std::string common = "train --procedural 120 --samples-per-epoch 1024 --validation-samples 256 --batch 64 "
+                             "--minutes 5 --orientation-minutes 5 --epochs 1";
+  CommandResult donor = Mocapnet(common + " --lambda 6 --out " + Path("donor"));
+  ASSERT_EQ(donor.exit_code, 0) << donor.output;
+  std::ifstream manifest(dir_ / "donor" / "manifest.json");
+  const nlohmann::json m = nlohmann::json::parse(manifest);
+  const double kept = m["training"]["groups"]["B"]["validation_mse_kept_weights"].get<double>();
+  // At a learning rate too small to move the weights, the first epoch of a
+  // fine-tune scores what the donor's kept weights scored: it starts there.
+  CommandResult tuned = Mocapnet(common + " --lambda 6 --lr 1e-8 --init-from " + Path("donor") + " --out " +
+                                 Path("tuned"));
+  ASSERT_EQ(tuned.exit_code, 0) << tuned.output;
+  EXPECT_NEAR(ValidationLoss(tuned.output, "B", 1), kept, 0.0002 + 0.01 * kept) << tuned.output;
+  CommandResult fresh = Mocapnet(common + " --lambda 6 --lr 1e-8 --out " + Path("fresh"));
+  ASSERT_EQ(fresh.exit_code, 0) << fresh.output;
+  EXPECT_GT(ValidationLoss(fresh.output, "B", 1), 1.5 * kept) << fresh.output;
+  // Another lambda has other encoder sizes: refused, naming both.
+  CommandResult other = Mocapnet(common + " --lambda 4 --init-from " + Path("donor") + " --out " + Path("other"));
+  EXPECT_NE(other.exit_code, 0);
+  EXPECT_NE(other.output.find("another lambda or other channels"), std::string::npos) << other.output;
+  CommandResult bad = Mocapnet(common + " --lambda 6 --augmentation some --out " + Path("bad"));
+  EXPECT_NE(bad.output.find("--augmentation must be detectors or none, got 'some'"), std::string::npos) << bad.output;
+}
+
 // Debian's assimp-testmodels clip: CMU 01_01, cgspeed Motionbuilder-friendly.
 TEST_F(Cli, RetargetWritesCanonicalBvhAndComparesCopies) {
   const std::string clip = "/usr/share/assimp/models/BVH/01_01.bvh";

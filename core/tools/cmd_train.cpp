@@ -59,6 +59,12 @@ Status ReadTrainingOptions(const Args& args, EnsembleTrainingOptions* o) {
   o->early_stopping.patience = *patience;
   o->lr_plateau_factor = *plateau;
   o->orientation_from = args.Get("--orientation-from");
+  o->init_from = args.Get("--init-from");
+  const std::string augmentation = args.Get("--augmentation");
+  if (augmentation != "detectors" && augmentation != "none") {
+    return Status::InvalidArgument("--augmentation must be detectors or none, got '" + augmentation + "'");
+  }
+  o->generator.augmentation.enabled = augmentation == "detectors";
   const std::string encoding = args.Get("--angle-encoding");
   if (encoding != "sincos" && encoding != "degrees") {
     return Status::InvalidArgument("--angle-encoding must be sincos or degrees, got '" + encoding + "'");
@@ -100,6 +106,11 @@ int RunTrain(const std::vector<std::string>& argv) {
       .Option("--checkpoints", 1, "", "checkpoint directory (default: OUT/checkpoints)")
       .Option("--no-warm-start", 0, "", "start every class from random weights")
       .Option("--orientation-from", 1, "", "reuse the orientation encoder of this model directory")
+      .Option("--init-from", 1, "", "fine-tune: start every group from this model directory's weights and\n"
+              "                          input statistics (same lambda and channels)")
+      .Option("--augmentation", 1, "detectors", "detectors (missing hands, feet, face; guessed hidden joints;\n"
+              "                          lenses 40-90 deg; body proportions +-12 %; near and far people:\n"
+              "                          offline/dataset.h DetectorAugmentation) or none")
       .Option("--angle-encoding", 1, "sincos", "sincos (the product) or degrees (a measurement of the wrap's\n"
               "                          cost: trains and reports, writes no model)");
   if (int code = ParseOrExit("train", &args, argv); code >= 0) return code;

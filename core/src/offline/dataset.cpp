@@ -300,10 +300,32 @@ void ApplySelfOcclusion(const std::array<Eigen::Vector3d, keypoints::kPointCount
   }
 }
 
+Armature ScaledArmature(const std::array<double, kProportionSegments>& factors) {
+  // The joints whose offset (from their parent) is each segment.
+  static const std::vector<std::vector<const char*>> kSegmentJoints = {
+      {"abdomen", "chest", "neck"}, {"head"},  {"rShldr", "lShldr"}, {"rForeArm", "lForeArm"},
+      {"rHand", "lHand"},           {"rButtock", "lButtock"}, {"rShin", "lShin"}, {"rFoot", "lFoot"}};
+  Armature a = CanonicalArmature();
+  for (int s = 0; s < kProportionSegments; ++s) {
+    for (const char* name : kSegmentJoints[s]) a.offsets[a.FindJoint(name)] *= factors[s];
+  }
+  return a;
+}
+
 SampleGenerator::SampleGenerator(const PoseLibrary* library, GeneratorOptions options,
                                  OrientationClass orientation, std::uint64_t class_salt)
     : library_(library), options_(std::move(options)), orientation_(std::move(orientation)),
-      class_salt_(class_salt) {}
+      class_salt_(class_salt) {
+  const DetectorAugmentation& aug = options_.augmentation;
+  if (!aug.enabled) return;
+  // The same bodies for every class and thread: they depend on the seed only.
+  std::mt19937_64 rng(SplitMix64(options_.seed ^ 0xB0D1E5ull));
+  for (int v = 0; v < std::max(1, aug.proportion_variants); ++v) {
+    std::array<double, kProportionSegments> factors;
+    for (double& f : factors) f = Uniform(&rng, 1.0 - aug.proportion_spread, 1.0 + aug.proportion_spread);
+    bodies_.push_back(ScaledArmature(factors));
+  }
+}
 
 std::int64_t SampleGenerator::epoch_size() const {
   return static_cast<std::int64_t>(library_->pose_count()) * options_.repeats;
@@ -320,7 +342,11 @@ std::int64_t SampleGenerator::PoseOfSample(std::uint64_t epoch, std::int64_t ind
 
 bool SampleGenerator::Render(const double* row, Sample* out, std::mt19937_64* rng, bool perturb,
                              bool realism) const {
-  const Armature& a = CanonicalArmature();
+  return RenderWith({&options_.camera, &CanonicalArmature()}, row, out, rng, perturb, realism);
+}
+
+bool SampleGenerator::RenderWith(const Setup& setup, const double* row, Sample* out, std::mt19937_64* rng,
+                                 bool perturb, bool realism) const {
   std::copy(row, row + canonical::kChannelCount, out->target.begin());
   if (perturb) {
     for (int c : PerturbedChannels()) {
@@ -328,10 +354,10 @@ bool SampleGenerator::Render(const double* row, Sample* out, std::mt19937_64* rn
     }
   }
   thread_local JointTransforms pose;
-  ForwardKinematics(a, out->target.data(), &pose);
+  ForwardKinematics(*setup.armature, out->target.data(), &pose);
   const std::array<Eigen::Vector3d, keypoints::kPointCount> world = ObservablePoints(pose);
   std::array<Eigen::Vector3d, keypoints::kPointCount> cam;
-  const Camera& camera = options_.camera;
+  const Camera& camera = *setup.camera;
   Keypoints2D& k = out->keypoints;
   for (int p = 0; p < keypoints::kPointCount; ++p) {
     cam[p] = WorldToCamera(world[p]);
@@ -339,8 +365,10 @@ bool SampleGenerator::Render(const double* row, Sample* out, std::mt19937_64* rn
     if (!camera.InFrame(camera.Project(cam[p]))) return false;
     k.Set(p, static_cast<float>(cam[p].x() / cam[p].z()), static_cast<float>(cam[p].y() / cam[p].z()));
   }
+  const Keypoints2D unoccluded = k;
   ApplySelfOcclusion(cam, camera, options_.occlusion, &k);
   if (realism) {
+    if (options_.augmentation.enabled) Augment(unoccluded, rng, &k);
     const double sigma = Uniform(rng, 0.0, options_.max_noise_pixels * camera.width / 1920.0);
     std::normal_distribution<double> noise(0.0, 1.0);
     for (int p = 0; p < keypoints::kPointCount; ++p) {
@@ -353,13 +381,36 @@ bool SampleGenerator::Render(const double* row, Sample* out, std::mt19937_64* rn
   return BuildNetworkInput(k, out->input.data());
 }
 
+// Guesses are in normalized coordinates, relative to the 2D torso, so they
+// do not depend on the lens.
+void SampleGenerator::Augment(const Keypoints2D& unoccluded, std::mt19937_64* rng, Keypoints2D* k) const {
+  const DetectorAugmentation& aug = options_.augmentation;
+  const double torso = std::hypot(unoccluded.u(K::kNeck) - unoccluded.u(K::kMidHip),
+                                  unoccluded.v(K::kNeck) - unoccluded.v(K::kMidHip));
+  std::normal_distribution<double> noise(0.0, aug.guess_sigma_torso * torso);
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (k->visible(p) || !unoccluded.visible(p) || Uniform(rng, 0.0, 1.0) >= aug.hidden_reported) continue;
+    k->Set(p, static_cast<float>(unoccluded.u(p) + noise(*rng)), static_cast<float>(unoccluded.v(p) + noise(*rng)));
+  }
+  auto hide = [k](int first, int count) {
+    for (int p = first; p < first + count; ++p) k->Hide(p);
+  };
+  if (Uniform(rng, 0.0, 1.0) < aug.both_hands_absent) {
+    hide(keypoints::kLeftHandFirst, 2 * keypoints::kHandPoints);
+  } else if (Uniform(rng, 0.0, 1.0) < aug.one_hand_absent) {
+    hide(Uniform(rng, 0.0, 1.0) < 0.5 ? keypoints::kLeftHandFirst : keypoints::kRightHandFirst, keypoints::kHandPoints);
+  }
+  if (Uniform(rng, 0.0, 1.0) < aug.feet_absent) hide(K::kLBigToe, 6);
+  if (Uniform(rng, 0.0, 1.0) < aug.face_absent) hide(K::kREye, 4);
+}
+
 bool SampleGenerator::Generate(std::uint64_t epoch, std::int64_t index, Sample* out) const {
   std::mt19937_64 rng(SplitMix64(options_.seed ^ SplitMix64(class_salt_ + 0x9E37 * (epoch + 1)) ^
                                  SplitMix64(static_cast<std::uint64_t>(index) * 0xA24BAED4963EE407ull)));
   const std::int64_t pose = PoseOfSample(epoch, index);
   out->pose = static_cast<int>(pose);
   const RootChannels& root = Root();
-  const Camera& camera = options_.camera;
+  const DetectorAugmentation& aug = options_.augmentation;
   std::array<double, canonical::kChannelCount> row;
   const auto source = library_->poses.row(pose);
   for (int attempt = 0; attempt < options_.max_attempts; ++attempt) {
@@ -368,13 +419,22 @@ bool SampleGenerator::Generate(std::uint64_t epoch, std::int64_t index, Sample* 
     row[root.rz] = Uniform(&rng, -orientation_.rz_limit, orientation_.rz_limit);
     row[root.ry] = WrapDegrees(orientation_.ry_center +
                                Uniform(&rng, -orientation_.ry_half_width, orientation_.ry_half_width));
-    const Eigen::Vector3d world = CameraToWorld(camera.BackProject(
-        Uniform(&rng, 0.0, camera.width), Uniform(&rng, 0.0, camera.height),
-        Uniform(&rng, options_.depth_min_mm, options_.depth_max_mm)));
+    Camera lens = options_.camera;
+    const Armature* body = &CanonicalArmature();
+    double depth_max = options_.depth_max_mm;
+    if (aug.enabled) {
+      const double fov = Uniform(&rng, aug.fov_min_degrees, aug.fov_max_degrees) * M_PI / 180.0;
+      lens.fx = lens.fy = std::max(lens.width, lens.height) / (2.0 * std::tan(fov / 2.0));
+      body = &bodies_[rng() % bodies_.size()];
+      depth_max = aug.far_depth_mm;
+    }
+    const Eigen::Vector3d world = CameraToWorld(lens.BackProject(
+        Uniform(&rng, 0.0, lens.width), Uniform(&rng, 0.0, lens.height),
+        Uniform(&rng, options_.depth_min_mm, depth_max)));
     row[root.x] = world.x();
     row[root.y] = world.y();
     row[root.z] = world.z();
-    if (Render(row.data(), out, &rng, true, true)) return true;
+    if (RenderWith({&lens, body}, row.data(), out, &rng, true, true)) return true;
   }
   return false;
 }

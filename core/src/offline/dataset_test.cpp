@@ -328,5 +328,113 @@ TEST(Dataset, SplitListsAndSampleFilesRoundTrip) {
   fs::remove_all(dir);
 }
 
+// Counts, over `count` samples of epoch 0, how often each thing the
+// detector augmentation does was seen.
+struct AugmentationCounts {
+  int samples = 0, no_hands = 0, one_hand = 0, no_feet = 0, no_face = 0;
+  double min_focal = 1e9, max_focal = 0;
+};
+
+bool AllHidden(const Keypoints2D& k, int first, int count) {
+  for (int p = first; p < first + count; ++p) {
+    if (k.visible(p)) return false;
+  }
+  return true;
+}
+
+AugmentationCounts CountAugmentation(const GeneratorOptions& o, int count) {
+  const PoseLibrary lib = SwingLibrary();
+  SampleGenerator gen(&lib, o, ClassA(), 0);
+  AugmentationCounts c;
+  Sample s;
+  for (int i = 0; i < count; ++i) {
+    if (!gen.Generate(0, i, &s)) continue;
+    ++c.samples;
+    const bool left = AllHidden(s.keypoints, keypoints::kLeftHandFirst, keypoints::kHandPoints);
+    const bool right = AllHidden(s.keypoints, keypoints::kRightHandFirst, keypoints::kHandPoints);
+    c.no_hands += left && right;
+    c.one_hand += left != right;
+    c.no_feet += AllHidden(s.keypoints, K::kLBigToe, 6);
+    c.no_face += AllHidden(s.keypoints, K::kREye, 4);
+  }
+  return c;
+}
+
+TEST(DetectorAugmentation, RemovesHandsFeetAndFaceAtItsDocumentedRates) {
+  GeneratorOptions o;
+  o.drop_probability = 0;
+  o.augmentation.enabled = true;
+  const AugmentationCounts c = CountAugmentation(o, 4000);
+  ASSERT_GT(c.samples, 3900);
+  // Rates within a few standard errors of 4,000 draws (self-occlusion can
+  // hide a whole hand or the face on its own, so those are lower bounds).
+  EXPECT_NEAR(double(c.no_hands) / c.samples, 0.5, 0.06);
+  EXPECT_GT(double(c.one_hand) / c.samples, 0.5 * 0.2 - 0.03);
+  EXPECT_NEAR(double(c.no_feet) / c.samples, 0.3, 0.05);
+  EXPECT_GT(double(c.no_face) / c.samples, 0.1 - 0.02);
+  // Without it, hands are never all gone at once on this library.
+  o.augmentation.enabled = false;
+  EXPECT_LT(CountAugmentation(o, 1000).no_hands, 50);
+}
+
+TEST(DetectorAugmentation, ReportsSomeHiddenJointsAtAGuessedPosition) {
+  const PoseLibrary lib = SwingLibrary();
+  GeneratorOptions o;
+  o.drop_probability = 0;
+  o.max_noise_pixels = 0;
+  o.augmentation.enabled = true;
+  o.augmentation.both_hands_absent = o.augmentation.one_hand_absent = 0;
+  o.augmentation.feet_absent = o.augmentation.face_absent = 0;
+  auto visible = [&](double reported) {
+    o.augmentation.hidden_reported = reported;
+    SampleGenerator gen(&lib, o, ClassA(), 0);
+    Sample s;
+    int total = 0;
+    for (int i = 0; i < 500; ++i) {
+      if (gen.Generate(0, i, &s)) total += s.keypoints.VisibleCount();
+    }
+    return total;
+  };
+  const int none = visible(0), all = visible(1);
+  EXPECT_GT(all, none + 500) << "a back view hides the face and more: reporting them all must show many more points";
+  EXPECT_EQ(all, 500 * keypoints::kPointCount);
+}
+
+TEST(DetectorAugmentation, ScaledArmaturesChangeSegmentsLeftAndRightAlike) {
+  std::array<double, kProportionSegments> f;
+  f.fill(1.0);
+  f[6] = 1.1;  // thigh
+  const Armature a = ScaledArmature(f);
+  const Armature& c = CanonicalArmature();
+  for (const char* shin : {"rShin", "lShin"}) {
+    const int j = c.FindJoint(shin);
+    EXPECT_NEAR(a.offsets[j].norm(), 1.1 * c.offsets[j].norm(), 1e-9) << shin;
+  }
+  const int foot = c.FindJoint("rFoot");
+  EXPECT_EQ(a.offsets[foot], c.offsets[foot]);
+  EXPECT_EQ(a.names, c.names);
+}
+
+TEST(DetectorAugmentation, LensesVaryAndSamplesStayDeterministic) {
+  const PoseLibrary lib = SwingLibrary();
+  GeneratorOptions o;
+  o.augmentation.enabled = true;
+  o.augmentation.fov_min_degrees = o.augmentation.fov_max_degrees = 90;
+  // With a 90 degree lens, a person can stand where a 60 degree one cannot
+  // see: further off the axis (|u| up to tan 45 = 1 against tan 30 = 0.58).
+  SampleGenerator wide(&lib, o, ClassA(), 0);
+  Sample s;
+  double widest = 0;
+  for (int i = 0; i < 300; ++i) {
+    if (wide.Generate(0, i, &s)) widest = std::max(widest, double(std::fabs(s.keypoints.u(K::kMidHip))));
+  }
+  EXPECT_GT(widest, 0.62);
+  Sample again;
+  ASSERT_TRUE(wide.Generate(0, 17, &s));
+  ASSERT_TRUE(wide.Generate(0, 17, &again));
+  EXPECT_EQ(s.input, again.input);
+  EXPECT_EQ(s.target, again.target);
+}
+
 }  // namespace
 }  // namespace mocapnet

@@ -318,16 +318,20 @@ struct TrainedGroup {
   std::string summary;  // JSON: epochs, minutes of training, samples/s, final validation
 };
 
+// `init` (fine-tuning) gives the group's starting weights and its input
+// statistics, which must stay those the weights were trained with; `warm`
+// gives starting weights only (the neighbouring class, same statistics).
 Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const PoseLibrary& validation,
                                 const EnsembleTrainingOptions& o, double budget_minutes,
-                                const TrainedGroup* warm) {
+                                const TrainedGroup* warm, const TrainedGroup* init) {
   std::uint64_t salt = 1469598103934665603ull;  // FNV-1a of the group name: stable everywhere
   for (char ch : g.name) salt = (salt ^ static_cast<unsigned char>(ch)) * 1099511628211ull;
   SampleGenerator gen(&train, o.generator, g.orientation, salt);
   GeneratorOptions val_options = o.generator;
   val_options.seed = o.generator.seed + 1000003;
   SampleGenerator val_gen(&validation, val_options, g.orientation, salt);
-  const Stats stats = ComputeStats(gen, o.statistics_samples);
+  if (init) warm = init;
+  const Stats stats = init ? init->stats : ComputeStats(gen, o.statistics_samples);
   const Encoded val = GenerateEncoded(val_gen, 0, 0, o.validation_samples, g, stats);
 
   offline::TrainerOptions topt = o.optimizer;
@@ -348,6 +352,11 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
   }
   Result<bool> resumed = LoadCheckpoint(o.checkpoint_dir, g, &t);
   if (!resumed.ok()) return resumed.status();
+  if (init && init->angle_params.shape != t.angles.shape()) {
+    return Status::InvalidArgument(o.init_from + ": class " + g.name + " has encoders " +
+                                   init->angle_params.shape.ToString() + ", this run trains " +
+                                   t.angles.shape().ToString() + " (another lambda or other channels)");
+  }
   if (!*resumed && warm && warm->angle_params.shape == t.angles.shape()) {
     MOCAPNET_RETURN_IF_ERROR(t.angles.SetParameters(warm->angle_params));
     if (t.position) MOCAPNET_RETURN_IF_ERROR(t.position->SetParameters(warm->position_params));
@@ -424,10 +433,44 @@ Result<TrainedGroup> TrainGroup(const Group& g, const PoseLibrary& train, const 
   return out;
 }
 
+// A trained model's groups as starting points for fine-tuning: class A
+// first, then the pose classes by name.
+struct InitialGroups {
+  std::optional<TrainedGroup> orientation;
+  std::vector<std::pair<std::string, TrainedGroup>> classes;
+  const TrainedGroup* Class(const std::string& name) const {
+    for (const auto& [n, g] : classes) {
+      if (n == name) return &g;
+    }
+    return nullptr;
+  }
+};
+
+Result<InitialGroups> LoadInitialGroups(const std::string& directory) {
+  InitialGroups out;
+  if (directory.empty()) return out;
+  Result<std::shared_ptr<const PoseModel>> model = PoseModel::Load(directory);
+  if (!model.ok()) return model.status();
+  const OrientationModel& a = (*model)->orientation();
+  Result<MlpBank> heading = MlpBank::Create(a.heading.ExportParameters());
+  if (!heading.ok()) return heading.status();
+  out.orientation.emplace(TrainedGroup{Stats{a.scaler}, std::move(*heading), std::nullopt,
+                                       a.heading.ExportParameters(), {}, ""});
+  for (const PoseClass& c : (*model)->classes()) {
+    Result<MlpBank> angles = MlpBank::Create(c.angles.ExportParameters());
+    if (!angles.ok()) return angles.status();
+    Stats stats{c.scaler, c.position_mean, c.position_std, c.constants};
+    out.classes.emplace_back(c.name, TrainedGroup{stats, std::move(*angles), std::nullopt, c.angles.ExportParameters(),
+                                                  c.position.ExportParameters(), ""});
+  }
+  return out;
+}
+
 // Class A: trained here, or taken from another model (it does not depend
 // on lambda, so the shipped models share one).
 Result<OrientationModel> TrainOrientation(const PoseLibrary& train, const PoseLibrary& validation,
-                                          const EnsembleTrainingOptions& o, std::string* summary) {
+                                          const EnsembleTrainingOptions& o, const InitialGroups& init,
+                                          std::string* summary) {
   if (!o.orientation_from.empty()) {
     Result<std::shared_ptr<const PoseModel>> donor = PoseModel::Load(o.orientation_from);
     if (!donor.ok()) return donor.status();
@@ -439,7 +482,8 @@ Result<OrientationModel> TrainOrientation(const PoseLibrary& train, const PoseLi
   }
   Group a{"A", ClassA(), true, {RootChannel(ChannelType::kYrotation)}, kOrientationLambda};
   const double budget = o.orientation_minutes >= 0 ? o.orientation_minutes : o.minutes_per_group;
-  Result<TrainedGroup> trained = TrainGroup(a, train, validation, o, budget, nullptr);
+  const TrainedGroup* start = init.orientation ? &*init.orientation : nullptr;
+  Result<TrainedGroup> trained = TrainGroup(a, train, validation, o, budget, nullptr, start);
   if (!trained.ok()) return trained.status();
   *summary = trained->summary;
   return OrientationModel{trained->stats.scaler, std::move(trained->angles)};
@@ -479,7 +523,9 @@ Result<std::shared_ptr<const PoseModel>> TrainPoseModel(const PoseLibrary& train
 
   std::string groups = "{\"A\": ";
   std::string summary;
-  Result<OrientationModel> orientation = TrainOrientation(train, validation, o, &summary);
+  Result<InitialGroups> init = LoadInitialGroups(o.init_from);
+  if (!init.ok()) return init.status();
+  Result<OrientationModel> orientation = TrainOrientation(train, validation, o, *init, &summary);
   groups += summary;
   if (!orientation.ok()) return orientation.status();
 
@@ -488,8 +534,12 @@ Result<std::shared_ptr<const PoseModel>> TrainPoseModel(const PoseLibrary& train
   const int outputs = o.angle_encoding == AngleEncoding::kDegrees ? 1 : 2;
   for (const OrientationClass& oc : HeadingSectors(o.classes)) {
     Group g{oc.name, oc, false, channels, o.lambda, outputs};
-    Result<TrainedGroup> trained =
-        TrainGroup(g, train, validation, o, o.minutes_per_group, o.warm_start && previous ? &*previous : nullptr);
+    const TrainedGroup* start = init->Class(oc.name);
+    if (!o.init_from.empty() && !start) {
+      return Status::InvalidArgument(o.init_from + ": has no class " + oc.name + " (other --classes?)");
+    }
+    Result<TrainedGroup> trained = TrainGroup(g, train, validation, o, o.minutes_per_group,
+                                              o.warm_start && previous ? &*previous : nullptr, start);
     if (!trained.ok()) return trained.status();
     groups += ", \"" + oc.name + "\": " + trained->summary;
     if (outputs != 2) continue;  // a measurement run: nothing to assemble

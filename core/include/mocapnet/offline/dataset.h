@@ -18,6 +18,10 @@
 //      [0, max_noise_pixels] per sample (scaled to the frame: max_noise_pixels
 //      is for a 1920-wide frame), and each visible point except neck and
 //      midhip dropped with probability drop_probability;
+//   6b. with DetectorAugmentation enabled (`mocapnet train`'s default), what
+//      real detectors give and the clean render does not (see the struct):
+//      missing hands, feet and face points, hidden joints reported at a
+//      guessed position, other lenses, other body proportions, far people;
 //   7. output the network input (nsdm.h, 749 floats) and the target: the 132
 //      channels of the posed armature, root position in mm (world frame,
 //      camera at the origin) and the sampled root rotation.
@@ -31,6 +35,7 @@
 // construction; Generate may be called from many threads at once.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -132,6 +137,47 @@ struct OcclusionOptions {
   double ankle_radius_mm = 50;
 };
 
+// Augmentation modelled on what detectors output (the robust-training
+// issue). Per sample, in this order:
+//   * lens: the field of view across the frame's longer side is drawn
+//     uniformly in [fov_min_degrees, fov_max_degrees] (phones 65-75 deg,
+//     action cameras wider); the root is placed and the sample kept in frame
+//     with that lens. The network input is in normalized camera coordinates,
+//     so a lens changes what the network sees only through perspective: a
+//     wide lens lets a person stand nearer and further off the axis;
+//   * person size: the depth is drawn in [depth_min_mm, far_depth_mm] (far,
+//     small people as well as near ones);
+//   * proportions: the pose is rendered with one of proportion_variants
+//     armatures whose segment lengths (spine, neck, shoulder and hip width,
+//     upper arm, forearm, thigh, shin) are the canonical ones times a factor
+//     drawn uniformly in [1 - proportion_spread, 1 + proportion_spread], left
+//     and right alike; the target stays the canonical channels;
+//   * hidden joints reported: each point self-occlusion hides is, with
+//     probability hidden_reported, kept at a guessed position (its true
+//     position plus Gaussian noise of guess_sigma_torso 2D torso lengths),
+//     as detectors often do instead of leaving it out;
+//   * layouts: both hands absent with probability both_hands_absent (most
+//     users have no hand detector); otherwise one hand (either) absent with
+//     probability one_hand_absent; the six BODY25 foot points absent with
+//     probability feet_absent (COCO-17/18 layouts); eyes and ears absent
+//     with probability face_absent.
+// The default values are the shipped models' recipe (models/README.md
+// measures their effect).
+struct DetectorAugmentation {
+  bool enabled = false;
+  double fov_min_degrees = 40;
+  double fov_max_degrees = 90;
+  double far_depth_mm = 8000;
+  double proportion_spread = 0.12;
+  int proportion_variants = 64;
+  double hidden_reported = 0.3;
+  double guess_sigma_torso = 0.08;
+  double both_hands_absent = 0.5;
+  double one_hand_absent = 0.2;
+  double feet_absent = 0.3;
+  double face_absent = 0.1;
+};
+
 struct GeneratorOptions {
   Camera camera = Camera::ForFrame(1920, 1080);
   double depth_min_mm = 1000;
@@ -142,6 +188,7 @@ struct GeneratorOptions {
   double max_noise_pixels = 10;   // per 1920 pixels of frame width; 0 = exact projections
   double drop_probability = 0.05;
   int max_attempts = 200;         // placements tried before a pose is given up
+  DetectorAugmentation augmentation;
   std::uint64_t seed = 1;
 };
 
@@ -182,13 +229,28 @@ class SampleGenerator {
   const OrientationClass& orientation() const { return orientation_; }
 
  private:
+  // What one sample is rendered with: the lens and the body.
+  struct Setup {
+    const Camera* camera;
+    const Armature* armature;
+  };
   std::int64_t PoseOfSample(std::uint64_t epoch, std::int64_t index) const;
+  bool RenderWith(const Setup& setup, const double* row, Sample* out, std::mt19937_64* rng, bool perturb,
+                  bool realism) const;
+  void Augment(const Keypoints2D& unoccluded, std::mt19937_64* rng, Keypoints2D* k) const;
 
   const PoseLibrary* library_;
   GeneratorOptions options_;
   OrientationClass orientation_;
   std::uint64_t class_salt_;
+  std::vector<Armature> bodies_;  // proportion variants (augmentation), empty without
 };
+
+// An armature of the canonical hierarchy whose segment lengths are scaled
+// (DetectorAugmentation, "proportions"): factors in the order spine, neck,
+// shoulder width, upper arm, forearm, hip width, thigh, shin.
+inline constexpr int kProportionSegments = 8;
+Armature ScaledArmature(const std::array<double, kProportionSegments>& factors);
 
 // Marks occluded points of `points` invisible, given their 3D camera
 // coordinates (see OcclusionOptions).

@@ -61,6 +61,11 @@ struct EnsembleTrainingOptions {
   GeneratorOptions generator;
   std::string checkpoint_dir;  // empty: no checkpoints
   std::string orientation_from;  // a model directory whose class A is reused
+  // Fine-tuning: a model directory of the same lambda and channels whose
+  // weights and input statistics every group starts from (class A too,
+  // unless orientation_from is set). A checkpoint, if there is one, still
+  // takes precedence. Empty: start from random weights.
+  std::string init_from;
   AngleEncoding angle_encoding = AngleEncoding::kSinCos;
   std::function<void(const std::string&)> progress;  // one line per call
 };
