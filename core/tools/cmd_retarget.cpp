@@ -1,5 +1,6 @@
 // mocapnet retarget: CMU motion of any convention -> canonical BVH, and the
 // agreement of two conventions' copies of one trial.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -11,11 +12,23 @@ namespace mocapnet::tools {
 
 namespace {
 
-// The clip without cgspeed's added T-pose frame, for comparing motion.
+// The clip without its added rest-pose frame, for comparing motion.
 Motion MotionFrames(const CanonicalClip& clip) {
   Motion m = clip.motion;
   if (clip.tpose_first && m.frame_count() > 1) m.frames = MotionMatrix(m.frames.bottomRows(m.frame_count() - 1));
   return m;
+}
+
+// `m` at `frame_time`: every k-th frame where k is the whole ratio of the
+// rates (a 120 fps copy compared with a 60 fps one keeps every other frame).
+Motion AtFrameTime(const Motion& m, double frame_time) {
+  const int k = static_cast<int>(std::lround(frame_time / m.frame_time));
+  if (k <= 1) return m;
+  Motion out = m;
+  out.frame_time = m.frame_time * k;
+  out.frames = MotionMatrix((m.frame_count() + k - 1) / k, m.frames.cols());
+  for (int f = 0; f < out.frames.rows(); ++f) out.frames.row(f) = m.frames.row(f * k);
+  return out;
 }
 
 }  // namespace
@@ -23,11 +36,12 @@ Motion MotionFrames(const CanonicalClip& clip) {
 int RunRetarget(const std::vector<std::string>& argv) {
   Args args("mocapnet retarget --from FILE [--asf FILE.asf] (-o out.bvh | --compare REFERENCE.bvh)",
             "Reads CMU motion in any known skeleton convention (daz-friendly, cgspeed Motionbuilder- or\n"
-            "3dsMax-friendly BVH, or ASF/AMC), detected from its joint names, and retargets it to the\n"
+            "3dsMax-friendly BVH, iClone / Character Creator BVH, or ASF/AMC), detected from its joint names, and retargets it to the\n"
             "canonical armature (millimetres). -o writes it as BVH, every frame kept. --compare prints\n"
             "how far its body joints are from another copy of the same trial (MPJPE after a per-frame\n"
             "similarity alignment, over the 15 evaluation joints), both without cgspeed's added T-pose\n"
-            "frame, at the frame offset that fits best.");
+            "frame, at the frame offset that fits best (a copy at a higher frame rate is compared at the\n"
+            "other's, e.g. every other frame of a 120 fps copy against a 60 fps one).");
   args.Option("--from", 1, "", "motion file: .bvh (any convention) or .amc")
       .Option("--asf", 1, "", "skeleton of an .amc file (default: <subject>.asf beside it)")
       .Option("-o", 1, "", "output canonical BVH file (written atomically)")
@@ -56,7 +70,9 @@ int RunRetarget(const std::vector<std::string>& argv) {
     const std::string reference_path = args.Get("--compare");
     Result<CanonicalClip> reference = ReadCanonicalClip(reference_path);
     if (!reference.ok()) return Fail("retarget", reference.status());
-    Result<Agreement> a = CompareCanonicalMotions(MotionFrames(*reference), MotionFrames(*clip), *max_offset);
+    const Motion candidate = MotionFrames(*clip);
+    Result<Agreement> a = CompareCanonicalMotions(AtFrameTime(MotionFrames(*reference), candidate.frame_time),
+                                                  candidate, *max_offset);
     if (!a.ok()) return Fail("retarget", a.status().WithContext(from + " vs " + reference_path));
     std::printf("%s (%s) vs %s (%s): %d frames, offset %d: MPJPE-PA mean %.1f mm, median %.1f, p95 %.1f, max %.1f\n",
                 from.c_str(), std::string(ConventionName(clip->convention)).c_str(), reference_path.c_str(),

@@ -195,10 +195,17 @@ Result<PoseLibrary> LoadPoseLibrary(const std::vector<std::string>& paths, const
     const std::string base = std::filesystem::path(path).filename().string();
     int stride = options.stride;
     double frame_time = clip->motion.frame_time;
+    bool mislabelled = false;
     for (const std::string& prefix : options.sixty_fps_prefixes) {
       if (base.rfind(prefix, 0) != 0) continue;
       stride = std::max(1, stride / 2);
       frame_time = kSixtyFpsFrameTime;
+      mislabelled = true;
+    }
+    // The stride is for 120 fps captures: a file at another rate (the 60 fps
+    // iClone conversions) keeps poses as far apart in time.
+    if (!mislabelled && frame_time > 0) {
+      stride = std::max(1, static_cast<int>(std::lround(options.stride * kCmuFrameTime / frame_time)));
     }
     const MotionMatrix& f = clip->motion.frames;
     library.clip_names.push_back(path);

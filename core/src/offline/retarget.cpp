@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "mocapnet/kinematics.h"
@@ -103,6 +104,42 @@ const std::vector<JointCorrespondence> kAsf = {
     {"lFoot", "lfoot", "ltoes"},
 };
 
+// iClone / Character Creator (the IClone-CMU-Mocap conversions of the CMU
+// trials): RL_BoneRoot (the ground, turned -90 degrees about X to make Y
+// up) > CC_Base_Hip > Waist > Spine01 > Spine02 > NeckTwist01 > NeckTwist02
+// > Head, the clavicles on Spine02, the thighs on CC_Base_Pelvis (a fixed
+// 11.77 degrees from the hip). Every bone lies along its joint's own axis
+// (see JointCorrespondence), so every driven joint is aimed, and the
+// segments whose twist shows in the observable points (hip, chest, head,
+// hands, feet) also carry a twist line. The collars, buttocks, fingers and eyes are
+// not driven, as in the other conventions (the chest's twist, the line
+// between the clavicles, places the undriven collars and so the shoulders).
+// The twist and eyes' lines run
+// through joints that hold a constant rotation in every frame (Pelvis,
+// FacialBone); the toes' line runs through CC_Base_*_ToeBase, which bends
+// the toes about the same lateral line, so the line keeps its direction
+// within about 10 degrees.
+const std::vector<JointCorrespondence> kCharacterCreator = {
+    {"hip", "CC_Base_Hip", "CC_Base_Waist", "abdomen", "CC_Base_R_Thigh", "CC_Base_L_Thigh", "rThigh", "lThigh", true},
+    {"abdomen", "CC_Base_Spine01", "CC_Base_Spine02"},
+    {"chest", "CC_Base_Spine02", "CC_Base_NeckTwist01", nullptr, "CC_Base_R_Clavicle", "CC_Base_L_Clavicle", "rCollar",
+     "lCollar"},
+    {"neck", "CC_Base_NeckTwist01", "CC_Base_NeckTwist02"},
+    {"head", "CC_Base_Head", "CC_Base_R_Eye", "rightEye", "CC_Base_R_Eye", "CC_Base_L_Eye", "rightEye", "leftEye", true},
+    {"rShldr", "CC_Base_R_Upperarm", "CC_Base_R_Forearm"},
+    {"rForeArm", "CC_Base_R_Forearm", "CC_Base_R_Hand"},
+    {"rHand", "CC_Base_R_Hand", "CC_Base_R_Mid1", nullptr, "CC_Base_R_Index1", "CC_Base_R_Pinky1", "rIndex1", "rPinky1"},
+    {"lShldr", "CC_Base_L_Upperarm", "CC_Base_L_Forearm"},
+    {"lForeArm", "CC_Base_L_Forearm", "CC_Base_L_Hand"},
+    {"lHand", "CC_Base_L_Hand", "CC_Base_L_Mid1", nullptr, "CC_Base_L_Index1", "CC_Base_L_Pinky1", "lIndex1", "lPinky1"},
+    {"rThigh", "CC_Base_R_Thigh", "CC_Base_R_Calf"},
+    {"rShin", "CC_Base_R_Calf", "CC_Base_R_Foot"},
+    {"rFoot", "CC_Base_R_Foot", "CC_Base_R_ToeBase", nullptr, "CC_Base_R_PinkyToe1", "CC_Base_R_BigToe1"},
+    {"lThigh", "CC_Base_L_Thigh", "CC_Base_L_Calf"},
+    {"lShin", "CC_Base_L_Calf", "CC_Base_L_Foot"},
+    {"lFoot", "CC_Base_L_Foot", "CC_Base_L_ToeBase", nullptr, "CC_Base_L_BigToe1", "CC_Base_L_PinkyToe1"},
+};
+
 std::vector<JointCorrespondence> BuildIdentity() {
   const Armature& a = CanonicalArmature();
   std::vector<JointCorrespondence> out;
@@ -118,16 +155,18 @@ bool SameHierarchy(const Armature& a, const Armature& b) {
          a.channel_counts == b.channel_counts;
 }
 
-// The height of the root above the ankles when standing straight: the rest
-// height of the root above the hip joints (thigh) plus the lengths of thigh
-// and shin, both legs averaged. `thigh`, `knee`, `ankle` hold the two legs'
-// joints; `rest` is the armature's rest pose.
-double HipHeight(const JointTransforms& rest, const int thigh[2], const int knee[2], const int ankle[2]) {
+// The height of the root above the ankles when standing straight: the
+// height of the root above the hip joints (world Y in `pose`) plus the
+// lengths of thigh and shin, both legs averaged. `root` is the joint that
+// carries the root translation; `thigh`, `knee`, `ankle` hold the two legs'
+// joints; `pose` an upright pose (the rest pose, or for Character Creator
+// the reference frame: its zero pose is not upright).
+double HipHeight(const JointTransforms& pose, int root, const int thigh[2], const int knee[2], const int ankle[2]) {
   double sum = 0;
   for (int leg = 0; leg < 2; ++leg) {
-    sum += rest.positions[0].y() - rest.positions[thigh[leg]].y() +
-           (rest.positions[knee[leg]] - rest.positions[thigh[leg]]).norm() +
-           (rest.positions[ankle[leg]] - rest.positions[knee[leg]]).norm();
+    sum += pose.positions[root].y() - pose.positions[thigh[leg]].y() +
+           (pose.positions[knee[leg]] - pose.positions[thigh[leg]]).norm() +
+           (pose.positions[ankle[leg]] - pose.positions[knee[leg]]).norm();
   }
   return sum / 2;
 }
@@ -142,37 +181,93 @@ struct Mapping {
   double scale = 1;                     // canonical hip height per source hip height
 };
 
-Result<Mapping> BuildMapping(const Armature& from, Convention convention, const std::string& source) {
+bool IsDescendant(const Armature& a, int joint, int ancestor) {
+  for (int j = a.parents[joint]; j >= 0; j = a.parents[j]) {
+    if (j == ancestor) return true;
+  }
+  return false;
+}
+
+// An orthonormal basis whose first axis is `exact` and whose second lies in
+// the plane of `exact` and `other`.
+Eigen::Matrix3d AimTwistBasis(const Eigen::Vector3d& exact, const Eigen::Vector3d& other) {
+  const Eigen::Vector3d e1 = exact.normalized();
+  const Eigen::Vector3d e2 = (other - other.dot(e1) * e1).normalized();
+  Eigen::Matrix3d b;
+  b << e1, e2, e1.cross(e2);
+  return b;
+}
+
+// Resolves one row of a correspondence; errors name the joint.
+Status ResolveRow(const Armature& from, const JointCorrespondence& c, Convention convention, const std::string& source,
+                  int j, Mapping* m) {
+  auto missing = [&](const char* joint) {
+    return Status::InvalidArgument(source + ": joint " + std::string(joint) + " is missing or not where the " +
+                                   std::string(ConventionName(convention)) + " skeleton has it");
+  };
+  m->source[j] = from.FindJoint(c.source);
+  if (m->source[j] < 0) return missing(c.source);
+  if (c.aim[0]) {
+    m->aim[j] = from.FindJoint(c.aim);
+    if (m->aim[j] < 0 || !IsDescendant(from, m->aim[j], m->source[j])) return missing(c.aim);
+  }
+  for (const char* t : {c.twist_from, c.twist_to}) {
+    if (t && (from.FindJoint(t) < 0 || !IsDescendant(from, from.FindJoint(t), m->source[j]))) return missing(t);
+  }
+  return Status::Ok();
+}
+
+// The alignment Q^-1 of canonical joint j driven with row c (see
+// retarget.h): the source's aim and twist lines in the source joint's own
+// frame (`pose`: the source armature posed by a reference row), against the
+// canonical lines at rest (`rest_to`).
+Eigen::Matrix3d RowAlignment(const Armature& from, const JointCorrespondence& c, int j, int aim,
+                             const JointTransforms& pose, const JointTransforms& rest_to, const Mapping& m) {
+  const Eigen::Matrix3d to_local = pose.rotations[m.source[j]].transpose();
+  auto local = [&](int a, int b) { return Eigen::Vector3d(to_local * (pose.positions[b] - pose.positions[a])); };
+  const Eigen::Vector3d u_source = local(m.source[j], m.aim[j]);
+  const Eigen::Vector3d u_canonical = rest_to.positions[aim] - rest_to.positions[j];
+  if (u_source.norm() < 1e-9 || u_canonical.norm() < 1e-9) return Eigen::Matrix3d::Identity();
+  if (!c.twist_from) return Eigen::Quaterniond::FromTwoVectors(u_source, u_canonical).toRotationMatrix().transpose();
+  const Eigen::Vector3d t_source = local(from.FindJoint(c.twist_from), from.FindJoint(c.twist_to));
+  const Eigen::Vector3d t_canonical =
+      c.canonical_twist_from ? Eigen::Vector3d(rest_to.positions[canonical::Joint(c.canonical_twist_to)] -
+                                               rest_to.positions[canonical::Joint(c.canonical_twist_from)])
+                             : Eigen::Vector3d::UnitX();
+  if (c.twist_exact) return AimTwistBasis(t_source, u_source) * AimTwistBasis(t_canonical, u_canonical).transpose();
+  return AimTwistBasis(u_source, t_source) * AimTwistBasis(u_canonical, t_canonical).transpose();
+}
+
+// `reference` poses the source armature for measuring the aim and twist
+// lines in each source joint's frame: the zero row for the conventions whose
+// zero pose is their rest pose (there the result is the rest directions'),
+// a frame of the motion for Character Creator (constant joint-orient
+// rotations such as the pelvis' only show in the frames).
+Result<Mapping> BuildMapping(const Armature& from, Convention convention, const std::string& source,
+                             const double* reference) {
   const Armature& to = CanonicalArmature();
   const int n = to.joint_count();
   Mapping m;
   m.source.assign(n, -1);
   m.aim.assign(n, -1);
   m.q_inv.assign(n, Eigen::Matrix3d::Identity());
+  std::vector<const JointCorrespondence*> row(n, nullptr);
   for (const JointCorrespondence& c : Correspondence(convention)) {
     const int j = canonical::Joint(c.canonical);
-    m.source[j] = from.FindJoint(c.source);
-    m.aim[j] = c.aim[0] ? from.FindJoint(c.aim) : -1;
-    if (m.source[j] < 0 || (c.aim[0] && (m.aim[j] < 0 || from.parents[m.aim[j]] != m.source[j]))) {
-      return Status::InvalidArgument(source + ": joint " + std::string(m.source[j] < 0 ? c.source : c.aim) +
-                                     " is missing or not where the " + std::string(ConventionName(convention)) +
-                                     " skeleton has it");
-    }
+    MOCAPNET_RETURN_IF_ERROR(ResolveRow(from, c, convention, source, j, &m));
+    row[j] = &c;
   }
   m.source_root = m.source[0];
-  const std::vector<double> zeros_from(from.channel_count(), 0.0), zeros_to(to.channel_count(), 0.0);
-  JointTransforms rest_from, rest_to;
-  ForwardKinematics(from, zeros_from.data(), &rest_from);
+  const std::vector<double> zeros_to(to.channel_count(), 0.0);
+  JointTransforms rest_to, posed_from;
   ForwardKinematics(to, zeros_to.data(), &rest_to);
+  ForwardKinematics(from, reference, &posed_from);
   for (int j = 0; j < n; ++j) {
     const int parent = to.parents[j];
     if (parent >= 0) m.q_inv[j] = m.q_inv[parent];  // no aim: the parent's alignment
-    const int aim = CanonicalAim(j);
+    const int aim = row[j] && row[j]->canonical_aim ? canonical::Joint(row[j]->canonical_aim) : CanonicalAim(j);
     if (m.aim[j] < 0 || aim < 0) continue;
-    const Eigen::Vector3d u_source = rest_from.positions[m.aim[j]] - rest_from.positions[m.source[j]];
-    const Eigen::Vector3d u_canonical = rest_to.positions[aim] - rest_to.positions[j];
-    if (u_source.norm() < 1e-9 || u_canonical.norm() < 1e-9) continue;
-    m.q_inv[j] = Eigen::Quaterniond::FromTwoVectors(u_source, u_canonical).toRotationMatrix().transpose();
+    m.q_inv[j] = RowAlignment(from, *row[j], j, aim, posed_from, rest_to, m);
   }
   const int thigh[2] = {canonical::Joint("rThigh"), canonical::Joint("lThigh")};
   const int knee[2] = {canonical::Joint("rShin"), canonical::Joint("lShin")};
@@ -180,9 +275,9 @@ Result<Mapping> BuildMapping(const Armature& from, Convention convention, const 
   const int from_thigh[2] = {m.source[thigh[0]], m.source[thigh[1]]};
   const int from_knee[2] = {m.source[knee[0]], m.source[knee[1]]};
   const int from_ankle[2] = {m.source[ankle[0]], m.source[ankle[1]]};
-  const double from_height = HipHeight(rest_from, from_thigh, from_knee, from_ankle);
+  const double from_height = HipHeight(posed_from, m.source_root, from_thigh, from_knee, from_ankle);
   if (from_height < 1e-9) return Status::InvalidArgument(source + ": the legs have zero length");
-  m.scale = HipHeight(rest_to, thigh, knee, ankle) / from_height;
+  m.scale = HipHeight(rest_to, 0, thigh, knee, ankle) / from_height;
   return m;
 }
 
@@ -214,6 +309,7 @@ std::string_view ConventionName(Convention convention) {
     case Convention::kCgspeedMotionBuilder: return "cgspeed-mb";
     case Convention::kCgspeed3dsMax: return "cgspeed-max";
     case Convention::kAsfAmc: return "cmu-asf";
+    case Convention::kCharacterCreator: return "cc";
   }
   return "?";
 }
@@ -224,6 +320,7 @@ const std::vector<JointCorrespondence>& Correspondence(Convention convention) {
     case Convention::kCgspeedMotionBuilder: return kMotionBuilder;
     case Convention::kCgspeed3dsMax: return k3dsMax;
     case Convention::kAsfAmc: return kAsf;
+    case Convention::kCharacterCreator: return kCharacterCreator;
     case Convention::kCanonical: break;
   }
   return identity;
@@ -249,18 +346,22 @@ Result<Convention> DetectConvention(const Armature& armature, const std::string&
     if (c == Convention::kCanonical) continue;
     const std::vector<JointCorrespondence>& table = Correspondence(c);
     const bool all = std::all_of(table.begin(), table.end(), [&](const JointCorrespondence& e) {
-      return armature.FindJoint(e.source) >= 0 && (!e.aim[0] || armature.FindJoint(e.aim) >= 0);
+      return armature.FindJoint(e.source) >= 0 && (!e.aim[0] || armature.FindJoint(e.aim) >= 0) &&
+             (!e.twist_from || (armature.FindJoint(e.twist_from) >= 0 && armature.FindJoint(e.twist_to) >= 0));
     });
     if (all) return c;
   }
   return Status::InvalidArgument(source + ": the joint names match no known skeleton convention (daz, cgspeed-mb, "
-                                          "cgspeed-max, cmu-asf)");
+                                          "cgspeed-max, cmu-asf, cc)");
 }
 
 Result<Motion> RetargetToCanonical(const Motion& motion, const std::string& source) {
   Result<Convention> convention = DetectConvention(motion.armature, source);
   if (!convention.ok()) return convention.status();
-  Result<Mapping> mapping = BuildMapping(motion.armature, *convention, source);
+  const std::vector<double> zeros(motion.armature.channel_count(), 0.0);
+  const bool posed_reference = *convention == Convention::kCharacterCreator && motion.frame_count() > 0;
+  Result<Mapping> mapping =
+      BuildMapping(motion.armature, *convention, source, posed_reference ? motion.frames.row(0).data() : zeros.data());
   if (!mapping.ok()) return mapping.status();
   Motion out;
   out.armature = CanonicalArmature();
@@ -287,6 +388,20 @@ bool StartsWithTPose(const Motion& motion) {
   return any;
 }
 
+bool StartsWithRestPoseJump(const Motion& motion) {
+  if (motion.frame_count() < 3) return false;
+  const Armature& a = motion.armature;
+  auto change = [&](int f) {
+    double sum = 0;
+    for (int c = 0; c < a.channel_count(); ++c) {
+      if (IsRotation(a.channel_types[c])) sum += std::fabs(std::remainder(motion.frames(f + 1, c) - motion.frames(f, c), 360.0));
+    }
+    return sum;
+  };
+  const double first = change(0);
+  return first > 200.0 && first > 5.0 * change(1);
+}
+
 Result<CanonicalClip> ReadCanonicalClip(const std::string& path, const std::string& asf_path) {
   Result<Motion> motion = Status::Internal("unread");
   const bool amc = std::filesystem::path(path).extension() == ".amc";
@@ -305,7 +420,9 @@ Result<CanonicalClip> ReadCanonicalClip(const std::string& path, const std::stri
   Result<Convention> convention = DetectConvention(motion->armature, path);
   if (!convention.ok()) return convention.status();
   // cgspeed prepends its T-pose to BVH files only.
-  CanonicalClip clip{Motion{}, *convention, !amc && StartsWithTPose(*motion)};
+  const bool rest_first = *convention == Convention::kCharacterCreator ? StartsWithRestPoseJump(*motion)
+                                                                        : !amc && StartsWithTPose(*motion);
+  CanonicalClip clip{Motion{}, *convention, rest_first};
   if (*convention == Convention::kCanonical) {
     clip.motion = std::move(*motion);
     clip.motion.armature = CanonicalArmature();

@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 
+#include "mocapnet/keypoints.h"
 #include "mocapnet/kinematics.h"
 #include "mocapnet/offline/asf_amc.h"
 
@@ -275,6 +277,165 @@ TEST(Retarget, ReadsAnyConventionAndRefusesUnknownSkeletons) {
   EXPECT_EQ(from_amc->motion.frame_count(), 2);
   EXPECT_FALSE(from_amc->tpose_first);
   fs::remove_all(dir);
+}
+
+// A skeleton in the Character Creator convention, made from the canonical
+// one: every joint's frame is turned by its own fixed "bind" rotation, so
+// the zero pose is contorted and bones lie along arbitrary local axes, as in
+// the iClone files; joints CC has and the canonical armature has not
+// (pelvis, waist, neck twist, facial bone, eyes, toes, finger bases) ride
+// rigidly on their parent with a constant rotation, as in those files. The
+// aim and twist joints lie on the canonical lines they are matched with.
+struct CcJoint {
+  std::string name, parent;  // parent "": the root
+  std::string canonical;     // the canonical joint it moves with (its rest position), or ""
+  std::string at;            // rest position: this canonical joint's (when `canonical` is "")
+  Eigen::Vector3d shift = Eigen::Vector3d::Zero();  // added to that rest position, mm
+};
+
+std::vector<CcJoint> CcSkeleton() {
+  const Armature& can = CanonicalArmature();
+  const Eigen::Vector3d abdomen = can.offsets[can.FindJoint("abdomen")], head = can.offsets[can.FindJoint("head")];
+  std::vector<CcJoint> out = {
+      {"RL_BoneRoot", "", "", "hip", {0, -900, 0}},
+      {"CC_Base_Hip", "RL_BoneRoot", "hip", ""},
+      {"CC_Base_Pelvis", "CC_Base_Hip", "", "hip"},
+      {"CC_Base_Waist", "CC_Base_Hip", "", "hip", 0.4 * abdomen},
+      {"CC_Base_Spine01", "CC_Base_Waist", "abdomen", ""},
+      {"CC_Base_Spine02", "CC_Base_Spine01", "chest", ""},
+      {"CC_Base_NeckTwist01", "CC_Base_Spine02", "neck", ""},
+      {"CC_Base_NeckTwist02", "CC_Base_NeckTwist01", "", "neck", 0.5 * head},
+      {"CC_Base_Head", "CC_Base_NeckTwist02", "head", ""},
+      {"CC_Base_FacialBone", "CC_Base_Head", "", "head", {0, 40, 40}},
+      {"CC_Base_R_Eye", "CC_Base_FacialBone", "", "rightEye"},
+      {"CC_Base_L_Eye", "CC_Base_FacialBone", "", "leftEye"},
+  };
+  for (const std::string side : {"R", "L"}) {
+    const std::string c = side == "R" ? "r" : "l", cc = "CC_Base_" + side + "_";
+    const double medial = side == "R" ? 30 : -30;  // big toes toward the body's middle
+    out.push_back({cc + "Thigh", "CC_Base_Pelvis", c + "Thigh", ""});
+    out.push_back({cc + "Calf", cc + "Thigh", c + "Shin", ""});
+    out.push_back({cc + "Foot", cc + "Calf", c + "Foot", ""});
+    out.push_back({cc + "ToeBase", cc + "Foot", "", c + "Foot/End"});
+    out.push_back({cc + "BigToe1", cc + "ToeBase", "", c + "Foot/End", {medial, 0, 0}});
+    out.push_back({cc + "PinkyToe1", cc + "ToeBase", "", c + "Foot/End", {-medial, 0, 0}});
+    out.push_back({cc + "Clavicle", "CC_Base_Spine02", "", c + "Collar"});
+    out.push_back({cc + "Upperarm", cc + "Clavicle", c + "Shldr", ""});
+    out.push_back({cc + "Forearm", cc + "Upperarm", c + "ForeArm", ""});
+    out.push_back({cc + "Hand", cc + "Forearm", c + "Hand", ""});
+    for (const char* finger : {"Mid1", "Index1", "Pinky1"}) out.push_back({cc + finger, cc + "Hand", "", c + finger});
+  }
+  return out;
+}
+
+// A fixed rotation per joint, different for every joint.
+Eigen::Matrix3d BindRotation(int joint) {
+  return AxisRotation(ChannelType::kZrotation, 37.0 * joint + 11) * AxisRotation(ChannelType::kYrotation, 71.0 * joint) *
+         AxisRotation(ChannelType::kXrotation, 23.0 * joint - 50);
+}
+
+struct CcCopy {
+  Motion motion;
+  std::vector<int> canonical;  // per CC joint, its canonical joint or -1
+};
+
+// The canonical motion `rows` on the CC-style skeleton: every joint (and so
+// every observable point) where the canonical motion puts it.
+CcCopy ToCcConvention(const MotionMatrix& rows) {
+  const Armature& can = CanonicalArmature();
+  const std::vector<CcJoint> spec = CcSkeleton();
+  const std::vector<double> zeros(can.channel_count(), 0.0);
+  JointTransforms rest;
+  ForwardKinematics(can, zeros.data(), &rest);
+  auto rest_position = [&](const CcJoint& j) {
+    return Eigen::Vector3d(rest.positions[can.FindJoint(j.canonical.empty() ? j.at : j.canonical)] + j.shift);
+  };
+  CcCopy out;
+  Armature& a = out.motion.armature;
+  std::vector<Eigen::Matrix3d> bind;  // the joint's world rotation when the canonical one is at rest
+  for (const CcJoint& j : spec) {
+    const int parent = j.parent.empty() ? -1 : a.FindJoint(j.parent);
+    const int index = a.joint_count();
+    bind.push_back(!j.canonical.empty() ? BindRotation(index) : (parent < 0 ? AxisRotation(ChannelType::kXrotation, -90)
+                                                                    : bind[parent] * BindRotation(index)));
+    // The root's place comes from its position channels alone.
+    const Eigen::Vector3d offset = parent < 0 ? Eigen::Vector3d::Zero()
+                                              : Eigen::Vector3d(bind[parent].transpose() *
+                                                                (rest_position(j) - rest_position(spec[parent])));
+    std::vector<ChannelType> channels = {ChannelType::kZrotation, ChannelType::kYrotation, ChannelType::kXrotation};
+    if (parent < 0) channels.insert(channels.begin(), {ChannelType::kXposition, ChannelType::kYposition, ChannelType::kZposition});
+    a.AddJoint(j.name, parent, offset, channels);
+    out.canonical.push_back(j.canonical.empty() ? -1 : can.FindJoint(j.canonical));
+  }
+  out.motion.frame_time = 1.0 / 60;
+  out.motion.frames = MotionMatrix::Zero(rows.rows(), a.channel_count());
+  JointTransforms pose;
+  std::vector<Eigen::Matrix3d> world(a.joint_count());
+  for (int f = 0; f < rows.rows(); ++f) {
+    ForwardKinematics(can, rows.row(f).data(), &pose);
+    double* row = out.motion.frames.row(f).data();
+    for (int j = 0; j < a.joint_count(); ++j) {
+      const int parent = a.parents[j];
+      world[j] = out.canonical[j] >= 0 ? Eigen::Matrix3d(pose.rotations[out.canonical[j]] * bind[j])
+                                       : (parent < 0 ? bind[j] : Eigen::Matrix3d(world[parent] * bind[parent].transpose() * bind[j]));
+      SetLocalRotation(a, j, parent < 0 ? world[j] : Eigen::Matrix3d(world[parent].transpose() * world[j]), row);
+    }
+    // The root (on the ground below the hip) moves with the hip.
+    const Eigen::Vector3d root = pose.positions[0] - world[0] * a.offsets[1];
+    for (int k = 0; k < 3; ++k) row[a.first_channel[0] + k] = root[k];
+  }
+  return out;
+}
+
+TEST(Retarget, CharacterCreatorBindRotationsAreUndoneByAimAndTwist) {
+  const Armature& can = CanonicalArmature();
+  MotionMatrix rows = MotionMatrix::Zero(12, can.channel_count());
+  for (int f = 0; f < rows.rows(); ++f) {
+    const double t = f / 11.0;
+    rows(f, can.FindChannel(0, ChannelType::kXposition)) = 300 * t;
+    rows(f, can.FindChannel(0, ChannelType::kYposition)) = 950;
+    if (f > 0) rows(f, can.FindChannel(0, ChannelType::kYrotation)) = 170 * t;
+    rows(f, can.first_channel[canonical::Joint("rShldr")] + 1) = 50 * t;
+    rows(f, can.first_channel[canonical::Joint("lForeArm")]) = -70 * t;
+    rows(f, can.first_channel[canonical::Joint("rHand")] + 2) = 40 * t;
+    rows(f, can.first_channel[canonical::Joint("lThigh")] + 2) = -45 * t;
+    rows(f, can.first_channel[canonical::Joint("lShin")] + 2) = 60 * t;
+    rows(f, can.first_channel[canonical::Joint("rFoot")] + 1) = 30 * t;
+    rows(f, can.first_channel[canonical::Joint("head")]) = 25 * t;
+    rows(f, can.first_channel[canonical::Joint("chest")] + 1) = 20 * t;
+  }
+  const CcCopy cc = ToCcConvention(rows);
+  Result<Convention> convention = DetectConvention(cc.motion.armature, "cc.bvh");
+  ASSERT_TRUE(convention.ok()) << convention.status().message();
+  EXPECT_EQ(*convention, Convention::kCharacterCreator);
+  Result<Motion> back = RetargetToCanonical(cc.motion, "cc.bvh");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  // Every observable point (joints, and the nose, ears, heels, small toes
+  // and hand points fixed in their segments, which only a matched twist puts
+  // right) lands where the canonical motion has it.
+  double worst = 0;
+  JointTransforms truth, got;
+  for (int f = 0; f < rows.rows(); ++f) {
+    ForwardKinematics(can, rows.row(f).data(), &truth);
+    ForwardKinematics(can, back->frames.row(f).data(), &got);
+    const auto want = ObservablePoints(truth), have = ObservablePoints(got);
+    for (int p = 0; p < keypoints::kPointCount; ++p) worst = std::max(worst, (want[p] - have[p]).norm());
+  }
+  EXPECT_LT(worst, 1.0) << "mm";
+}
+
+TEST(Retarget, ARestPoseJumpAtFrameZeroIsDetected) {
+  Motion m;
+  m.armature = CanonicalArmature();
+  m.frames = MotionMatrix::Zero(4, m.armature.channel_count());
+  for (int f = 1; f < 4; ++f) m.frames.row(f).setConstant(40 + f);  // every rotation channel jumps 41 deg, then 1
+  for (int c = 0; c < 3; ++c) m.frames.col(m.armature.FindChannel(0, static_cast<ChannelType>(c))).setZero();
+  EXPECT_TRUE(StartsWithRestPoseJump(m));
+  m.frames.row(0).setConstant(40);  // motion from the start
+  for (int c = 0; c < 3; ++c) m.frames(0, m.armature.FindChannel(0, static_cast<ChannelType>(c))) = 0;
+  EXPECT_FALSE(StartsWithRestPoseJump(m));
+  m.frames.row(0).setConstant(40 + 1 - 360);  // wraps are no jump
+  EXPECT_FALSE(StartsWithRestPoseJump(m));
 }
 
 }  // namespace

@@ -87,13 +87,14 @@ struct PoseLibrary {
 };
 
 struct LibraryOptions {
-  int stride = 4;  // keep every stride-th frame of a 120 fps file
+  int stride = 4;  // keep every stride-th frame of a 120 fps file (files at other rates: as far apart in time)
   // Files whose name (without directory) starts with one of these are treated
   // as 60 fps captures whose header says 120 (CMU subjects 60 and 61): their
   // stride is halved so that the kept poses are as far apart in time.
   std::vector<std::string> sixty_fps_prefixes = {"60_", "61_"};
 };
 inline constexpr double kSixtyFpsFrameTime = 1.0 / 60;
+inline constexpr double kCmuFrameTime = 1.0 / 120;  // the capture rate LibraryOptions::stride is for
 
 // Reads motion files of any convention retarget.h knows (ReadCanonicalClip):
 // daz-friendly BVH (the canonical hierarchy; lengths converted with

@@ -44,17 +44,45 @@ enum class Convention {
   kCgspeedMotionBuilder,  // cgspeed Motionbuilder-friendly (Hips, LeftUpLeg, Spine1, ...)
   kCgspeed3dsMax,         // cgspeed 3dsMax-friendly (Hips, LeftHip, Chest2, ...)
   kAsfAmc,                // CMU ASF/AMC as read by asf_amc.h (root, lfemur, thorax, ...)
+  kCharacterCreator,      // iClone / Character Creator (RL_BoneRoot, CC_Base_Hip, CC_Base_L_Thigh, ...)
 };
 inline constexpr Convention kAllConventions[] = {Convention::kCanonical, Convention::kCgspeedMotionBuilder,
-                                                 Convention::kCgspeed3dsMax, Convention::kAsfAmc};
+                                                 Convention::kCgspeed3dsMax, Convention::kAsfAmc,
+                                                 Convention::kCharacterCreator};
 
-// "daz", "cgspeed-mb", "cgspeed-max", "cmu-asf".
+// "daz", "cgspeed-mb", "cgspeed-max", "cmu-asf", "cc".
 std::string_view ConventionName(Convention convention);
 
+// The Character Creator convention's zero pose is no human rest pose: its
+// joint frames put each bone along the bone's own local axis (a calf offset
+// is +47.7 along the thigh's Y), so the legs point where the spine does. A
+// bone direction alone then leaves the rotation about the bone free, and the
+// smallest rotation between the two rest directions (what the other
+// conventions use) can turn a knee's hinge anywhere. Its rows therefore also
+// name a twist: two source joints whose difference lies across the segment
+// (the two thighs for the hip, the eyes for the head, index to pinky for a
+// hand, big to little toe for a foot), matched with the same line of the
+// canonical armature at rest, so the segment's whole orientation is matched.
 struct JointCorrespondence {
   const char* canonical;  // canonical joint
   const char* source;     // source joint whose world rotation drives it
   const char* aim;        // a child of `source` the bone points along, or "" (none)
+  // The canonical joint the aim is matched with where CanonicalAim has none
+  // (the hip aims at the abdomen); nullptr: CanonicalAim.
+  const char* canonical_aim = nullptr;
+  // A twist (see above): from `twist_from` to `twist_to` (source joints, both
+  // fixed in the segment driven by `source`), matched with the canonical
+  // line from `canonical_twist_from` to `canonical_twist_to`, or with the
+  // canonical body's left (+X) where those are nullptr. nullptr: no twist.
+  const char* twist_from = nullptr;
+  const char* twist_to = nullptr;
+  const char* canonical_twist_from = nullptr;
+  const char* canonical_twist_to = nullptr;
+  // Which line is matched exactly: the aim (the other only fixes the
+  // rotation about it), or with twist_exact the twist. The hip's and head's
+  // lateral lines (thighs, eyes) correspond between skeletons better than
+  // any line along them does (a rig's waist or eye height is its own).
+  bool twist_exact = false;
 };
 // The correspondence of `convention` (kCanonical: every joint to itself).
 const std::vector<JointCorrespondence>& Correspondence(Convention convention);
@@ -80,10 +108,19 @@ Result<Motion> RetargetToCanonical(const Motion& motion, const std::string& sour
 // channels are exactly zero there.
 bool StartsWithTPose(const Motion& motion);
 
+// True if frame 0 is a rest pose prepended to the motion, as the iClone
+// conversions of some trials have (subject 7's): frame 0 is not a video
+// frame but a jump, its channels' summed change to frame 1 (degrees, wrap
+// aware, root position left out) more than 5 times that of frame 1 to 2 and
+// above 200 degrees. Files whose motion simply starts at frame 0 (most) show
+// ratios below 3.
+bool StartsWithRestPoseJump(const Motion& motion);
+
 struct CanonicalClip {
   Motion motion;           // canonical armature, millimetres
   Convention convention;   // of the file
-  bool tpose_first;        // frame 0 is an added T-pose (StartsWithTPose of a BVH file; never for AMC)
+  bool tpose_first;        // frame 0 is an added rest pose (StartsWithTPose of a cgspeed BVH file,
+                           // StartsWithRestPoseJump of a Character Creator one; never for AMC)
 };
 
 // Reads a motion file as canonical motion: a BVH file of any convention, or
