@@ -15,6 +15,7 @@ add_library(mocapnet_offline
   src/offline/procedural.cpp
   src/offline/evaluate.cpp
   src/offline/sequence_evaluate.cpp
+  src/offline/scenes.cpp
   src/offline/ensemble_trainer.cpp
   src/offline/asf_amc.cpp
   src/offline/retarget.cpp
@@ -36,6 +37,7 @@ add_executable(mocapnet
   tools/cmd_convert.cpp
   tools/cmd_bench.cpp
   tools/cmd_eval.cpp
+  tools/cmd_track_eval.cpp
   tools/model_options.cpp
   tools/temporal_options.cpp
   tools/cmd_retarget.cpp
@@ -58,6 +60,10 @@ if(MOCAPNET_BUILD_TESTS)
     src/pose_model_test.cpp
     src/sequence_test.cpp
     src/temporal_test.cpp
+    src/assignment_test.cpp
+    src/tracking_test.cpp
+    src/multi_person_test.cpp
+    src/offline/scenes_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

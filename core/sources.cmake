@@ -15,5 +15,8 @@ set(MOCAPNET_RUNTIME_SOURCES
   sequence.cpp
   sequence_motion.cpp
   temporal.cpp
+  assignment.cpp
+  tracking.cpp
+  multi_person.cpp
 )
 list(TRANSFORM MOCAPNET_RUNTIME_SOURCES PREPEND ${CMAKE_CURRENT_LIST_DIR}/src/)

@@ -268,8 +268,69 @@ TEST_F(Cli, RetargetWritesCanonicalBvhAndComparesCopies) {
   EXPECT_NE(neither.output.find("-o"), std::string::npos) << neither.output;
 }
 
+TEST_F(Cli, ConvertWritesOneBvhPerPersonAndTheirTracks) {
+  for (const char* ids : {"", " --ids"}) {
+    const std::string kp = Path(*ids ? "scene-ids" : "scene"), out = Path(*ids ? "people-ids" : "people");
+    CommandResult synth = Mocapnet("synth --procedural 120 --scene crossing --people 2 --count 40" + std::string(ids) +
+                                   " -o " + kp);
+    ASSERT_EQ(synth.exit_code, 0) << synth.output;
+    CommandResult convert = Mocapnet("convert --from " + kp + " --size 1920 1080 --people all --lambda 2.0 --models " +
+                                     models() + " -o " + out);
+    ASSERT_EQ(convert.exit_code, 0) << convert.output;
+    EXPECT_NE(convert.output.find("2 people"), std::string::npos) << convert.output;
+    std::ifstream in(out + "/tracks.json");
+    const nlohmann::json tracks = nlohmann::json::parse(in, nullptr, false);
+    ASSERT_TRUE(tracks.is_object()) << "tracks.json is JSON";
+    EXPECT_EQ(tracks["frames"], 40);
+    ASSERT_EQ(tracks["people"].size(), 2u) << tracks.dump();
+    std::vector<int> detector_ids;
+    for (int k = 0; k < 2; ++k) {
+      const nlohmann::json& person = tracks["people"][k];
+      EXPECT_EQ(person["file"], "person-" + std::to_string(k) + ".bvh");
+      Result<Motion> m = ReadBvhFile(out + "/" + person["file"].get<std::string>());
+      ASSERT_TRUE(m.ok()) << m.status().ToString();
+      const int span = person["last_frame"].get<int>() - person["first_frame"].get<int>() + 1;
+      EXPECT_EQ(m->frame_count(), 1 + span) << "a T-pose, then one frame per frame of the track";
+      EXPECT_TRUE(m->frames.allFinite());
+      detector_ids.push_back(person["detector_id"].get<int>());
+    }
+    std::sort(detector_ids.begin(), detector_ids.end());
+    EXPECT_EQ(detector_ids, (*ids ? std::vector<int>{100, 101} : std::vector<int>{-1, -1})) << "one track per performer";
+    EXPECT_TRUE(tracks["main_person"].is_number());
+
+    CommandResult main = Mocapnet("convert --from " + kp + " --size 1920 1080 --lambda 2.0 --models " + models() +
+                                  " -o " + out + "/main.bvh");
+    ASSERT_EQ(main.exit_code, 0) << main.output;
+    Result<Motion> m = ReadBvhFile(out + "/main.bvh");
+    ASSERT_TRUE(m.ok());
+    EXPECT_EQ(m->frame_count(), 41) << "the default output keeps one frame per input frame";
+  }
+}
+
+TEST_F(Cli, ABadPeopleValueFailsWithOneLine) {
+  ASSERT_EQ(Mocapnet("synth --procedural 60 --count 3 -o " + Path("kp")).exit_code, 0);
+  CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --people some -o " + Path("x.bvh"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--people must be main or all, got 'some'"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_FALSE(fs::exists(Path("x.bvh")));
+  CommandResult eval = Mocapnet("track-eval --procedural 60 --people 2,9");
+  EXPECT_EQ(eval.exit_code, 1);
+  EXPECT_NE(eval.output.find("--people: '9'"), std::string::npos) << eval.output;
+}
+
+TEST_F(Cli, TrackEvalReportsSwitchesAccuracyAndSpeedPerScene) {
+  CommandResult eval = Mocapnet("track-eval --procedural 120 --frames 60 --people 2 --lambda 2.0 --models " + models());
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  for (const char* row : {"| 2 apart, no ids |", "| 2 apart, ids |", "| 2 crossing, no ids |", "| 2 crossing, ids |"}) {
+    EXPECT_NE(eval.output.find(row), std::string::npos) << row << "\n" << eval.output;
+  }
+  EXPECT_NE(eval.output.find("identity switches"), std::string::npos);
+}
+
 TEST_F(Cli, EveryCommandDocumentsItsOptions) {
-  for (const char* command : {"convert", "train", "eval", "bench", "synth", "keypoints", "inspect", "retarget"}) {
+  for (const char* command :
+       {"convert", "train", "eval", "track-eval", "bench", "synth", "keypoints", "inspect", "retarget"}) {
     CommandResult help = Mocapnet(std::string(command) + " --help");
     EXPECT_EQ(help.exit_code, 0) << command;
     EXPECT_NE(help.output.find("usage: mocapnet " + std::string(command)), std::string::npos) << help.output;
@@ -277,7 +338,7 @@ TEST_F(Cli, EveryCommandDocumentsItsOptions) {
   CommandResult convert = Mocapnet("convert --help");
   for (const char* option : {"--from", "--size", "--fps", "--lambda", "--models", "-o", "--threshold", "--filter",
                              "--hysteresis", "--hysteresis-frames", "--min-cutoff", "--beta", "--d-cutoff",
-                             "--position-min-cutoff", "--position-beta", "--position-d-cutoff"}) {
+                             "--position-min-cutoff", "--position-beta", "--position-d-cutoff", "--people"}) {
     EXPECT_NE(convert.output.find(option), std::string::npos) << option;
   }
 }

@@ -182,11 +182,36 @@ Status ReadTriplets(const json& person, const char* field, bool required, const 
   return Status::Ok();
 }
 
+// OpenPose writes "person_id": [-1] without tracking and [id] with it; a
+// bare number is accepted too. Missing or -1: no identity.
+Status ReadPersonId(const json& person, const std::string& where, int* id) {
+  *id = -1;
+  const auto it = person.find("person_id");
+  if (it == person.end()) return Status::Ok();
+  const json* value = &*it;
+  if (value->is_array()) {
+    if (value->empty()) return Status::Ok();
+    if (value->size() != 1) {
+      return Status::InvalidArgument(where + " person_id: has " + std::to_string(value->size()) +
+                                     " values, expected one");
+    }
+    value = &(*value)[0];
+  }
+  if (!value->is_number_integer() || value->get<std::int64_t>() < -1 ||
+      value->get<std::int64_t>() > INT_MAX) {
+    return Status::InvalidArgument(where + " person_id: is " + TypeName(*value) +
+                                   ", expected an integer >= -1 (-1: no identity)");
+  }
+  *id = static_cast<int>(value->get<std::int64_t>());
+  return Status::Ok();
+}
+
 Status ReadPerson(const json& person, const PersonFields& fields, const std::string& where, DetectedPerson* out) {
   if (!person.is_object()) {
     return Status::InvalidArgument(where + ": is " + TypeName(person) + ", expected an object");
   }
   MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, fields.body, true, where, &out->body));
+  MOCAPNET_RETURN_IF_ERROR(ReadPersonId(person, where, &out->detector_id));
   switch (out->body.size()) {
     case 75: out->format = KeypointFormat::kBody25; break;
     case 54: out->format = KeypointFormat::kCoco18; break;
@@ -389,6 +414,7 @@ class CsvRowReader {
     row->frame = index;
     if (layout_.frame >= 0) MOCAPNET_RETURN_IF_ERROR(Index(layout_.frame, &row->frame));
     if (layout_.skeleton >= 0) MOCAPNET_RETURN_IF_ERROR(Index(layout_.skeleton, &row->skeleton));
+    row->person.detector_id = layout_.skeleton >= 0 ? row->skeleton : -1;
     row->person.format = KeypointFormat::kBody25;
     MOCAPNET_RETURN_IF_ERROR(Points(layout_.body.data(), keypoints::kBodyPoints, &row->person.body));
     if (layout_.has_hand[0]) {
@@ -696,7 +722,7 @@ std::string FormatOpenPoseJson(const std::vector<DetectedPerson>& people) {
   std::string out = "{\"version\":1.3,\"people\":[";
   for (size_t k = 0; k < people.size(); ++k) {
     if (k > 0) out.push_back(',');
-    out += "{\"person_id\":[-1],\"pose_keypoints_2d\":";
+    out += "{\"person_id\":[" + std::to_string(people[k].detector_id) + "],\"pose_keypoints_2d\":";
     AppendTriplets(people[k].body, &out);
     out += ",\"face_keypoints_2d\":[],\"hand_left_keypoints_2d\":";
     AppendTriplets(people[k].left_hand, &out);

@@ -524,6 +524,37 @@ TEST(MocapNetCsvTest, HeaderWhitespaceCaseCrlfBomAndTrailingComma) {
   EXPECT_FLOAT_EQ(b[3 * keypoints::kLEye + 2], 0.25f);
 }
 
+TEST(OpenPoseJsonTest, PersonIdIsTheDetectorIdentity) {
+  const std::vector<float> body = Triplets(25, 10, 20, 0.9f);
+  auto id_of = [&](const std::string& person_id) {
+    const std::string person = "{\"person_id\":" + person_id + ",\"pose_keypoints_2d\":[" + Join(body) + "]}";
+    Result<KeypointFrame> frame = ParseOpenPoseJson(DocumentJson({person}), "id.json");
+    return frame.ok() ? frame->people[0].detector_id : -100;
+  };
+  EXPECT_EQ(id_of("[4]"), 4);
+  EXPECT_EQ(id_of("7"), 7);
+  EXPECT_EQ(id_of("[-1]"), -1) << "OpenPose without tracking";
+  EXPECT_EQ(id_of("[]"), -1);
+  Result<KeypointFrame> none = ParseOpenPoseJson(DocumentJson({PersonJson(body)}), "id.json");
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->people[0].detector_id, -1);
+  for (const char* bad : {"[\"a\"]", "[1.5]", "[-2]", "[1,2]", "{}", "[4294967296]"}) {
+    const std::string person = "{\"person_id\":" + std::string(bad) + ",\"pose_keypoints_2d\":[" + Join(body) + "]}";
+    Result<KeypointFrame> frame = ParseOpenPoseJson(DocumentJson({person}), "id.json");
+    ASSERT_FALSE(frame.ok()) << bad;
+    EXPECT_NE(frame.status().message().find("id.json person 0 person_id"), std::string::npos) << frame.status().message();
+  }
+}
+
+TEST(FormatOpenPoseJsonTest, WritesTheDetectorIdentity) {
+  DetectedPerson person;
+  person.body = Triplets(25, 1, 2, 1);
+  person.detector_id = 12;
+  Result<KeypointFrame> back = ParseOpenPoseJson(FormatOpenPoseJson({person}), "w.json");
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->people[0].detector_id, 12);
+}
+
 TEST(MocapNetCsvTest, SkeletonsShareAFrameAndFramesAreSorted) {
   const std::string text =
       "frameNumber,skeletonID,totalSkeletons,2DX_neck,2DY_neck,visible_neck\n"
@@ -538,6 +569,7 @@ TEST(MocapNetCsvTest, SkeletonsShareAFrameAndFramesAreSorted) {
   EXPECT_EQ((*frames)[1].frame_number, 7);
   EXPECT_FLOAT_EQ((*frames)[1].people[0].body[3], 200) << "ordered by skeleton ID";
   EXPECT_FLOAT_EQ((*frames)[1].people[1].body[3], 300);
+  EXPECT_EQ((*frames)[1].people[1].detector_id, 1) << "the skeleton ID is the detector's identity";
 
   const std::string duplicate =
       "frameNumber,skeletonID,2DX_neck,2DY_neck,visible_neck\n"

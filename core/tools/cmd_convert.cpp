@@ -3,11 +3,14 @@
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "model_options.h"
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/multi_person.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/temporal.h"
 #include "temporal_options.h"
@@ -16,7 +19,6 @@ namespace mocapnet::tools {
 
 namespace {
 
-constexpr int kBatch = 256;
 // The whole sequence is known, so the zero-lag pass is the default (see
 // models/README.md, "Sequences").
 constexpr FilterMode kDefaultFilter = FilterMode::kOffline;
@@ -26,6 +28,35 @@ void ShowProgress(int done, int total) {
   std::fprintf(stderr, "\r[%-*.*s] %d/%d frames", width, filled, "########################################", done, total);
   if (done == total) std::fputc('\n', stderr);
   std::fflush(stderr);
+}
+
+std::string PersonFile(int person) { return "person-" + std::to_string(person) + ".bvh"; }
+
+// --people all: DIR/person-<k>.bvh per confirmed track, then DIR/tracks.json.
+Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const std::vector<SequenceMotion>& motions) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir + ": cannot create directory (" + ec.message() + ")");
+  nlohmann::json people = nlohmann::json::array();
+  int main_person = -1;
+  for (size_t k = 0; k < motions.size(); ++k) {
+    MOCAPNET_RETURN_IF_ERROR(WriteBvhFile(dir + "/" + PersonFile(static_cast<int>(k)), motions[k].Finish()));
+    const TrackInfo& info = tracked.tracks[tracked.people[k]];
+    people.push_back({{"person", k}, {"file", PersonFile(static_cast<int>(k))}, {"track", info.id},
+                      {"detector_id", info.detector_id}, {"first_frame", info.first_frame},
+                      {"last_frame", info.last_frame}, {"first_frame_number", tracked.frame_numbers[info.first_frame]},
+                      {"last_frame_number", tracked.frame_numbers[info.last_frame]}, {"observed_frames", info.observed}});
+    const auto first_main = std::find_if(tracked.main.begin(), tracked.main.end(), [](int d) { return d >= 0; });
+    if (first_main != tracked.main.end()) {
+      const size_t f = first_main - tracked.main.begin();
+      if (tracked.track[f][*first_main] == info.id) main_person = static_cast<int>(k);
+    }
+  }
+  const nlohmann::json doc = {{"frames", tracked.main.size()},
+                              {"main_person", main_person < 0 ? nlohmann::json() : nlohmann::json(main_person)},
+                              {"unconfirmed_tracks", tracked.tracks.size() - tracked.people.size()},
+                              {"people", people}};
+  return WriteFileAtomically(dir + "/tracks.json", doc.dump(2) + "\n");
 }
 
 }  // namespace
@@ -41,7 +72,10 @@ int RunConvert(const std::vector<std::string>& argv) {
       .Option("--size", 2, "", "frame width and height in pixels of the video the keypoints come from")
       .Option("--fps", 1, "30", "frame rate of the output BVH")
       .Option("--threshold", 1, "0.1", "keypoint confidence below which a point counts as not visible")
-      .Option("-o", 1, "", "output BVH file")
+      .Option("-o", 1, "", "output BVH file, or with --people all the output directory")
+      .Option("--people", 1, "main", "main: one BVH of the main performer (the largest, most central person at\n"
+              "                          the start, kept by the tracker); all: DIR/person-<k>.bvh per tracked\n"
+              "                          person (k by first appearance) and DIR/tracks.json (mocapnet/tracking.h)")
       .Option("--quiet", 0, "", "no progress bar and no summary");
   AddModelOptions(&args);
   AddTemporalOptions(&args, kDefaultFilter);
@@ -53,6 +87,11 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<double> fps = args.Number("--fps", 0.1, 10000);
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
+  const std::string people_mode = args.Get("--people");
+  if (people_mode != "main" && people_mode != "all") {
+    return Fail("convert", Status::InvalidArgument("--people must be main or all, got '" + people_mode + "'"));
+  }
+  const bool all = people_mode == "all";
   for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status()}) {
     if (!s.ok()) return Fail("convert", s);
   }
@@ -62,57 +101,43 @@ int RunConvert(const std::vector<std::string>& argv) {
   if (!frames.ok()) return Fail("convert", frames.status());
   if (frames->empty()) return Fail("convert", Status::InvalidArgument(from + ": no frames"));
 
-  // Map every frame first, so a bad frame fails before any work is done.
-  const Camera camera = Camera::ForFrame(*width, *height);
-  std::vector<Keypoints2D> points;
-  std::vector<int> source;  // index into points, or -1 for no person
-  for (const KeypointFrame& f : *frames) {
-    const int main = SelectMainPerson(f);
-    if (main < 0) {
-      source.push_back(-1);
-      continue;
-    }
-    Result<Keypoints2D> k = ToInternal(f.people[main], camera, static_cast<float>(*threshold),
-                                       from + " frame " + std::to_string(f.frame_number) + " person " + std::to_string(main));
-    if (!k.ok()) return Fail("convert", k.status());
-    source.push_back(static_cast<int>(points.size()));
-    points.push_back(*k);
+  // Map and track every frame first, so a bad frame fails before any work is done.
+  Result<TrackedSequence> tracked =
+      TrackSequence(*frames, Camera::ForFrame(*width, *height), static_cast<float>(*threshold), TrackerOptions{}, from);
+  if (!tracked.ok()) return Fail("convert", tracked.status());
+  std::vector<PersonFrames> people;
+  if (all) {
+    for (int id : tracked->people) people.push_back(TrackFrames(*tracked, id));
+  } else {
+    people.push_back(MainPersonFrames(*tracked));
   }
 
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
   if (!model.ok()) return Fail("convert", model.status());
   const bool progress = !args.Has("--quiet") && isatty(STDERR_FILENO);
   const Estimator estimator(*model);
-  Result<SequenceMotion> motion = SequenceMotion::Create(*temporal, *fps, **model);
-  if (!motion.ok()) return Fail("convert", motion.status());
-  Estimator::Workspace ws;
   const auto estimate_start = std::chrono::steady_clock::now();
-  std::vector<Estimator::Heading> headings(points.size());
-  for (size_t first = 0; first < points.size(); first += kBatch) {
-    const size_t n = std::min<size_t>(kBatch, points.size() - first);
-    estimator.EstimateHeadings({points.data() + first, n}, {headings.data() + first, n}, &ws);
-  }
-  std::vector<int> classes(points.size());
-  motion->ChooseClasses(headings, classes);
-  std::vector<PoseEstimate> estimates(points.size());
-  for (size_t first = 0; first < points.size(); first += kBatch) {
-    const size_t n = std::min<size_t>(kBatch, points.size() - first);
-    estimator.Estimate({points.data() + first, n}, {estimates.data() + first, n}, &ws, {classes.data() + first, n});
-    if (progress) ShowProgress(static_cast<int>(first + n), static_cast<int>(points.size()));
-  }
+  Result<std::vector<SequenceMotion>> motions =
+      EstimateSequences(estimator, *temporal, *fps, people, progress ? ShowProgress : EstimateProgress());
+  if (!motions.ok()) return Fail("convert", motions.status());
   const double estimate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
-  motion->Append(estimates, source);
-  const MotionAssembler& assembler = motion->assembler();
+  size_t estimated_points = 0;
+  for (const PersonFrames& p : people) estimated_points += p.points.size();
   const std::string out = args.Get("-o");
-  if (Status s = WriteBvhFile(out, motion->Finish()); !s.ok()) return Fail("convert", s);
+  if (Status s = all ? WritePeople(out, *tracked, *motions) : WriteBvhFile(out, motions->front().Finish()); !s.ok()) {
+    return Fail("convert", s);
+  }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!args.Has("--quiet")) {
-    std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints; "
-                "lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s\n",
-                out.c_str(), assembler.frames(), assembler.estimated(), assembler.no_person(),
-                assembler.too_few_points(), (*model)->lambda(), seconds,
-                points.empty() ? 0.0 : points.size() / std::max(1e-9, estimate_seconds),
-                DescribeTemporalOptions(*temporal).c_str());
+    for (size_t k = 0; k < motions->size(); ++k) {
+      const MotionAssembler& assembler = (*motions)[k].assembler();
+      std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints\n",
+                  all ? (out + "/" + PersonFile(static_cast<int>(k))).c_str() : out.c_str(), assembler.frames(),
+                  assembler.estimated(), assembler.no_person(), assembler.too_few_points());
+    }
+    std::printf("%s: %zu %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s\n", out.c_str(),
+                motions->size(), motions->size() == 1 ? "person" : "people", (*model)->lambda(), seconds,
+                estimated_points / std::max(1e-9, estimate_seconds), DescribeTemporalOptions(*temporal).c_str());
   }
   return 0;
 }

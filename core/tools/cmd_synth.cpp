@@ -8,6 +8,7 @@
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/kinematics.h"
 #include "mocapnet/offline/dataset.h"
+#include "mocapnet/offline/scenes.h"
 
 namespace mocapnet::tools {
 
@@ -88,6 +89,31 @@ Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int
   return out.Finish();
 }
 
+// --scene: the scene's frames as OpenPose files (the detector's view), and
+// per performer its ground truth as DIR/ground_truth-<p>.bvh.
+Status WriteScene(const PoseLibrary& library, int people, const SceneOptions& options, const std::string& dir) {
+  const int clips = static_cast<int>(library.clip_first_pose.size());
+  std::vector<int> chosen;
+  for (int p = 0; p < people; ++p) chosen.push_back(p % clips);
+  Result<Scene> scene = RenderScene(library, chosen, options);
+  if (!scene.ok()) return scene.status();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir + ": cannot create directory");
+  for (const KeypointFrame& frame : scene->frames) {
+    char name[64];
+    std::snprintf(name, sizeof name, "scene_%012d_keypoints.json", frame.frame_number);
+    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir + "/" + name, FormatOpenPoseJson(frame.people)));
+  }
+  for (int p = 0; p < people; ++p) {
+    Motion truth;
+    truth.armature = CanonicalArmature();
+    truth.frames = scene->truth[p];
+    MOCAPNET_RETURN_IF_ERROR(WriteBvhFile(dir + "/ground_truth-" + std::to_string(p) + ".bvh", truth));
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 int RunSynth(const std::vector<std::string>& argv) {
@@ -105,7 +131,12 @@ int RunSynth(const std::vector<std::string>& argv) {
               "                          (0 = back to the camera, 180 = facing it)")
       .Option("--noisy", 0, "", "add the training generator's pixel noise and joint dropping")
       .Option("--sequence", 0, "", "consecutive frames seen by one fixed camera (4 m ahead, turned by\n"
-              "                          --heading, default 180 = facing the camera) instead of random samples");
+              "                          --heading, default 180 = facing the camera) instead of random samples")
+      .Option("--scene", 1, "", "instead: --count frames of --people performers (clip p of the motion each),\n"
+              "                          apart or crossing in front of each other, detector order shuffled\n"
+              "                          (offline/scenes.h); truth in DIR/ground_truth-<p>.bvh")
+      .Option("--people", 1, "2", "with --scene: number of performers (1 to 3)")
+      .Option("--ids", 0, "", "with --scene: give each performer a detector person_id (100 + p)");
   if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
   if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
   Result<int> count = args.Integer("--count", 1, 1000000);
@@ -131,7 +162,24 @@ int RunSynth(const std::vector<std::string>& argv) {
   }
   SampleGenerator gen(&*library, options, *orientation, 0);
   const std::string dir = args.Get("-o");
-  if (args.Has("--sequence")) {
+  if (args.Has("--scene")) {
+    const std::string layout = args.Get("--scene");
+    Result<int> people = args.Integer("--people", 1, kMaxScenePeople);
+    if (!people.ok()) return Fail("synth", people.status());
+    if (layout != "apart" && layout != "crossing") {
+      return Fail("synth", Status::InvalidArgument("--scene must be apart or crossing, got '" + layout + "'"));
+    }
+    SceneOptions scene;
+    scene.layout = layout == "apart" ? SceneLayout::kApart : SceneLayout::kCrossing;
+    scene.frames = *count;
+    scene.detector_ids = args.Has("--ids");
+    scene.seed = options.seed;
+    scene.camera = options.camera;
+    if (Status s = WriteScene(*library, *people, scene, dir); !s.ok()) return Fail("synth", s);
+    std::printf("wrote %d frames of %d performers (%s) to %s (keypoints JSON + ground_truth-<p>.bvh)\n", *count,
+                *people, layout.c_str(), dir.c_str());
+    return 0;
+  } else if (args.Has("--sequence")) {
     Result<double> heading = args.Has("--heading") ? args.Number("--heading", -360, 360) : Result<double>(180.0);
     if (!heading.ok()) return Fail("synth", heading.status());
     if (Status s = WriteSequence(gen, *library, *count, *heading, dir, args.Has("--noisy"), options.seed); !s.ok()) {

@@ -17,6 +17,7 @@ int RunTrain(const std::vector<std::string>& argv);
 int RunConvert(const std::vector<std::string>& argv);
 int RunBench(const std::vector<std::string>& argv);
 int RunEval(const std::vector<std::string>& argv);
+int RunTrackEval(const std::vector<std::string>& argv);
 int RunRetarget(const std::vector<std::string>& argv);
 
 // Prints "mocapnet <command>: <message>" and returns 1.

@@ -14,6 +14,7 @@ const char* kUsage =
     "commands:\n"
     "  convert              2D keypoints (OpenPose JSON file or folder, MocapNET CSV) -> BVH file\n"
     "  eval                 accuracy (MPJPE-PA) on held-out BVH motion, with baselines\n"
+    "  track-eval           several performers in one stream: identity switches, accuracy, speed\n"
     "  bench                estimator speed per lambda: single-frame latency, batched throughput\n"
     "  inspect FILE.bvh     print a BVH file's joints, channels and frames\n"
     "  retarget             CMU motion of another skeleton convention (cgspeed MB/3dsMax BVH, ASF/AMC)\n"
@@ -55,6 +56,7 @@ int main(int argc, char** argv) {
   if (command == "convert") return RunConvert(args);
   if (command == "bench") return RunBench(args);
   if (command == "eval") return RunEval(args);
+  if (command == "track-eval") return RunTrackEval(args);
   if (command == "retarget") return RunRetarget(args);
   std::fprintf(stderr, "mocapnet: unknown command '%s'\n%s", command.c_str(), kUsage);
   return 2;

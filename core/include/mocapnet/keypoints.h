@@ -97,6 +97,10 @@ struct DetectedPerson {
   std::vector<float> body;        // 3 * KeypointFormatPoints(format) values
   std::vector<float> left_hand;   // empty, or 3 * 21 values (OpenPose hand order)
   std::vector<float> right_hand;  // empty, or 3 * 21 values
+  // The detector's identity of this person across frames (OpenPose
+  // "person_id", the CSV "skeletonID"), >= 0; -1 when it gives none.
+  // Used by tracking.h.
+  int detector_id = -1;
 };
 
 // Maps a detection into the internal format. Rejects wrong value counts,
