@@ -78,22 +78,41 @@ Tracker::Tracker(const TrackerOptions& options) : options_(options) {}
 double Tracker::Cost(const State& track, int frames_since, const Keypoints2D& detection) const {
   const double du = track.velocity[0] * frames_since, dv = track.velocity[1] * frames_since;
   const double scale = Scale(track.torso, track.last);
-  double sum = 0;
+  // The common points, those the track saw at its last match first: a
+  // point carried along while hidden is only as good as the guess that moved it.
+  std::array<bool, kBodyPoints> use{};
   int common = 0;
-  for (int i = 0; i < kBodyPoints; ++i) {
-    if (!track.last.visible(i) || !detection.visible(i)) continue;
-    sum += std::hypot(detection.u(i) - (track.last.u(i) + du), detection.v(i) - (track.last.v(i) + dv));
-    ++common;
+  for (int pass = 0; pass < 2 && common < kMinCommonPoints; ++pass) {
+    common = 0;
+    for (int i = 0; i < kBodyPoints; ++i) {
+      use[i] = track.last.visible(i) && detection.visible(i) && (pass == 1 || track.age[i] == 0);
+      common += use[i];
+    }
   }
   double cost;
   if (common >= kMinCommonPoints) {
+    double sum = 0, cu = 0, cv = 0, tu = 0, tv = 0;
+    for (int i = 0; i < kBodyPoints; ++i) {
+      if (!use[i]) continue;
+      sum += std::hypot(detection.u(i) - (track.last.u(i) + du), detection.v(i) - (track.last.v(i) + dv));
+      cu += detection.u(i), cv += detection.v(i), tu += track.last.u(i), tv += track.last.v(i);
+    }
     cost = sum / common / scale;
+    // Size: the spread of the same points about their centre, a cue to
+    // depth that needs no torso (a farther person is smaller).
+    double spread_d = 0, spread_t = 0;
+    for (int i = 0; i < kBodyPoints; ++i) {
+      if (!use[i]) continue;
+      spread_d += std::hypot(detection.u(i) - cu / common, detection.v(i) - cv / common);
+      spread_t += std::hypot(track.last.u(i) - tu / common, track.last.v(i) - tv / common);
+    }
+    if (spread_d > 0 && spread_t > 0) cost += std::abs(std::log(spread_d / spread_t));
   } else {
     const Box a = BodyBox(track.last), b = BodyBox(detection);
     cost = std::hypot(b.centre_u() - (a.centre_u() + du), b.centre_v() - (a.centre_v() + dv)) / scale;
+    const double torso = TorsoLength(detection);
+    if (torso > 0 && track.torso > 0) cost += std::abs(std::log(torso / track.torso));
   }
-  const double torso = TorsoLength(detection);
-  if (torso > 0 && track.torso > 0) cost += std::abs(std::log(torso / track.torso));
   return cost;
 }
 
@@ -116,25 +135,26 @@ void Tracker::Match(int id, const Keypoints2D& detection) {
   State& s = state_[id];
   TrackInfo& info = info_[id];
   const int gap = frame_ - info.last_frame;
-  double du = 0, dv = 0;
-  int common = 0;
-  for (int i = 0; i < kBodyPoints; ++i) {
-    if (!s.last.visible(i) || !detection.visible(i)) continue;
-    du += detection.u(i) - s.last.u(i);
-    dv += detection.v(i) - s.last.v(i);
-    ++common;
-  }
-  if (common >= kMinCommonPoints && gap > 0) {
-    const double vu = du / common / gap, vv = dv / common / gap;
+  // The body's displacement: of its torso (neck and midhip) where both
+  // frames saw it, since limbs swing faster than the body moves; else the
+  // prediction's.
+  double mu = s.velocity[0] * gap, mv = s.velocity[1] * gap;
+  const bool torso_seen = s.age[keypoints::kNeck] == 0 && s.age[keypoints::kMidHip] == 0 &&
+                          s.last.visible(keypoints::kNeck) && s.last.visible(keypoints::kMidHip) &&
+                          detection.visible(keypoints::kNeck) && detection.visible(keypoints::kMidHip);
+  if (torso_seen && gap > 0) {
+    mu = 0.5 * (detection.u(keypoints::kNeck) - s.last.u(keypoints::kNeck) + detection.u(keypoints::kMidHip) -
+                s.last.u(keypoints::kMidHip));
+    mv = 0.5 * (detection.v(keypoints::kNeck) - s.last.v(keypoints::kNeck) + detection.v(keypoints::kMidHip) -
+                s.last.v(keypoints::kMidHip));
     const double keep = s.has_velocity ? 0.5 : 0.0;
-    s.velocity[0] = keep * s.velocity[0] + (1 - keep) * vu;
-    s.velocity[1] = keep * s.velocity[1] + (1 - keep) * vv;
+    s.velocity[0] = keep * s.velocity[0] + (1 - keep) * mu / gap;
+    s.velocity[1] = keep * s.velocity[1] + (1 - keep) * mv / gap;
     s.has_velocity = true;
   }
   // Points hidden now keep their last place, moved with the body, for up
   // to max_gap_frames: a partly occluded person is still compared with its
   // whole figure, not with whatever few points are left.
-  const double mu = common ? du / common : 0, mv = common ? dv / common : 0;
   for (int i = 0; i < kBodyPoints; ++i) {
     if (detection.visible(i)) {
       s.last.Set(i, detection.u(i), detection.v(i));

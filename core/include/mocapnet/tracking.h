@@ -11,20 +11,27 @@
 //      as having none.
 //   2. The other detections are assigned to the live tracks still unmatched
 //      in this frame by the Hungarian method (assignment.h), minimising the
-//      summed cost, where the cost of a (track, detection) pair is
-//        mean distance of the body points (0-24) visible in both the
-//        detection and the track's prediction, in the track's torso lengths
-//        (neck to midhip), plus |ln(torso ratio)| when both torsos are known;
-//      with fewer than kMinCommonPoints common points the distance of the
-//      centres of the visible points is used instead. The prediction is the
-//      track's last observed points moved by its velocity (an average of
-//      the per-frame displacement of the common points, 0.5 weight on the
-//      newest) times the frames since, so people crossing each other keep
-//      going the way they went. A point the last detection did not show
-//      keeps its earlier place, moved with the rest of the body, for up to
-//      max_gap_frames: a partly occluded person is compared with its whole
-//      figure. A pair costing more than max_cost is never
-//      made: that detection starts a new track.
+//      summed cost. The cost of a (track, detection) pair compares the
+//      detection with the track's prediction: the track's last points
+//      moved by its velocity (an average of the per-frame displacement of
+//      its torso, neck and midhip, between matches that saw both, 0.5
+//      weight on the newest; limbs swing faster than the body moves) times
+//      the frames since, so people crossing each other keep going the way
+//      they went. A point the last detection did not show keeps its earlier
+//      place, moved with the body, for up to max_gap_frames, so a partly
+//      occluded person is still compared with its whole figure. Over the
+//      body points (0-24) visible in both the detection and the prediction
+//      (those the track saw at its last match, if there are at least
+//      kMinCommonPoints of them, else all), the cost is
+//        mean distance of the points, in the track's torso lengths (neck to
+//        midhip; a third of its box height while never measured)
+//        + |ln(spread of the detection's points / spread of the
+//          prediction's)|, spread the mean distance from their centre: a
+//          size, and so depth, cue that needs no torso;
+//      with fewer common points, the distance of the centres of the visible
+//      points' boxes in torso lengths + |ln(torso ratio)| when both torsos
+//      are known. A pair costing more than max_cost is never made: that
+//      detection starts a new track.
 //   3. Start and end. A detection with fewer than min_points visible body
 //      points is not tracked (-1; too little to tell who it is). Every other
 //      unassigned detection starts a track. A track not matched for more

@@ -234,7 +234,7 @@ Result<SceneScores> EvaluateScene(const Estimator& estimator, const Scene& scene
   // Switches, and which confirmed track holds most of each performer.
   std::vector<std::map<int, int>> held(people);
   std::vector<int> last_track(people, -1);
-  int last_main = -1;
+  int last_main = -1, last_selected = -1;
   for (size_t f = 0; f < scene.frames.size(); ++f) {
     for (size_t d = 0; d < scene.performer[f].size(); ++d) {
       const int p = scene.performer[f][d], track = tracked->track[f][d];
@@ -243,6 +243,11 @@ Result<SceneScores> EvaluateScene(const Estimator& estimator, const Scene& scene
       if (last_track[p] >= 0 && track != last_track[p]) ++out.performers[p].switches;
       last_track[p] = track;
       ++held[p][track];
+    }
+    if (const int chosen = SelectMainPerson(scene.frames[f]); chosen >= 0) {
+      const int p = scene.performer[f][chosen];
+      if (last_selected >= 0 && p != last_selected) ++out.per_frame_switches;
+      last_selected = p;
     }
     if (tracked->main[f] >= 0) {
       const int p = scene.performer[f][tracked->main[f]];
@@ -306,17 +311,19 @@ Result<SceneScores> EvaluateScene(const Estimator& estimator, const Scene& scene
 std::string FormatSceneMarkdown(const std::vector<SceneScores>& scores) {
   std::string out =
       "| scene | performer | detected | identity switches | uncovered | MPJPE-PA tracked (mm) | MPJPE-PA alone (mm) "
-      "| ratio | MPJPE-PA unoccluded (mm) | main switches | person-frames/s tracked | frames/s alone |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+      "| ratio | MPJPE-PA unoccluded (mm) | main switches | per-frame choice switches | person-frames/s tracked "
+      "| frames/s alone |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   char line[512];
   for (const SceneScores& s : scores) {
     for (size_t p = 0; p < s.performers.size(); ++p) {
       const PerformerScores& e = s.performers[p];
-      std::snprintf(line, sizeof line, "| %s | %zu | %d | %d | %d | %.1f | %.1f | %.3f | %.1f | %s | %s | %s |\n",
+      std::snprintf(line, sizeof line, "| %s | %zu | %d | %d | %d | %.1f | %.1f | %.3f | %.1f | %s | %s | %s | %s |\n",
                     p == 0 ? s.name.c_str() : "", p, e.detected, e.switches, e.uncovered, e.mpjpe_pa,
                     e.alone_mpjpe_pa, e.alone_mpjpe_pa > 0 ? e.mpjpe_pa / e.alone_mpjpe_pa : 0.0,
                     e.unoccluded_mpjpe_pa,
                     p == 0 ? std::to_string(s.main_switches).c_str() : "",
+                    p == 0 ? std::to_string(s.per_frame_switches).c_str() : "",
                     p == 0 ? std::to_string(static_cast<int>(s.person_frames_per_second)).c_str() : "",
                     p == 0 ? std::to_string(static_cast<int>(s.alone_frames_per_second)).c_str() : "");
       out += line;

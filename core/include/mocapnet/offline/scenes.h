@@ -81,7 +81,9 @@ Result<Scene> RenderScene(const PoseLibrary& library, const std::vector<int>& cl
 //                      scored;
 //   main switches      frames whose main-performer output (--people main)
 //                      shows a different performer than the previous frame
-//                      that showed one;
+//                      that showed one; "per-frame choice switches" the same
+//                      for SelectMainPerson frame by frame (the single-person
+//                      output before tracking);
 //   frames/s           person-frames per second of tracking and estimating
 //                      the scene, and of converting each performer alone.
 struct PerformerScores {
@@ -94,6 +96,7 @@ struct SceneScores {
   std::string name;  // e.g. "2 crossing, no ids"
   std::vector<PerformerScores> performers;
   int main_switches = 0;
+  int per_frame_switches = 0;  // SelectMainPerson (keypoint_io.h) frame by frame
   int main_frames = 0;  // frames the main output shows a performer
   double person_frames_per_second = 0, alone_frames_per_second = 0;
 };
