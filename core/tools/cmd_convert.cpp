@@ -67,7 +67,9 @@ int RunConvert(const std::vector<std::string>& argv) {
             "armature: a T-pose first frame, then one frame per input frame. The class (back or front) switches\n"
             "only past a hysteresis margin, and the motion is smoothed over time (mocapnet/temporal.h). Frames\n"
             "without a person or with too few visible joints are interpolated between their neighbours with\n"
-            "--filter offline, else repeat the previous pose; the summary counts them and records the settings.");
+            "--filter offline, else repeat the previous pose; the summary counts them and records the settings.\n"
+            "People are tracked across frames (mocapnet/tracking.h): the output follows the main performer, or\n"
+            "with --people all every tracked person gets its own BVH.");
   args.Option("--from", 1, "", "OpenPose JSON file, folder of OpenPose JSON files, or MocapNET CSV")
       .Option("--size", 2, "", "frame width and height in pixels of the video the keypoints come from")
       .Option("--fps", 1, "30", "frame rate of the output BVH")
