@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 
 #include "mocapnet/assignment.h"
@@ -171,6 +172,7 @@ void Tracker::Match(int id, const Keypoints2D& detection) {
 }
 
 std::vector<int> Tracker::Update(std::span<const Keypoints2D> people, std::span<const int> detector_ids) {
+  if (!detector_ids.empty() && detector_ids.size() != people.size()) std::abort();  // documented caller bug
   for (TrackInfo& info : info_) {
     // Unmatched in frames last_frame + 1 .. frame_ - 1.
     if (!info.ended && frame_ - info.last_frame - 1 > options_.max_gap_frames) info.ended = true;

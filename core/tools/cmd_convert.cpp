@@ -37,6 +37,10 @@ Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return Status::IoError(dir + ": cannot create directory (" + ec.message() + ")");
+  // The person the default output (--people main) starts with.
+  const auto first_main = std::find_if(tracked.main.begin(), tracked.main.end(), [](int d) { return d >= 0; });
+  const int main_track =
+      first_main == tracked.main.end() ? -1 : tracked.track[first_main - tracked.main.begin()][*first_main];
   nlohmann::json people = nlohmann::json::array();
   int main_person = -1;
   for (size_t k = 0; k < motions.size(); ++k) {
@@ -46,11 +50,7 @@ Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const
                       {"detector_id", info.detector_id}, {"first_frame", info.first_frame},
                       {"last_frame", info.last_frame}, {"first_frame_number", tracked.frame_numbers[info.first_frame]},
                       {"last_frame_number", tracked.frame_numbers[info.last_frame]}, {"observed_frames", info.observed}});
-    const auto first_main = std::find_if(tracked.main.begin(), tracked.main.end(), [](int d) { return d >= 0; });
-    if (first_main != tracked.main.end()) {
-      const size_t f = first_main - tracked.main.begin();
-      if (tracked.track[f][*first_main] == info.id) main_person = static_cast<int>(k);
-    }
+    if (info.id == main_track) main_person = static_cast<int>(k);
   }
   const nlohmann::json doc = {{"frames", tracked.main.size()},
                               {"main_person", main_person < 0 ? nlohmann::json() : nlohmann::json(main_person)},

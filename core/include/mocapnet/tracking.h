@@ -102,7 +102,8 @@ class Tracker {
 
   // Assigns the detections of the next frame: returns per detection its
   // track id, or -1 for a detection too sparse to track. detector_ids is
-  // empty (no identities) or holds one entry per detection (-1: none).
+  // empty (no identities) or holds one entry per detection (-1: none;
+  // another size is a caller bug and aborts).
   std::vector<int> Update(std::span<const Keypoints2D> people, std::span<const int> detector_ids = {});
 
   int frames() const { return frame_; }
