@@ -26,6 +26,9 @@ target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offli
 add_library(mocapnet_args tools/args.cpp)
 target_include_directories(mocapnet_args PUBLIC tools)
 target_link_libraries(mocapnet_args PUBLIC mocapnet_status)
+# --coordinates, --fov, --focal: shared by mocapnet and mocapnet-client.
+add_library(mocapnet_input_options tools/input_options.cpp)
+target_link_libraries(mocapnet_input_options PUBLIC mocapnet_args mocapnet_runtime)
 
 add_executable(mocapnet
   tools/mocapnet.cpp
@@ -41,7 +44,7 @@ add_executable(mocapnet
   tools/cmd_retarget.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime mocapnet_args)
+target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime mocapnet_args mocapnet_input_options)
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(core_tests

@@ -28,7 +28,7 @@ target_include_directories(mocapnet_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/ser
 target_compile_options(mocapnet_fuzz_server PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
 target_link_libraries(mocapnet_fuzz_server PUBLIC mocapnet_fuzz_core cppzmq)
 
-set(MOCAPNET_FUZZ_TARGETS bvh openpose csv model service)
+set(MOCAPNET_FUZZ_TARGETS bvh openpose mmpose csv model service)
 foreach(name IN LISTS MOCAPNET_FUZZ_TARGETS)
   add_executable(${name}_fuzz ${name}_fuzz.cpp)
   target_compile_options(${name}_fuzz PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer)

@@ -1,4 +1,5 @@
-// MocapNET CSV: ParseMocapNetCsv, then ToInternal on every person it returns.
+// MocapNET CSV (both header styles, every coordinate choice): ParseMocapNetCsv,
+// then ToInternal on every person it returns.
 #include <cstdint>
 #include <string_view>
 
@@ -10,10 +11,13 @@ using namespace mocapnet;
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const Camera camera = Camera::ForFrame(1920, 1080);
-  const std::string_view text(reinterpret_cast<const char*>(data), size);
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(text, "fuzz input", 1920, 1080);
-  if (!frames.ok()) return 0;
-  for (const KeypointFrame& frame : *frames) {
+  if (size == 0) return 0;
+  // The first byte picks the coordinates, as --coordinates would.
+  const Coordinates coordinates[] = {Coordinates::kAuto, Coordinates::kNormalized, Coordinates::kPixels};
+  const std::string_view text(reinterpret_cast<const char*>(data) + 1, size - 1);
+  Result<KeypointInput> input = ParseMocapNetCsv(text, "fuzz input", {1920, 1080, coordinates[data[0] % 3]});
+  if (!input.ok()) return 0;
+  for (const KeypointFrame& frame : input->frames) {
     for (const DetectedPerson& person : frame.people) (void)ToInternal(person, camera);
   }
   return 0;

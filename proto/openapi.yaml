@@ -10,6 +10,14 @@ info:
     document); the server's tests validate real replies against them
     (server/src/proto_test.cpp).
 
+    Keypoints come in any layout of core/include/mocapnet/keypoints.h
+    ("format": body25, coco18, coco17, internal, halpe26, coco-wholebody,
+    mediapipe33), in pixels or normalized ("coordinates": auto, normalized,
+    pixels); estimate, bvh and session-open requests may give the lens
+    ("camera": {"fov": degrees} or {"fx", "fy", "cx", "cy"}), which sets how
+    pixels are normalized and so where the root is placed
+    (schemas/frames.schema.json).
+
     Every refused request gets a 4xx/5xx status and an error body
     (schemas/error.schema.json) whose code is one of:
     400 invalid_json, invalid_request, invalid_keypoints, unknown_lambda;

@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=build-fuzz/seeds
 rm -rf "$seeds"
-mkdir -p "$seeds"/{bvh,openpose,csv,model,service}
+mkdir -p "$seeds"/{bvh,openpose,mmpose,csv,model,service}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -42,6 +42,15 @@ names=(head neck rshoulder relbow rhand lshoulder lelbow lhand hip rhip rknee rf
   done
 } > "$seeds/csv/walk.csv"
 
+# MocapNET 2 CSV and MMPose predictions: the example files of proto/examples
+# (written in the shape those tools write, README "Inputs").
+cp proto/examples/mocapnet2.csv "$seeds/csv/mocapnet2.csv"
+cp proto/examples/rtmpose-wholebody.json "$seeds/mmpose/video.json"
+cp "${clean[0]}" "$seeds/mmpose/openpose.json"
+printf '[]\n' > "$seeds/mmpose/no-person.json"
+# The CSV fuzzer's first byte picks the coordinates (fuzz/csv_fuzz.cpp).
+for f in "$seeds"/csv/*.csv; do { printf '\x00'; cat "$f"; } > "$f.tmp" && mv "$f.tmp" "$f"; done
+
 # Model files: the model fuzzer writes its own tiny model's files, one seed per mode.
 MOCAPNET_FUZZ_WRITE_SEEDS="$seeds/model" build-fuzz/bin/model_fuzz > /dev/null 2>&1
 
@@ -55,6 +64,9 @@ echo "{\"width\": 640, \"height\": 480, \"format\": \"body25\", \"frame\": {\"bo
 echo "{\"width\": 1920, \"height\": 1080, \"fps\": 30, \"frames\": [$frames]}" | body 01 convert.json
 echo '{"width": 1920, "height": 1080, "fps": 25, "temporal": {"filter": "causal", "hysteresis.frames": 3}}' |
   body 02 open.json
+echo '{"width": 1280, "height": 720, "camera": {"fov": 75}}' | body 02 open-fov.json
+echo "{\"width\": 1920, \"height\": 1080, \"coordinates\": \"pixels\", \"camera\": {\"fx\": 1000, \"fy\": 1000, \"cx\": 960, \"cy\": 540}, \"frames\": [$frames]}" |
+  body 00 estimate-camera.json
 echo "{\"first_frame\": 0, \"frames\": [$frames]}" | body 03 append.json
 echo "{\"op\": \"estimate\", \"id\": 7, \"width\": 1920, \"height\": 1080, \"frames\": [$frames]}" | body 04 zmq-estimate.json
 echo '{"op": "session.open", "id": "a", "width": 1920, "height": 1080}' | body 04 zmq-open.json

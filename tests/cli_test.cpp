@@ -268,6 +268,112 @@ TEST_F(Cli, RetargetWritesCanonicalBvhAndComparesCopies) {
   EXPECT_NE(neither.output.find("-o"), std::string::npos) << neither.output;
 }
 
+// Mean root depth (Zposition, mm) over the frames after the T-pose.
+double MeanRootDepth(const Motion& m) {
+  double sum = 0;
+  for (int f = 1; f < m.frame_count(); ++f) sum += m.frames(f, 2);
+  return sum / (m.frame_count() - 1);
+}
+
+TEST_F(Cli, ALensGivenWithFovPlacesTheRootAsTheDefaultDoes) {
+  // The same walk, 4 m ahead, filmed with the default 60 degree lens and an 80 degree one.
+  const std::string walk = "synth --procedural 90 --count 8 --sequence --heading 180 -o ";
+  ASSERT_EQ(Mocapnet(walk + Path("k60")).exit_code, 0);
+  ASSERT_EQ(Mocapnet(walk + Path("k80") + " --fov 80").exit_code, 0);
+  auto depth = [&](const std::string& from, const std::string& lens) {
+    const std::string out = Path(from + lens + ".bvh");
+    CommandResult r = Mocapnet("convert --from " + Path(from) + " --size 1920 1080 --models " + models() +
+                               " --lambda 2.0 --filter off " + lens + " -o " + out);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    Result<Motion> m = ReadBvhFile(out);
+    return m.ok() ? MeanRootDepth(*m) : 0.0;
+  };
+  const double reference = depth("k60", "");
+  const double told = depth("k80", "--fov 80");
+  const double focal = depth("k80", "--focal " + std::to_string(960.0 / std::tan(40.0 * M_PI / 180.0)));
+  const double untold = depth("k80", "");
+  ASSERT_GT(reference, 1000.0);
+  EXPECT_NEAR(told / reference, 1.0, 0.05) << "80 deg render read with --fov 80: " << told << " vs " << reference;
+  EXPECT_NEAR(focal / told, 1.0, 1e-3) << "--focal of the same lens";
+  // Read as 60 degrees, the wider lens's smaller person looks farther away:
+  // tan 40 / tan 30 = 1.45 times as far.
+  EXPECT_GT(untold / reference, 1.3) << untold << " vs " << reference;
+}
+
+TEST_F(Cli, NewOptionsRefuseBadValuesWithOneLine) {
+  ASSERT_EQ(Mocapnet("synth --procedural 90 --count 2 -o " + Path("kp")).exit_code, 0);
+  const std::string convert = "convert --from " + Path("kp") + " --size 1920 1080 --models " + models() + " -o " +
+                              Path("never.bvh") + " ";
+  const struct {
+    std::string args, error;
+  } cases[] = {
+      {convert + "--fov 0", "mocapnet convert: --fov: fov 0 is outside [1, 179] degrees"},
+      {convert + "--fov 180", "mocapnet convert: --fov: fov 180 is outside [1, 179] degrees"},
+      {convert + "--fov wide", "mocapnet convert: --fov: expected a number, got 'wide'"},
+      {convert + "--focal -5", "mocapnet convert: --focal: fx -5 is outside [1, 1e+06] pixels"},
+      {convert + "--focal 1000 --fov 70", "mocapnet convert: give either --fov or --focal, not both"},
+      {convert + "--coordinates metres",
+       "mocapnet convert: --coordinates: expected auto, normalized or pixels, got 'metres'"},
+      {"keypoints --from " + Path("kp") + " --size 1920 1080 --coordinates Pixels",
+       "mocapnet keypoints: --coordinates: expected auto, normalized or pixels, got 'Pixels'"},
+      {"synth --procedural 90 --count 2 -o " + Path("x") + " --fov -3",
+       "mocapnet synth: --fov: fov -3 is outside [1, 179] degrees"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --layout coco19",
+       "mocapnet eval: --layout: expected body25-hands or one of \"body25\", \"coco18\", \"coco17\", \"internal\", "
+       "\"halpe26\", \"coco-wholebody\", \"mediapipe33\", got 'coco19'"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --fov 200",
+       "mocapnet eval: --fov: fov 200 is outside [1, 179] degrees"},
+  };
+  for (const auto& c : cases) {
+    CommandResult r = Mocapnet(c.args);
+    EXPECT_EQ(r.exit_code, 1) << c.args;
+    EXPECT_EQ(r.output, c.error + "\n") << c.args;
+  }
+  EXPECT_FALSE(fs::exists(Path("never.bvh")));
+}
+
+TEST_F(Cli, EvalRendersOnlyWhatALayoutGives) {
+  ASSERT_EQ(Mocapnet("synth --procedural 90 --count 30 -o " + Path("truth")).exit_code, 0);
+  auto overall = [&](const std::string& layout) {
+    CommandResult r = Mocapnet("eval --data " + Path("truth") + " --models " + models() +
+                               " --lambda 2.0 --stride 2 --no-baselines --layout " + layout);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    const size_t at = r.output.rfind("Overall MPJPE-PA");
+    return at == std::string::npos ? std::string("none") : r.output.substr(at);
+  };
+  const std::string all = overall("body25-hands"), coco = overall("coco17"), internal = overall("internal");
+  EXPECT_EQ(all, internal) << "BODY25 with hands gives every internal point";
+  EXPECT_NE(coco, all) << "hiding toes, heels and hands changes the estimates";
+}
+
+TEST_F(Cli, EveryExampleInputIsRead) {
+  const std::string examples = std::string(MOCAPNET_SOURCE_DIR) + "/proto/examples/";
+  const struct {
+    std::string file, size, shows;
+  } cases[] = {
+      {"openpose-body25-hands_000000000000_keypoints.json", "1920 1080", "(body25)"},
+      {"alphapose-halpe26_000000000000_keypoints.json", "1920 1080", "(halpe26)"},
+      {"rtmpose-wholebody.json", "1920 1080", "(coco-wholebody)"},
+      {"mmpose-coco17.json", "1280 720", "(coco17)"},
+      {"mocapnet1.csv", "1920 1080", "(body25)"},
+      {"mocapnet2.csv", "1920 1080", "(internal)"},
+  };
+  for (const auto& c : cases) {
+    CommandResult r = Mocapnet("keypoints --from " + examples + c.file + " --size " + c.size);
+    ASSERT_EQ(r.exit_code, 0) << c.file << ": " << r.output;
+    EXPECT_NE(r.output.find(c.shows), std::string::npos) << c.file << ": " << r.output;
+    EXPECT_EQ(r.output.find("without a person; coordinates"), r.output.rfind("without a person; coordinates"));
+  }
+  CommandResult csv = Mocapnet("keypoints --from " + examples + "mocapnet2.csv --size 1920 1080");
+  EXPECT_NE(csv.output.find("coordinates normalized"), std::string::npos) << csv.output;
+  const std::string out = Path("v2.bvh");
+  CommandResult convert = Mocapnet("convert --from " + examples + "mocapnet2.csv --size 1920 1080 --models " +
+                                   models() + " --lambda 2.0 -o " + out);
+  ASSERT_EQ(convert.exit_code, 0) << convert.output;
+  EXPECT_NE(convert.output.find("coordinates normalized (auto), camera 60 deg fov"), std::string::npos)
+      << convert.output;
+}
+
 TEST_F(Cli, EveryCommandDocumentsItsOptions) {
   for (const char* command : {"convert", "train", "eval", "bench", "synth", "keypoints", "inspect", "retarget"}) {
     CommandResult help = Mocapnet(std::string(command) + " --help");
@@ -277,7 +383,8 @@ TEST_F(Cli, EveryCommandDocumentsItsOptions) {
   CommandResult convert = Mocapnet("convert --help");
   for (const char* option : {"--from", "--size", "--fps", "--lambda", "--models", "-o", "--threshold", "--filter",
                              "--hysteresis", "--hysteresis-frames", "--min-cutoff", "--beta", "--d-cutoff",
-                             "--position-min-cutoff", "--position-beta", "--position-d-cutoff"}) {
+                             "--position-min-cutoff", "--position-beta", "--position-d-cutoff", "--coordinates",
+                             "--fov", "--focal"}) {
     EXPECT_NE(convert.output.find(option), std::string::npos) << option;
   }
 }

@@ -1,5 +1,7 @@
 #include "cli.h"
 
+#include "input_options.h"
+
 #include <unistd.h>
 
 #include <cstdio>
@@ -60,20 +62,25 @@ Result<Endpoint> ReadEndpoint(const tools::Args& args, const std::string& protoc
 
 void AddInputOptions(tools::Args* args, bool required) {
   args->Option("--from", 1, "",
-               std::string("OpenPose JSON file, folder of OpenPose JSON files, or MocapNET CSV") +
+               std::string("OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV") +
                    (required ? "" : " (default: generated frames of a procedural walk)"))
       .Option("--size", 2, required ? "" : "1920 1080", "frame width and height in pixels of the video")
       .Option("--threshold", 1, "0.1", "keypoint confidence below which a point counts as not visible");
+  tools::AddCoordinatesOption(args);
+  tools::AddCameraOptions(args, true);
 }
 
 Result<FrameSource> ReadFrameSource(const tools::Args& args) {
   if (!args.Has("--size") && args.Get("--size").empty()) return Status::InvalidArgument("--size W H is required");
   Result<int> width = args.Integer("--size", 1, 65536, 0), height = args.Integer("--size", 1, 65536, 1);
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
-  for (const Status& s : {width.status(), height.status(), threshold.status()}) {
+  Result<Coordinates> coordinates = tools::ReadCoordinatesOption(args);
+  for (const Status& s : {width.status(), height.status(), threshold.status(), coordinates.status()}) {
     if (!s.ok()) return s;
   }
-  return FrameSource{args.Get("--from"), *width, *height, static_cast<float>(*threshold)};
+  Result<Camera> camera = tools::ReadCameraOptions(args, *width, *height);
+  if (!camera.ok()) return camera.status();
+  return FrameSource{args.Get("--from"), *width, *height, static_cast<float>(*threshold), *coordinates, *camera};
 }
 
 Result<std::optional<double>> ReadLambda(const tools::Args& args) {
@@ -116,7 +123,7 @@ Result<SessionJob> ReadSessionJob(const tools::Args& args) {
   if (filter != "off" && filter != "causal" && filter != "offline") {
     return Status::InvalidArgument("--filter: expected off, causal or offline, got '" + filter + "'");
   }
-  SessionJob job{*endpoint, *client, {source->width, source->height, *fps, *lambda, std::nullopt, filter},
+  SessionJob job{*endpoint, *client, {source->width, source->height, *fps, *lambda, std::nullopt, filter, source->camera},
                  std::move(*frames), *depth, args.Get("-o")};
   if (args.Has("--threshold")) job.session.threshold = source->threshold;
   return job;

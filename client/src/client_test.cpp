@@ -110,12 +110,12 @@ class ClientTest : public ::testing::Test {
   // `mocapnet convert` of input `kp` at `fps` with model `lambda`: the BVH text.
   // What `mocapnet convert` writes; streams are compared with its causal filter (live).
   static std::string LocalBvh(const std::string& kp, const std::string& lambda, const std::string& fps = "30",
-                              const std::string& filter = "offline") {
-    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + ".bvh");
+                              const std::string& filter = "offline", const std::string& fov = "60") {
+    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + "-" + fov + ".bvh");
     if (!fs::exists(out)) {
       const CommandResult r = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path(kp) + " --size 1920 1080 --models " +
                                                     MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter +
-                                                    " -o " + out);
+                                                    " --fov " + fov + " -o " + out);
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
     return FileText(out);
@@ -146,6 +146,22 @@ TEST_F(ClientTest, ConvertOverBothProtocolsEqualsLocalConversionByteForByte) {
       EXPECT_TRUE(FileText(out) == local) << url << " lambda " << lambda << " differs from mocapnet convert";
       fs::remove(out);
     }
+  }
+}
+
+TEST_F(ClientTest, TheLensIsSentSoRemoteAndLocalAgree) {
+  const std::string out = Path("remote-75.bvh");
+  const CommandResult r = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
+                                 " --size 1920 1080 --lambda 2.0 --fov 75 -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "75"));
+  EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0")) << "the lens changes the root";
+  for (const std::string& bad : {"--fov 0", "--focal -2", "--coordinates cm"}) {
+    const CommandResult refused = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
+                                         " --size 1920 1080 " + bad + " -o " + Path("never.bvh"));
+    EXPECT_EQ(refused.exit_code, 1) << bad << ": " << refused.output;
+    EXPECT_EQ(std::count(refused.output.begin(), refused.output.end(), '\n'), 1) << refused.output;
+    EXPECT_NE(refused.output.find(bad.substr(0, bad.find(' '))), std::string::npos) << refused.output;
   }
 }
 

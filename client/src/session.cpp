@@ -9,19 +9,18 @@ namespace mocapnet::client {
 using nlohmann::json;
 
 Result<std::vector<SentFrame>> ReadFramesToSend(const FrameSource& source) {
-  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(source.path, source.width, source.height);
-  if (!frames.ok()) return frames.status();
-  if (frames->empty()) return Status::InvalidArgument(source.path + ": no frames");
-  const Camera camera = Camera::ForFrame(source.width, source.height);
+  Result<KeypointInput> input = ReadKeypoints(source.path, {source.width, source.height, source.coordinates});
+  if (!input.ok()) return input.status();
+  if (input->frames.empty()) return Status::InvalidArgument(source.path + ": no frames");
   std::vector<SentFrame> out;
-  out.reserve(frames->size());
-  for (KeypointFrame& f : *frames) {
+  out.reserve(input->frames.size());
+  for (KeypointFrame& f : input->frames) {
     const int main = SelectMainPerson(f);
     if (main < 0) {
       out.emplace_back(std::nullopt);
       continue;
     }
-    Result<Keypoints2D> checked = ToInternal(f.people[main], camera, source.threshold,
+    Result<Keypoints2D> checked = ToInternal(f.people[main], source.camera, source.threshold,
                                              source.path + " frame " + std::to_string(f.frame_number) + " person " +
                                                  std::to_string(main));
     if (!checked.ok()) return checked.status();
@@ -71,11 +70,14 @@ Request OpenSessionRequest(const SessionSettings& s) {
   if (s.lambda) body["lambda"] = *s.lambda;
   if (s.threshold) body["threshold"] = *s.threshold;
   if (!s.filter.empty()) body["temporal"] = {{"filter", s.filter}};
+  if (s.camera) body["camera"] = {{"fx", s.camera->fx}, {"fy", s.camera->fy}, {"cx", s.camera->cx}, {"cy", s.camera->cy}};
   return MakeRequest("session.open", body);
 }
 
 Request AppendRequest(const std::string& session, int first_frame, std::span<const SentFrame> frames) {
-  return MakeRequest("session.append", {{"first_frame", first_frame}, {"frames", FramesJson(frames)}}, session);
+  // ReadFramesToSend has already turned the file's coordinates into pixels.
+  return MakeRequest("session.append",
+                     {{"first_frame", first_frame}, {"coordinates", "pixels"}, {"frames", FramesJson(frames)}}, session);
 }
 
 Result<std::vector<AnsweredFrame>> ParseAppendReply(const Reply& reply, int first_frame, int count) {

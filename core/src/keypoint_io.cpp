@@ -27,6 +27,9 @@ using json = nlohmann::json;
 
 constexpr std::string_view kKeypointsSuffix = "_keypoints.json";
 constexpr size_t kHandValues = 3 * keypoints::kOpenPoseHandPoints;
+constexpr const char* kBodyValueCounts =
+    "75 (BODY25), 54 (COCO-18), 51 (COCO-17), 171 (internal), 78 (Halpe-26), 399 (COCO-WholeBody) "
+    "or 99 (MediaPipe-33)";
 
 // ---------------------------------------------------------------------------
 // Small string helpers.
@@ -148,6 +151,16 @@ class ErrorLocator : public nlohmann::json_sax<json> {
   std::string description_;
 };
 
+Status NumberAsFloat(const json& value, const std::string& at, float* out) {
+  if (!value.is_number()) return Status::InvalidArgument(at + " is " + TypeName(value) + ", expected a number");
+  // Checked as a double: converting an out-of-range double to float is
+  // undefined behaviour.
+  const double d = value.get<double>();
+  if (!(std::fabs(d) <= FLT_MAX)) return Status::InvalidArgument(at + " " + value.dump() + " does not fit a float");
+  *out = static_cast<float>(d);
+  return Status::Ok();
+}
+
 // Reads `person[field]` as a flat array of finite numbers whose every third
 // value (a confidence) lies in [0, 1]. A missing field reads as empty when
 // `required` is false.
@@ -166,14 +179,8 @@ Status ReadTriplets(const json& person, const char* field, bool required, const 
   for (size_t i = 0; i < it->size(); ++i) {
     const json& value = (*it)[i];
     const std::string at = where + " " + field + "[" + std::to_string(i) + "]";
-    if (!value.is_number()) {
-      return Status::InvalidArgument(at + " is " + TypeName(value) + ", expected a number");
-    }
-    // Checked as a double: converting an out-of-range double to float is
-    // undefined behaviour.
-    const double d = value.get<double>();
-    if (!(std::fabs(d) <= FLT_MAX)) return Status::InvalidArgument(at + " " + value.dump() + " does not fit a float");
-    const float f = static_cast<float>(d);
+    float f = 0;
+    MOCAPNET_RETURN_IF_ERROR(NumberAsFloat(value, at, &f));
     if (i % 3 == 2 && (f < 0.0f || f > 1.0f)) {
       return Status::InvalidArgument(at + " is a confidence of " + value.dump() + ", expected [0, 1]");
     }
@@ -187,14 +194,9 @@ Status ReadPerson(const json& person, const PersonFields& fields, const std::str
     return Status::InvalidArgument(where + ": is " + TypeName(person) + ", expected an object");
   }
   MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, fields.body, true, where, &out->body));
-  switch (out->body.size()) {
-    case 75: out->format = KeypointFormat::kBody25; break;
-    case 54: out->format = KeypointFormat::kCoco18; break;
-    case 51: out->format = KeypointFormat::kCoco17; break;
-    case 3 * keypoints::kPointCount: out->format = KeypointFormat::kInternal; break;
-    default:
-      return Status::InvalidArgument(where + " " + fields.body + ": has " + std::to_string(out->body.size()) +
-                                     " values, expected 75 (BODY25), 54 (COCO-18), 51 (COCO-17) or 171 (internal)");
+  if (out->body.size() % 3 != 0 || !KeypointFormatForPoints(static_cast<int>(out->body.size() / 3), &out->format)) {
+    return Status::InvalidArgument(where + " " + fields.body + ": has " + std::to_string(out->body.size()) +
+                                   " values, expected " + kBodyValueCounts);
   }
   const std::pair<const char*, std::vector<float>*> hands[] = {{fields.left_hand, &out->left_hand},
                                                                {fields.right_hand, &out->right_hand}};
@@ -204,10 +206,10 @@ Status ReadPerson(const json& person, const PersonFields& fields, const std::str
       return Status::InvalidArgument(where + " " + field + ": has " + std::to_string(values->size()) +
                                      " values, expected 0 or 63 (21 hand points x 3)");
     }
-    if (!values->empty() && out->format == KeypointFormat::kInternal) {
-      return Status::InvalidArgument(where + " " + field +
-                                     ": must be empty when " + fields.body + " holds the 171 internal values, "
-                                     "which include the hands");
+    if (!values->empty() && KeypointFormatHasHands(out->format)) {
+      return Status::InvalidArgument(where + " " + field + ": must be empty when " + fields.body + " holds the " +
+                                     std::string(KeypointFormatName(out->format)) +
+                                     " points, which include the hands");
     }
   }
   return Status::Ok();
@@ -244,6 +246,109 @@ Result<KeypointFrame> ParseOpenPoseJsonUnguarded(std::string_view text, const st
 }
 
 // ---------------------------------------------------------------------------
+// MMPose inferencer predictions.
+
+const json* FindArray(const json& object, const char* field, const std::string& where, Status* error) {
+  const auto it = object.find(field);
+  if (it == object.end()) {
+    *error = Status::InvalidArgument(where + ": no \"" + field + "\" array");
+    return nullptr;
+  }
+  if (!it->is_array()) {
+    *error = Status::InvalidArgument(where + " " + field + ": is " + TypeName(*it) + ", expected an array");
+    return nullptr;
+  }
+  return &*it;
+}
+
+// {"keypoints": [[x, y], ...], "keypoint_scores": [s, ...], ...}; other
+// fields (bbox, bbox_score) are ignored. Scores above 1 count as 1: the
+// scores of SimCC heads (RTMPose) are not bounded by 1.
+Status ReadMmposeInstance(const json& instance, const std::string& where, DetectedPerson* out) {
+  if (!instance.is_object()) {
+    return Status::InvalidArgument(where + ": is " + TypeName(instance) + ", expected an object");
+  }
+  Status error;
+  const json* points = FindArray(instance, "keypoints", where, &error);
+  if (!points) return error;
+  const json* scores = FindArray(instance, "keypoint_scores", where, &error);
+  if (!scores) return error;
+  if (scores->size() != points->size()) {
+    return Status::InvalidArgument(where + ": " + std::to_string(scores->size()) + " keypoint_scores for " +
+                                   std::to_string(points->size()) + " keypoints, expected one score per keypoint");
+  }
+  if (!KeypointFormatForPoints(static_cast<int>(points->size()), &out->format)) {
+    return Status::InvalidArgument(where + " keypoints: has " + std::to_string(points->size()) +
+                                   " points, expected 17 (COCO-17), 26 (Halpe-26), 133 (COCO-WholeBody), "
+                                   "33 (MediaPipe-33), 25 (BODY25) or 18 (COCO-18)");
+  }
+  out->body.assign(3 * points->size(), 0.0f);
+  for (size_t i = 0; i < points->size(); ++i) {
+    const json& point = (*points)[i];
+    const std::string at = where + " keypoints[" + std::to_string(i) + "]";
+    if (!point.is_array() || point.size() != 2) {
+      return Status::InvalidArgument(at + " is " + DescribeJsonValue(point) + ", expected [x, y]");
+    }
+    MOCAPNET_RETURN_IF_ERROR(NumberAsFloat(point[0], at + "[0]", &out->body[3 * i]));
+    MOCAPNET_RETURN_IF_ERROR(NumberAsFloat(point[1], at + "[1]", &out->body[3 * i + 1]));
+    float score = 0;
+    const std::string score_at = where + " keypoint_scores[" + std::to_string(i) + "]";
+    MOCAPNET_RETURN_IF_ERROR(NumberAsFloat((*scores)[i], score_at, &score));
+    if (!(score >= 0.0f)) return Status::InvalidArgument(score_at + " is " + (*scores)[i].dump() + ", expected >= 0");
+    out->body[3 * i + 2] = std::min(score, 1.0f);
+  }
+  return Status::Ok();
+}
+
+Status ReadMmposeInstances(const json& instances, const std::string& where, KeypointFrame* frame) {
+  frame->people.resize(instances.size());
+  for (size_t k = 0; k < instances.size(); ++k) {
+    MOCAPNET_RETURN_IF_ERROR(
+        ReadMmposeInstance(instances[k], where + " instance " + std::to_string(k), &frame->people[k]));
+  }
+  return Status::Ok();
+}
+
+// A video's file: [{"frame_id": 0, "instances": [...]}, ...]; an image's
+// file: the list of its instances ([] is a frame without a person).
+Result<std::vector<KeypointFrame>> ReadMmposeDocument(const json& doc, const std::string& source) {
+  const bool video = !doc.empty() && doc[0].is_object() && doc[0].contains("instances");
+  if (!video) {
+    std::vector<KeypointFrame> frames(1);
+    MOCAPNET_RETURN_IF_ERROR(ReadMmposeInstances(doc, source, &frames[0]));
+    return frames;
+  }
+  std::vector<KeypointFrame> frames(doc.size());
+  for (size_t f = 0; f < doc.size(); ++f) {
+    const std::string where = source + " frame " + std::to_string(f);
+    if (!doc[f].is_object()) return Status::InvalidArgument(where + ": is " + TypeName(doc[f]) + ", expected an object");
+    Status error;
+    const json* instances = FindArray(doc[f], "instances", where, &error);
+    if (!instances) return error;
+    frames[f].frame_number = static_cast<int>(f);
+    if (const auto id = doc[f].find("frame_id"); id != doc[f].end()) {
+      if (!id->is_number_integer() || id->get<long long>() < 0 || id->get<long long>() > INT_MAX) {
+        return Status::InvalidArgument(where + " frame_id: is " + DescribeJsonValue(*id) +
+                                       ", expected a non-negative integer");
+      }
+      frames[f].frame_number = id->get<int>();
+    }
+    MOCAPNET_RETURN_IF_ERROR(ReadMmposeInstances(*instances, where, &frames[f]));
+  }
+  return frames;
+}
+
+// One .json file: an OpenPose document (an object) or MMPose predictions (a list).
+Result<std::vector<KeypointFrame>> ParseKeypointJsonUnguarded(std::string_view text, const std::string& source) {
+  Result<json> doc = ParseJson(text, source);
+  if (!doc.ok()) return doc.status();
+  if (doc->is_array()) return ReadMmposeDocument(*doc, source);
+  Result<KeypointFrame> frame = ParseOpenPoseJsonUnguarded(text, source);
+  if (!frame.ok()) return frame.status();
+  return std::vector<KeypointFrame>{std::move(frame).value()};
+}
+
+// ---------------------------------------------------------------------------
 // MocapNET CSV.
 
 // BODY25 points as MocapNET names them. MocapNET itself calls the left
@@ -271,6 +376,36 @@ std::string CsvHandName(char side, int point) {
   return std::string(kCsvFingerNames[point - 2]) + "." + side;
 }
 
+// MocapNET 2 and later: 2D_X_<joint>,2D_Y_<joint>,2D_vis_<joint> over the
+// joints of MocapNET's BVH armature (its MocapNETInputUncompressedJointNames,
+// src/MocapNETLib/mocapnet.hpp in FORTH-ModelBasedTracker/MocapNET), read as
+// the internal format. Joints with no internal point (abdomen, chest, the
+// eyes' end sites, collars, buttocks) are ignored. MocapNET's converters
+// write OpenPose's nose into "head" (as in the older CSV above), its ankles
+// into "rfoot"/"lfoot" and its big toes into the feet's end sites.
+struct MocapNetJoint {
+  std::string_view name;
+  int point;
+};
+constexpr MocapNetJoint kMocapNetJointNames[] = {
+    {"hip", keypoints::kMidHip}, {"neck", keypoints::kNeck}, {"head", keypoints::kNose},
+    {"lefteye", keypoints::kLEye}, {"righteye", keypoints::kREye},
+    {"rshoulder", keypoints::kRShoulder}, {"relbow", keypoints::kRElbow}, {"rhand", keypoints::kRWrist},
+    {"lshoulder", keypoints::kLShoulder}, {"lelbow", keypoints::kLElbow}, {"lhand", keypoints::kLWrist},
+    {"rhip", keypoints::kRHip}, {"rknee", keypoints::kRKnee}, {"rfoot", keypoints::kRAnkle},
+    {"es_rfoot", keypoints::kRBigToe}, {"lhip", keypoints::kLHip}, {"lknee", keypoints::kLKnee},
+    {"lfoot", keypoints::kLAnkle}, {"es_lfoot", keypoints::kLBigToe}};
+// Hand joints after the side letter, in internal hand order (wrist first).
+constexpr std::string_view kMocapNetHandJoints[keypoints::kHandPoints] = {
+    "hand",  "thumb1", "thumb2", "es_thumb2", "index1", "index2", "es_index2", "mid1",
+    "mid2",  "es_mid2", "ring1", "ring2", "es_ring2", "pinky1", "pinky2", "es_pinky2"};
+
+std::string MocapNetHandJoint(char side, int h) {
+  const std::string_view joint = kMocapNetHandJoints[h];
+  if (joint.starts_with("es_")) return "es_" + std::string(1, side) + std::string(joint.substr(3));
+  return std::string(1, side) + std::string(joint);
+}
+
 struct CsvTriplet {
   int x = -1, y = -1, v = -1;  // column indices
   bool present() const { return x >= 0 && y >= 0 && v >= 0; }
@@ -280,6 +415,9 @@ struct CsvLayout {
   std::vector<std::string> names;  // trimmed header names, for messages
   int frame = -1;
   int skeleton = -1;
+  // MocapNET 2 names (2D_X_...): the rows are internal-format people.
+  bool internal = false;
+  std::array<CsvTriplet, keypoints::kPointCount> points;
   std::array<CsvTriplet, keypoints::kBodyPoints> body;
   std::array<std::array<CsvTriplet, keypoints::kOpenPoseHandPoints>, 2> hands;  // left, right
   std::array<bool, 2> has_hand{};
@@ -322,6 +460,36 @@ std::vector<std::string_view> SplitFields(std::string_view line) {
   return fields;
 }
 
+// The MocapNET 2 header: joints found by name; a hand whose finger columns
+// are all missing is left out (its wrist too, as in the older CSV).
+template <class Find>
+Result<CsvLayout> ReadMocapNet2Header(const CsvLine& header, const std::string& source, const Find& find,
+                                      CsvLayout layout) {
+  auto triplet = [&](std::string_view joint) {
+    const std::string j(joint);
+    return CsvTriplet{find("2D_X_" + j), find("2D_Y_" + j), find("2D_vis_" + j)};
+  };
+  bool any_body = false;
+  for (const MocapNetJoint& joint : kMocapNetJointNames) {
+    layout.points[joint.point] = triplet(joint.name);
+    any_body = any_body || layout.points[joint.point].present();
+  }
+  if (!any_body) {
+    return Status::InvalidArgument(source + " line " + std::to_string(header.number) +
+                                   ": no body columns in the header (expected 2D_X_<joint>,2D_Y_<joint>,"
+                                   "2D_vis_<joint> triplets such as 2D_X_hip,2D_Y_hip,2D_vis_hip)");
+  }
+  for (const auto& [side, first] : {std::pair{'l', keypoints::kLeftHandFirst}, std::pair{'r', keypoints::kRightHandFirst}}) {
+    bool fingers = false;
+    for (int h = 1; h < keypoints::kHandPoints; ++h) {
+      layout.points[first + h] = triplet(MocapNetHandJoint(side, h));
+      fingers = fingers || layout.points[first + h].present();
+    }
+    if (fingers) layout.points[first] = triplet(MocapNetHandJoint(side, 0));
+  }
+  return layout;
+}
+
 Result<CsvLayout> ReadCsvHeader(const CsvLine& header, const std::string& source) {
   CsvLayout layout;
   // Lower-cased name -> first column with it. Matching ignores case because
@@ -341,6 +509,9 @@ Result<CsvLayout> ReadCsvHeader(const CsvLine& header, const std::string& source
   };
   layout.frame = find("frameNumber");
   layout.skeleton = find("skeletonID");
+  layout.internal = std::any_of(layout.names.begin(), layout.names.end(),
+                                [](const std::string& n) { return Lower(n).starts_with("2d_x_"); });
+  if (layout.internal) return ReadMocapNet2Header(header, source, find, std::move(layout));
   bool any_body = false;
   for (int i = 0; i < keypoints::kBodyPoints; ++i) {
     layout.body[i] = triplet(kCsvBodyNames[i].name);
@@ -389,6 +560,10 @@ class CsvRowReader {
     row->frame = index;
     if (layout_.frame >= 0) MOCAPNET_RETURN_IF_ERROR(Index(layout_.frame, &row->frame));
     if (layout_.skeleton >= 0) MOCAPNET_RETURN_IF_ERROR(Index(layout_.skeleton, &row->skeleton));
+    if (layout_.internal) {
+      row->person.format = KeypointFormat::kInternal;
+      return Points(layout_.points.data(), keypoints::kPointCount, &row->person.body);
+    }
     row->person.format = KeypointFormat::kBody25;
     MOCAPNET_RETURN_IF_ERROR(Points(layout_.body.data(), keypoints::kBodyPoints, &row->person.body));
     if (layout_.has_hand[0]) {
@@ -401,9 +576,6 @@ class CsvRowReader {
     }
     return Status::Ok();
   }
-
-  // Whether every coordinate read so far lies in [0, 1].
-  bool all_normalized() const { return all_normalized_; }
 
  private:
   std::string Where() const { return source_ + " line " + std::to_string(line_); }
@@ -453,7 +625,6 @@ class CsvRowReader {
       if (v < 0 || v > 1) {
         return Status::InvalidArgument(Where(t.v) + ": " + Quote(fields_[t.v]) + ", expected a visibility in [0, 1]");
       }
-      all_normalized_ = all_normalized_ && x >= 0 && x <= 1 && y >= 0 && y <= 1;
       (*out)[3 * p] = static_cast<float>(x);
       (*out)[3 * p + 1] = static_cast<float>(y);
       (*out)[3 * p + 2] = static_cast<float>(v);
@@ -465,15 +636,7 @@ class CsvRowReader {
   const std::string& source_;
   std::vector<std::string_view> fields_;
   int line_ = 0;
-  bool all_normalized_ = true;
 };
-
-void ScaleToPixels(std::vector<float>* values, int width, int height) {
-  for (size_t k = 0; k + 2 < values->size(); k += 3) {
-    (*values)[k] *= static_cast<float>(width);
-    (*values)[k + 1] *= static_cast<float>(height);
-  }
-}
 
 // Groups rows into frames ordered by frame number, people by skeleton ID.
 Result<std::vector<KeypointFrame>> GroupRows(std::vector<CsvRow> rows, const std::string& source) {
@@ -497,12 +660,16 @@ Result<std::vector<KeypointFrame>> GroupRows(std::vector<CsvRow> rows, const std
   return frames;
 }
 
-Result<std::vector<KeypointFrame>> ParseMocapNetCsvChecked(std::string_view text, const std::string& source,
-                                                           int width, int height) {
-  if (width <= 0 || height <= 0) {
+Status CheckFrameSize(const ReadOptions& options, const std::string& source) {
+  if (options.width <= 0 || options.height <= 0) {
     return Status::InvalidArgument(source + ": frame size must be positive to scale normalized coordinates, got " +
-                                   std::to_string(width) + " x " + std::to_string(height));
+                                   std::to_string(options.width) + " x " + std::to_string(options.height));
   }
+  return Status::Ok();
+}
+
+// The rows as written (normalized or pixels), grouped into frames.
+Result<std::vector<KeypointFrame>> ParseMocapNetCsvAsWritten(std::string_view text, const std::string& source) {
   const std::vector<CsvLine> lines = SplitLines(text);
   if (lines.empty()) return Status::InvalidArgument(source + ": empty file, expected a header row");
   Result<CsvLayout> layout = ReadCsvHeader(lines[0], source);
@@ -512,15 +679,6 @@ Result<std::vector<KeypointFrame>> ParseMocapNetCsvChecked(std::string_view text
   std::vector<CsvRow> rows(lines.size() - 1);
   for (size_t i = 1; i < lines.size(); ++i) {
     MOCAPNET_RETURN_IF_ERROR(reader.Read(lines[i], static_cast<int>(i - 1), &rows[i - 1]));
-  }
-  // Normalized or pixels is a property of the file, not of a row: a row
-  // that happens to stay in [0, 1] pixels must not be scaled.
-  if (reader.all_normalized()) {
-    for (CsvRow& row : rows) {
-      ScaleToPixels(&row.person.body, width, height);
-      ScaleToPixels(&row.person.left_hand, width, height);
-      ScaleToPixels(&row.person.right_hand, width, height);
-    }
   }
   return GroupRows(std::move(rows), source);
 }
@@ -660,36 +818,62 @@ Result<std::vector<KeypointFrame>> ReadOpenPoseDirectory(const std::string& dire
   return frames;
 }
 
-Result<std::vector<KeypointFrame>> ParseMocapNetCsv(std::string_view text, const std::string& source, int width,
-                                                    int height) {
+Coordinates ToPixels(const ReadOptions& options, std::vector<KeypointFrame>* frames) {
+  std::vector<const DetectedPerson*> people;
+  for (const KeypointFrame& f : *frames) {
+    for (const DetectedPerson& p : f.people) people.push_back(&p);
+  }
+  const Coordinates used = ResolveCoordinates(options.coordinates, people);
+  if (used == Coordinates::kNormalized) {
+    for (KeypointFrame& f : *frames) {
+      for (DetectedPerson& p : f.people) NormalizedToPixels(options.width, options.height, &p);
+    }
+  }
+  return used;
+}
+
+namespace {
+
+// Reads as written, then applies the coordinate rule to the whole input.
+template <class Read>
+Result<KeypointInput> ReadInPixels(const ReadOptions& options, const std::string& source, const Read& read) {
+  MOCAPNET_RETURN_IF_ERROR(CheckFrameSize(options, source));
   try {
-    return ParseMocapNetCsvChecked(text, source, width, height);
+    Result<std::vector<KeypointFrame>> frames = read();
+    if (!frames.ok()) return frames.status();
+    KeypointInput input;
+    input.frames = std::move(frames).value();
+    input.coordinates = ToPixels(options, &input.frames);
+    return input;
   } catch (const std::exception& e) {
-    return Status::Internal(source + ": unexpected failure while reading CSV: " + e.what());
+    return Status::Internal(source + ": unexpected failure while reading: " + e.what());
   }
 }
 
-Result<std::vector<KeypointFrame>> ReadMocapNetCsvFile(const std::string& path, int width, int height) {
-  Result<std::string> text = ReadInputFile(path);
-  if (!text.ok()) return text.status();
-  return ParseMocapNetCsv(*text, path, width, height);
+}  // namespace
+
+Result<KeypointInput> ParseMocapNetCsv(std::string_view text, const std::string& source, const ReadOptions& options) {
+  return ReadInPixels(options, source, [&] { return ParseMocapNetCsvAsWritten(text, source); });
 }
 
-Result<std::vector<KeypointFrame>> ReadKeypoints(const std::string& path, int width, int height) {
+Result<KeypointInput> ParseKeypointJson(std::string_view text, const std::string& source, const ReadOptions& options) {
+  return ReadInPixels(options, source, [&] { return ParseKeypointJsonUnguarded(text, source); });
+}
+
+Result<KeypointInput> ReadKeypoints(const std::string& path, const ReadOptions& options) {
   std::error_code ec;
   const fs::file_status status = fs::status(path, ec);
   if (!fs::exists(status)) return Status::NotFound(path + ": no such file or directory");
-  if (fs::is_directory(status)) return ReadOpenPoseDirectory(path);
+  if (fs::is_directory(status)) return ReadInPixels(options, path, [&] { return ReadOpenPoseDirectory(path); });
   const std::string extension = Lower(fs::path(path).extension().string());
-  if (extension == ".json") {
-    Result<KeypointFrame> frame = ReadOpenPoseJsonFile(path);
-    if (!frame.ok()) return frame.status();
-    return std::vector<KeypointFrame>{std::move(frame).value()};
+  if (extension != ".json" && extension != ".csv") {
+    return Status::InvalidArgument(path +
+                                   ": unknown keypoint input, expected a directory of OpenPose files, "
+                                   "a .json file (OpenPose or MMPose) or a .csv file (MocapNET)");
   }
-  if (extension == ".csv") return ReadMocapNetCsvFile(path, width, height);
-  return Status::InvalidArgument(path +
-                                 ": unknown keypoint input, expected a directory of OpenPose files, "
-                                 "a .json file or a .csv file");
+  Result<std::string> text = ReadInputFile(path);
+  if (!text.ok()) return text.status();
+  return extension == ".csv" ? ParseMocapNetCsv(*text, path, options) : ParseKeypointJson(*text, path, options);
 }
 
 std::string FormatOpenPoseJson(const std::vector<DetectedPerson>& people) {

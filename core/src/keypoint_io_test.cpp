@@ -53,6 +53,18 @@ class TempDir {
   fs::path path_;
 };
 
+// The readers at a frame size with auto coordinates: the frames they give.
+Result<std::vector<KeypointFrame>> Frames(Result<KeypointInput> input) {
+  if (!input.ok()) return input.status();
+  return std::move(input->frames);
+}
+Result<std::vector<KeypointFrame>> ParseCsv(std::string_view text, const std::string& source, int width, int height) {
+  return Frames(ParseMocapNetCsv(text, source, {width, height}));
+}
+Result<std::vector<KeypointFrame>> ReadFrames(const std::string& path, int width, int height) {
+  return Frames(ReadKeypoints(path, {width, height}));
+}
+
 std::string Join(const std::vector<float>& values) {
   std::string out;
   for (size_t i = 0; i < values.size(); ++i) {
@@ -138,7 +150,10 @@ TEST(OpenPoseJsonTest, DetectsTheFormatFromTheValueCount) {
   const std::pair<int, KeypointFormat> cases[] = {{25, KeypointFormat::kBody25},
                                                   {18, KeypointFormat::kCoco18},
                                                   {17, KeypointFormat::kCoco17},
-                                                  {57, KeypointFormat::kInternal}};
+                                                  {57, KeypointFormat::kInternal},
+                                                  {26, KeypointFormat::kHalpe26},
+                                                  {133, KeypointFormat::kCocoWholeBody},
+                                                  {33, KeypointFormat::kMediaPipe33}};
   for (const auto& [points, format] : cases) {
     Result<KeypointFrame> frame = ParseOpenPoseJson(DocumentJson({PersonJson(Triplets(points, 10, 20, 0.5f))}), "f.json");
     ASSERT_TRUE(frame.ok()) << frame.status().ToString();
@@ -148,7 +163,7 @@ TEST(OpenPoseJsonTest, DetectsTheFormatFromTheValueCount) {
   const std::string m =
       ErrorOf(ParseOpenPoseJson(DocumentJson({PersonJson(Triplets(20, 1, 1, 1))}), "f.json").status());
   EXPECT_EQ(m, "f.json person 0 pose_keypoints_2d: has 60 values, expected 75 (BODY25), 54 (COCO-18), "
-               "51 (COCO-17) or 171 (internal)");
+               "51 (COCO-17), 171 (internal), 78 (Halpe-26), 399 (COCO-WholeBody) or 99 (MediaPipe-33)");
 }
 
 TEST(OpenPoseJsonTest, HandsMissingEmptyOrFull) {
@@ -226,7 +241,7 @@ TEST(OpenPoseJsonTest, ValidatesEveryType) {
        "f.json person 0 hand_left_keypoints_2d: is a null, expected an array"},
       {"{\"people\":[{\"pose_keypoints_2d\":[" + Join(Triplets(57, 1, 1, 1)) + "],\"hand_left_keypoints_2d\":[" +
            Join(Triplets(21, 1, 1, 1)) + "]}]}",
-       "hand_left_keypoints_2d: must be empty when pose_keypoints_2d holds the 171 internal values"},
+       "hand_left_keypoints_2d: must be empty when pose_keypoints_2d holds the internal points"},
   };
   for (const Case& c : cases) {
     const std::string m = ErrorOf(ParseOpenPoseJson(c.doc, "f.json").status());
@@ -377,7 +392,7 @@ TEST(MocapNetCsvTest, FindsColumnsByNameInAnyOrder) {
   std::mt19937 rng(1234);
   std::shuffle(columns.begin(), columns.end(), rng);
   ASSERT_NE(columns[0].name, "frameNumber") << "the shuffle must move something";
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "clip.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(Render(columns), "clip.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->size(), 3u);
   for (int r = 0; r < 3; ++r) {
@@ -399,7 +414,7 @@ TEST(MocapNetCsvTest, FindsColumnsByNameInAnyOrder) {
 
 TEST(MocapNetCsvTest, NormalizedCoordinatesAreScaledToPixels) {
   std::vector<Column> columns = BodyCsv(2, 0.001);  // all in [0, 1]
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "n.csv", 608, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(Render(columns), "n.csv", 608, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   const DetectedPerson& p = (*frames)[1].people[0];
   // Point 2 (rshoulder) in row 1: (0.001 * 103, 0.001 * 4) normalized.
@@ -407,15 +422,45 @@ TEST(MocapNetCsvTest, NormalizedCoordinatesAreScaledToPixels) {
   EXPECT_NEAR(p.body[7], 0.004 * 1080, 1e-3);
   EXPECT_EQ(p.body[8], 1.0f);
 
-  // A single coordinate outside [0, 1] anywhere makes the whole file pixels.
+  // A single coordinate outside [-1, 2] anywhere makes the whole file pixels.
   columns = BodyCsv(2, 0.001);
   for (Column& c : columns) {
-    if (c.name == "2DY_rheel") c.values[1] = "1.5";
+    if (c.name == "2DY_rheel") c.values[1] = "2.5";
   }
-  frames = ParseMocapNetCsv(Render(columns), "p.csv", 608, 1080);
+  frames = ParseCsv(Render(columns), "p.csv", 608, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   EXPECT_FLOAT_EQ((*frames)[0].people[0].body[0], 0.001f);
-  EXPECT_FLOAT_EQ((*frames)[1].people[0].body[3 * 24 + 1], 1.5f);
+  EXPECT_FLOAT_EQ((*frames)[1].people[0].body[3 * 24 + 1], 2.5f);
+}
+
+TEST(MocapNetCsvTest, OutOfFramePointsKeepAFileNormalized) {
+  std::vector<Column> columns = BodyCsv(2, 0.01);
+  for (Column& c : columns) {
+    if (c.name == "2DX_lheel") c.values[0] = "-0.07";
+    if (c.name == "2DY_rheel") c.values[1] = "1.03";
+  }
+  Result<KeypointInput> input = ParseMocapNetCsv(Render(columns), "feet.csv", {1920, 1080});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  EXPECT_EQ(input->coordinates, Coordinates::kNormalized);
+  EXPECT_NEAR(input->frames[0].people[0].body[3 * keypoints::kLHeel], -0.07 * 1920, 1e-3);
+  EXPECT_NEAR(input->frames[1].people[0].body[3 * keypoints::kRHeel + 1], 1.03 * 1080, 1e-3);
+  EXPECT_NEAR(input->frames[0].people[0].body[3 * keypoints::kNeck], 0.02 * 1920, 1e-3) << "the rest scaled too";
+}
+
+TEST(MocapNetCsvTest, ExplicitCoordinatesOverrideTheRule) {
+  const std::string text = "2DX_neck,2DY_neck,visible_neck\n0.5,0.25,1\n";
+  Result<KeypointInput> pixels = ParseMocapNetCsv(text, "o.csv", {1920, 1080, Coordinates::kPixels});
+  ASSERT_TRUE(pixels.ok()) << pixels.status().ToString();
+  EXPECT_EQ(pixels->coordinates, Coordinates::kPixels);
+  EXPECT_FLOAT_EQ(pixels->frames[0].people[0].body[3], 0.5f);
+  const std::string big = "2DX_neck,2DY_neck,visible_neck\n500,250,1\n";
+  Result<KeypointInput> normalized = ParseMocapNetCsv(big, "o.csv", {100, 10, Coordinates::kNormalized});
+  ASSERT_TRUE(normalized.ok()) << normalized.status().ToString();
+  EXPECT_EQ(normalized->coordinates, Coordinates::kNormalized);
+  EXPECT_FLOAT_EQ(normalized->frames[0].people[0].body[3], 50000.0f);
+  Result<KeypointInput> automatic = ParseMocapNetCsv(big, "o.csv", {1920, 1080});
+  ASSERT_TRUE(automatic.ok()) << automatic.status().ToString();
+  EXPECT_EQ(automatic->coordinates, Coordinates::kPixels);
 }
 
 TEST(MocapNetCsvTest, NormalizedFileMapsToTheCameraCentre) {
@@ -424,7 +469,7 @@ TEST(MocapNetCsvTest, NormalizedFileMapsToTheCameraCentre) {
     if (c.name == "2DX_neck") c.values[0] = "0.5";
     if (c.name == "2DY_neck") c.values[0] = "0.5";
   }
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "n.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(Render(columns), "n.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   Result<Keypoints2D> k = ToInternal((*frames)[0].people[0], kCamera);
   ASSERT_TRUE(k.ok()) << k.status().ToString();
@@ -438,7 +483,7 @@ TEST(MocapNetCsvTest, ReadsHandColumnsInOpenPoseOrder) {
   // Face columns are ignored.
   AddTriplet(&columns, "head_rchin_0", {1}, {2}, {1});
   std::shuffle(columns.begin(), columns.end(), std::mt19937(7));
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "h.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(Render(columns), "h.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   const DetectedPerson& p = (*frames)[0].people[0];
   ASSERT_EQ(p.left_hand.size(), 63u);
@@ -457,7 +502,7 @@ TEST(MocapNetCsvTest, PartialHandHasItsMissingPointsInvisible) {
   std::vector<Column> columns = BodyCsv(1, 1.0);
   AddTriplet(&columns, "rthumb", {10}, {20}, {1});
   AddTriplet(&columns, "endsite_finger5-3.r", {30}, {40}, {1});
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "h.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(Render(columns), "h.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   const DetectedPerson& p = (*frames)[0].people[0];
   ASSERT_EQ(p.right_hand.size(), 63u);
@@ -475,7 +520,7 @@ TEST(MocapNetCsvTest, AcceptsMocapNetsLhandSpellingOfTheLeftWrist) {
   for (Column& c : columns) {
     if (c.name.ends_with("_lwrist")) c.name.replace(c.name.size() - 6, 6, "lhand");
   }
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "w.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(Render(columns), "w.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   const DetectedPerson& p = (*frames)[0].people[0];
   EXPECT_FLOAT_EQ(p.body[3 * 7], 8.0f);
@@ -487,7 +532,7 @@ TEST(MocapNetCsvTest, AcceptsMocapNetsLhandSpellingOfTheLeftWrist) {
 TEST(MocapNetCsvTest, MissingBodyColumnMeansNeverVisible) {
   std::vector<Column> columns = BodyCsv(2, 1.0);
   std::erase_if(columns, [](const Column& c) { return c.name == "2DX_lelbow"; });
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(Render(columns), "m.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(Render(columns), "m.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   for (const KeypointFrame& f : *frames) {
     const std::vector<float>& b = f.people[0].body;
@@ -500,7 +545,7 @@ TEST(MocapNetCsvTest, MissingBodyColumnMeansNeverVisible) {
   // No body columns at all is an error.
   std::vector<Column> none = {{"frameNumber", {"0"}}, {"2DX_bkg", {"1"}}};
   AddTriplet(&none, "head_rchin_0", {1}, {2}, {1});
-  const std::string m = ErrorOf(ParseMocapNetCsv(Render(none), "none.csv", 1920, 1080).status());
+  const std::string m = ErrorOf(ParseCsv(Render(none), "none.csv", 1920, 1080).status());
   EXPECT_TRUE(Contains(m, "none.csv line 1: no body columns")) << m;
 }
 
@@ -511,7 +556,7 @@ TEST(MocapNetCsvTest, HeaderWhitespaceCaseCrlfBomAndTrailingComma) {
       "5, 0, 100, 200, 1, 110, 190, 0.5,\r\n"
       "\r\n"
       "6,0,101,201,1,111,191,0.25\r\n";
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(text, "crlf.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(text, "crlf.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->size(), 2u);
   EXPECT_EQ((*frames)[0].frame_number, 5);
@@ -530,7 +575,7 @@ TEST(MocapNetCsvTest, SkeletonsShareAFrameAndFramesAreSorted) {
       "7,1,2,300,30,1\n"
       "3,0,1,100,10,1\n"
       "7,0,2,200,20,1\n";
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(text, "s.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(text, "s.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->size(), 2u);
   EXPECT_EQ((*frames)[0].frame_number, 3);
@@ -543,13 +588,13 @@ TEST(MocapNetCsvTest, SkeletonsShareAFrameAndFramesAreSorted) {
       "frameNumber,skeletonID,2DX_neck,2DY_neck,visible_neck\n"
       "7,0,300,30,1\n"
       "7,0,200,20,1\n";
-  EXPECT_EQ(ErrorOf(ParseMocapNetCsv(duplicate, "d.csv", 1920, 1080).status()),
+  EXPECT_EQ(ErrorOf(ParseCsv(duplicate, "d.csv", 1920, 1080).status()),
             "d.csv lines 2 and 3: both hold frame 7 skeleton 0, expected one row per frame and skeleton");
 }
 
 TEST(MocapNetCsvTest, MissingFrameNumberUsesTheRowIndex) {
   const std::string text = "2DX_neck,2DY_neck,visible_neck\n300,30,1\n310,31,1\n320,32,1\n";
-  Result<std::vector<KeypointFrame>> frames = ParseMocapNetCsv(text, "r.csv", 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ParseCsv(text, "r.csv", 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->size(), 3u);
   for (int r = 0; r < 3; ++r) {
@@ -576,28 +621,28 @@ TEST(MocapNetCsvTest, MalformedRowsNameFileLineAndColumn) {
       {"-1,1,2,1,x\n", "bad.csv line 2 column frameNumber: \"-1\", expected a non-negative integer"},
   };
   for (const Case& c : cases) {
-    EXPECT_EQ(ErrorOf(ParseMocapNetCsv(header + c.rows, "bad.csv", 1920, 1080).status()), c.error) << c.rows;
+    EXPECT_EQ(ErrorOf(ParseCsv(header + c.rows, "bad.csv", 1920, 1080).status()), c.error) << c.rows;
   }
   // Text in an ignored column is fine.
-  EXPECT_TRUE(ParseMocapNetCsv(header + "0,1,2,1,anything\n", "ok.csv", 1920, 1080).ok());
+  EXPECT_TRUE(ParseCsv(header + "0,1,2,1,anything\n", "ok.csv", 1920, 1080).ok());
 }
 
 TEST(MocapNetCsvTest, RejectsANonPositiveFrameSize) {
   const std::string text = "2DX_neck,2DY_neck,visible_neck\n0.3,0.3,1\n";
   for (auto [w, h] : {std::pair{0, 1080}, std::pair{1920, -1}}) {
-    const std::string m = ErrorOf(ParseMocapNetCsv(text, "z.csv", w, h).status());
+    const std::string m = ErrorOf(ParseCsv(text, "z.csv", w, h).status());
     EXPECT_TRUE(Contains(m, "z.csv: frame size must be positive")) << m;
   }
-  EXPECT_TRUE(Contains(ErrorOf(ParseMocapNetCsv("", "e.csv", 1920, 1080).status()), "e.csv: empty file"));
+  EXPECT_TRUE(Contains(ErrorOf(ParseCsv("", "e.csv", 1920, 1080).status()), "e.csv: empty file"));
 }
 
 TEST(MocapNetCsvTest, ReadsAFile) {
   TempDir dir;
   const std::string path = dir.Write("clip.csv", Render(BodyCsv(4, 1.0)));
-  Result<std::vector<KeypointFrame>> frames = ReadMocapNetCsvFile(path, 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ReadFrames(path, 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   EXPECT_EQ(frames->size(), 4u);
-  const std::string m = ErrorOf(ReadMocapNetCsvFile(dir.path() + "/absent.csv", 1920, 1080).status());
+  const std::string m = ErrorOf(ReadFrames(dir.path() + "/absent.csv", 1920, 1080).status());
   EXPECT_TRUE(Contains(m, "absent.csv")) << m;
 }
 
@@ -610,23 +655,23 @@ TEST(ReadKeypointsTest, DispatchesOnThePath) {
   const std::string csv = dir.Write("clip.CSV", Render(BodyCsv(2, 1.0)));
   const std::string txt = dir.Write("clip.txt", "hello");
 
-  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(dir.path(), 1920, 1080);
+  Result<std::vector<KeypointFrame>> frames = ReadFrames(dir.path(), 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->size(), 1u);
   EXPECT_EQ((*frames)[0].frame_number, 5);
 
-  frames = ReadKeypoints(json, 1920, 1080);
+  frames = ReadFrames(json, 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->size(), 1u);
   EXPECT_EQ((*frames)[0].frame_number, 5);
 
-  frames = ReadKeypoints(csv, 1920, 1080);
+  frames = ReadFrames(csv, 1920, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   EXPECT_EQ(frames->size(), 2u);
 
-  std::string m = ErrorOf(ReadKeypoints(txt, 1920, 1080).status());
+  std::string m = ErrorOf(ReadFrames(txt, 1920, 1080).status());
   EXPECT_TRUE(Contains(m, txt + ": unknown keypoint input")) << m;
-  m = ErrorOf(ReadKeypoints(dir.path() + "/missing.json", 1920, 1080).status());
+  m = ErrorOf(ReadFrames(dir.path() + "/missing.json", 1920, 1080).status());
   EXPECT_TRUE(Contains(m, "missing.json: no such file")) << m;
 }
 
@@ -674,7 +719,7 @@ TEST(FormatOpenPoseJsonTest, InternalPointsRoundTripThroughAFile) {
   const Camera portrait = Camera::ForFrame(608, 1080);
   TempDir dir;
   const std::string path = dir.Write("out_000000000009_keypoints.json", FormatOpenPoseJson({ToBody25(k, portrait)}));
-  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(path, 608, 1080);
+  Result<std::vector<KeypointFrame>> frames = ReadFrames(path, 608, 1080);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ((*frames)[0].people.size(), 1u);
   Result<Keypoints2D> back = ToInternal((*frames)[0].people[0], portrait);
@@ -705,4 +750,198 @@ TEST(SelectMainPersonTest, PicksTheMostConfidentVisibleBody) {
 }
 
 }  // namespace
+
+// ---------------------------------------------------------------------------
+// MocapNET 2 CSV (2D_X_<joint>, no frame columns, normalized).
+
+// MocapNET's BVH armature joints, in the order its CSVs list them.
+const std::vector<std::string> kMocapNet2Body = {
+    "hip", "abdomen", "chest", "neck", "head", "lefteye", "es_lefteye", "righteye", "es_righteye",
+    "rcollar", "rshoulder", "relbow", "rhand", "lcollar", "lshoulder", "lelbow", "lhand",
+    "rbuttock", "rhip", "rknee", "rfoot", "es_rfoot", "lbuttock", "lhip", "lknee", "lfoot", "es_lfoot"};
+std::vector<std::string> MocapNet2Fingers(char side) {
+  std::vector<std::string> out;
+  for (const char* finger : {"thumb", "index", "mid", "ring", "pinky"}) {
+    const std::string f = std::string(1, side) + finger;
+    for (const std::string& j : {f + "1", f + "2", "es_" + f + "2"}) out.push_back(j);
+  }
+  return out;
+}
+
+// Row r of joint j: x = 0.1 + 0.01 j + 0.001 r, y = 0.2 + 0.01 j; the
+// values MocapNET writes for an undetected joint are zeros.
+std::string MocapNet2Csv(const std::vector<std::string>& joints, int rows,
+                         const std::vector<std::string>& missing = {}) {
+  std::string out;
+  for (size_t j = 0; j < joints.size(); ++j) {
+    if (j > 0) out += ",";
+    out += "2D_X_" + joints[j] + ",2D_Y_" + joints[j] + ",2D_vis_" + joints[j];
+  }
+  out += "\n";
+  for (int r = 0; r < rows; ++r) {
+    for (size_t j = 0; j < joints.size(); ++j) {
+      const bool gone = std::find(missing.begin(), missing.end(), joints[j]) != missing.end();
+      char cell[64];
+      std::snprintf(cell, sizeof cell, "%s%g,%g,%g", j ? "," : "", gone ? 0.0 : 0.1 + 0.01 * j + 0.001 * r,
+                    gone ? 0.0 : 0.2 + 0.01 * j, gone ? 0.0 : 1.0);
+      out += cell;
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+int JointColumn(const std::vector<std::string>& joints, const std::string& name) {
+  return static_cast<int>(std::find(joints.begin(), joints.end(), name) - joints.begin());
+}
+
+TEST(MocapNet2CsvTest, ReadsJointsByNameAsTheInternalFormat) {
+  std::vector<std::string> joints = kMocapNet2Body;
+  std::shuffle(joints.begin(), joints.end(), std::mt19937(3));
+  Result<KeypointInput> input = ParseMocapNetCsv(MocapNet2Csv(joints, 3, {"lknee"}), "v2.csv", {1000, 500});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  EXPECT_EQ(input->coordinates, Coordinates::kNormalized);
+  ASSERT_EQ(input->frames.size(), 3u) << "one frame per row, numbered by position";
+  EXPECT_EQ(input->frames[2].frame_number, 2);
+  const DetectedPerson& p = input->frames[2].people[0];
+  EXPECT_EQ(p.format, KeypointFormat::kInternal);
+  ASSERT_EQ(p.body.size(), 171u);
+  const struct {
+    const char* joint;
+    int point;
+  } expected[] = {{"hip", keypoints::kMidHip},       {"neck", keypoints::kNeck},     {"head", keypoints::kNose},
+                  {"lefteye", keypoints::kLEye},     {"rhand", keypoints::kRWrist},  {"lhand", keypoints::kLWrist},
+                  {"rfoot", keypoints::kRAnkle},     {"es_lfoot", keypoints::kLBigToe}, {"rhip", keypoints::kRHip}};
+  for (const auto& e : expected) {
+    const int j = JointColumn(joints, e.joint);
+    EXPECT_NEAR(p.body[3 * e.point], (0.1 + 0.01 * j + 0.002) * 1000, 1e-3) << e.joint;
+    EXPECT_NEAR(p.body[3 * e.point + 1], (0.2 + 0.01 * j) * 500, 1e-3) << e.joint;
+    EXPECT_EQ(p.body[3 * e.point + 2], 1.0f) << e.joint;
+  }
+  EXPECT_EQ(p.body[3 * keypoints::kLKnee + 2], 0.0f) << "zeros: not detected";
+  EXPECT_EQ(p.body[3 * keypoints::kREar + 2], 0.0f) << "no ear joint in the armature";
+  for (int h = 0; h < 2 * keypoints::kHandPoints; ++h) {
+    EXPECT_EQ(p.body[3 * (keypoints::kLeftHandFirst + h) + 2], 0.0f) << "no finger columns: no hands, wrists included";
+  }
+  Result<Keypoints2D> k = ToInternal(p, Camera::ForFrame(1000, 500));
+  ASSERT_TRUE(k.ok()) << k.status().ToString();
+  EXPECT_EQ(k->VisibleCount(), 18) << "19 mapped body joints, lknee missing";
+}
+
+TEST(MocapNet2CsvTest, HandsAreOptionalPerSide) {
+  std::vector<std::string> joints = kMocapNet2Body;
+  const std::vector<std::string> right = MocapNet2Fingers('r');
+  joints.insert(joints.end(), right.begin(), right.end());
+  Result<KeypointInput> input = ParseMocapNetCsv(MocapNet2Csv(joints, 1), "hands.csv", {1000, 1000});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  const DetectedPerson& p = input->frames[0].people[0];
+  const int first = keypoints::kRightHandFirst;
+  EXPECT_NEAR(p.body[3 * first], (0.1 + 0.01 * JointColumn(joints, "rhand")) * 1000, 1e-3) << "wrist <- rhand";
+  EXPECT_NEAR(p.body[3 * (first + 3)], (0.1 + 0.01 * JointColumn(joints, "es_rthumb2")) * 1000, 1e-3)
+      << "thumb end <- es_rthumb2";
+  EXPECT_NEAR(p.body[3 * (first + 13)], (0.1 + 0.01 * JointColumn(joints, "rpinky1")) * 1000, 1e-3)
+      << "pinky1 <- rpinky1";
+  for (int h = 0; h < keypoints::kHandPoints; ++h) {
+    EXPECT_EQ(p.body[3 * (first + h) + 2], 1.0f) << h;
+    EXPECT_EQ(p.body[3 * (keypoints::kLeftHandFirst + h) + 2], 0.0f) << h;
+  }
+}
+
+TEST(MocapNet2CsvTest, HeaderWithoutKnownJointsIsRefused) {
+  const std::string m = ErrorOf(ParseCsv("2D_X_abdomen,2D_Y_abdomen,2D_vis_abdomen\n0.5,0.5,1\n", "a.csv", 100, 100).status());
+  EXPECT_EQ(m, "a.csv line 1: no body columns in the header (expected 2D_X_<joint>,2D_Y_<joint>,2D_vis_<joint> "
+               "triplets such as 2D_X_hip,2D_Y_hip,2D_vis_hip)");
+  const std::string bad = ErrorOf(ParseCsv("2D_X_hip,2D_Y_hip,2D_vis_hip\n0.5,x,1\n", "b.csv", 100, 100).status());
+  EXPECT_EQ(bad, "b.csv line 2 column 2D_Y_hip: \"x\" is not a number");
+}
+
+// ---------------------------------------------------------------------------
+// MMPose inferencer predictions and the JSON coordinate rule.
+
+std::string MmposeInstance(int points, double x0, double score) {
+  nlohmann::json kp = nlohmann::json::array(), sc = nlohmann::json::array();
+  for (int i = 0; i < points; ++i) {
+    kp.push_back({x0 + i, 2 * x0 + i});
+    sc.push_back(score);
+  }
+  return nlohmann::json({{"keypoints", kp}, {"keypoint_scores", sc}, {"bbox", {{0, 0, 10, 10}}}, {"bbox_score", 0.9}})
+      .dump();
+}
+
+TEST(MmposeJsonTest, ReadsAVideosFramesAndInstances) {
+  const std::string text = "[{\"frame_id\": 4, \"instances\": [" + MmposeInstance(133, 100, 0.5) + "," +
+                           MmposeInstance(17, 300, 1.2) + "]}, {\"frame_id\": 5, \"instances\": []}]";
+  Result<KeypointInput> input = ParseKeypointJson(text, "rtm.json", {1920, 1080});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  EXPECT_EQ(input->coordinates, Coordinates::kPixels);
+  ASSERT_EQ(input->frames.size(), 2u);
+  EXPECT_EQ(input->frames[0].frame_number, 4);
+  EXPECT_TRUE(input->frames[1].people.empty());
+  ASSERT_EQ(input->frames[0].people.size(), 2u);
+  const DetectedPerson& whole = input->frames[0].people[0];
+  EXPECT_EQ(whole.format, KeypointFormat::kCocoWholeBody);
+  ASSERT_EQ(whole.body.size(), 399u);
+  EXPECT_FLOAT_EQ(whole.body[3 * 91], 191.0f) << "x of point 91 (left hand wrist)";
+  EXPECT_FLOAT_EQ(whole.body[3 * 91 + 1], 291.0f);
+  EXPECT_FLOAT_EQ(whole.body[3 * 91 + 2], 0.5f);
+  EXPECT_EQ(input->frames[0].people[1].format, KeypointFormat::kCoco17);
+  EXPECT_FLOAT_EQ(input->frames[0].people[1].body[2], 1.0f) << "a SimCC score above 1 counts as 1";
+}
+
+TEST(MmposeJsonTest, ReadsAnImagesInstanceList) {
+  Result<KeypointInput> input = ParseKeypointJson("[" + MmposeInstance(26, 50, 0.9) + "]", "img.json", {640, 480});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  ASSERT_EQ(input->frames.size(), 1u);
+  EXPECT_EQ(input->frames[0].people[0].format, KeypointFormat::kHalpe26);
+  Result<KeypointInput> empty = ParseKeypointJson("[]", "none.json", {640, 480});
+  ASSERT_TRUE(empty.ok()) << empty.status().ToString();
+  ASSERT_EQ(empty->frames.size(), 1u);
+  EXPECT_TRUE(empty->frames[0].people.empty()) << "an image without people";
+}
+
+TEST(MmposeJsonTest, MalformedPredictionsNameFrameInstanceAndField) {
+  const struct {
+    std::string text, error;
+  } cases[] = {
+      {"[{\"instances\": 3}]", "m.json frame 0 instances: is a number, expected an array"},
+      {"[{\"instances\": [], \"frame_id\": -2}]", "m.json frame 0 frame_id: is -2, expected a non-negative integer"},
+      {"[{\"instances\": [{\"keypoint_scores\": []}]}]", "m.json frame 0 instance 0: no \"keypoints\" array"},
+      {"[{\"keypoints\": [[1, 2]], \"keypoint_scores\": [0.5, 0.5]}]",
+       "m.json instance 0: 2 keypoint_scores for 1 keypoints, expected one score per keypoint"},
+      {"[{\"keypoints\": [[1, 2]], \"keypoint_scores\": [0.5]}]",
+       "m.json instance 0 keypoints: has 1 points, expected 17 (COCO-17), 26 (Halpe-26), 133 (COCO-WholeBody), "
+       "33 (MediaPipe-33), 25 (BODY25) or 18 (COCO-18)"},
+      {"[3]", "m.json instance 0: is a number, expected an object"},
+  };
+  for (const auto& c : cases) EXPECT_EQ(ErrorOf(ParseKeypointJson(c.text, "m.json", {100, 100}).status()), c.error);
+  nlohmann::json doc = nlohmann::json::parse("[" + MmposeInstance(17, 10, 0.5) + "]");
+  doc[0]["keypoints"][3] = {1, 2, 3};
+  EXPECT_EQ(ErrorOf(ParseKeypointJson(doc.dump(), "m.json", {100, 100}).status()),
+            "m.json instance 0 keypoints[3] is an array of 3 values, expected [x, y]");
+  doc[0]["keypoints"][3] = {1, "y"};
+  EXPECT_EQ(ErrorOf(ParseKeypointJson(doc.dump(), "m.json", {100, 100}).status()),
+            "m.json instance 0 keypoints[3][1] is a string, expected a number");
+  doc[0]["keypoints"][3] = {1, 2};
+  doc[0]["keypoint_scores"][5] = -0.5;
+  EXPECT_EQ(ErrorOf(ParseKeypointJson(doc.dump(), "m.json", {100, 100}).status()),
+            "m.json instance 0 keypoint_scores[5] is -0.5, expected >= 0");
+}
+
+TEST(KeypointJsonTest, NormalizedOpenPoseValuesAreScaledByTheRule) {
+  // OpenPose's --keypoint_scale 3 writes [0, 1]; a foot may leave the frame.
+  std::vector<float> body;
+  for (int i = 0; i < 25; ++i) body.insert(body.end(), {0.02f * i, 0.03f * i, 0.9f});
+  body[3 * 2] = -0.05f;
+  const std::string text = DocumentJson({PersonJson(body)});
+  Result<KeypointInput> input = ParseKeypointJson(text, "n_000000000001_keypoints.json", {1000, 2000});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  EXPECT_EQ(input->coordinates, Coordinates::kNormalized);
+  EXPECT_EQ(input->frames[0].frame_number, 1);
+  EXPECT_NEAR(input->frames[0].people[0].body[6], -50.0f, 1e-3);
+  EXPECT_NEAR(input->frames[0].people[0].body[7], 0.06f * 2000, 1e-3);
+  Result<KeypointInput> pixels = ParseKeypointJson(text, "p.json", {1000, 2000, Coordinates::kPixels});
+  ASSERT_TRUE(pixels.ok()) << pixels.status().ToString();
+  EXPECT_FLOAT_EQ(pixels->frames[0].people[0].body[6], -0.05f);
+}
+
 }  // namespace mocapnet

@@ -42,31 +42,88 @@ constexpr std::string_view kOpenPoseHandNames[kOpenPoseHandPoints] = {
 // the OpenPose tips (4 8 12 16 20) are dropped.
 constexpr int kHandSource[kHandPoints] = {0, 1, 2, 3, 5, 6, 7, 9, 10, 11, 13, 14, 15, 17, 18, 19};
 
-// Detector body point i -> internal body point.
-constexpr int kCoco18ToBody25[18] = {
-    keypoints::kNose,   keypoints::kNeck,   keypoints::kRShoulder, keypoints::kRElbow,
-    keypoints::kRWrist, keypoints::kLShoulder, keypoints::kLElbow, keypoints::kLWrist,
-    keypoints::kRHip,   keypoints::kRKnee,  keypoints::kRAnkle,    keypoints::kLHip,
-    keypoints::kLKnee,  keypoints::kLAnkle, keypoints::kREye,      keypoints::kLEye,
-    keypoints::kREar,   keypoints::kLEar};
-constexpr int kCoco17ToBody25[17] = {
-    keypoints::kNose,      keypoints::kLEye,      keypoints::kREye,   keypoints::kLEar,
-    keypoints::kREar,      keypoints::kLShoulder, keypoints::kRShoulder, keypoints::kLElbow,
-    keypoints::kRElbow,    keypoints::kLWrist,    keypoints::kRWrist, keypoints::kLHip,
-    keypoints::kRHip,      keypoints::kLKnee,     keypoints::kRKnee,  keypoints::kLAnkle,
-    keypoints::kRAnkle};
+// Detector body point i -> internal point, or kUnused.
+constexpr int kUnused = -1;
+using namespace keypoints;  // the Body enum, in the tables below
+constexpr int kCoco18Targets[18] = {kNose, kNeck, kRShoulder, kRElbow, kRWrist, kLShoulder, kLElbow, kLWrist,
+                                    kRHip, kRKnee, kRAnkle, kLHip, kLKnee, kLAnkle, kREye, kLEye, kREar, kLEar};
+constexpr int kCoco17Targets[17] = {kNose,   kLEye,   kREye, kLEar,  kREar,  kLShoulder, kRShoulder,
+                                    kLElbow, kRElbow, kLWrist, kRWrist, kLHip, kRHip,   kLKnee,
+                                    kRKnee,  kLAnkle, kRAnkle};
+constexpr int kHalpe26Targets[26] = {kNose,   kLEye,   kREye,   kLEar,  kREar,   kLShoulder, kRShoulder,
+                                     kLElbow, kRElbow, kLWrist, kRWrist, kLHip,  kRHip,      kLKnee,
+                                     kRKnee,  kLAnkle, kRAnkle, kUnused, kNeck,  kMidHip,    kLBigToe,
+                                     kRBigToe, kLSmallToe, kRSmallToe, kLHeel, kRHeel};
+constexpr int kMediaPipe33Targets[33] = {
+    kNose,   kUnused, kLEye,   kUnused, kUnused, kREye,   kUnused, kLEar,   kREar,   kUnused, kUnused,
+    kLShoulder, kRShoulder, kLElbow, kRElbow, kLWrist, kRWrist, kUnused, kUnused, kUnused, kUnused, kUnused,
+    kUnused, kLHip, kRHip,   kLKnee,  kRKnee,  kLAnkle, kRAnkle, kLHeel,  kRHeel,  kLBigToe, kRBigToe};
+
+template <int N>
+constexpr std::array<int, N> Identity() {
+  std::array<int, N> t{};
+  for (int i = 0; i < N; ++i) t[i] = i;
+  return t;
+}
+constexpr std::array<int, kBodyPoints> kBody25Targets = Identity<kBodyPoints>();
+constexpr std::array<int, kPointCount> kInternalTargets = Identity<kPointCount>();
+
+constexpr int kWholeBodyPoints = 133, kWholeBodyLeftHand = 91, kWholeBodyRightHand = 112;
+// COCO-17, then the feet, the face (unused) and two OpenPose-ordered hands.
+constexpr std::array<int, kWholeBodyPoints> WholeBodyTargets() {
+  std::array<int, kWholeBodyPoints> t{};
+  for (int& target : t) target = kUnused;
+  for (int i = 0; i < 17; ++i) t[i] = kCoco17Targets[i];
+  const int feet[6] = {kLBigToe, kLSmallToe, kLHeel, kRBigToe, kRSmallToe, kRHeel};
+  for (int i = 0; i < 6; ++i) t[17 + i] = feet[i];
+  for (int h = 0; h < kHandPoints; ++h) {
+    t[kWholeBodyLeftHand + kHandSource[h]] = kLeftHandFirst + h;
+    t[kWholeBodyRightHand + kHandSource[h]] = kRightHandFirst + h;
+  }
+  return t;
+}
+constexpr std::array<int, kWholeBodyPoints> kWholeBodyTargets = WholeBodyTargets();
+
+// One row per format: the one place that says what a layout gives.
+struct Layout {
+  KeypointFormat format;
+  std::string_view name;
+  const int* targets;  // KeypointFormatPoints(format) entries
+  int points;
+  bool has_hands;      // hand points are among the body points
+};
+constexpr Layout kLayouts[] = {
+    {KeypointFormat::kBody25, "body25", kBody25Targets.data(), kBodyPoints, false},
+    {KeypointFormat::kCoco18, "coco18", kCoco18Targets, 18, false},
+    {KeypointFormat::kCoco17, "coco17", kCoco17Targets, 17, false},
+    {KeypointFormat::kInternal, "internal", kInternalTargets.data(), kPointCount, true},
+    {KeypointFormat::kHalpe26, "halpe26", kHalpe26Targets, 26, false},
+    {KeypointFormat::kCocoWholeBody, "coco-wholebody", kWholeBodyTargets.data(), kWholeBodyPoints, true},
+    {KeypointFormat::kMediaPipe33, "mediapipe33", kMediaPipe33Targets, 33, false},
+};
+
+const Layout& LayoutOf(KeypointFormat format) {
+  for (const Layout& l : kLayouts) {
+    if (l.format == format) return l;
+  }
+  return kLayouts[0];  // unreachable: every format has a row
+}
 
 // The internal point a detector's body point `i` lands on (or is, for the
-// internal format); used for mapping and for naming points in messages.
-int BodyTarget(KeypointFormat format, int i) {
-  switch (format) {
-    case KeypointFormat::kBody25:
-    case KeypointFormat::kInternal: return i;
-    case KeypointFormat::kCoco18: return kCoco18ToBody25[i];
-    case KeypointFormat::kCoco17: return kCoco17ToBody25[i];
-  }
-  return i;
+// internal format), kUnused if none; used for mapping and for naming
+// points in messages.
+int BodyTarget(KeypointFormat format, int i) { return LayoutOf(format).targets[i]; }
+
+// Whether the layout's table maps some point to internal point `target`.
+bool Maps(const Layout& layout, int target) {
+  return std::find(layout.targets, layout.targets + layout.points, target) != layout.targets + layout.points;
 }
+
+// Points a layout lacks but derives as midpoints (as detectors define them).
+struct Derivation {
+  int target, a, b;
+};
+constexpr Derivation kDerivations[] = {{kMidHip, kRHip, kLHip}, {kNeck, kRShoulder, kLShoulder}};
 
 std::string FormatFloat(float value) {
   if (std::isnan(value)) return "NaN";
@@ -106,8 +163,9 @@ Status CheckBody(const DetectedPerson& person) {
                                    std::string(KeypointFormatName(person.format)) + " points x 3)");
   }
   return CheckTriplets(person.body, [&](int i) {
+    const int target = BodyTarget(person.format, i);
     return "body point " + std::to_string(i) + " (" +
-           std::string(keypoints::PointName(BodyTarget(person.format, i))) + ")";
+           (target == kUnused ? std::string("not used") : std::string(keypoints::PointName(target))) + ")";
   });
 }
 
@@ -115,9 +173,10 @@ Status CheckHand(const std::vector<float>& hand, const char* side, KeypointForma
   if (hand.empty()) return Status::Ok();
   // The internal format carries its hands among its 57 points; a second
   // source for the same points would be ambiguous.
-  if (format == KeypointFormat::kInternal) {
-    return Status::InvalidArgument(std::string(side) +
-                                   " hand must be empty for the internal format, whose 57 points include the hands");
+  if (KeypointFormatHasHands(format)) {
+    return Status::InvalidArgument(std::string(side) + " hand must be empty for the " +
+                                   std::string(KeypointFormatName(format)) +
+                                   " format, whose body points include the hands");
   }
   if (hand.size() != 3 * kOpenPoseHandPoints) {
     return Status::InvalidArgument(std::string(side) + " hand has " + std::to_string(hand.size()) +
@@ -137,6 +196,7 @@ class Mapper {
 
   // Internal point `target` <- triplet `source` of `values`.
   void Map(const std::vector<float>& values, int source, int target) const {
+    if (target == kUnused) return;
     const float* t = &values[3 * source];
     if (t[2] >= threshold_) {
       out_->Set(target, static_cast<float>((t[0] - camera_.cx) / camera_.fx),
@@ -198,35 +258,116 @@ int Keypoints2D::VisibleCount() const {
   return count;
 }
 
-std::string_view KeypointFormatName(KeypointFormat format) {
-  switch (format) {
-    case KeypointFormat::kBody25: return "body25";
-    case KeypointFormat::kCoco18: return "coco18";
-    case KeypointFormat::kCoco17: return "coco17";
-    case KeypointFormat::kInternal: return "internal";
-  }
-  return "unknown";
-}
+std::string_view KeypointFormatName(KeypointFormat format) { return LayoutOf(format).name; }
 
 bool ParseKeypointFormat(std::string_view name, KeypointFormat* format) {
-  for (KeypointFormat f : {KeypointFormat::kBody25, KeypointFormat::kCoco18, KeypointFormat::kCoco17,
-                           KeypointFormat::kInternal}) {
-    if (name == KeypointFormatName(f)) {
-      *format = f;
+  for (const Layout& l : kLayouts) {
+    if (name == l.name) {
+      *format = l.format;
       return true;
     }
   }
   return false;
 }
 
-int KeypointFormatPoints(KeypointFormat format) {
-  switch (format) {
-    case KeypointFormat::kBody25: return 25;
-    case KeypointFormat::kCoco18: return 18;
-    case KeypointFormat::kCoco17: return 17;
-    case KeypointFormat::kInternal: return kPointCount;
+std::string KeypointFormatNames() {
+  std::string out;
+  for (const Layout& l : kLayouts) out += (out.empty() ? "\"" : ", \"") + std::string(l.name) + "\"";
+  return out;
+}
+
+int KeypointFormatPoints(KeypointFormat format) { return LayoutOf(format).points; }
+
+bool KeypointFormatForPoints(int points, KeypointFormat* format) {
+  for (const Layout& l : kLayouts) {
+    if (l.points == points) {
+      *format = l.format;
+      return true;
+    }
   }
-  return 0;
+  return false;
+}
+
+bool KeypointFormatHasHands(KeypointFormat format) { return LayoutOf(format).has_hands; }
+
+PointMask LayoutPoints(KeypointFormat format, bool hands) {
+  const Layout& layout = LayoutOf(format);
+  PointMask mask{};
+  for (int i = 0; i < layout.points; ++i) {
+    if (layout.targets[i] != kUnused) mask[layout.targets[i]] = true;
+  }
+  for (const Derivation& d : kDerivations) mask[d.target] = mask[d.target] || (mask[d.a] && mask[d.b]);
+  if (hands && !layout.has_hands) {
+    for (int h = 0; h < 2 * kHandPoints; ++h) mask[kLeftHandFirst + h] = true;
+  }
+  return mask;
+}
+
+bool ParseLayout(std::string_view name, KeypointFormat* format, bool* hands) {
+  *hands = name == "body25-hands";
+  if (*hands) {
+    *format = KeypointFormat::kBody25;
+    return true;
+  }
+  return ParseKeypointFormat(name, format);
+}
+
+void ApplyPointMask(const PointMask& mask, Keypoints2D* points) {
+  for (int p = 0; p < kPointCount; ++p) {
+    if (!mask[p]) points->Hide(p);
+  }
+}
+
+std::string_view CoordinatesName(Coordinates coordinates) {
+  switch (coordinates) {
+    case Coordinates::kAuto: return "auto";
+    case Coordinates::kNormalized: return "normalized";
+    case Coordinates::kPixels: return "pixels";
+  }
+  return "auto";
+}
+
+bool ParseCoordinates(std::string_view name, Coordinates* coordinates) {
+  for (Coordinates c : {Coordinates::kAuto, Coordinates::kNormalized, Coordinates::kPixels}) {
+    if (name == CoordinatesName(c)) {
+      *coordinates = c;
+      return true;
+    }
+  }
+  return false;
+}
+
+namespace {
+bool CoordinatesInNormalizedRange(const std::vector<float>& values) {
+  for (size_t k = 0; k < values.size(); ++k) {
+    if (k % 3 == 2 || !std::isfinite(values[k])) continue;
+    if (values[k] < kNormalizedMin || values[k] > kNormalizedMax) return false;
+  }
+  return true;
+}
+
+void ScaleTriplets(float sx, float sy, std::vector<float>* values) {
+  for (size_t k = 0; k + 2 < values->size(); k += 3) {
+    (*values)[k] *= sx;
+    (*values)[k + 1] *= sy;
+  }
+}
+}  // namespace
+
+Coordinates ResolveCoordinates(Coordinates requested, const std::vector<const DetectedPerson*>& people) {
+  if (requested != Coordinates::kAuto) return requested;
+  for (const DetectedPerson* p : people) {
+    for (const std::vector<float>* values : {&p->body, &p->left_hand, &p->right_hand}) {
+      if (!CoordinatesInNormalizedRange(*values)) return Coordinates::kPixels;
+    }
+  }
+  return Coordinates::kNormalized;
+}
+
+void NormalizedToPixels(int width, int height, DetectedPerson* person) {
+  for (std::vector<float>* values : {&person->body, &person->left_hand, &person->right_hand}) {
+    ScaleTriplets(static_cast<float>(width), static_cast<float>(height), values);
+  }
 }
 
 Result<Keypoints2D> ToInternal(const DetectedPerson& person, const Camera& camera, float confidence_threshold,
@@ -248,11 +389,8 @@ Result<Keypoints2D> ToInternal(const DetectedPerson& person, const Camera& camer
   for (int i = 0; i < points; ++i) mapper.Map(person.body, i, BodyTarget(person.format, i));
   // Derived points are computed from the already mapped (and thresholded)
   // sources, after the loop above has placed them.
-  if (person.format == KeypointFormat::kCoco18 || person.format == KeypointFormat::kCoco17) {
-    mapper.Derive(keypoints::kMidHip, keypoints::kRHip, keypoints::kLHip);
-  }
-  if (person.format == KeypointFormat::kCoco17) {
-    mapper.Derive(keypoints::kNeck, keypoints::kRShoulder, keypoints::kLShoulder);
+  for (const Derivation& d : kDerivations) {
+    if (!Maps(LayoutOf(person.format), d.target)) mapper.Derive(d.target, d.a, d.b);
   }
   mapper.MapHand(person.left_hand, keypoints::kLeftHandFirst);
   mapper.MapHand(person.right_hand, keypoints::kRightHandFirst);

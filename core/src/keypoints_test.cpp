@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <set>
@@ -81,11 +82,16 @@ TEST(KeypointsTest, PointNamesAreStableUniqueAndLowercase) {
 
 TEST(KeypointsTest, FormatNamesRoundTrip) {
   for (KeypointFormat f : {KeypointFormat::kBody25, KeypointFormat::kCoco18, KeypointFormat::kCoco17,
-                           KeypointFormat::kInternal}) {
+                           KeypointFormat::kInternal, KeypointFormat::kHalpe26, KeypointFormat::kCocoWholeBody,
+                           KeypointFormat::kMediaPipe33}) {
     KeypointFormat parsed = KeypointFormat::kBody25;
     ASSERT_TRUE(ParseKeypointFormat(KeypointFormatName(f), &parsed));
     EXPECT_EQ(parsed, f);
+    ASSERT_TRUE(KeypointFormatForPoints(KeypointFormatPoints(f), &parsed)) << "point counts tell formats apart";
+    EXPECT_EQ(parsed, f);
   }
+  EXPECT_EQ(KeypointFormatNames(),
+            "\"body25\", \"coco18\", \"coco17\", \"internal\", \"halpe26\", \"coco-wholebody\", \"mediapipe33\"");
   KeypointFormat unchanged = KeypointFormat::kCoco17;
   EXPECT_FALSE(ParseKeypointFormat("BODY25 ", &unchanged));
   EXPECT_EQ(unchanged, KeypointFormat::kCoco17);
@@ -405,6 +411,159 @@ TEST(KeypointsTest, VisibleCount) {
   EXPECT_EQ(k.VisibleCount(), 2);
   k.Hide(0);
   EXPECT_EQ(k.VisibleCount(), 1);
+}
+
+
+TEST(KeypointsTest, Halpe26MapsNeckHipAndFeet) {
+  DetectedPerson p = EmptyPerson(KeypointFormat::kHalpe26);
+  const struct {
+    int source, target;
+  } points[] = {{0, keypoints::kNose},       {5, keypoints::kLShoulder}, {6, keypoints::kRShoulder},
+                {18, keypoints::kNeck},      {19, keypoints::kMidHip},   {20, keypoints::kLBigToe},
+                {21, keypoints::kRBigToe},   {22, keypoints::kLSmallToe}, {23, keypoints::kRSmallToe},
+                {24, keypoints::kLHeel},     {25, keypoints::kRHeel}};
+  for (const auto& m : points) SetTriplet(&p.body, m.source, PixelX(kCamera, 0.01 * m.source), PixelY(kCamera, 0.1), 1.0f);
+  SetTriplet(&p.body, 17, PixelX(kCamera, 0.5), PixelY(kCamera, 0.5), 1.0f);  // head top: no internal point
+  const Keypoints2D k = MustMap(p);
+  for (const auto& m : points) {
+    EXPECT_TRUE(k.visible(m.target)) << m.source;
+    EXPECT_NEAR(k.u(m.target), 0.01f * m.source, kTolerance) << m.source << " -> " << keypoints::PointName(m.target);
+  }
+  EXPECT_NEAR(k.u(keypoints::kNeck), 0.18f, kTolerance) << "the detector's own neck, not the shoulders' midpoint";
+  EXPECT_EQ(k.VisibleCount(), 11) << "the head top is dropped";
+}
+
+TEST(KeypointsTest, CocoWholeBodyMapsFeetAndHands) {
+  DetectedPerson p = EmptyPerson(KeypointFormat::kCocoWholeBody);
+  for (int i = 0; i < 133; ++i) SetTriplet(&p.body, i, PixelX(kCamera, 0.001 * i), PixelY(kCamera, -0.001 * i), 1.0f);
+  const Keypoints2D k = MustMap(p);
+  EXPECT_NEAR(k.u(keypoints::kLEye), 0.001f, kTolerance) << "COCO-17 first";
+  EXPECT_NEAR(k.u(keypoints::kLBigToe), 0.017f, kTolerance);
+  EXPECT_NEAR(k.u(keypoints::kLSmallToe), 0.018f, kTolerance);
+  EXPECT_NEAR(k.u(keypoints::kLHeel), 0.019f, kTolerance);
+  EXPECT_NEAR(k.u(keypoints::kRBigToe), 0.020f, kTolerance);
+  EXPECT_NEAR(k.u(keypoints::kRHeel), 0.022f, kTolerance);
+  EXPECT_NEAR(k.u(kLeftHandFirst), 0.091f, kTolerance) << "left hand wrist <- 91";
+  EXPECT_NEAR(k.u(kLeftHandFirst + 4), 0.096f, kTolerance) << "index1 <- 91 + 5 (MCP)";
+  EXPECT_NEAR(k.u(kRightHandFirst + 15), 0.112f + 0.019f, kTolerance) << "pinky end <- 112 + 19 (DIP)";
+  EXPECT_NEAR(k.u(keypoints::kNeck), 0.0055f, kTolerance) << "neck derived from the shoulders 5 and 6";
+  EXPECT_NEAR(k.u(keypoints::kMidHip), 0.0115f, kTolerance);
+  EXPECT_EQ(k.VisibleCount(), kPointCount) << "every internal point";
+
+  p.left_hand.assign(63, 0.0f);
+  EXPECT_NE(MapError(p).find("left hand must be empty for the coco-wholebody format"), std::string::npos);
+}
+
+TEST(KeypointsTest, MediaPipe33MapsHeelsAndFootIndexAndDerivesTheTorso) {
+  DetectedPerson p = EmptyPerson(KeypointFormat::kMediaPipe33);
+  for (int i = 0; i < 33; ++i) SetTriplet(&p.body, i, PixelX(kCamera, 0.01 * i), PixelY(kCamera, 0.0), 0.8f);
+  const Keypoints2D k = MustMap(p);
+  const struct {
+    int source, target;
+  } points[] = {{0, keypoints::kNose},    {2, keypoints::kLEye},      {5, keypoints::kREye},
+                {7, keypoints::kLEar},    {8, keypoints::kREar},      {11, keypoints::kLShoulder},
+                {16, keypoints::kRWrist}, {23, keypoints::kLHip},     {28, keypoints::kRAnkle},
+                {29, keypoints::kLHeel},  {30, keypoints::kRHeel},    {31, keypoints::kLBigToe},
+                {32, keypoints::kRBigToe}};
+  for (const auto& m : points) EXPECT_NEAR(k.u(m.target), 0.01f * m.source, kTolerance) << m.source;
+  EXPECT_NEAR(k.u(keypoints::kNeck), 0.115f, kTolerance);
+  EXPECT_NEAR(k.u(keypoints::kMidHip), 0.235f, kTolerance);
+  EXPECT_FALSE(k.visible(keypoints::kLSmallToe));
+  EXPECT_FALSE(k.visible(kLeftHandFirst)) << "the pose model's knuckles are not hand points";
+  EXPECT_EQ(k.VisibleCount(), 23);
+}
+
+TEST(KeypointsTest, LayoutPointsSayWhatEachLayoutGives) {
+  auto count = [](const PointMask& m) { return static_cast<int>(std::count(m.begin(), m.end(), true)); };
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kInternal, false)), 57);
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kBody25, true)), 57);
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kBody25, false)), 25);
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kCoco18, false)), 19) << "18 + midhip";
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kCoco17, false)), 19) << "17 + neck + midhip";
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kHalpe26, false)), 25) << "all of BODY25's body";
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kCocoWholeBody, false)), 57);
+  EXPECT_EQ(count(LayoutPoints(KeypointFormat::kMediaPipe33, false)), 23) << "no small toes";
+  const PointMask coco = LayoutPoints(KeypointFormat::kCoco17, false);
+  EXPECT_TRUE(coco[keypoints::kNeck]);
+  EXPECT_FALSE(coco[keypoints::kLHeel]);
+
+  // The mask agrees with the mapping: a fully visible detection shows exactly its points.
+  for (KeypointFormat f : {KeypointFormat::kCoco17, KeypointFormat::kHalpe26, KeypointFormat::kMediaPipe33}) {
+    DetectedPerson p = EmptyPerson(f);
+    for (int i = 0; i < KeypointFormatPoints(f); ++i) SetTriplet(&p.body, i, 900.0f + i, 500.0f, 1.0f);
+    const Keypoints2D k = MustMap(p);
+    const PointMask mask = LayoutPoints(f, false);
+    for (int i = 0; i < kPointCount; ++i) EXPECT_EQ(k.visible(i), mask[i]) << KeypointFormatName(f) << " " << i;
+  }
+
+  KeypointFormat format;
+  bool hands = false;
+  ASSERT_TRUE(ParseLayout("body25-hands", &format, &hands));
+  EXPECT_EQ(format, KeypointFormat::kBody25);
+  EXPECT_TRUE(hands);
+  ASSERT_TRUE(ParseLayout("mediapipe33", &format, &hands));
+  EXPECT_EQ(format, KeypointFormat::kMediaPipe33);
+  EXPECT_FALSE(hands);
+  EXPECT_FALSE(ParseLayout("body25+hands", &format, &hands));
+
+  Keypoints2D all;
+  for (int i = 0; i < kPointCount; ++i) all.Set(i, 0.1f, 0.2f);
+  ApplyPointMask(coco, &all);
+  EXPECT_EQ(all.VisibleCount(), 19);
+  EXPECT_EQ(all.u(keypoints::kLHeel), 0.0f);
+}
+
+TEST(KeypointsTest, CoordinateRuleLooksAtTheWholeInput) {
+  DetectedPerson a = EmptyPerson(KeypointFormat::kBody25), b = EmptyPerson(KeypointFormat::kBody25);
+  SetTriplet(&a.body, 0, -0.07f, 1.03f, 1.0f);
+  SetTriplet(&b.body, 0, 0.5f, 0.5f, 1.0f);
+  EXPECT_EQ(ResolveCoordinates(Coordinates::kAuto, {&a, &b}), Coordinates::kNormalized);
+  SetTriplet(&b.body, 3, 640.0f, 360.0f, 0.0f);  // an invisible point in pixels still says pixels
+  EXPECT_EQ(ResolveCoordinates(Coordinates::kAuto, {&a, &b}), Coordinates::kPixels);
+  EXPECT_EQ(ResolveCoordinates(Coordinates::kNormalized, {&a, &b}), Coordinates::kNormalized);
+  EXPECT_EQ(ResolveCoordinates(Coordinates::kPixels, {&a}), Coordinates::kPixels);
+  b.body[0] = std::numeric_limits<float>::quiet_NaN();
+  SetTriplet(&b.body, 3, 0.0f, 0.0f, 0.0f);
+  EXPECT_EQ(ResolveCoordinates(Coordinates::kAuto, {&b}), Coordinates::kNormalized) << "NaN is ToInternal's to refuse";
+
+  NormalizedToPixels(1000, 500, &a);
+  EXPECT_FLOAT_EQ(a.body[0], -70.0f);
+  EXPECT_FLOAT_EQ(a.body[1], 515.0f);
+  EXPECT_FLOAT_EQ(a.body[2], 1.0f) << "confidence untouched";
+
+  Coordinates c = Coordinates::kAuto;
+  ASSERT_TRUE(ParseCoordinates("pixels", &c));
+  EXPECT_EQ(c, Coordinates::kPixels);
+  EXPECT_FALSE(ParseCoordinates("Pixels", &c));
+  EXPECT_EQ(CoordinatesName(Coordinates::kNormalized), "normalized");
+}
+
+TEST(CameraTest, FovSetsTheFocalLengthAcrossTheLongerSide) {
+  const Camera wide = Camera::ForFrame(1920, 1080, 80.0);
+  EXPECT_NEAR(wide.fx, 960.0 / std::tan(40.0 * M_PI / 180.0), 1e-9);
+  EXPECT_NEAR(wide.FovDegrees(), 80.0, 1e-9);
+  EXPECT_NEAR(Camera::ForFrame(608, 1080, 70.0).FovDegrees(), 70.0, 1e-9) << "portrait: across the height";
+  EXPECT_NEAR(Camera::ForFrame(1920, 1080).fx, 1662.77, 0.01);
+
+  Result<Camera> ok = Camera::WithFov(1920, 1080, 65.0);
+  ASSERT_TRUE(ok.ok());
+  EXPECT_NEAR(ok->FovDegrees(), 65.0, 1e-9);
+  for (double bad : {0.0, 0.5, 179.5, 180.0, -60.0, std::numeric_limits<double>::quiet_NaN()}) {
+    Result<Camera> r = Camera::WithFov(1920, 1080, bad);
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_NE(r.status().message().find("is outside [1, 179] degrees"), std::string::npos) << r.status().message();
+  }
+  Result<Camera> focal = Camera::WithFocal(1920, 1080, 1000.0);
+  ASSERT_TRUE(focal.ok());
+  EXPECT_EQ(focal->fx, 1000.0);
+  EXPECT_EQ(focal->cx, 960.0);
+  EXPECT_EQ(Camera::WithFocal(1920, 1080, 0.0).status().message(), "fx 0 is outside [1, 1e+06] pixels");
+  EXPECT_EQ(Camera::WithIntrinsics(1920, 1080, 1000, -5, 960, 540).status().message(),
+            "fy -5 is outside [1, 1e+06] pixels");
+  EXPECT_EQ(Camera::WithIntrinsics(1920, 1080, 1000, 1000, 2000, 540).status().message(),
+            "cx 2000 is outside the frame [0, 1920]");
+  EXPECT_EQ(Camera::WithIntrinsics(1920, 1080, 1000, 1000, 960, -1).status().message(),
+            "cy -1 is outside the frame [0, 1080]");
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "commands.h"
+#include "input_options.h"
 #include "model_options.h"
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
@@ -37,12 +38,14 @@ int RunConvert(const std::vector<std::string>& argv) {
             "only past a hysteresis margin, and the motion is smoothed over time (mocapnet/temporal.h). Frames\n"
             "without a person or with too few visible joints are interpolated between their neighbours with\n"
             "--filter offline, else repeat the previous pose; the summary counts them and records the settings.");
-  args.Option("--from", 1, "", "OpenPose JSON file, folder of OpenPose JSON files, or MocapNET CSV")
+  args.Option("--from", 1, "", "OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV")
       .Option("--size", 2, "", "frame width and height in pixels of the video the keypoints come from")
       .Option("--fps", 1, "30", "frame rate of the output BVH")
       .Option("--threshold", 1, "0.1", "keypoint confidence below which a point counts as not visible")
       .Option("-o", 1, "", "output BVH file")
       .Option("--quiet", 0, "", "no progress bar and no summary");
+  AddCoordinatesOption(&args);
+  AddCameraOptions(&args, true);
   AddModelOptions(&args);
   AddTemporalOptions(&args, kDefaultFilter);
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
@@ -53,26 +56,29 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<double> fps = args.Number("--fps", 0.1, 10000);
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
-  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status()}) {
+  Result<Coordinates> coordinates = ReadCoordinatesOption(args);
+  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status(),
+                          coordinates.status()}) {
     if (!s.ok()) return Fail("convert", s);
   }
+  Result<Camera> camera = ReadCameraOptions(args, *width, *height);
+  if (!camera.ok()) return Fail("convert", camera.status());
   const auto start = std::chrono::steady_clock::now();
   const std::string from = args.Get("--from");
-  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(from, *width, *height);
-  if (!frames.ok()) return Fail("convert", frames.status());
-  if (frames->empty()) return Fail("convert", Status::InvalidArgument(from + ": no frames"));
+  Result<KeypointInput> input = ReadKeypoints(from, {*width, *height, *coordinates});
+  if (!input.ok()) return Fail("convert", input.status());
+  if (input->frames.empty()) return Fail("convert", Status::InvalidArgument(from + ": no frames"));
 
   // Map every frame first, so a bad frame fails before any work is done.
-  const Camera camera = Camera::ForFrame(*width, *height);
   std::vector<Keypoints2D> points;
   std::vector<int> source;  // index into points, or -1 for no person
-  for (const KeypointFrame& f : *frames) {
+  for (const KeypointFrame& f : input->frames) {
     const int main = SelectMainPerson(f);
     if (main < 0) {
       source.push_back(-1);
       continue;
     }
-    Result<Keypoints2D> k = ToInternal(f.people[main], camera, static_cast<float>(*threshold),
+    Result<Keypoints2D> k = ToInternal(f.people[main], *camera, static_cast<float>(*threshold),
                                        from + " frame " + std::to_string(f.frame_number) + " person " + std::to_string(main));
     if (!k.ok()) return Fail("convert", k.status());
     source.push_back(static_cast<int>(points.size()));
@@ -108,9 +114,11 @@ int RunConvert(const std::vector<std::string>& argv) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!args.Has("--quiet")) {
     std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints; "
-                "lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s\n",
+                "coordinates %s%s, camera %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s\n",
                 out.c_str(), assembler.frames(), assembler.estimated(), assembler.no_person(),
-                assembler.too_few_points(), (*model)->lambda(), seconds,
+                assembler.too_few_points(), std::string(CoordinatesName(input->coordinates)).c_str(),
+                *coordinates == Coordinates::kAuto ? " (auto)" : "", DescribeCamera(*camera).c_str(),
+                (*model)->lambda(), seconds,
                 points.empty() ? 0.0 : points.size() / std::max(1e-9, estimate_seconds),
                 DescribeTemporalOptions(*temporal).c_str());
   }

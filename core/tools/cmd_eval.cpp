@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "commands.h"
+#include "input_options.h"
 #include "model_options.h"
 #include "mocapnet/offline/evaluate.h"
 #include "mocapnet/offline/sequence_evaluate.h"
@@ -39,6 +40,8 @@ int RunSequence(const Args& args, const Estimator& estimator, const std::vector<
   o.stride = frames.stride;
   o.seed = frames.seed;
   o.limit_frames = frames.limit_frames;
+  o.layout = frames.layout;
+  o.generator.camera = frames.generator.camera;
   Result<double> joint_drop = args.Number("--joint-drop", 0, 1), frame_drop = args.Number("--frame-drop", 0, 1);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, FilterMode::kCausal);
   for (const Status& s : {joint_drop.status(), frame_drop.status(), temporal.status()}) {
@@ -83,7 +86,11 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--format", 1, "md", "md (Markdown for people) or json (for scripts)")
       .Option("--sequence", 0, "", "evaluate whole clips as videos through the temporal filters")
       .Option("--joint-drop", 1, "0.05", "with --sequence: probability that a detector misses a joint")
-      .Option("--frame-drop", 1, "0.02", "with --sequence: probability that a detector misses a whole frame");
+      .Option("--frame-drop", 1, "0.02", "with --sequence: probability that a detector misses a whole frame")
+      .Option("--layout", 1, "internal", "the detector layout to render: only the points it gives are shown\n"
+              "                          (body25-hands, body25, coco18, coco17, coco-wholebody, halpe26,\n"
+              "                          mediapipe33, internal = all 57)");
+  AddCameraOptions(&args, false);
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kCausal, false);
   if (int code = ParseOrExit("eval", &args, argv); code >= 0) return code;
@@ -102,6 +109,16 @@ int RunEval(const std::vector<std::string>& argv) {
   o.seed = static_cast<std::uint64_t>(*seed);
   o.limit_frames = *limit;
   o.oracle = args.Has("--oracle");
+  KeypointFormat layout;
+  bool hands = false;
+  if (!ParseLayout(args.Get("--layout"), &layout, &hands)) {
+    return Fail("eval", Status::InvalidArgument("--layout: expected body25-hands or one of " + KeypointFormatNames() +
+                                                ", got '" + args.Get("--layout").substr(0, 40) + "'"));
+  }
+  o.layout = LayoutPoints(layout, hands);
+  Result<Camera> camera = ReadCameraOptions(args, o.generator.camera.width, o.generator.camera.height);
+  if (!camera.ok()) return Fail("eval", camera.status());
+  o.generator.camera = *camera;
   if (args.Has("--sequence") && (o.oracle || args.Has("--baseline-split"))) {
     return Fail("eval", Status::InvalidArgument("--sequence scores temporal settings: no --oracle or baselines"));
   }

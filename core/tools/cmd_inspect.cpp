@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "commands.h"
+#include "input_options.h"
 #include "mocapnet/bvh.h"
 #include "mocapnet/keypoint_io.h"
 
@@ -34,8 +35,10 @@ int RunKeypoints(const std::vector<std::string>& argv) {
   Args args("mocapnet keypoints --from PATH --size W H",
             "Reads 2D keypoints and prints, per frame, how many people were found and how many of the\n"
             "57 internal points the main person shows.");
-  args.Option("--from", 1, "", "OpenPose JSON file, folder of OpenPose JSON files, or MocapNET CSV")
+  args.Option("--from", 1, "", "OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV")
       .Option("--size", 2, "", "frame width and height in pixels");
+  AddCoordinatesOption(&args);
+  AddCameraOptions(&args, true);
   if (int code = ParseOrExit("keypoints", &args, argv); code >= 0) return code;
   if (!args.Has("--from") || !args.Has("--size")) {
     return Fail("keypoints", Status::InvalidArgument("--from and --size are required"));
@@ -43,25 +46,30 @@ int RunKeypoints(const std::vector<std::string>& argv) {
   Result<int> width = args.Integer("--size", 1, 65536, 0), height = args.Integer("--size", 1, 65536, 1);
   if (!width.ok()) return Fail("keypoints", width.status());
   if (!height.ok()) return Fail("keypoints", height.status());
+  Result<Coordinates> coordinates = ReadCoordinatesOption(args);
+  if (!coordinates.ok()) return Fail("keypoints", coordinates.status());
+  Result<Camera> camera = ReadCameraOptions(args, *width, *height);
+  if (!camera.ok()) return Fail("keypoints", camera.status());
   const std::string from = args.Get("--from");
-  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(from, *width, *height);
-  if (!frames.ok()) return Fail("keypoints", frames.status());
-  const Camera camera = Camera::ForFrame(*width, *height);
+  Result<KeypointInput> input = ReadKeypoints(from, {*width, *height, *coordinates});
+  if (!input.ok()) return Fail("keypoints", input.status());
   int empty = 0;
-  for (const KeypointFrame& f : *frames) {
+  for (const KeypointFrame& f : input->frames) {
     const int main = SelectMainPerson(f);
     if (main < 0) {
       ++empty;
       std::printf("frame %d: no person\n", f.frame_number);
       continue;
     }
-    Result<Keypoints2D> k = ToInternal(f.people[main], camera, keypoints::kDefaultConfidenceThreshold,
+    Result<Keypoints2D> k = ToInternal(f.people[main], *camera, keypoints::kDefaultConfidenceThreshold,
                                        from + " frame " + std::to_string(f.frame_number));
     if (!k.ok()) return Fail("keypoints", k.status());
-    std::printf("frame %d: %zu people, main person %d shows %d of %d points\n", f.frame_number, f.people.size(),
-                main, k->VisibleCount(), keypoints::kPointCount);
+    std::printf("frame %d: %zu people, main person %d (%s) shows %d of %d points\n", f.frame_number,
+                f.people.size(), main, std::string(KeypointFormatName(f.people[main].format)).c_str(),
+                k->VisibleCount(), keypoints::kPointCount);
   }
-  std::printf("%zu frames, %d without a person\n", frames->size(), empty);
+  std::printf("%zu frames, %d without a person; coordinates %s\n", input->frames.size(), empty,
+              std::string(CoordinatesName(input->coordinates)).c_str());
   return 0;
 }
 

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "commands.h"
+#include "input_options.h"
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/kinematics.h"
 #include "mocapnet/offline/dataset.h"
@@ -106,6 +107,7 @@ int RunSynth(const std::vector<std::string>& argv) {
       .Option("--noisy", 0, "", "add the training generator's pixel noise and joint dropping")
       .Option("--sequence", 0, "", "consecutive frames seen by one fixed camera (4 m ahead, turned by\n"
               "                          --heading, default 180 = facing the camera) instead of random samples");
+  AddCameraOptions(&args, false);
   if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
   if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
   Result<int> count = args.Integer("--count", 1, 1000000);
@@ -123,7 +125,9 @@ int RunSynth(const std::vector<std::string>& argv) {
   Result<PoseLibrary> library = LoadMotion(args);
   if (!library.ok()) return Fail("synth", library.status());
   GeneratorOptions options;
-  options.camera = Camera::ForFrame(*width, *height);
+  Result<Camera> camera = ReadCameraOptions(args, *width, *height);
+  if (!camera.ok()) return Fail("synth", camera.status());
+  options.camera = *camera;
   options.seed = static_cast<std::uint64_t>(*seed);
   if (!args.Has("--noisy")) {
     options.max_noise_pixels = 0;

@@ -52,12 +52,20 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   ExpectMatches(estimate, "estimate-request.schema.json");
   ExpectMatches(http.Post("/v1/estimate", estimate).body, "estimate-reply.schema.json");
 
-  const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}};
+  // The example request of a MediaPipe user: normalized landmarks and a 70 degree lens.
+  const json mediapipe = json::parse(ReadText(kProto + "/examples/mediapipe-request.json"));
+  ExpectMatches(mediapipe, "estimate-request.schema.json");
+  const testing::HttpReply estimated = http.Post("/v1/estimate", mediapipe);
+  EXPECT_EQ(estimated.status, 200) << estimated.body.dump().substr(0, 300);
+  ExpectMatches(estimated.body, "estimate-reply.schema.json");
+
+  const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}, {"camera", {{"fov", 75}}}};
   ExpectMatches(open, "session-open-request.schema.json");
   const json opened = http.Post("/v1/sessions", open).body;
   ExpectMatches(opened, "session-opened.schema.json");
   const std::string id = opened["session"];
-  const json append = {{"first_frame", 0}, {"frames", frames}};
+  EXPECT_NEAR(opened["camera"]["fov"].get<double>(), 75.0, 1e-9);
+  const json append = {{"first_frame", 0}, {"coordinates", "pixels"}, {"frames", frames}};
   ExpectMatches(append, "append-request.schema.json");
   ExpectMatches(http.Post("/v1/sessions/" + id + "/frames", append).body, "append-reply.schema.json");
   ExpectMatches(http.Delete("/v1/sessions/" + id).body, "session-closed.schema.json");

@@ -38,6 +38,11 @@ Result<DetectedPerson> PersonOfFrame(const json& frame, const std::string& where
   return doc->people[main];
 }
 
+// "frame" for a single frame, else "frames[i]".
+std::string FrameWhere(size_t i, size_t count) {
+  return count == 1 ? std::string("frame") : "frames[" + std::to_string(i) + "]";
+}
+
 }  // namespace
 
 Result<double> NumberField(const json& request, const char* name, double lo, double hi,
@@ -118,31 +123,93 @@ Result<std::optional<KeypointFormat>> FormatField(const json& request) {
   if (!value) return std::optional<KeypointFormat>();
   KeypointFormat format;
   if (!value->is_string() || !ParseKeypointFormat(value->get<std::string>(), &format)) {
-    return Status::InvalidArgument("\"format\" is " + DescribeJsonValue(*value) +
-                                   ", expected \"body25\", \"coco18\", \"coco17\" or \"internal\"");
+    return Status::InvalidArgument("\"format\" is " + DescribeJsonValue(*value) + ", expected one of " +
+                                   KeypointFormatNames());
   }
   return std::optional<KeypointFormat>(format);
 }
 
-Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, std::optional<KeypointFormat> format,
-                                 const Camera& camera, float threshold) {
-  ParsedFrames out;
-  out.source.reserve(frames.size());
+Result<Coordinates> CoordinatesField(const json& request) {
+  const json* value = FindField(request, "coordinates");
+  Coordinates coordinates = Coordinates::kAuto;
+  if (value && (!value->is_string() || !ParseCoordinates(value->get<std::string>(), &coordinates))) {
+    return Status::InvalidArgument("\"coordinates\" is " + DescribeJsonValue(*value) +
+                                   ", expected \"auto\", \"normalized\" or \"pixels\"");
+  }
+  return coordinates;
+}
+
+namespace {
+
+// Range checks are Camera's; here only that each value is a number.
+Result<Camera> FovCamera(const json& camera, int width, int height) {
+  if (camera.size() != 1) return Status::InvalidArgument("give either \"fov\" or fx, fy, cx and cy, not both");
+  Result<double> fov = NumberField(camera, "fov", -1e300, 1e300);
+  if (!fov.ok()) return fov.status();
+  return Camera::WithFov(width, height, *fov);
+}
+
+Result<Camera> IntrinsicsCamera(const json& camera, int width, int height) {
+  double v[4];
+  const char* names[4] = {"fx", "fy", "cx", "cy"};
+  for (int i = 0; i < 4; ++i) {
+    Result<double> n = NumberField(camera, names[i], -1e300, 1e300);
+    if (!n.ok()) return n.status().WithContext("without \"fov\", fx, fy, cx and cy are all needed");
+    v[i] = *n;
+  }
+  return Camera::WithIntrinsics(width, height, v[0], v[1], v[2], v[3]);
+}
+
+}  // namespace
+
+Result<Camera> CameraField(const json& request, int width, int height) {
+  const json* camera = FindField(request, "camera");
+  if (!camera) return Camera::ForFrame(width, height);
+  if (!camera->is_object()) {
+    return Status::InvalidArgument("\"camera\" is " + TypeName(*camera) +
+                                   ", expected an object: {\"fov\": degrees} or {\"fx\", \"fy\", \"cx\", \"cy\"}");
+  }
+  for (const auto& [field, value] : camera->items()) {
+    if (field != "fov" && field != "fx" && field != "fy" && field != "cx" && field != "cy") {
+      return Status::InvalidArgument("camera \"" + field.substr(0, 40) + "\" is not a camera field (fov, fx, fy, cx, cy)");
+    }
+  }
+  Result<Camera> out = camera->contains("fov") ? FovCamera(*camera, width, height)
+                                               : IntrinsicsCamera(*camera, width, height);
+  if (!out.ok()) return out.status().WithContext("camera");
+  return out;
+}
+
+Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, const FrameReading& reading) {
+  // Every person first: the coordinate rule looks at the whole request.
+  std::vector<std::optional<DetectedPerson>> people(frames.size());
+  std::vector<const DetectedPerson*> found;
   for (size_t i = 0; i < frames.size(); ++i) {
-    const std::string where = (frames.size() == 1 ? std::string("frame") : "frames[" + std::to_string(i) + "]");
+    const std::string where = FrameWhere(i, frames.size());
     bool no_person = false;
     Result<DetectedPerson> person = PersonOfFrame(*frames[i], where, &no_person);
     if (!person.ok()) return person.status();
-    if (no_person) {
+    if (no_person) continue;
+    if (reading.format && person->format != *reading.format) {
+      return Status::InvalidArgument(where + " body has " + std::to_string(person->body.size()) + " values, but \"format\" " +
+                                     std::string(KeypointFormatName(*reading.format)) + " has " +
+                                     std::to_string(3 * KeypointFormatPoints(*reading.format)));
+    }
+    people[i] = std::move(*person);
+  }
+  for (const std::optional<DetectedPerson>& p : people) {
+    if (p) found.push_back(&*p);
+  }
+  const bool normalized = ResolveCoordinates(reading.coordinates, found) == Coordinates::kNormalized;
+  ParsedFrames out;
+  out.source.reserve(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    if (!people[i]) {
       out.source.push_back(-1);
       continue;
     }
-    if (format && person->format != *format) {
-      return Status::InvalidArgument(where + " body has " + std::to_string(person->body.size()) + " values, but \"format\" " +
-                                     std::string(KeypointFormatName(*format)) + " has " +
-                                     std::to_string(3 * KeypointFormatPoints(*format)));
-    }
-    Result<Keypoints2D> points = ToInternal(*person, camera, threshold, where);
+    if (normalized) NormalizedToPixels(reading.camera.width, reading.camera.height, &*people[i]);
+    Result<Keypoints2D> points = ToInternal(*people[i], reading.camera, reading.threshold, FrameWhere(i, frames.size()));
     if (!points.ok()) return points.status();
     out.source.push_back(static_cast<int>(out.points.size()));
     out.points.push_back(*points);

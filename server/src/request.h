@@ -8,8 +8,15 @@
 //   * an OpenPose document as OpenPose writes it: {"people": [...]}, of
 //     which the main person (SelectMainPerson) is used; no people means no
 //     person in that frame.
-// An optional "format" ("body25", "coco18", "coco17", "internal") makes the
-// service check that every frame's body has that format.
+// An optional "format" (a KeypointFormatName: "body25", "coco18", "coco17",
+// "internal", "halpe26", "coco-wholebody", "mediapipe33") makes the service
+// check that every frame's body has that format.
+// An optional "coordinates" ("auto" default, "normalized", "pixels") says how
+// x and y are given; auto applies the rule of keypoints.h
+// (ResolveCoordinates) to all the frames of the request at once.
+// An optional "camera" gives the lens: {"fov": degrees across the longer
+// side} or {"fx", "fy", "cx", "cy"} in pixels (all four); absent, the
+// default 60 degree camera of the frame (camera.h).
 // Errors name the field and the frame: "frames[3] body[7] is a string,
 // expected a number".
 //
@@ -49,8 +56,14 @@ struct ParsedFrames {
   int frames() const { return static_cast<int>(source.size()); }
 };
 
-Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, std::optional<KeypointFormat> format,
-                                 const Camera& camera, float threshold);
+struct FrameReading {
+  std::optional<KeypointFormat> format;
+  Coordinates coordinates = Coordinates::kAuto;
+  Camera camera;
+  float threshold = keypoints::kDefaultConfidenceThreshold;
+};
+
+Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, const FrameReading& reading);
 
 // The optional "temporal" object: {"filter": "causal", "filter.min_cutoff":
 // 1.0, "hysteresis.degrees": 15, ...} (field names of mocapnet/temporal.h);
@@ -61,5 +74,10 @@ json TemporalJson(const TemporalOptions& options);
 
 // The optional "format" field.
 Result<std::optional<KeypointFormat>> FormatField(const json& request);
+// The optional "coordinates" field.
+Result<Coordinates> CoordinatesField(const json& request);
+// The optional "camera" field for a width x height frame; errors name the
+// field ("camera.fov 200 is outside [1, 179] degrees").
+Result<Camera> CameraField(const json& request, int width, int height);
 
 }  // namespace mocapnet::server

@@ -26,7 +26,7 @@ void BM_ReadEstimateRequest(benchmark::State& state) {
   const std::string text = RequestText(frames);
   for (auto _ : state) {
     Result<json> request = ParseJson(text, "request");
-    Result<ParsedFrames> parsed = ParseFrames(*FrameValues(*request), std::nullopt, Walk().camera, 0.1f);
+    Result<ParsedFrames> parsed = ParseFrames(*FrameValues(*request), {std::nullopt, Coordinates::kAuto, Walk().camera, 0.1f});
     benchmark::DoNotOptimize(parsed->points.data());
   }
   state.SetItemsProcessed(state.iterations() * frames);

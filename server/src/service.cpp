@@ -191,13 +191,16 @@ std::optional<Reply> Service::ReadStateless(const json& request, StatelessFrames
   Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
   Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
   Result<std::optional<KeypointFormat>> format = FormatField(request);
-  for (const Status& s : {width.status(), height.status(), threshold.status(), format.status()}) {
+  Result<Coordinates> coordinates = CoordinatesField(request);
+  for (const Status& s : {width.status(), height.status(), threshold.status(), format.status(), coordinates.status()}) {
     if (!s.ok()) return BadRequest("invalid_request", s);
   }
+  Result<Camera> camera = CameraField(request, *width, *height);
+  if (!camera.ok()) return BadRequest("invalid_request", camera.status());
   std::vector<const json*> values;
   if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return refused;
   Result<ParsedFrames> frames =
-      ParseFrames(values, *format, Camera::ForFrame(*width, *height), static_cast<float>(*threshold));
+      ParseFrames(values, {*format, *coordinates, *camera, static_cast<float>(*threshold)});
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
   out->frames = std::move(*frames);
   out->parse_ms = Milliseconds(start);
@@ -285,6 +288,9 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   settings.height = *height;
   settings.fps = *fps;
   settings.threshold = static_cast<float>(*threshold);
+  Result<Camera> camera = CameraField(request, settings.width, settings.height);
+  if (!camera.ok()) return BadRequest("invalid_request", camera.status());
+  settings.camera = *camera;
   Result<TemporalOptions> temporal = TemporalField(request, TemporalOptions{});
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
   settings.temporal = *temporal;
@@ -322,6 +328,8 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"height", settings.height},
            {"fps", settings.fps},
            {"threshold", settings.threshold},
+           {"camera", {{"fov", settings.camera.FovDegrees()}, {"fx", settings.camera.fx}, {"fy", settings.camera.fy},
+                       {"cx", settings.camera.cx}, {"cy", settings.camera.cy}}},
            {"max_frames", options_.sessions.max_frames},
            {"idle_timeout_s", options_.sessions.idle_timeout.count()},
            {"temporal", TemporalJson(settings.temporal)},
@@ -348,10 +356,12 @@ Reply Service::AppendFrames(const std::string& id, const json& request) {
   if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return *refused;
   Result<int> first_frame = IntegerField(request, "first_frame", 0, options_.sessions.max_frames, -1);
   Result<std::optional<KeypointFormat>> format = FormatField(request);
-  for (const Status& s : {first_frame.status(), format.status()}) {
+  Result<Coordinates> coordinates = CoordinatesField(request);
+  for (const Status& s : {first_frame.status(), format.status(), coordinates.status()}) {
     if (!s.ok()) return BadRequest("invalid_request", s);
   }
-  Result<ParsedFrames> frames = ParseFrames(values, *format, session.camera, session.settings.threshold);
+  Result<ParsedFrames> frames =
+      ParseFrames(values, {*format, *coordinates, session.settings.camera, session.settings.threshold});
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
   double lambda = 0;
   Result<Engine*> engine = EngineFor({{"lambda", session.settings.lambda}}, &lambda);

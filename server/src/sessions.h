@@ -42,6 +42,7 @@ struct SessionSettings {
   int width = 0, height = 0;
   double fps = 30;
   float threshold = 0.1f;
+  Camera camera;  // the lens of the session's video (request.h, CameraField)
   TemporalOptions temporal;
 };
 
@@ -49,12 +50,11 @@ class Session {
  public:
   Session(std::string id, SessionSettings settings, SequenceMotion motion, std::string owner = "")
       : id(std::move(id)), owner(std::move(owner)), settings(settings),
-        camera(Camera::ForFrame(settings.width, settings.height)), motion(std::move(motion)) {}
+        motion(std::move(motion)) {}
 
   const std::string id;
   const std::string owner;  // the client that opened it (AccessControl's name)
   const SessionSettings settings;
-  const Camera camera;
 
   // Waits (lock held on `mutex`) until the session's next frame is
   // `first_frame`, up to `timeout`. Returns false on timeout or when the

@@ -19,11 +19,30 @@ struct Camera {
   int height = 1080;  // pixels
   double fx = 0, fy = 0, cx = 0, cy = 0;
 
-  // The default intrinsics for a frame of width x height: principal point at
-  // the centre and a 60 degree field of view across the longer side,
-  // fx = fy = max(W, H) / (2 tan 30 deg). For 1920 x 1080: fx = fy = 1662.77,
-  // cx = 960, cy = 540. This is the one place the camera defaults live.
-  static Camera ForFrame(int width, int height);
+  // The intrinsics for a frame of width x height seen through a lens of
+  // `fov_degrees` across the longer side: principal point at the centre,
+  // fx = fy = max(W, H) / (2 tan(fov / 2)). The default 60 degrees gives, for
+  // 1920 x 1080, fx = fy = 1662.77, cx = 960, cy = 540. This is the one place
+  // the camera defaults live.
+  static Camera ForFrame(int width, int height, double fov_degrees = kDefaultFovDegrees);
+  static constexpr double kDefaultFovDegrees = 60.0;
+  // Lenses accepted from outside (command lines, requests): (0, 180) degrees
+  // exclusive, bounded away from both ends so the focal length stays finite
+  // and positive.
+  static constexpr double kMinFovDegrees = 1.0, kMaxFovDegrees = 179.0;
+
+  // The field of view across the longer side, degrees (the inverse of
+  // ForFrame, from fx for a landscape frame and fy for a portrait one).
+  double FovDegrees() const;
+
+  // Cameras from outside values (command lines, requests), checked; the
+  // error names the value ("fov 200 is outside [1, 179] degrees").
+  // WithFov: ForFrame with that lens. WithFocal: fx = fy = `focal` pixels,
+  // principal point at the centre. WithIntrinsics: all four given, the
+  // principal point anywhere within the frame.
+  static Result<Camera> WithFov(int width, int height, double fov_degrees);
+  static Result<Camera> WithFocal(int width, int height, double focal);
+  static Result<Camera> WithIntrinsics(int width, int height, double fx, double fy, double cx, double cy);
 
   // Sizes positive and at most 65536, focal lengths positive, all finite.
   Status Validate() const;

@@ -4,7 +4,8 @@
 // A person is an object holding a body array of (x, y, confidence)
 // triplets in pixels and optional hand arrays (21 OpenPose hand points each;
 // empty or missing means no hand). The body format follows from the value
-// count: 75 BODY25, 54 COCO-18, 51 COCO-17, 171 internal (keypoints.h).
+// count: 75 BODY25, 54 COCO-18, 51 COCO-17, 171 internal, 78 Halpe-26, 399
+// COCO-WholeBody, 99 MediaPipe-33 (keypoints.h, KeypointFormatForPoints).
 // Confidences must lie in [0, 1] and every value must be a finite number
 // that fits a float. Errors name `where` and the field and index
 // ("request frames[2] body[7] is a string, expected a number").

@@ -31,7 +31,29 @@
 //                the midpoint of rhip and lhip; toes and heels are not visible.
 //   COCO-17      as COCO-18 (left first in its order); neck is derived as the
 //                midpoint of the shoulders and midhip as that of the hips.
+//   Halpe-26     AlphaPose's body (https://github.com/Fang-Haoshu/Halpe-FullBody,
+//                "Keypoints format"): 0-16 as COCO-17, 17 head (unused: the
+//                armature has no head-top point), 18 neck -> neck, 19 hip ->
+//                midhip, 20/21 l/r big toe, 22/23 l/r small toe, 24/25 l/r
+//                heel to the same points.
+//   COCO-WholeBody 133 points (https://github.com/jin-s13/COCO-WholeBody;
+//                what RTMPose/RTMW and DWPose give): 0-16 as COCO-17; feet
+//                17-22 l big toe, l small toe, l heel, r big toe, r small toe,
+//                r heel; face 23-90 (unused); left hand 91-111 and right hand
+//                112-132 in OpenPose hand order, mapped as OpenPose hands.
+//                Neck and midhip derived as for COCO-17.
+//   MediaPipe-33 MediaPipe Pose / BlazePose landmarks
+//                (https://ai.google.dev/edge/mediapipe/solutions/vision/pose_landmarker,
+//                "Pose landmarker model"): 0 nose, 2/5 l/r eye, 7/8 l/r ear,
+//                11-16 l/r shoulder, elbow, wrist, 23-28 l/r hip, knee, ankle,
+//                29/30 l/r heel -> heels, 31/32 l/r foot index -> big toes.
+//                Unused: inner/outer eye corners (1 3 4 6), mouth (9 10) and
+//                the single pinky/index/thumb knuckles (17-22), which are not
+//                the armature's hand points. Neck and midhip derived as for
+//                COCO-17. Its visibility score is the confidence.
 //   Internal     57 (x, y, confidence) triplets in pixels, in internal order.
+// The tables are in keypoints.cpp (kLayouts); MocapNET's own CSV names are
+// mapped in keypoint_io.cpp (kCsvBodyNames, kMocapNetJointNames).
 // A derived point is visible only when both of its sources are.
 // A source point is visible when its confidence >= the threshold
 // (kDefaultConfidenceThreshold unless the caller sets another).
@@ -84,19 +106,63 @@ struct Keypoints2D {
   int VisibleCount() const;
 };
 
-enum class KeypointFormat { kBody25, kCoco18, kCoco17, kInternal };
-// "body25", "coco18", "coco17", "internal".
+enum class KeypointFormat { kBody25, kCoco18, kCoco17, kInternal, kHalpe26, kCocoWholeBody, kMediaPipe33 };
+// "body25", "coco18", "coco17", "internal", "halpe26", "coco-wholebody", "mediapipe33".
 std::string_view KeypointFormatName(KeypointFormat format);
 bool ParseKeypointFormat(std::string_view name, KeypointFormat* format);
-// Number of body points a format carries (25, 18, 17, 57).
+// Every format name, comma-separated and quoted, for messages.
+std::string KeypointFormatNames();
+// Number of body points a format carries (25, 18, 17, 57, 26, 133, 33).
 int KeypointFormatPoints(KeypointFormat format);
+// The format whose body has `points` points; false if none has.
+bool KeypointFormatForPoints(int points, KeypointFormat* format);
+// Whether a format carries its own hand points among its body points
+// (internal, COCO-WholeBody), so separate OpenPose hand arrays must be empty.
+bool KeypointFormatHasHands(KeypointFormat format);
+
+// The internal points a detector layout provides: the points its table maps
+// to, the points derived from them (neck, midhip), and with `hands` the 32
+// hand points of separate OpenPose hand arrays (formats that take them).
+// `mocapnet eval --layout` hides every other point.
+using PointMask = std::array<bool, keypoints::kPointCount>;
+PointMask LayoutPoints(KeypointFormat format, bool hands);
+// Layout names of `mocapnet eval --layout`: a format name, or "body25-hands"
+// (BODY25 with OpenPose hands). False for an unknown name.
+bool ParseLayout(std::string_view name, KeypointFormat* format, bool* hands);
+// Hides the points `mask` leaves out.
+void ApplyPointMask(const PointMask& mask, Keypoints2D* points);
+
+// How a file's or request's x and y are given. Auto decides from the values
+// (ResolveCoordinates); normalized values are fractions of the frame's width
+// and height ([0, 1] inside the frame), pixels are pixels.
+enum class Coordinates { kAuto, kNormalized, kPixels };
+// "auto", "normalized", "pixels".
+std::string_view CoordinatesName(Coordinates coordinates);
+bool ParseCoordinates(std::string_view name, Coordinates* coordinates);
+// Coordinates in [-1, 2] on both axes count as normalized under auto: a
+// normalized point may lie outside the frame (detectors extrapolate limbs),
+// but a pixel file whose every point lies within 2 pixels of the top-left
+// corner is no person anyone filmed.
+inline constexpr float kNormalizedMin = -1.0f, kNormalizedMax = 2.0f;
+
+struct DetectedPerson;
+// The rule, for all the people of one input (a file, a directory, a
+// request) at once so it cannot flip from frame to frame: an explicit
+// choice is kept; auto gives normalized when every x and y of every point
+// (visible or not) lies in [kNormalizedMin, kNormalizedMax], pixels
+// otherwise. MocapNET's CSVs are normalized by convention and their
+// out-of-frame points (e.g. -0.07, 1.03) stay well inside that range.
+// Non-finite values are left for ToInternal to refuse; they do not count.
+Coordinates ResolveCoordinates(Coordinates requested, const std::vector<const DetectedPerson*>& people);
+// Multiplies x by width and y by height (normalized -> pixels).
+void NormalizedToPixels(int width, int height, DetectedPerson* person);
 
 // A detector's output for one person, in pixels: (x, y, confidence) triplets.
 struct DetectedPerson {
   KeypointFormat format = KeypointFormat::kBody25;
   std::vector<float> body;        // 3 * KeypointFormatPoints(format) values
-  std::vector<float> left_hand;   // empty, or 3 * 21 values (OpenPose hand order)
-  std::vector<float> right_hand;  // empty, or 3 * 21 values
+  std::vector<float> left_hand;   // empty, or 3 * 21 values (OpenPose hand order);
+  std::vector<float> right_hand;  // always empty when KeypointFormatHasHands(format)
 };
 
 // Maps a detection into the internal format. Rejects wrong value counts,

@@ -200,7 +200,10 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
     }
     for (size_t ni = 0; ni < o.noise_pixels.size(); ++ni) {
       std::vector<Keypoints2D> queries;
-      for (const Sample& q : samples) queries.push_back(AddPixelNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
+      for (const Sample& q : samples) {
+        queries.push_back(AddPixelNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
+        ApplyPointMask(o.layout, &queries.back());
+      }
       std::vector<PoseEstimate> estimates(queries.size());
       const auto t0 = std::chrono::steady_clock::now();
       estimator.Estimate(queries, estimates, &ws);

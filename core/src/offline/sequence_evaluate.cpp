@@ -83,6 +83,7 @@ std::vector<Keypoints2D> Detect(const Clip& clip, double sigma, const SequenceEv
       continue;
     }
     Keypoints2D k = AddPixelNoise(*seen, sigma, o.generator.camera, rng);
+    ApplyPointMask(o.layout, &k);
     for (int p = 0; p < keypoints::kPointCount; ++p) {
       if (p == keypoints::kNeck || p == keypoints::kMidHip || !k.visible(p)) continue;
       if (Uniform(rng, 0.0, 1.0) < o.joint_drop_probability) k.Hide(p);

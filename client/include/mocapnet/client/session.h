@@ -27,9 +27,11 @@ namespace mocapnet::client {
 using SentFrame = std::optional<DetectedPerson>;  // nullopt: no person in the frame
 
 struct FrameSource {
-  std::string path;  // OpenPose JSON file or folder, or MocapNET CSV
+  std::string path;  // OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV
   int width = 0, height = 0;
   float threshold = keypoints::kDefaultConfidenceThreshold;
+  Coordinates coordinates = Coordinates::kAuto;  // how the file gives x and y (keypoint_io.h)
+  Camera camera = Camera::ForFrame(width, height);  // checks the frames; sent to the server
 };
 Result<std::vector<SentFrame>> ReadFramesToSend(const FrameSource& source);
 
@@ -44,6 +46,7 @@ struct SessionSettings {
   std::optional<double> lambda;     // the server's default when absent
   std::optional<float> threshold;   // the server's default (0.1) when absent
   std::string filter;               // temporal filter (off, causal, offline); "" the server's default (causal)
+  std::optional<Camera> camera;     // sent as "camera" {fx, fy, cx, cy}; the server's default (60 deg) when absent
 };
 
 // The request bodies.

@@ -73,6 +73,9 @@ struct EvaluationOptions {
   int baseline_renders = 20000;   // nearest-neighbour database size
   bool oracle = false;            // add an "oracle" row: the ground truth scored by the same code (0 mm)
   GeneratorOptions generator;     // camera, occlusion; noise and dropping are set by the harness
+  // The points a detector layout gives (keypoints.h, LayoutPoints); the
+  // others are hidden in every query before estimation. Default: all 57.
+  PointMask layout = LayoutPoints(KeypointFormat::kInternal, false);
 };
 
 struct MethodScores {

@@ -58,6 +58,7 @@ struct SequenceEvaluationOptions {
   double frame_drop_probability = 0.02;
   TemporalOptions temporal;  // hysteresis and filter parameters; the mode comes from each setting
   GeneratorOptions generator;  // camera, depth range, occlusion
+  PointMask layout = LayoutPoints(KeypointFormat::kInternal, false);  // as EvaluationOptions::layout
 };
 
 struct SequenceScores {

@@ -1,0 +1,23 @@
+// One keypoint .json file as `mocapnet convert` reads it: ParseKeypointJson
+// (an OpenPose document or MMPose inferencer predictions, auto coordinates),
+// then ToInternal on every person it returns.
+#include <cstdint>
+#include <string_view>
+
+#include "mocapnet/camera.h"
+#include "mocapnet/keypoint_io.h"
+#include "mocapnet/keypoints.h"
+
+using namespace mocapnet;
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const Camera camera = Camera::ForFrame(1920, 1080);
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
+  Result<KeypointInput> input = ParseKeypointJson(text, "fuzz input", {1920, 1080});
+  if (!input.ok()) return 0;
+  for (const KeypointFrame& frame : input->frames) {
+    for (const DetectedPerson& person : frame.people) (void)ToInternal(person, camera);
+    (void)SelectMainPerson(frame);
+  }
+  return 0;
+}
