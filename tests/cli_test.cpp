@@ -280,8 +280,9 @@ TEST_F(Cli, ALensGivenWithFovPlacesTheRootAsTheDefaultDoes) {
   const std::string walk = "synth --procedural 90 --count 8 --sequence --heading 180 -o ";
   ASSERT_EQ(Mocapnet(walk + Path("k60")).exit_code, 0);
   ASSERT_EQ(Mocapnet(walk + Path("k80") + " --fov 80").exit_code, 0);
+  int run = 0;
   auto depth = [&](const std::string& from, const std::string& lens) {
-    const std::string out = Path(from + lens + ".bvh");
+    const std::string out = Path(from + "-" + std::to_string(run++) + ".bvh");
     CommandResult r = Mocapnet("convert --from " + Path(from) + " --size 1920 1080 --models " + models() +
                                " --lambda 2.0 --filter off " + lens + " -o " + out);
     EXPECT_EQ(r.exit_code, 0) << r.output;

@@ -60,7 +60,7 @@ json FramesJson(std::span<const SentFrame> frames) {
 }
 
 Request EstimateRequest(int width, int height, std::optional<double> lambda, std::span<const SentFrame> frames) {
-  json body = {{"width", width}, {"height", height}, {"frames", FramesJson(frames)}};
+  json body = {{"width", width}, {"height", height}, {"coordinates", "pixels"}, {"frames", FramesJson(frames)}};
   if (lambda) body["lambda"] = *lambda;
   return MakeRequest("estimate", body);
 }

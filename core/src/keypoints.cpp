@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <string>
 
 // ObservablePoints is defined in observable_points.cpp.
@@ -88,18 +89,18 @@ constexpr std::array<int, kWholeBodyPoints> kWholeBodyTargets = WholeBodyTargets
 struct Layout {
   KeypointFormat format;
   std::string_view name;
-  const int* targets;  // KeypointFormatPoints(format) entries
-  int points;
+  const int* targets;  // `points` entries
+  size_t points;
   bool has_hands;      // hand points are among the body points
 };
 constexpr Layout kLayouts[] = {
     {KeypointFormat::kBody25, "body25", kBody25Targets.data(), kBodyPoints, false},
-    {KeypointFormat::kCoco18, "coco18", kCoco18Targets, 18, false},
-    {KeypointFormat::kCoco17, "coco17", kCoco17Targets, 17, false},
+    {KeypointFormat::kCoco18, "coco18", kCoco18Targets, std::size(kCoco18Targets), false},
+    {KeypointFormat::kCoco17, "coco17", kCoco17Targets, std::size(kCoco17Targets), false},
     {KeypointFormat::kInternal, "internal", kInternalTargets.data(), kPointCount, true},
-    {KeypointFormat::kHalpe26, "halpe26", kHalpe26Targets, 26, false},
+    {KeypointFormat::kHalpe26, "halpe26", kHalpe26Targets, std::size(kHalpe26Targets), false},
     {KeypointFormat::kCocoWholeBody, "coco-wholebody", kWholeBodyTargets.data(), kWholeBodyPoints, true},
-    {KeypointFormat::kMediaPipe33, "mediapipe33", kMediaPipe33Targets, 33, false},
+    {KeypointFormat::kMediaPipe33, "mediapipe33", kMediaPipe33Targets, std::size(kMediaPipe33Targets), false},
 };
 
 const Layout& LayoutOf(KeypointFormat format) {
@@ -171,8 +172,8 @@ Status CheckBody(const DetectedPerson& person) {
 
 Status CheckHand(const std::vector<float>& hand, const char* side, KeypointFormat format) {
   if (hand.empty()) return Status::Ok();
-  // The internal format carries its hands among its 57 points; a second
-  // source for the same points would be ambiguous.
+  // Internal and COCO-WholeBody carry their hands among their body points;
+  // a second source for the same points would be ambiguous.
   if (KeypointFormatHasHands(format)) {
     return Status::InvalidArgument(std::string(side) + " hand must be empty for the " +
                                    std::string(KeypointFormatName(format)) +
@@ -276,11 +277,11 @@ std::string KeypointFormatNames() {
   return out;
 }
 
-int KeypointFormatPoints(KeypointFormat format) { return LayoutOf(format).points; }
+int KeypointFormatPoints(KeypointFormat format) { return static_cast<int>(LayoutOf(format).points); }
 
 bool KeypointFormatForPoints(int points, KeypointFormat* format) {
   for (const Layout& l : kLayouts) {
-    if (l.points == points) {
+    if (static_cast<int>(l.points) == points) {
       *format = l.format;
       return true;
     }
@@ -293,7 +294,7 @@ bool KeypointFormatHasHands(KeypointFormat format) { return LayoutOf(format).has
 PointMask LayoutPoints(KeypointFormat format, bool hands) {
   const Layout& layout = LayoutOf(format);
   PointMask mask{};
-  for (int i = 0; i < layout.points; ++i) {
+  for (size_t i = 0; i < layout.points; ++i) {
     if (layout.targets[i] != kUnused) mask[layout.targets[i]] = true;
   }
   for (const Derivation& d : kDerivations) mask[d.target] = mask[d.target] || (mask[d.a] && mask[d.b]);

@@ -150,7 +150,7 @@ TEST(RequestFrames, TheMediaPipeExampleRequestIsRead) {
                                                                     *camera, 0.1f});
   ASSERT_TRUE(frames.ok()) << frames.status().message();
   ASSERT_EQ(frames->points.size(), 3u);
-  EXPECT_TRUE(frames->points[0].visible(keypoints::kLHeel));
+  EXPECT_TRUE(frames->points[0].visible(keypoints::kLBigToe)) << "left foot index";
   EXPECT_TRUE(frames->points[0].visible(keypoints::kMidHip)) << "derived from the hips";
   EXPECT_NEAR(frames->points[0].v(keypoints::kMidHip), 0.0, 0.5) << "normalized, near the centre, not a corner";
 }
