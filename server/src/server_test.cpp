@@ -274,6 +274,17 @@ TEST_F(ServerTest, BadRequestsGetAJsonErrorNamingTheProblem) {
        "no model for lambda 3.0 (loaded: 1.0, 2.0)"},
       {"/v1/estimate", R"({"width": 1920, "height": 1080})", 400, "invalid_request", "missing field \"frames\""},
       {"/v1/sessions", "{\"width\": 640, \"height\": 480, \"fps\": 0}", 400, "invalid_request", "\"fps\" is 0"},
+      {"/v1/estimate", "{" + sized + "\"camera\": {\"fov\": 0}, \"frame\": " + frame + "}", 400, "invalid_request",
+       "camera: fov 0 is outside [1, 179] degrees"},
+      {"/v1/bvh", "{" + sized + "\"camera\": {\"fx\": 1000}, \"frame\": " + frame + "}", 400, "invalid_request",
+       "camera: without \"fov\", fx, fy, cx and cy are all needed: missing field \"fy\""},
+      {"/v1/estimate", "{" + sized + "\"coordinates\": \"cm\", \"frame\": " + frame + "}", 400, "invalid_request",
+       "\"coordinates\" is \"cm\", expected \"auto\", \"normalized\" or \"pixels\""},
+      {"/v1/sessions", "{\"width\": 640, \"height\": 480, \"camera\": {\"fov\": 200}}", 400, "invalid_request",
+       "camera: fov 200 is outside [1, 179] degrees"},
+      {"/v1/estimate", "{" + sized + "\"format\": \"coco133\", \"frame\": " + frame + "}", 400, "invalid_request",
+       "\"format\" is \"coco133\", expected one of \"body25\", \"coco18\", \"coco17\", \"internal\", \"halpe26\", "
+       "\"coco-wholebody\", \"mediapipe33\""},
       {"/v1/sessions/0123abcd/frames", "{\"frame\": " + frame + "}", 404, "unknown_session", "no session 0123abcd"},
       {"/v1/nothing", "{}", 404, "not_found", "no route POST /v1/nothing"},
   };
