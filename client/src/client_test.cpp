@@ -156,7 +156,7 @@ TEST_F(ClientTest, TheLensIsSentSoRemoteAndLocalAgree) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "75"));
   EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0")) << "the lens changes the root";
-  for (const std::string& bad : {"--fov 0", "--focal -2", "--coordinates cm"}) {
+  for (const std::string bad : {"--fov 0", "--focal -2", "--coordinates cm"}) {
     const CommandResult refused = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
                                          " --size 1920 1080 " + bad + " -o " + Path("never.bvh"));
     EXPECT_EQ(refused.exit_code, 1) << bad << ": " << refused.output;
@@ -171,7 +171,7 @@ TEST_F(ClientTest, AStreamAtAHighRateLosesAndReordersNothing) {
   const std::string local = LocalBvh("kp300", "1.0", "1000", "causal");
   for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
     StreamOptions options;
-    options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal"};
+    options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal", std::nullopt};
     options.depth = 8;
     int progress_calls = 0;
     options.progress = [&](const StreamProgress& p) {
@@ -206,7 +206,7 @@ void StreamLosingTheServer(const std::string& protocol, const std::vector<SentFr
   ASSERT_TRUE(server);
   const std::string url = protocol == "http" ? HttpUrl(*server) : server->zmq_endpoint();
   StreamOptions options;
-  options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal"};
+  options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal", std::nullopt};
   options.depth = 4;
   options.progress = [&](const StreamProgress& p) {
     if (p.answered == 50) server->Stop();
