@@ -27,9 +27,6 @@ using json = nlohmann::json;
 
 constexpr std::string_view kKeypointsSuffix = "_keypoints.json";
 constexpr size_t kHandValues = 3 * keypoints::kOpenPoseHandPoints;
-constexpr const char* kBodyValueCounts =
-    "75 (BODY25), 54 (COCO-18), 51 (COCO-17), 171 (internal), 78 (Halpe-26), 399 (COCO-WholeBody) "
-    "or 99 (MediaPipe-33)";
 
 // ---------------------------------------------------------------------------
 // Small string helpers.
@@ -196,7 +193,7 @@ Status ReadPerson(const json& person, const PersonFields& fields, const std::str
   MOCAPNET_RETURN_IF_ERROR(ReadTriplets(person, fields.body, true, where, &out->body));
   if (out->body.size() % 3 != 0 || !KeypointFormatForPoints(static_cast<int>(out->body.size() / 3), &out->format)) {
     return Status::InvalidArgument(where + " " + fields.body + ": has " + std::to_string(out->body.size()) +
-                                   " values, expected " + kBodyValueCounts);
+                                   " values, expected " + KeypointFormatSizes(3));
   }
   const std::pair<const char*, std::vector<float>*> hands[] = {{fields.left_hand, &out->left_hand},
                                                                {fields.right_hand, &out->right_hand}};
@@ -279,8 +276,7 @@ Status ReadMmposeInstance(const json& instance, const std::string& where, Detect
   }
   if (!KeypointFormatForPoints(static_cast<int>(points->size()), &out->format)) {
     return Status::InvalidArgument(where + " keypoints: has " + std::to_string(points->size()) +
-                                   " points, expected 17 (COCO-17), 26 (Halpe-26), 133 (COCO-WholeBody), "
-                                   "33 (MediaPipe-33), 25 (BODY25) or 18 (COCO-18)");
+                                   " points, expected " + KeypointFormatSizes(1));
   }
   out->body.assign(3 * points->size(), 0.0f);
   for (size_t i = 0; i < points->size(); ++i) {

@@ -162,8 +162,8 @@ TEST(OpenPoseJsonTest, DetectsTheFormatFromTheValueCount) {
   }
   const std::string m =
       ErrorOf(ParseOpenPoseJson(DocumentJson({PersonJson(Triplets(20, 1, 1, 1))}), "f.json").status());
-  EXPECT_EQ(m, "f.json person 0 pose_keypoints_2d: has 60 values, expected 75 (BODY25), 54 (COCO-18), "
-               "51 (COCO-17), 171 (internal), 78 (Halpe-26), 399 (COCO-WholeBody) or 99 (MediaPipe-33)");
+  EXPECT_EQ(m, "f.json person 0 pose_keypoints_2d: has 60 values, expected 75 (body25), 54 (coco18), "
+               "51 (coco17), 171 (internal), 78 (halpe26), 399 (coco-wholebody) or 99 (mediapipe33)");
 }
 
 TEST(OpenPoseJsonTest, HandsMissingEmptyOrFull) {
@@ -909,8 +909,8 @@ TEST(MmposeJsonTest, MalformedPredictionsNameFrameInstanceAndField) {
       {"[{\"keypoints\": [[1, 2]], \"keypoint_scores\": [0.5, 0.5]}]",
        "m.json instance 0: 2 keypoint_scores for 1 keypoints, expected one score per keypoint"},
       {"[{\"keypoints\": [[1, 2]], \"keypoint_scores\": [0.5]}]",
-       "m.json instance 0 keypoints: has 1 points, expected 17 (COCO-17), 26 (Halpe-26), 133 (COCO-WholeBody), "
-       "33 (MediaPipe-33), 25 (BODY25) or 18 (COCO-18)"},
+       "m.json instance 0 keypoints: has 1 points, expected 25 (body25), 18 (coco18), 17 (coco17), 57 (internal), "
+       "26 (halpe26), 133 (coco-wholebody) or 33 (mediapipe33)"},
       {"[3]", "m.json instance 0: is a number, expected an object"},
   };
   for (const auto& c : cases) EXPECT_EQ(ErrorOf(ParseKeypointJson(c.text, "m.json", {100, 100}).status()), c.error);

@@ -277,6 +277,15 @@ std::string KeypointFormatNames() {
   return out;
 }
 
+std::string KeypointFormatSizes(int values_per_point) {
+  std::string out;
+  for (size_t i = 0; i < std::size(kLayouts); ++i) {
+    out += i == 0 ? "" : i + 1 == std::size(kLayouts) ? " or " : ", ";
+    out += std::to_string(values_per_point * kLayouts[i].points) + " (" + std::string(kLayouts[i].name) + ")";
+  }
+  return out;
+}
+
 int KeypointFormatPoints(KeypointFormat format) { return static_cast<int>(LayoutOf(format).points); }
 
 bool KeypointFormatForPoints(int points, KeypointFormat* format) {

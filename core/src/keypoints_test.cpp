@@ -92,6 +92,8 @@ TEST(KeypointsTest, FormatNamesRoundTrip) {
   }
   EXPECT_EQ(KeypointFormatNames(),
             "\"body25\", \"coco18\", \"coco17\", \"internal\", \"halpe26\", \"coco-wholebody\", \"mediapipe33\"");
+  EXPECT_EQ(KeypointFormatSizes(1), "25 (body25), 18 (coco18), 17 (coco17), 57 (internal), 26 (halpe26), "
+                                    "133 (coco-wholebody) or 33 (mediapipe33)");
   KeypointFormat unchanged = KeypointFormat::kCoco17;
   EXPECT_FALSE(ParseKeypointFormat("BODY25 ", &unchanged));
   EXPECT_EQ(unchanged, KeypointFormat::kCoco17);

@@ -18,7 +18,7 @@
 //     instances; an instance is {"keypoints": [[x, y], ...],
 //     "keypoint_scores": [...]} with the format following from the point
 //     count (17 COCO-17, 26 Halpe-26, 133 COCO-WholeBody, 33 MediaPipe-33,
-//     25 BODY25, 18 COCO-18); scores above 1 count as 1.
+//     or any other of keypoints.h); scores above 1 count as 1.
 //   * a MocapNET CSV file: a header row whose columns are found by name
 //     (frameNumber, skeletonID, totalSkeletons optional), then one row per
 //     frame (and skeleton); other columns, e.g. face or bkg, are ignored.

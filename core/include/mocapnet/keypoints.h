@@ -112,6 +112,9 @@ std::string_view KeypointFormatName(KeypointFormat format);
 bool ParseKeypointFormat(std::string_view name, KeypointFormat* format);
 // Every format name, comma-separated and quoted, for messages.
 std::string KeypointFormatNames();
+// The sizes that tell formats apart, for messages: with 3 values per point
+// "75 (body25), 54 (coco18), ... or 99 (mediapipe33)", with 1 the point counts.
+std::string KeypointFormatSizes(int values_per_point);
 // Number of body points a format carries (25, 18, 17, 57, 26, 133, 33).
 int KeypointFormatPoints(KeypointFormat format);
 // The format whose body has `points` points; false if none has.
