@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "input_options.h"
 #include "model_options.h"
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
@@ -70,7 +71,7 @@ int RunConvert(const std::vector<std::string>& argv) {
             "--filter offline, else repeat the previous pose; the summary counts them and records the settings.\n"
             "People are tracked across frames (mocapnet/tracking.h): the output follows the main performer, or\n"
             "with --people all every tracked person gets its own BVH.");
-  args.Option("--from", 1, "", "OpenPose JSON file, folder of OpenPose JSON files, or MocapNET CSV")
+  args.Option("--from", 1, "", "OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV")
       .Option("--size", 2, "", "frame width and height in pixels of the video the keypoints come from")
       .Option("--fps", 1, "30", "frame rate of the output BVH")
       .Option("--threshold", 1, "0.1", "keypoint confidence below which a point counts as not visible")
@@ -79,6 +80,8 @@ int RunConvert(const std::vector<std::string>& argv) {
               "                          the start, kept by the tracker); all: DIR/person-<k>.bvh per tracked\n"
               "                          person (k by first appearance) and DIR/tracks.json (mocapnet/tracking.h)")
       .Option("--quiet", 0, "", "no progress bar and no summary");
+  AddCoordinatesOption(&args);
+  AddCameraOptions(&args, true);
   AddModelOptions(&args);
   AddTemporalOptions(&args, kDefaultFilter);
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
@@ -94,18 +97,22 @@ int RunConvert(const std::vector<std::string>& argv) {
     return Fail("convert", Status::InvalidArgument("--people must be main or all, got '" + people_mode + "'"));
   }
   const bool all = people_mode == "all";
-  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status()}) {
+  Result<Coordinates> coordinates = ReadCoordinatesOption(args);
+  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status(),
+                          coordinates.status()}) {
     if (!s.ok()) return Fail("convert", s);
   }
+  Result<Camera> camera = ReadCameraOptions(args, *width, *height);
+  if (!camera.ok()) return Fail("convert", camera.status());
   const auto start = std::chrono::steady_clock::now();
   const std::string from = args.Get("--from");
-  Result<std::vector<KeypointFrame>> frames = ReadKeypoints(from, *width, *height);
-  if (!frames.ok()) return Fail("convert", frames.status());
-  if (frames->empty()) return Fail("convert", Status::InvalidArgument(from + ": no frames"));
+  Result<KeypointInput> input = ReadKeypoints(from, {*width, *height, *coordinates});
+  if (!input.ok()) return Fail("convert", input.status());
+  if (input->frames.empty()) return Fail("convert", Status::InvalidArgument(from + ": no frames"));
 
   // Map and track every frame first, so a bad frame fails before any work is done.
   Result<TrackedSequence> tracked =
-      TrackSequence(*frames, Camera::ForFrame(*width, *height), static_cast<float>(*threshold), TrackerOptions{}, from);
+      TrackSequence(input->frames, *camera, static_cast<float>(*threshold), TrackerOptions{}, from);
   if (!tracked.ok()) return Fail("convert", tracked.status());
   std::vector<PersonFrames> people;
   if (all) {
@@ -137,9 +144,13 @@ int RunConvert(const std::vector<std::string>& argv) {
                   all ? (out + "/" + PersonFile(static_cast<int>(k))).c_str() : out.c_str(), assembler.frames(),
                   assembler.estimated(), assembler.no_person(), assembler.too_few_points());
     }
-    std::printf("%s: %zu %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s\n", out.c_str(),
-                motions->size(), motions->size() == 1 ? "person" : "people", (*model)->lambda(), seconds,
-                estimated_points / std::max(1e-9, estimate_seconds), DescribeTemporalOptions(*temporal).c_str());
+    std::printf("%s: %zu %s; coordinates %s%s, camera %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; "
+                "temporal: %s\n",
+                out.c_str(), motions->size(), motions->size() == 1 ? "person" : "people",
+                std::string(CoordinatesName(input->coordinates)).c_str(),
+                *coordinates == Coordinates::kAuto ? " (auto)" : "", DescribeCamera(*camera).c_str(),
+                (*model)->lambda(), seconds, estimated_points / std::max(1e-9, estimate_seconds),
+                DescribeTemporalOptions(*temporal).c_str());
   }
   return 0;
 }

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "commands.h"
+#include "input_options.h"
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/kinematics.h"
 #include "mocapnet/offline/dataset.h"
@@ -137,6 +138,7 @@ int RunSynth(const std::vector<std::string>& argv) {
               "                          (offline/scenes.h); truth in DIR/ground_truth-<p>.bvh")
       .Option("--people", 1, "2", "with --scene: number of performers (1 to 3)")
       .Option("--ids", 0, "", "with --scene: give each performer a detector person_id (100 + p)");
+  AddCameraOptions(&args, false);
   if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
   if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
   Result<int> count = args.Integer("--count", 1, 1000000);
@@ -154,7 +156,9 @@ int RunSynth(const std::vector<std::string>& argv) {
   Result<PoseLibrary> library = LoadMotion(args);
   if (!library.ok()) return Fail("synth", library.status());
   GeneratorOptions options;
-  options.camera = Camera::ForFrame(*width, *height);
+  Result<Camera> camera = ReadCameraOptions(args, *width, *height);
+  if (!camera.ok()) return Fail("synth", camera.status());
+  options.camera = *camera;
   options.seed = static_cast<std::uint64_t>(*seed);
   if (!args.Has("--noisy")) {
     options.max_noise_pixels = 0;
