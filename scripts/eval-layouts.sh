@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Accuracy per detector layout, for the models under one folder: the
+# per-frame evaluation of the split's validation files and of subject 14's
+# held-out ASF/AMC trials (14_14, 14_20), rendering only the points each
+# layout gives (mocapnet eval --layout), at noise 0, 5 and 10 px. One JSON
+# report per λ, layout and evaluation: OUT_PREFIX-<eval>-<layout>-<lambda>.json,
+# and a Markdown table of MPJPE-PA on standard output.
+# Comparing two model folders (before and after a retrain) is running this
+# twice with the same DATA_ROOT: frames, cameras and noise are seeded.
+# Usage: scripts/eval-layouts.sh DATA_ROOT MODELS_DIR OUT_PREFIX [LAMBDA ...]   (default: 1.0 2.0)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+usage="usage: $0 DATA_ROOT MODELS_DIR OUT_PREFIX [LAMBDA ...]"
+data="${1:?$usage}"
+models="${2:?$usage}"
+out="${3:?$usage}"
+shift 3
+lambdas=("$@")
+[[ $# -eq 0 ]] && lambdas=(1.0 2.0)
+tool=${MOCAPNET_TOOL:-build/bin/mocapnet}
+layouts=(${MOCAPNET_LAYOUTS:-body25-hands body25 coco17})
+mkdir -p "$(dirname "$out")"
+echo "| λ | evaluation | layout | σ 0 | σ 5 | σ 10 |"
+echo "|---|---|---|---|---|---|"
+for lambda in "${lambdas[@]}"; do
+  for layout in "${layouts[@]}"; do
+    common=(--models "$models" --lambda "$lambda" --layout "$layout" --noise 0,5,10 --no-baselines --format json)
+    "$tool" eval --data "$data" --split models/cmu-split.txt "${common[@]}" --stride 8 > "$out-validation-$layout-$lambda.json"
+    "$tool" eval --bvh "$data/cmu/14/14_14.amc,$data/cmu/14/14_20.amc" "${common[@]}" --stride 8 \
+      > "$out-subject14-$layout-$lambda.json"
+    for kind in validation subject14; do
+      jq -r --arg l "$lambda" --arg k "$kind" --arg y "$layout" \
+        '[.overall[] | select(.method == "mocapnet") | .mpjpe_pa_mm * 10 | round / 10 | tostring] |
+         "| \($l) | \($k) | \($y) | " + join(" | ") + " |"' "$out-$kind-$layout-$lambda.json"
+    done
+  done
+done
