@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 
 #include "log.h"
@@ -37,10 +38,13 @@ ZmqFront* zmq_front;
   std::abort();
 }
 
-// The HTTP front's reading of a body: empty is {}, otherwise JSON.
-Result<json> Body(const std::string& text) {
+// The HTTP front's reading of a body: empty is {}, otherwise JSON within
+// the request limits; nullopt when refused.
+std::optional<json> Body(const std::string& text) {
   if (text.empty()) return json::object();
-  return ParseJson(text, "request body");
+  json body;
+  if (service->ParseRequest(text, "request body", &body)) return std::nullopt;
+  return body;
 }
 
 void CloseOpened(const Reply& reply) {
@@ -93,8 +97,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (op == "session.open" && status == 201) (void)service->CloseSession(parsed["session"].get<std::string>());
     return 0;
   }
-  Result<json> body = Body(text);
-  if (!body.ok()) return 0;
+  const std::optional<json> body = Body(text);
+  if (!body) return 0;
   switch (route) {
     case 0: (void)service->Estimate(*body); break;
     case 1: (void)service->Convert(*body); break;

@@ -19,10 +19,25 @@ info:
     already_appended (a numbered append repeated: harmless for a retry);
     413 body_too_large, too_many_frames, session_full;
     429 rate_limited, too_many_client_sessions (with Retry-After);
-    503 too_many_sessions, shutting_down (with Retry-After); 500 internal.
+    503 too_many_sessions, shutting_down, server_busy (the server holds
+    --max-request-bytes of requests), too_many_connections (the client's
+    address has --max-connections-per-client open) (with Retry-After);
+    500 internal. Framing errors, answered before routing and followed by
+    closing the connection: 400 invalid_request (malformed request line or
+    header, Content-Length not a whole number, both Content-Length and
+    Transfer-Encoding); 408 request_timeout (head and body not complete
+    within --read-timeout of the first byte); 411 length_required (POST
+    without Content-Length or chunked body); 413 body_too_large (also for
+    chunked bodies, and before "100 Continue"); 414 uri_too_long (request
+    line over 8 KiB); 417 expectation_failed; 431 headers_too_large (head
+    over 16 KiB or 100 header lines); 501 not_implemented (unknown method or
+    transfer coding); 505 http_version_not_supported. Pipelined requests
+    are answered in order.
 
     Access control (optional, mocapnet-server --api-keys-file): every route
-    but /healthz and /readyz then needs "Authorization: Bearer <key>".
+    but /healthz and /readyz then needs "Authorization: Bearer <key>" (the
+    scheme in any case). A session belongs to the key that opened it: for
+    every other key its routes answer 404 unknown_session.
 
     Limits (mocapnet-server --help; defaults): body 8 MiB, 1024 frames per
     request, 64 open sessions, 18000 frames per session, sessions closed

@@ -1,6 +1,6 @@
 # mocapnet-server: the service library (mocapnet_server), its binary and tests.
 include(sources.cmake)
-add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/server.cpp)
+add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/http_wire.cpp src/server.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)
@@ -14,6 +14,7 @@ if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
     src/batcher_test.cpp
     src/fault_test.cpp
+    src/hardening_test.cpp
     src/proto_test.cpp
     src/request_test.cpp
     src/sessions_test.cpp

@@ -558,18 +558,59 @@ Status MalformedJson(std::string_view text, const std::string& source) {
                                  ": " + locator.description_);
 }
 
-Result<json> ParseJson(std::string_view text, const std::string& source) {
+Result<json> ParseJson(std::string_view text, const std::string& source) { return ParseJson(text, source, {}); }
+
+size_t JsonValueBytes(json::parse_event_t event, const json& parsed) {
+  constexpr size_t kValue = sizeof(json), kHeap = 16;  // malloc's overhead per block
+  switch (event) {
+    case json::parse_event_t::object_start: return kValue + sizeof(json::object_t) + kHeap;
+    case json::parse_event_t::array_start: return kValue + sizeof(json::array_t) + kHeap;
+    case json::parse_event_t::key: {
+      const size_t key = parsed.get_ref<const std::string&>().size();
+      return 32 + sizeof(std::string) + kHeap + (key > 15 ? key + 1 + kHeap : 0);  // map node and key
+    }
+    case json::parse_event_t::value:
+      if (!parsed.is_string()) return kValue;
+      return kValue + sizeof(std::string) + kHeap + [&] {
+        const size_t n = parsed.get_ref<const std::string&>().size();
+        return n > 15 ? n + 1 + kHeap : 0;
+      }();
+    default: return 0;
+  }
+}
+
+Result<json> ParseJson(std::string_view text, const std::string& source, const JsonLimits& limits, JsonLimit* passed) {
   bool too_deep = false;
+  JsonLimit limit = JsonLimit::kNone;
+  size_t bytes = 0, counted = 0;
+  bool in_counted = false;  // the last key at depth 1 was counted_field
   // `depth` is the number of arrays and objects around the event, so a
   // container starting at depth kMaxJsonDepth is one level too many.
-  const json::parser_callback_t keep_shallow = [&too_deep](int depth, json::parse_event_t event, json&) {
+  const json::parser_callback_t keep = [&](int depth, json::parse_event_t event, json& parsed) {
+    if (too_deep || limit != JsonLimit::kNone) return false;
     const bool opens = event == json::parse_event_t::array_start || event == json::parse_event_t::object_start;
     if (opens && depth >= kMaxJsonDepth) too_deep = true;
-    return !too_deep;
+    if (limits.max_bytes > 0 && (bytes += JsonValueBytes(event, parsed)) > limits.max_bytes) limit = JsonLimit::kBytes;
+    if (limits.counted_field && depth == 1 && event == json::parse_event_t::key) {
+      in_counted = parsed.get_ref<const std::string&>() == limits.counted_field;
+    }
+    // An element of the counted array starts at depth 2 (a scalar is a value event there).
+    const bool element = depth == 2 && (opens || event == json::parse_event_t::value);
+    if (in_counted && element && ++counted > limits.max_counted) limit = JsonLimit::kCounted;
+    return !too_deep && limit == JsonLimit::kNone;
   };
-  json doc = json::parse(text.begin(), text.end(), keep_shallow, /*allow_exceptions=*/false);
+  json doc = json::parse(text.begin(), text.end(), keep, /*allow_exceptions=*/false);
+  if (passed) *passed = limit;
   if (too_deep) {
     return Status::InvalidArgument(source + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+  }
+  if (limit == JsonLimit::kCounted) {
+    return Status::ResourceExhausted(source + ": more than " + std::to_string(limits.max_counted) + " elements in \"" +
+                                     limits.counted_field + "\"");
+  }
+  if (limit == JsonLimit::kBytes) {
+    return Status::ResourceExhausted(source + ": parsed, the document would take more than " +
+                                     std::to_string(limits.max_bytes) + " bytes of memory");
   }
   if (doc.is_discarded()) return MalformedJson(text, source);
   return doc;

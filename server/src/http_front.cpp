@@ -1,7 +1,11 @@
 #include "http_front.h"
 
+#include <malloc.h>
+#include <netdb.h>
 #include <sys/socket.h>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <thread>
 
@@ -14,17 +18,18 @@ namespace {
 const char* kJson = "application/json";
 const char* kSessionIdHeader = "X-Mocapnet-Session-Id";
 
-// Parses a request body into JSON (an empty body reads as {}).
-Result<json> BodyJson(const httplib::Request& req) {
-  if (req.body.empty()) return json::object();
-  return ParseJson(req.body, "request body");
-}
 
-// The key of "Authorization: Bearer <key>", or "".
+// The key of "Authorization: Bearer <key>", or "" (the scheme is
+// case-insensitive, RFC 9110 11.1).
 std::string BearerToken(const httplib::Request& req) {
   const std::string value = req.get_header_value("Authorization");
-  constexpr std::string_view kBearer = "Bearer ";
-  return value.starts_with(kBearer) ? value.substr(kBearer.size()) : "";
+  const size_t space = value.find(' ');
+  if (space != 6 || !std::equal(value.begin(), value.begin() + 6, "bearer",
+                                [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; })) {
+    return "";
+  }
+  const size_t key = value.find_first_not_of(' ', space);
+  return key == std::string::npos ? "" : value.substr(key);
 }
 
 // The first address of X-Forwarded-For (the original client, as a proxy
@@ -50,11 +55,81 @@ Reply LibraryError(const httplib::Request& req, int status) {
       }
       return ErrorReply(413, "body_too_large", "the request body is larger than the server's limit");
     case 400: return ErrorReply(400, "invalid_request", "malformed HTTP request");
-    default: return ErrorReply(status, "http_" + std::to_string(status), "the HTTP request could not be served");
+    case 414: return ErrorReply(414, "uri_too_long", "the request target is too long");
+    // Any other status the library sets (416 for an unsatisfiable Range) keeps a documented code.
+    default: return ErrorReply(status, "invalid_request", "the HTTP request could not be served (status " +
+                                                              std::to_string(status) + ")");
   }
 }
 
+// A request read by http_wire.h, replayed to cpp-httplib from memory; the
+// reply goes to the client through the Connection (bounded writes).
+class ReplayStream : public httplib::Stream {
+ public:
+  ReplayStream(const WireRequest& request, Connection* connection, const std::string& address, int port)
+      : head_(request.head), body_(request.body), connection_(connection), address_(address), port_(port) {}
+
+  bool is_readable() const override { return offset_ < head_.size() + body_.size(); }
+  bool is_writable() const override { return true; }
+  ssize_t read(char* ptr, size_t size) override {
+    const std::string_view from = offset_ < head_.size() ? head_.substr(offset_) : body_.substr(offset_ - head_.size());
+    const size_t n = std::min(size, from.size());
+    std::copy_n(from.data(), n, ptr);
+    offset_ += n;
+    return static_cast<ssize_t>(n);
+  }
+  ssize_t write(const char* ptr, size_t size) override {
+    return connection_->Write(ptr, size) ? static_cast<ssize_t>(size) : -1;
+  }
+  void get_remote_ip_and_port(std::string& ip, int& port) const override {
+    ip = address_;
+    port = port_;
+  }
+  void get_local_ip_and_port(std::string& ip, int& port) const override { SocketAddress(connection_->fd(), false, &ip, &port); }
+  socket_t socket() const override { return connection_->fd(); }
+
+  // The numeric address of a socket's peer (or its own end).
+  static void SocketAddress(int fd, bool peer, std::string* ip, int* port) {
+    sockaddr_storage addr{};
+    socklen_t len = sizeof addr;
+    const int got = peer ? ::getpeername(fd, reinterpret_cast<sockaddr*>(&addr), &len)
+                         : ::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+    char host[NI_MAXHOST] = "", service[NI_MAXSERV] = "0";
+    if (got == 0) {
+      ::getnameinfo(reinterpret_cast<sockaddr*>(&addr), len, host, sizeof host, service, sizeof service,
+                    NI_NUMERICHOST | NI_NUMERICSERV);
+    }
+    *ip = host;
+    *port = std::atoi(service);
+  }
+
+ private:
+  const std::string_view head_, body_;
+  Connection* const connection_;
+  const std::string& address_;
+  const int port_;
+  size_t offset_ = 0;
+};
+
+// Bodies at least this large are followed by malloc_trim: glibc keeps freed
+// memory of large requests otherwise (RSS 228 MB -> 1.7 GB over 54 rejected
+// 8 MiB requests, issue 25), though every byte of it is free.
+constexpr size_t kTrimAfterBodyBytes = 1 << 20;
+
 }  // namespace
+
+bool ListeningServer::Process(httplib::Stream& stream, bool close_connection) {
+  bool closed = false;
+  const bool written = process_request(stream, close_connection, closed, [](httplib::Request&) {});
+  return written && !closed && !close_connection;
+}
+
+bool ListeningServer::process_and_close_socket(socket_t sock) {
+  serve(sock);
+  ::shutdown(sock, SHUT_RDWR);
+  ::close(sock);
+  return true;
+}
 
 HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
     : service_(service), metrics_(metrics), log_(log) {
@@ -62,23 +137,33 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   const int threads = o.http_threads;
   http_.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   http_.set_payload_max_length(o.max_body_bytes);
-  http_.set_read_timeout(o.http_read_timeout_s, 0);
-  http_.set_write_timeout(o.http_read_timeout_s, 0);
-  // Idle keep-alive connections hold a worker thread and delay a graceful
-  // stop by up to this long.
-  http_.set_keep_alive_timeout(2);
+  wire_.max_body_bytes = o.max_body_bytes;
+  wire_.request_timeout = std::chrono::seconds(o.http_read_timeout_s);
+  wire_.write_timeout = std::chrono::seconds(o.http_read_timeout_s);
+  // The Keep-Alive header the library writes says how long an idle
+  // connection is kept (wire_.idle_timeout).
+  http_.set_keep_alive_timeout(std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count());
   http_.set_keep_alive_max_count(1000);
   http_.set_tcp_nodelay(true);
+  http_.serve = [this](int fd) { ServeConnection(fd); };
 
-  auto with_body = [](Reply (Service::*op)(const json&), Service* s) {
-    return [op, s](const httplib::Request& req, const std::string&) {
-      Result<json> body = BodyJson(req);
-      if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
-      return (s->*op)(*body);
+  // A request body as JSON (an empty body reads as {}), or the refusal.
+  auto body_json = [this](const httplib::Request& req, json* body) -> std::optional<Reply> {
+    if (req.body.empty()) {
+      *body = json::object();
+      return std::nullopt;
+    }
+    return service_->ParseRequest(req.body, "request body", body);
+  };
+  auto with_body = [body_json](Reply (Service::*op)(const json&), Service* s) {
+    return [op, s, body_json](const httplib::Request& req, const std::string&) {
+      json body;
+      if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
+      return (s->*op)(body);
     };
   };
-  auto with_id = [](Reply (Service::*op)(const std::string&), Service* s) {
-    return [op, s](const httplib::Request& req, const std::string&) { return (s->*op)(req.matches[1]); };
+  auto with_id = [](Reply (Service::*op)(const std::string&, const std::string&), Service* s) {
+    return [op, s](const httplib::Request& req, const std::string& client) { return (s->*op)(req.matches[1], client); };
   };
   Route("GET", "/healthz", "/healthz", [this](const httplib::Request&, const std::string&) { return service_->Health(); });
   Route("GET", "/readyz", "/readyz", [this](const httplib::Request&, const std::string&) { return service_->Ready(); });
@@ -89,17 +174,17 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   Route("POST", "/v1/bvh", "/v1/bvh", with_body(&Service::Convert, service_));
   // A load balancer that routes sessions by id proposes the id in a header
   // (docker/nginx.conf), so that the session is created where its id hashes.
-  Route("POST", "/v1/sessions", "/v1/sessions", [this](const httplib::Request& req, const std::string& client) {
-    Result<json> body = BodyJson(req);
-    if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
-    if (req.has_header(kSessionIdHeader) && body->is_object()) (*body)["session"] = req.get_header_value(kSessionIdHeader);
-    return service_->OpenSession(*body, client);
+  Route("POST", "/v1/sessions", "/v1/sessions", [this, body_json](const httplib::Request& req, const std::string& client) {
+    json body;
+    if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
+    if (req.has_header(kSessionIdHeader) && body.is_object()) body["session"] = req.get_header_value(kSessionIdHeader);
+    return service_->OpenSession(body, client);
   });
   Route("POST", R"(/v1/sessions/([^/]+)/frames)", "/v1/sessions/{id}/frames",
-        [this](const httplib::Request& req, const std::string&) {
-          Result<json> body = BodyJson(req);
-          if (!body.ok()) return ErrorReply(400, "invalid_json", body.status().message());
-          return service_->AppendFrames(req.matches[1], *body);
+        [this, body_json](const httplib::Request& req, const std::string& client) {
+          json body;
+          if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
+          return service_->AppendFrames(req.matches[1], body, client);
         });
   Route("GET", R"(/v1/sessions/([^/]+)/bvh)", "/v1/sessions/{id}/bvh", with_id(&Service::SessionBvh, service_));
   Route("DELETE", R"(/v1/sessions/([^/]+))", "/v1/sessions/{id}", with_id(&Service::CloseSession, service_));
@@ -129,6 +214,56 @@ std::string HttpFront::ClientAddress(const httplib::Request& req) const {
     if (std::string forwarded = ForwardedFor(req); !forwarded.empty()) return forwarded;
   }
   return req.remote_addr;
+}
+
+bool HttpFront::OpenConnection(const std::string& address) {
+  if (service_->options().trust_forwarded_for) return true;  // every connection is the proxy's
+  std::lock_guard<std::mutex> lock(connections_mutex_);
+  int& open = connections_[address];
+  if (open >= service_->options().max_connections_per_client) return false;
+  ++open;
+  return true;
+}
+
+void HttpFront::CloseConnection(const std::string& address) {
+  if (service_->options().trust_forwarded_for) return;
+  std::lock_guard<std::mutex> lock(connections_mutex_);
+  if (const auto it = connections_.find(address); it != connections_.end() && --it->second <= 0) connections_.erase(it);
+}
+
+void HttpFront::ServeConnection(int fd) {
+  std::string address;
+  int port = 0;
+  ReplayStream::SocketAddress(fd, true, &address, &port);
+  Connection connection(fd, wire_, &stopping_, &service_->request_bytes());
+  auto refuse = [&](const WireError& e) {
+    metrics_->CountRequest("http", "unmatched", e.status, 0);
+    metrics_->CountError("http", "unmatched", e.code);
+    connection.WriteError(e, ErrorReply(e.status, e.code, e.message).body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n");
+  };
+  if (!OpenConnection(address)) {
+    refuse(WireError{503, "too_many_connections",
+                     "client " + address + " has " + std::to_string(service_->options().max_connections_per_client) +
+                         " HTTP connections open, its limit; reuse one (keep-alive) or close one",
+                     1});
+    return;
+  }
+  for (bool open = true; open;) {
+    WireRequest request;
+    WireError error;
+    const Connection::Read read = connection.Next(&request, &error);
+    if (read == Connection::Read::kEnded) break;
+    if (read == Connection::Read::kRefused) {
+      refuse(error);
+      break;
+    }
+    ReplayStream stream(request, &connection, address, port);
+    open = http_.Process(stream, stopping_);
+    const bool large = request.body.size() >= kTrimAfterBodyBytes;
+    request = WireRequest{};
+    if (large) malloc_trim(0);
+  }
+  CloseConnection(address);
 }
 
 void HttpFront::Route(const char* method, const std::string& pattern, const std::string& route, Operation op) {
@@ -205,6 +340,9 @@ void HttpFront::WaitUntilRunning() const {
   for (int i = 0; i < 5000 && !http_.is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
 }
 
-void HttpFront::Stop() { http_.stop(); }
+void HttpFront::Stop() {
+  stopping_ = true;
+  http_.stop();
+}
 
 }  // namespace mocapnet::server

@@ -6,12 +6,27 @@
 // /v1/sessions/{id}. Every error, the library's own included (unknown route,
 // body too large, malformed request line), gets the Service's JSON error body.
 //
+// Connections: requests are read by http_wire.h (bounds on the head, the
+// body, the time a request takes to arrive, pipelining) before the library
+// routes them; a client address may hold max_connections_per_client
+// connections at once (503 too_many_connections beyond, unless
+// trust_forwarded_for: then the proxy in front bounds them), so a few
+// clients cannot hold every worker thread. Bodies of 1 MiB or more are
+// followed by malloc_trim, so their memory goes back to the system.
+//
 // Thread safety: Bind(), then Run() on one thread; Stop() from any other
-// thread makes Run() return after the requests in flight are answered.
+// thread makes Run() return after the requests in flight are answered
+// (within WireLimits::stop_grace for their replies); connections waiting
+// for a request end at once.
 #pragma once
 
+#include <atomic>
+#include <functional>
+#include <map>
+#include <mutex>
 #include <string>
 
+#include "http_wire.h"
 #include "log.h"
 #include "metrics.h"
 #include "service.h"
@@ -22,12 +37,23 @@
 
 namespace mocapnet::server {
 
-// cpp-httplib listens with a backlog of 5 (compiled into Debian's library),
-// so a burst of connections loses SYNs and each lost one waits a second for
-// the kernel's retry. Listening again on the bound socket raises it.
+// cpp-httplib's server with our connection handling: every accepted
+// socket goes to `serve` (which reads requests with http_wire.h's bounds
+// and hands each to Process), not to the library's own reading.
 class ListeningServer : public httplib::Server {
  public:
+  // cpp-httplib listens with a backlog of 5 (compiled into Debian's library),
+  // so a burst of connections loses SYNs and each lost one waits a second for
+  // the kernel's retry. Listening again on the bound socket raises it.
   bool RaiseBacklog(int backlog);
+  // Routes and answers one complete request read from `stream`; false when
+  // the connection must close (the reply said so, or it could not be written).
+  bool Process(httplib::Stream& stream, bool close_connection);
+
+  std::function<void(int fd)> serve;
+
+ private:
+  bool process_and_close_socket(socket_t sock) override;
 };
 
 class HttpFront {
@@ -49,12 +75,22 @@ class HttpFront {
   void Send(const Reply& reply, httplib::Response& res) const;
   // Who the request is from, for per-client limits without API keys.
   std::string ClientAddress(const httplib::Request& req) const;
+  // Reads, answers and closes one connection (a worker thread of the pool).
+  void ServeConnection(int fd);
+  // Counts a connection of `address`; false when it has its limit open.
+  bool OpenConnection(const std::string& address);
+  void CloseConnection(const std::string& address);
 
   Service* const service_;
   Metrics* const metrics_;
   Logger* const log_;
   ListeningServer http_;
   int port_ = 0;
+  WireLimits wire_;
+  std::atomic<bool> stopping_{false};
+  std::mutex connections_mutex_;
+  std::map<std::string, int> connections_;  // open per client address
+
 };
 
 }  // namespace mocapnet::server

@@ -45,7 +45,12 @@ void DeclareOptions(Args* args) {
       .Option("--reorder-wait-ms", 1, std::to_string(d.reorder_wait.count()),
               "how long an append numbered with first_frame waits for earlier appends")
       .Option("--read-timeout", 1, std::to_string(d.http_read_timeout_s),
-              "seconds an HTTP client may stay silent mid-request")
+              "seconds an HTTP request's head and body may take to arrive, from its first byte")
+      .Option("--max-request-bytes", 1, std::to_string(d.max_request_bytes),
+              "request bodies and queued ZeroMQ messages held at once, bytes (at least --max-body;\n"
+              "                          beyond it 503 server_busy)")
+      .Option("--max-connections-per-client", 1, std::to_string(d.max_connections_per_client),
+              "HTTP connections one client address may hold open (not with --trust-forwarded-for)")
       .Option("--max-sessions-per-client", 1, std::to_string(d.sessions.max_per_client),
               "streaming sessions one client (API key, or address) may have open")
       .Option("--api-keys-file", 1, "", "file of API keys, one per line; then every route but /healthz and /readyz\n"
@@ -76,6 +81,8 @@ void DeclareOptions(Args* args) {
                           {"--session-idle", "MOCAPNET_SESSION_IDLE"},
                           {"--reorder-wait-ms", "MOCAPNET_REORDER_WAIT_MS"},
                           {"--read-timeout", "MOCAPNET_READ_TIMEOUT"},
+                          {"--max-request-bytes", "MOCAPNET_MAX_REQUEST_BYTES"},
+                          {"--max-connections-per-client", "MOCAPNET_MAX_CONNECTIONS_PER_CLIENT"},
                           {"--max-sessions-per-client", "MOCAPNET_MAX_SESSIONS_PER_CLIENT"},
                           {"--api-keys-file", "MOCAPNET_API_KEYS_FILE"},
                           {"--api-keys", "MOCAPNET_API_KEYS"},
@@ -101,7 +108,7 @@ Result<ServerOptions> ReadOptions(const Args& args) {
     long lo, hi;
     int* out;
   };
-  int max_body = 0, idle = 0, reorder = 0;
+  int max_body = 0, max_request_bytes = 0, idle = 0, reorder = 0;
   const IntegerOption integers[] = {
       {"--threads", 1, 1024, &o.http_threads},
       {"--zmq-threads", 1, 1024, &o.zmq_threads},
@@ -109,6 +116,8 @@ Result<ServerOptions> ReadOptions(const Args& args) {
       {"--max-wait-us", 0, 1000000, &o.batching.max_wait_us},
       {"--compute-threads", 1, 256, &o.batching.workers},
       {"--max-body", 1024, 1 << 30, &max_body},
+      {"--max-request-bytes", 1024, 1 << 30, &max_request_bytes},
+      {"--max-connections-per-client", 1, 1000000, &o.max_connections_per_client},
       {"--max-frames-per-request", 1, 1000000, &o.max_frames_per_request},
       {"--max-sessions", 1, 1000000, &o.sessions.max_sessions},
       {"--max-session-frames", 1, 10000000, &o.sessions.max_frames},
@@ -130,6 +139,11 @@ Result<ServerOptions> ReadOptions(const Args& args) {
   o.access.keys = args.Get("--api-keys");
   o.trust_forwarded_for = args.Has("--trust-forwarded-for");
   o.max_body_bytes = static_cast<size_t>(max_body);
+  o.max_request_bytes = static_cast<size_t>(max_request_bytes);
+  if (o.max_request_bytes < o.max_body_bytes) {
+    return Status::InvalidArgument("--max-request-bytes (" + std::to_string(max_request_bytes) +
+                                   ") must be at least --max-body (" + std::to_string(max_body) + ")");
+  }
   o.sessions.idle_timeout = std::chrono::seconds(idle);
   o.reorder_wait = std::chrono::milliseconds(reorder);
   return o;

@@ -1,10 +1,12 @@
 #include "service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
 #include "mocapnet/armature.h"
 #include "mocapnet/bvh.h"
+#include "mocapnet/keypoint_json.h"
 
 namespace mocapnet::server {
 
@@ -75,7 +77,8 @@ Reply ErrorReply(int status, const std::string& code, const std::string& message
 
 Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessControl access,
                  const ServerOptions& options, Metrics* metrics, Logger* log)
-    : options_(options), metrics_(metrics), log_(log), access_(std::move(access)), sessions_(options.sessions) {
+    : options_(options), metrics_(metrics), log_(log), access_(std::move(access)), sessions_(options.sessions),
+      request_bytes_(std::max(options.max_request_bytes, options.max_body_bytes)) {
   for (auto& model : models) {
     const double lambda = model->lambda();
     auto batcher = std::make_unique<BatchingEstimator>(
@@ -97,6 +100,31 @@ std::optional<Reply> Service::Admit(const std::string& key, const std::string& a
   }
   *client = *name;
   return std::nullopt;
+}
+
+std::optional<Reply> Service::ParseRequest(std::string_view text, const std::string& source, json* out) const {
+  JsonLimits limits;
+  limits.max_bytes = kJsonAmplification * text.size() + 4096;
+  limits.counted_field = "frames";
+  limits.max_counted = static_cast<size_t>(options_.max_frames_per_request);
+  JsonLimit passed = JsonLimit::kNone;
+  Result<json> parsed = ParseJson(text, source, limits, &passed);
+  if (parsed.ok()) {
+    *out = std::move(*parsed);
+    return std::nullopt;
+  }
+  switch (passed) {
+    case JsonLimit::kCounted:
+      return ErrorReply(413, "too_many_frames",
+                        "more than " + std::to_string(options_.max_frames_per_request) +
+                            " frames in one request; the limit is " + std::to_string(options_.max_frames_per_request));
+    case JsonLimit::kBytes:
+      return ErrorReply(413, "body_too_large",
+                        parsed.status().message() + " (" + std::to_string(kJsonAmplification) +
+                            " times its size): too many small values");
+    case JsonLimit::kNone: break;
+  }
+  return ErrorReply(400, "invalid_json", parsed.status().message());
 }
 
 Reply Service::Health() const { return JsonReply(200, {{"status", "alive"}}); }
@@ -314,7 +342,7 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   metrics_->CountSessionOpened();
   metrics_->SetOpenSessions(sessions_.open());
   log_->Log(LogLevel::kInfo, "session_opened",
-            {{"session", (*session)->id}, {"lambda", LambdaLabel(settings.lambda)}, {"fps", settings.fps}});
+            {{"session", SessionLogName((*session)->id)}, {"lambda", LambdaLabel(settings.lambda)}, {"fps", settings.fps}});
   return JsonReply(201,
           {{"session", (*session)->id},
            {"lambda", settings.lambda},
@@ -328,19 +356,22 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"temporal_description", DescribeTemporalOptions(settings.temporal)}});
 }
 
-Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, Reply* error) {
-  Result<std::shared_ptr<Session>> session = sessions_.Find(id);
+Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, const std::string& client, Reply* error) {
+  // Without keys a client is its address, which may change (NAT, proxies):
+  // then the unguessable id alone grants access.
+  const std::string owner = access_.keys_required() ? client : "";
+  Result<std::shared_ptr<Session>> session = sessions_.Find(id, owner);
   if (!session.ok()) {
-    const bool expired = sessions_.Expired(id);
+    const bool expired = sessions_.Expired(id, owner);
     *error = ErrorReply(expired ? 410 : 404, expired ? "session_expired" : "unknown_session",
                         session.status().message());
   }
   return session;
 }
 
-Reply Service::AppendFrames(const std::string& id, const json& request) {
+Reply Service::AppendFrames(const std::string& id, const json& request, const std::string& client) {
   Reply error;
-  Result<std::shared_ptr<Session>> found = FindSession(id, &error);
+  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
   if (!found.ok()) return error;
   Session& session = **found;
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
@@ -391,9 +422,9 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Parsed
                      {"total_frames", session.motion.frames()}});
 }
 
-Reply Service::SessionBvh(const std::string& id) {
+Reply Service::SessionBvh(const std::string& id, const std::string& client) {
   Reply error;
-  Result<std::shared_ptr<Session>> found = FindSession(id, &error);
+  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
   if (!found.ok()) return error;
   Session& session = **found;
   std::lock_guard<std::mutex> lock(session.mutex);
@@ -408,9 +439,9 @@ Reply Service::SessionBvh(const std::string& id) {
   return r;
 }
 
-Reply Service::CloseSession(const std::string& id) {
+Reply Service::CloseSession(const std::string& id, const std::string& client) {
   Reply error;
-  Result<std::shared_ptr<Session>> found = FindSession(id, &error);
+  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
   if (!found.ok()) return error;
   int frames = 0;
   {
@@ -419,7 +450,7 @@ Reply Service::CloseSession(const std::string& id) {
   }
   if (!sessions_.Close(id)) return ErrorReply(404, "unknown_session", "session " + id + " was closed");
   metrics_->SetOpenSessions(sessions_.open());
-  log_->Log(LogLevel::kInfo, "session_closed", {{"session", id}, {"frames", frames}});
+  log_->Log(LogLevel::kInfo, "session_closed", {{"session", SessionLogName(id)}, {"frames", frames}});
   return JsonReply(200, {{"session", id}, {"closed", true}, {"frames", frames}});
 }
 

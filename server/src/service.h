@@ -8,7 +8,10 @@
 //   404 unknown_session, not_found        410 session_expired
 //   409 out_of_order, already_appended                       413 body_too_large, too_many_frames, session_full
 //   401 unauthorized                       429 rate_limited, too_many_client_sessions
-//   503 too_many_sessions, shutting_down   500 internal
+//   503 too_many_sessions, shutting_down, server_busy, too_many_connections   500 internal
+// and, from the HTTP framing (http_wire.h): 408 request_timeout, 411
+// length_required, 414 uri_too_long, 417 expectation_failed, 431
+// headers_too_large, 501 not_implemented, 505 http_version_not_supported.
 // Motion rows are the canonical armature's 132 channels in the skeleton's
 // channel order, rounded to the BVH writer's 4 decimals, so a row equals
 // the same frame in the session's BVH file.
@@ -25,6 +28,7 @@
 
 #include "access.h"
 #include "batcher.h"
+#include "budget.h"
 #include "log.h"
 #include "metrics.h"
 #include "request.h"
@@ -59,6 +63,17 @@ class Service {
   // name per-client limits use) or returns the 401 / 429 refusal.
   std::optional<Reply> Admit(const std::string& key, const std::string& address, std::string* client);
 
+  // A parsed request costs at most this many times its size in memory
+  // (JsonValueBytes' estimate); a document of many tiny values that would
+  // take more is refused while it is read (413 body_too_large). A request of
+  // keypoints takes 2-4 times its size, one of zeros ("0,0,0") 8 times.
+  static constexpr size_t kJsonAmplification = 12;
+  // A request document (HTTP body, ZeroMQ message) parsed within the
+  // limits, checked as it is read: nesting (400 invalid_json), more than
+  // max_frames_per_request "frames" (413 too_many_frames), memory
+  // (kJsonAmplification). `source` names it in errors ("request body").
+  std::optional<Reply> ParseRequest(std::string_view text, const std::string& source, json* out) const;
+
   Reply Health() const;
   Reply Ready() const;
   Reply MetricsText() const;
@@ -67,10 +82,12 @@ class Service {
   Reply Estimate(const json& request);
   // Frames in, the complete BVH of them out (one request, no session).
   Reply Convert(const json& request);
+  // `client` is Admit's name. With API keys, a session belongs to the key
+  // that opened it: for any other key it is unknown (404 unknown_session).
   Reply OpenSession(const json& request, const std::string& client = "");
-  Reply AppendFrames(const std::string& id, const json& request);
-  Reply SessionBvh(const std::string& id);
-  Reply CloseSession(const std::string& id);
+  Reply AppendFrames(const std::string& id, const json& request, const std::string& client = "");
+  Reply SessionBvh(const std::string& id, const std::string& client = "");
+  Reply CloseSession(const std::string& id, const std::string& client = "");
 
   // Closes idle sessions (called periodically by the server).
   void ExpireIdleSessions();
@@ -78,6 +95,8 @@ class Service {
   void BeginShutdown() { shutting_down_ = true; }
 
   const ServerOptions& options() const { return options_; }
+  // The bytes of requests held at once (budget.h), shared by both fronts.
+  ByteBudget& request_bytes() { return request_bytes_; }
 
  private:
   struct Engine {
@@ -104,7 +123,7 @@ class Service {
   static json AppendToMotion(const Engine& engine, const ParsedFrames& frames, SequenceMotion* motion);
   // The request's frames, unparsed; or the refusal (missing, too many).
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
-  Result<std::shared_ptr<Session>> FindSession(const std::string& id, Reply* error);
+  Result<std::shared_ptr<Session>> FindSession(const std::string& id, const std::string& client, Reply* error);
   Reply AppendLocked(Session& session, const Engine& engine, const ParsedFrames& frames, int first_frame);
 
   const ServerOptions options_;
@@ -115,6 +134,7 @@ class Service {
   double default_lambda_ = 1.0;
   SessionStore sessions_;
   std::atomic<bool> shutting_down_{false};
+  ByteBudget request_bytes_;
 };
 
 }  // namespace mocapnet::server

@@ -1,5 +1,6 @@
 #include "sessions.h"
 
+#include <cstdint>
 #include <cstdio>
 
 namespace mocapnet::server {
@@ -47,11 +48,19 @@ Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& setti
   return session;
 }
 
-Result<std::shared_ptr<Session>> SessionStore::Find(const std::string& id) {
+std::string SessionLogName(const std::string& id) {
+  uint64_t hash = 1469598103934665603ull;  // FNV-1a
+  for (unsigned char c : id) hash = (hash ^ c) * 1099511628211ull;
+  char text[16];
+  std::snprintf(text, sizeof text, "s-%08x", static_cast<unsigned>(hash >> 32));
+  return text;
+}
+
+Result<std::shared_ptr<Session>> SessionStore::Find(const std::string& id, const std::string& owner) {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = sessions_.find(id);
-  if (it != sessions_.end()) return it->second;
-  if (expired_.count(id)) {
+  if (it != sessions_.end() && (owner.empty() || it->second->owner == owner)) return it->second;
+  if (const auto e = expired_.find(id); e != expired_.end() && (owner.empty() || e->second == owner)) {
     return Status::NotFound("session " + id + " expired after " + std::to_string(limits_.idle_timeout.count()) +
                             " s without requests");
   }
@@ -63,9 +72,10 @@ void SessionStore::Forget(const Session& session) {
   if (n != open_by_owner_.end() && --n->second <= 0) open_by_owner_.erase(n);
 }
 
-bool SessionStore::Expired(const std::string& id) const {
+bool SessionStore::Expired(const std::string& id, const std::string& owner) const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return expired_.count(id) > 0;
+  const auto e = expired_.find(id);
+  return e != expired_.end() && (owner.empty() || e->second == owner);
 }
 
 bool SessionStore::Close(const std::string& id) {
@@ -96,7 +106,7 @@ int SessionStore::ExpireIdle(Clock::time_point now) {
     for (const auto& session : idle) {
       sessions_.erase(session->id);
       Forget(*session);
-      expired_.insert(session->id);
+      expired_[session->id] = session->owner;
       expired_order_.push_back(session->id);
       if (expired_order_.size() > kRememberedExpired) {
         expired_.erase(expired_order_.front());

@@ -14,6 +14,11 @@
 // ids of the last kRememberedExpired expired sessions are remembered, so a
 // client is told "expired" rather than "unknown".
 //
+// Owners: a session belongs to the client that opened it. Find and Expired
+// given an owner treat another owner's session as unknown, so that a client
+// cannot use, or even confirm, an id it did not open. Ids are secrets (128
+// random bits): logs name a session by SessionLogName instead.
+//
 // Thread safety: SessionStore methods may be called from any thread; a
 // Session's mutable state is guarded by its own mutex.
 #pragma once
@@ -25,7 +30,6 @@
 #include <memory>
 #include <mutex>
 #include <random>
-#include <set>
 #include <string>
 
 #include "mocapnet/camera.h"
@@ -72,6 +76,9 @@ class Session {
   std::condition_variable turn_;
 };
 
+// How logs name a session: "s-" and 8 hex digits of a hash of its id.
+std::string SessionLogName(const std::string& id);
+
 class SessionStore {
  public:
   static constexpr size_t kRememberedExpired = 4096;
@@ -85,10 +92,11 @@ class SessionStore {
   // kResourceExhausted when `owner` has max_per_client sessions open.
   Result<std::shared_ptr<Session>> Open(const SessionSettings& settings, SequenceMotion motion,
                                         const std::string& id = "", const std::string& owner = "");
-  // kNotFound for an unknown id; the message says when it expired instead.
-  Result<std::shared_ptr<Session>> Find(const std::string& id);
-  // Whether `id` is one of the remembered expired sessions.
-  bool Expired(const std::string& id) const;
+  // kNotFound for an unknown id, or one `owner` (when not "") did not open;
+  // the message says when it expired instead.
+  Result<std::shared_ptr<Session>> Find(const std::string& id, const std::string& owner = "");
+  // Whether `id` is one of the remembered expired sessions (of `owner`, when not "").
+  bool Expired(const std::string& id, const std::string& owner = "") const;
   // Removes the session; false if it was not open.
   bool Close(const std::string& id);
   // Closes sessions idle since before now - idle_timeout; returns how many.
@@ -106,7 +114,7 @@ class SessionStore {
   std::map<std::string, std::shared_ptr<Session>> sessions_;
   std::map<std::string, int> open_by_owner_;
   std::deque<std::string> expired_order_;
-  std::set<std::string> expired_;
+  std::map<std::string, std::string> expired_;  // id -> owner
   std::mt19937_64 random_;
 };
 

@@ -1,6 +1,7 @@
 #include "zmq_front.h"
 
 #include <chrono>
+#include <memory>
 #include <zmq_addon.hpp>
 
 #include "mocapnet/keypoint_json.h"
@@ -47,9 +48,9 @@ Reply Dispatch(Service* service, const std::string& op, const json& request, con
   if (op.starts_with("session.")) {
     const std::string id = session_id();
     if (id.empty()) return ErrorReply(400, "invalid_request", "\"" + op + "\" needs a \"session\" string");
-    if (op == "session.append") return service->AppendFrames(id, request);
-    if (op == "session.bvh") return service->SessionBvh(id);
-    if (op == "session.close") return service->CloseSession(id);
+    if (op == "session.append") return service->AppendFrames(id, request, client);
+    if (op == "session.bvh") return service->SessionBvh(id, client);
+    if (op == "session.close") return service->CloseSession(id, client);
   }
   return ErrorReply(400, "invalid_request",
                     "unknown op \"" + op.substr(0, 64) +
@@ -58,6 +59,44 @@ Reply Dispatch(Service* service, const std::string& op, const json& request, con
 }
 
 }  // namespace
+
+struct ZmqFront::UnreadReplies::Held {
+  UnreadReplies* ledger;
+  std::string peer;
+  std::string reply;
+};
+
+bool ZmqFront::UnreadReplies::Admits(const std::string& peer) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = by_peer_.find(peer);
+  return total_ < kMaxUnreadReplyBytesTotal && (it == by_peer_.end() || it->second < kMaxUnreadReplyBytes);
+}
+
+zmq::message_t ZmqFront::UnreadReplies::Message(const std::string& peer, std::string reply) {
+  auto* held = new Held{this, peer, std::move(reply)};
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    by_peer_[peer] += held->reply.size();
+    total_ += held->reply.size();
+  }
+  return zmq::message_t(held->reply.data(), held->reply.size(), &UnreadReplies::Free, held);
+}
+
+void ZmqFront::UnreadReplies::Free(void*, void* hint) {
+  std::unique_ptr<Held> held(static_cast<Held*>(hint));
+  UnreadReplies& ledger = *held->ledger;
+  std::lock_guard<std::mutex> lock(ledger.mutex_);
+  ledger.total_ -= held->reply.size();
+  if (const auto it = ledger.by_peer_.find(held->peer); it != ledger.by_peer_.end() &&
+                                                        (it->second -= held->reply.size()) == 0) {
+    ledger.by_peer_.erase(it);
+  }
+}
+
+size_t ZmqFront::UnreadReplies::total() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return total_;
+}
 
 ZmqFront::ZmqFront(Service* service, Metrics* metrics, Logger* log)
     : service_(service), metrics_(metrics), log_(log), context_(1),
@@ -104,29 +143,29 @@ std::string ZmqFront::Handle(const std::string& payload, const std::string& addr
                         "the message holds " + std::to_string(payload.size()) + " bytes; the limit is " +
                             std::to_string(service_->options().max_body_bytes));
     }
-    Result<json> request = ParseJson(payload, "message");
-    if (!request.ok()) return ErrorReply(400, "invalid_json", request.status().message());
-    if (!request->is_object()) return ErrorReply(400, "invalid_request", "the message must be a JSON object");
-    if (const auto i = request->find("id"); i != request->end()) {
+    json request;
+    if (std::optional<Reply> refused = service_->ParseRequest(payload, "message", &request)) return *refused;
+    if (!request.is_object()) return ErrorReply(400, "invalid_request", "the message must be a JSON object");
+    if (const auto i = request.find("id"); i != request.end()) {
       // ParseJson bounds the nesting (kMaxJsonDepth), so dumping cannot overflow the stack.
       if (Dump(*i).size() > kMaxIdBytes) {
         return ErrorReply(400, "invalid_request", "\"id\" is longer than " + std::to_string(kMaxIdBytes) + " bytes");
       }
       id = *i;
     }
-    const auto op = request->find("op");
-    if (op == request->end() || !op->is_string()) {
+    const auto op = request.find("op");
+    if (op == request.end() || !op->is_string()) {
       return ErrorReply(400, "invalid_request", "missing \"op\" string (e.g. \"estimate\")");
     }
     const std::string name = op->get<std::string>();
     if (IsKnownOp(name)) *route = name;  // unknown names never become metric labels
     std::string client;
     if (name != "health" && name != "ready") {
-      const auto key = request->find("key");
-      const std::string presented = key != request->end() && key->is_string() ? key->get<std::string>() : "";
+      const auto key = request.find("key");
+      const std::string presented = key != request.end() && key->is_string() ? key->get<std::string>() : "";
       if (std::optional<Reply> refused = service_->Admit(presented, address, &client)) return *refused;
     }
-    return Dispatch(service_, name, *request, client);
+    return Dispatch(service_, name, request, client);
   }();
   *status = reply.status;
   *error_code = reply.error_code();
@@ -151,16 +190,25 @@ void ZmqFront::WorkerLoop(int index) {
       job = std::move(jobs_.front());
       jobs_.pop_front();
     }
+    std::vector<zmq::message_t> parts;
+    for (zmq::message_t& e : job.envelope) parts.push_back(std::move(e));
+    const std::string peer = parts[0].to_string();
+    if (!unread_.Admits(peer)) {
+      CountUnread();
+      parts.clear();  // an empty message: the I/O thread counts it done, sends nothing
+      parts.emplace_back();
+      zmq::send_multipart(out, parts);
+      continue;
+    }
     const auto start = std::chrono::steady_clock::now();
     std::string route, error_code;
     int status = 0;
-    const std::string reply = Handle(job.payload, job.address, &route, &status, &error_code);
+    std::string reply = Handle(job.payload, job.address, &route, &status, &error_code);
+    job = Job{};  // the request's memory and budget, released before the reply waits to be read
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     metrics_->CountRequest("zmq", route, status, seconds);
     if (status >= 400) metrics_->CountError("zmq", route, error_code);
-    std::vector<zmq::message_t> parts;
-    for (zmq::message_t& e : job.envelope) parts.push_back(std::move(e));
-    parts.emplace_back(reply.data(), reply.size());
+    parts.push_back(unread_.Message(peer, std::move(reply)));
     zmq::send_multipart(out, parts);
   }
 }
@@ -188,22 +236,43 @@ void ZmqFront::Accept(std::vector<zmq::message_t> parts) {
     SendReply(envelope, ErrorMessage(nullptr, r));
     return;
   }
+  if (!unread_.Admits(envelope[0].to_string())) {
+    CountUnread();
+    return;
+  }
   std::lock_guard<std::mutex> lock(mutex_);
-  if (jobs_.size() >= kMaxQueuedRequests) {
+  ByteBudget::Reservation reservation = service_->request_bytes().Open();
+  if (jobs_.size() >= kMaxQueuedRequests || !reservation.Grow(parts.back().size())) {
     metrics_->CountRequest("zmq", "invalid", 503, 0);
     metrics_->CountError("zmq", "invalid", "server_busy");
-    SendReply(envelope, ErrorMessage(nullptr, ErrorReply(503, "server_busy", "too many requests queued; retry later")));
+    Reply busy = ErrorReply(503, "server_busy", "too many requests queued (count or bytes); retry later");
+    busy.body["retry_after_s"] = 1;
+    SendReply(envelope, ErrorMessage(nullptr, busy));
     return;
   }
   // The peer's IP address (libzmq's metadata on TCP messages); "zmq" otherwise.
   const char* peer = parts.back().gets("Peer-Address");
-  jobs_.push_back(Job{std::move(envelope), parts.back().to_string(), peer ? peer : "zmq"});
+  jobs_.push_back(Job{std::move(envelope), parts.back().to_string(), peer ? peer : "zmq", std::move(reservation)});
   ++in_flight_;
   work_ready_.notify_one();
 }
 
+void ZmqFront::CountUnread() {
+  metrics_->CountRequest("zmq", "unread", 503, 0);
+  metrics_->CountError("zmq", "unread", "reply_backlog");
+}
+
 void ZmqFront::RefuseWaiting() {
   const std::string refusal = ErrorMessage(nullptr, ErrorReply(503, "shutting_down", "the server is shutting down"));
+  std::deque<Job> queued;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    queued.swap(jobs_);
+  }
+  for (Job& job : queued) {
+    SendReply(job.envelope, refusal);
+    --in_flight_;
+  }
   for (std::vector<zmq::message_t> parts;
        zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait); parts.clear()) {
     std::vector<zmq::message_t> envelope;
@@ -227,7 +296,9 @@ void ZmqFront::Run() {
     zmq::poll(items, std::chrono::milliseconds(50));
     for (std::vector<zmq::message_t> reply;
          zmq::recv_multipart(replies_, std::back_inserter(reply), zmq::recv_flags::dontwait); reply.clear()) {
-      zmq::send_multipart(front_, reply, zmq::send_flags::dontwait);  // a gone peer's reply is dropped
+      // A gone peer's reply is dropped; an empty last part is a request
+      // dropped because its peer does not read (WorkerLoop).
+      if (reply.back().size() > 0) zmq::send_multipart(front_, reply, zmq::send_flags::dontwait);
       --in_flight_;
     }
     if (!accepting || !(items[1].revents & ZMQ_POLLIN)) continue;

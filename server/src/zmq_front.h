@@ -13,20 +13,31 @@
 // thread-safe) and hands requests to a pool of workers; workers send their
 // replies back to the I/O thread over an inproc socket of their own.
 //
+// Bounds: a queued request's bytes are reserved in the Service's ByteBudget
+// (503 server_busy when spent, as at kMaxQueuedRequests). Replies a peer has
+// not read yet are counted per peer until libzmq has written them (the
+// message's free callback): while a peer has kMaxUnreadReplyBytes or more
+// waiting, or all peers together kMaxUnreadReplyBytesTotal, its requests are
+// dropped unanswered (metric route "unread", error "reply_backlog"), so a
+// peer that does not read costs the server a bounded amount, not its memory.
+//
 // Thread safety: Bind(), then Run() on one thread; Stop() from any thread
-// makes Run() stop reading requests, wait for the ones in flight, send their
-// replies and return.
+// makes Run() stop reading requests, answer those queued but not started
+// with 503 shutting_down, wait for the ones in flight, send their replies
+// and return.
 #pragma once
 
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 #include <zmq.hpp>
 
+#include "budget.h"
 #include "log.h"
 #include "metrics.h"
 #include "service.h"
@@ -36,6 +47,8 @@ namespace mocapnet::server {
 class ZmqFront {
  public:
   static constexpr size_t kMaxQueuedRequests = 4096;  // beyond: refused with 503 at once
+  static constexpr size_t kMaxUnreadReplyBytes = 32 << 20;        // per peer
+  static constexpr size_t kMaxUnreadReplyBytesTotal = 256 << 20;  // all peers
 
   ZmqFront(Service* service, Metrics* metrics, Logger* log);
   ~ZmqFront();
@@ -56,6 +69,24 @@ class ZmqFront {
     std::vector<zmq::message_t> envelope;
     std::string payload;
     std::string address;
+    ByteBudget::Reservation reservation;  // payload's bytes
+  };
+
+  // Reply bytes handed to libzmq and not yet written out, per peer identity.
+  class UnreadReplies {
+   public:
+    // Whether `peer` may get another reply now.
+    bool Admits(const std::string& peer) const;
+    // A message holding `reply` whose bytes count for `peer` until libzmq frees it.
+    zmq::message_t Message(const std::string& peer, std::string reply);
+    size_t total() const;
+
+   private:
+    struct Held;
+    static void Free(void* data, void* hint);
+    mutable std::mutex mutex_;
+    std::map<std::string, size_t> by_peer_;
+    size_t total_ = 0;
   };
 
   void WorkerLoop(int index);
@@ -64,10 +95,13 @@ class ZmqFront {
   // On stop: answers every request already received but not read yet with
   // 503 shutting_down, so no client waits for a reply that never comes.
   void RefuseWaiting();
+  // Counts a request dropped because its peer does not read its replies.
+  void CountUnread();
 
   Service* const service_;
   Metrics* const metrics_;
   Logger* const log_;
+  UnreadReplies unread_;  // before context_: libzmq frees messages until the context ends
   zmq::context_t context_;
   zmq::socket_t front_, replies_;
   std::string endpoint_, replies_endpoint_;

@@ -41,6 +41,28 @@ inline constexpr int kMaxJsonDepth = 64;
 // costs memory in proportion to what is kept, not to the input.
 Result<nlohmann::json> ParseJson(std::string_view text, const std::string& source);
 
+// Bounds a document must keep while it is parsed, so that a hostile one
+// costs memory in proportion to the bounds, not to what it asks for: once a
+// bound is passed, everything after is discarded as it is read.
+struct JsonLimits {
+  // The memory the parsed value may take, estimated as values are read
+  // (JsonValueBytes per value); 0: no bound.
+  size_t max_bytes = 0;
+  // The top-level object's array field whose elements are counted ("frames"),
+  // and how many it may have; nullptr: none.
+  const char* counted_field = nullptr;
+  size_t max_counted = 0;
+};
+enum class JsonLimit { kNone, kBytes, kCounted };
+// The same as ParseJson with `limits`; `passed` (when given) says which
+// bound refused the document (its error is then kResourceExhausted).
+Result<nlohmann::json> ParseJson(std::string_view text, const std::string& source, const JsonLimits& limits,
+                                 JsonLimit* passed = nullptr);
+// What ParseJson counts for one value as nlohmann::json holds it (64-bit
+// libstdc++): the value, plus an object's map, an array's vector, a
+// string's heap copy, an object member's map node and key.
+size_t JsonValueBytes(nlohmann::json::parse_event_t event, const nlohmann::json& parsed);
+
 // A short, bounded description of a value for error messages: scalars as
 // JSON (strings cut to 40 characters), arrays and objects by type and size
 // ("an array of 3 values"). Never recurses into the value.

@@ -54,9 +54,11 @@ struct ServerOptions {
   int http_threads = 64;                    // HTTP connections served at once
   int zmq_threads = 16;                     // ZeroMQ requests handled at once
   size_t max_body_bytes = 8 << 20;          // HTTP body / ZeroMQ message
+  size_t max_request_bytes = 64 << 20;      // bodies and queued ZeroMQ messages held at once, all clients (>= max_body_bytes)
   int max_frames_per_request = 1024;
   std::chrono::milliseconds reorder_wait{2000};  // how long a numbered append waits for earlier ones
-  int http_read_timeout_s = 10;             // a client that sends nothing for this long is cut off
+  int http_read_timeout_s = 10;             // an HTTP request's head and body must arrive within this of its first byte
+  int max_connections_per_client = 8;       // HTTP connections one address holds open at once
   bool trust_forwarded_for = false;         // behind a proxy: the client is X-Forwarded-For's first address
   BatchingOptions batching;
   SessionLimits sessions;
