@@ -25,6 +25,15 @@ if(MOCAPNET_BUILD_TESTS)
   target_link_libraries(server_tests PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq
                         GTest::gtest_main)
   gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+  # The attacks of issue 25 against the real binary (scripts/abuse.sh; --short in CI).
+  add_executable(mocapnet-abuse src/abuse.cpp)
+  target_include_directories(mocapnet-abuse PRIVATE src)
+  target_link_libraries(mocapnet-abuse PRIVATE mocapnet_args nlohmann_json::nlohmann_json PkgConfig::HTTPLIB cppzmq
+                        Threads::Threads)
+  add_dependencies(mocapnet-abuse mocapnet-server)
+  add_test(NAME abuse_short COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/abuse.sh --short --bin $<TARGET_FILE_DIR:mocapnet-server>)
+  set_tests_properties(abuse_short PROPERTIES TIMEOUT 240)
 endif()
 
 if(MOCAPNET_BUILD_BENCHMARKS)

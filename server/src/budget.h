@@ -4,17 +4,63 @@
 // ZeroMQ: a queued message) and release them when it has been answered, so
 // the memory requests cost is bounded by the budget times the measured
 // amplification (server/README.md, "Memory budget"), however many clients
-// send at once. A request that does not fit is refused with 503
-// server_busy instead of waiting.
+// send at once. A request that does not fit waits a moment (HTTP) or is
+// refused at once (ZeroMQ: its I/O thread never waits), then gets 503
+// server_busy.
 //
 // Thread safety: every method may be called from any thread.
 #pragma once
 
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
 #include <cstddef>
 #include <mutex>
 #include <utility>
 
+#include "mocapnet/server/server.h"
+
 namespace mocapnet::server {
+
+// A parsed request costs at most this many times its size in memory
+// (JsonValueBytes' estimate; Service::ParseRequest); a document of many tiny
+// values that would take more is refused while it is read (413
+// body_too_large). A request of keypoints takes 2-4 times its size, one of
+// zeros ("0,0,0") 8 times.
+inline constexpr size_t kJsonAmplification = 12;
+// A request body or message held: the bytes read (HttpWire, libzmq), the
+// library's or the queue's copy, and its parse.
+inline constexpr size_t kRequestAmplification = 2 + kJsonAmplification;
+// One frame of a session (SequenceMotion: its row, and for the offline filter
+// the unfiltered estimate), with the vectors' spare capacity: an upper bound
+// measured by ServerMemory.EveryLimitAtOnceStaysInsideTheBudget.
+inline constexpr size_t kSessionFrameBytes = 4608;
+// One frame of a reply while it is built and sent (a BVH's motion and text
+// with the library's copy; over ZeroMQ the JSON around it): an upper bound.
+inline constexpr size_t kReplyFrameBytes = 5120;
+// Replies handed to libzmq that peers have not read yet, all peers together
+// (ZmqFront drops a peer's requests beyond it).
+inline constexpr size_t kMaxUnreadZmqReplyBytes = 256 << 20;
+
+// The most memory the limits let the server use above its baseline (the
+// models and idle threads), by term (server/README.md, "Memory budget").
+struct MemoryBudget {
+  size_t requests = 0;    // request bytes held at once x kRequestAmplification
+  size_t replies = 0;     // every serving thread building the largest reply
+  size_t sessions = 0;    // every session full
+  size_t zmq_unread = 0;  // kMaxUnreadZmqReplyBytes
+  size_t total() const { return requests + replies + sessions + zmq_unread; }
+};
+
+inline MemoryBudget MemoryBudgetFor(const ServerOptions& o) {
+  MemoryBudget b;
+  b.requests = std::max(o.max_request_bytes, o.max_body_bytes) * kRequestAmplification;
+  const size_t largest_reply_frames = static_cast<size_t>(std::max(o.sessions.max_frames, o.max_frames_per_request));
+  b.replies = static_cast<size_t>(o.http_threads + o.zmq_threads) * largest_reply_frames * kReplyFrameBytes;
+  b.sessions = static_cast<size_t>(o.sessions.max_sessions) * static_cast<size_t>(o.sessions.max_frames) * kSessionFrameBytes;
+  b.zmq_unread = o.zmq.empty() ? 0 : kMaxUnreadZmqReplyBytes;
+  return b;
+}
 
 class ByteBudget {
  public:
@@ -34,7 +80,11 @@ class ByteBudget {
     ~Reservation() { Release(); }
     // Adds `bytes` to this reservation; false (nothing added) if the budget
     // cannot hold them.
-    bool Grow(size_t bytes) { return budget_ && budget_->Take(bytes) && (bytes_ += bytes, true); }
+    bool Grow(size_t bytes) { return Grow(bytes, std::chrono::milliseconds(0)); }
+    // The same, waiting up to `wait` for other reservations to end.
+    bool Grow(size_t bytes, std::chrono::milliseconds wait) {
+      return budget_ && budget_->Take(bytes, wait) && (bytes_ += bytes, true);
+    }
     void Release() {
       if (budget_) budget_->Give(bytes_);
       bytes_ = 0;
@@ -61,19 +111,23 @@ class ByteBudget {
   }
 
  private:
-  bool Take(size_t bytes) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (bytes > capacity_ - used_) return false;
+  bool Take(size_t bytes, std::chrono::milliseconds wait) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!freed_.wait_for(lock, wait, [&] { return bytes <= capacity_ - used_; })) return false;
     used_ += bytes;
     return true;
   }
   void Give(size_t bytes) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    used_ -= bytes;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      used_ -= bytes;
+    }
+    if (bytes > 0) freed_.notify_all();
   }
 
   const size_t capacity_;
   mutable std::mutex mutex_;
+  std::condition_variable freed_;
   size_t used_ = 0;
 };
 

@@ -2,20 +2,15 @@
 // Server on loopback: raw sockets that write exactly the bytes an attacker
 // would, every read and wait bounded. Memory bounds are read from /proc with
 // margins far from both the fixed and the unfixed behaviour.
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <future>
 #include <thread>
 
+#include "budget.h"
+#include "raw_client.h"
 #include "sessions.h"
 #include "test_clients.h"
 
@@ -23,133 +18,18 @@ namespace mocapnet::server {
 namespace {
 
 using nlohmann::json;
+using testing::Chunked;
 using testing::Dealer;
+using testing::ErrorCode;
 using testing::Http;
+using testing::Post;
+using testing::ProcStatusMb;
+using testing::Raw;
+using testing::RawReply;
+using testing::ResetPeakRss;
 using testing::StartServer;
 using testing::TestOptions;
 using Clock = std::chrono::steady_clock;
-
-// The error code of a JSON reply (ZeroMQ or HTTP), or "".
-std::string ErrorCode(const json& reply) {
-  return reply.is_object() && reply.contains("error") ? reply["error"].value("code", "") : "";
-}
-
-struct RawReply {
-  int status = 0;
-  std::string headers, body;
-  json Json() const { return json::parse(body, nullptr, false); }
-  std::string code() const {
-    return ErrorCode(Json());
-  }
-};
-
-// A TCP client on loopback that writes raw bytes and parses replies itself.
-// `from` is the local address to connect from (any 127.x.y.z is loopback),
-// so a test can be an attacker and a normal client at once.
-class Raw {
- public:
-  explicit Raw(int port, const char* from = "127.0.0.1") {
-    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in local{};
-    local.sin_family = AF_INET;
-    inet_pton(AF_INET, from, &local.sin_addr);
-    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&local), sizeof local), 0);
-    sockaddr_in server{};
-    server.sin_family = AF_INET;
-    server.sin_port = htons(port);
-    inet_pton(AF_INET, "127.0.0.1", &server.sin_addr);
-    connected_ = ::connect(fd_, reinterpret_cast<sockaddr*>(&server), sizeof server) == 0;
-    EXPECT_TRUE(connected_);
-  }
-  ~Raw() { ::close(fd_); }
-
-  // False once the server closed or reset the connection.
-  bool Send(std::string_view bytes) {
-    while (!bytes.empty()) {
-      const ssize_t n = ::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL);
-      if (n <= 0) return false;
-      bytes.remove_prefix(n);
-    }
-    return true;
-  }
-  void HalfClose() { ::shutdown(fd_, SHUT_WR); }
-
-  // The next reply (status 0 if none came within `timeout`).
-  RawReply Read(std::chrono::milliseconds timeout = std::chrono::milliseconds(10000)) {
-    const auto deadline = Clock::now() + timeout;
-    RawReply r;
-    size_t head_end;
-    while ((head_end = buffer_.find("\r\n\r\n")) == std::string::npos) {
-      if (!Fill(deadline)) return r;
-    }
-    r.headers = buffer_.substr(0, head_end);
-    r.status = std::atoi(r.headers.c_str() + 9);
-    size_t length = 0;
-    if (const size_t at = Lower(r.headers).find("content-length:"); at != std::string::npos) {
-      length = std::stoul(r.headers.substr(at + 15));
-    }
-    buffer_.erase(0, head_end + 4);
-    while (buffer_.size() < length) {
-      if (!Fill(deadline)) return RawReply{};
-    }
-    r.body = buffer_.substr(0, length);
-    buffer_.erase(0, length);
-    return r;
-  }
-  // Whether the server closed the connection within `timeout`.
-  bool ClosedWithin(std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    while (Clock::now() < deadline) {
-      if (!Fill(deadline)) return Clock::now() < deadline;
-    }
-    return false;
-  }
-
- private:
-  static std::string Lower(std::string s) {
-    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return s;
-  }
-  bool Fill(Clock::time_point deadline) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
-    pollfd p{fd_, POLLIN, 0};
-    if (left <= 0 || ::poll(&p, 1, static_cast<int>(left)) <= 0) return false;
-    char chunk[65536];
-    const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
-    if (n <= 0) return false;
-    buffer_.append(chunk, n);
-    return true;
-  }
-  int fd_ = -1;
-  bool connected_ = false;
-  std::string buffer_;
-};
-
-std::string Post(const std::string& path, const std::string& body) {
-  return "POST " + path + " HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: " +
-         std::to_string(body.size()) + "\r\n\r\n" + body;
-}
-
-std::string Chunked(const std::string& body, size_t chunk) {
-  std::string out;
-  char size[32];
-  for (size_t at = 0; at < body.size(); at += chunk) {
-    const std::string part = body.substr(at, chunk);
-    std::snprintf(size, sizeof size, "%zx\r\n", part.size());
-    out += size + part + "\r\n";
-  }
-  return out + "0\r\n\r\n";
-}
-
-// This process's resident memory now and at its peak since ResetPeak, MB.
-double StatusMb(const char* field) {
-  std::ifstream in("/proc/self/status");
-  for (std::string line; std::getline(in, line);) {
-    if (line.starts_with(field)) return std::stod(line.substr(std::strlen(field))) / 1024.0;
-  }
-  return 0;
-}
-void ResetPeak() { std::ofstream("/proc/self/clear_refs") << "5"; }
 
 std::string EmptyFrames(size_t bytes) {
   std::string body = "{\"frames\":[{}";
@@ -238,8 +118,8 @@ TEST_F(Hardening, ManySmallValuesAreRefusedWhileParsingAtABoundedMultipleOfTheir
   const std::string empty_frames = EmptyFrames(8 << 20);
   const std::string junk = "{\"frames\": [], \"junk\": [" + EmptyFrames(8 << 20).substr(11);
   // Before: +270-320 MB per request, 8 at once 2.9 GB.
-  ResetPeak();
-  const double before = StatusMb("VmRSS:");
+  ResetPeakRss("self");
+  const double before = ProcStatusMb("self", "VmRSS:");
   std::vector<std::future<RawReply>> replies;
   for (int i = 0; i < 4; ++i) {
     replies.push_back(std::async(std::launch::async, [&, i] {
@@ -253,7 +133,7 @@ TEST_F(Hardening, ManySmallValuesAreRefusedWhileParsingAtABoundedMultipleOfTheir
     EXPECT_EQ(r.status, 413) << r.body;
     EXPECT_EQ(r.code(), i % 2 ? "body_too_large" : "too_many_frames") << r.body;
   }
-  const double growth = StatusMb("VmHWM:") - before;
+  const double growth = ProcStatusMb("self", "VmHWM:") - before;
   std::printf("peak growth for 4 requests of 8 MiB of empty objects: %.0f MB\n", growth);
   // 4 bodies (and the test's own 3 copies of each) with their parse bounded: about 250 MB; unbounded over 1 GB.
   EXPECT_LT(growth, 600);
@@ -408,14 +288,9 @@ TEST_F(Hardening, AZeroMqPeerThatDoesNotReadLosesItsRepliesNotTheServersMemory) 
               200);
   }
   // ~1.2 MB per BVH reply; 200 unread would be 240 MB.
-  zmq::context_t context;
-  zmq::socket_t deaf(context, zmq::socket_type::dealer);
-  deaf.set(zmq::sockopt::rcvhwm, 1);
-  deaf.set(zmq::sockopt::rcvbuf, 4096);
-  deaf.set(zmq::sockopt::linger, 0);
-  deaf.connect(server_->zmq_endpoint());
+  testing::DeafDealer deaf(server_->zmq_endpoint());
   const std::string request = json{{"op", "session.bvh"}, {"session", id}}.dump();
-  for (int i = 0; i < 200; ++i) deaf.send(zmq::buffer(request), zmq::send_flags::none);
+  for (int i = 0; i < 200; ++i) deaf.Send(request);
   Http http(port_);
   const std::string dropped =
       "mocapnet_request_errors_total{protocol=\"zmq\",route=\"unread\",error=\"reply_backlog\"}";
@@ -490,6 +365,85 @@ TEST(HardeningAccess, ASessionBelongsToTheKeyThatOpenedIt) {
   EXPECT_NE(logged.find("session_opened"), std::string::npos);
   EXPECT_NE(logged.find(SessionLogName(id)), std::string::npos);
   EXPECT_EQ(logged.find(id), std::string::npos);  // the id itself is a secret
+}
+
+// The budget of server/README.md ("Memory budget"), with every limit driven
+// at once: full sessions (offline filter, the costlier kind), every HTTP
+// thread busy with bodies of tiny values and full BVHs, a ZeroMQ peer that
+// does not read, ZeroMQ messages queued up to the request budget. Limits
+// are scaled down so that the run stays short; the budget follows them.
+TEST(ServerMemory, EveryLimitAtOnceStaysInsideTheBudget) {
+  ServerOptions options = TestOptions();
+  options.http_threads = 4;
+  options.zmq_threads = 2;
+  options.sessions.max_sessions = 2;
+  options.sessions.max_frames = 900;
+  options.max_body_bytes = 1 << 20;
+  options.max_request_bytes = 6 << 20;  // every thread's body at once, and ZeroMQ's
+  options.max_frames_per_request = 300;
+  std::unique_ptr<Server> server = StartServer(options);
+  ASSERT_TRUE(server);
+  const MemoryBudget budget = MemoryBudgetFor(options);
+  const testing::WalkFrames walk = testing::MakeWalkFrames(64);
+  Http http(server->http_port());
+  const json append = {{"frames", testing::FramesJson(walk, 0, 300)}};
+  ASSERT_EQ(http.Post("/v1/estimate", {{"width", 1920}, {"height", 1080}, {"frames", append["frames"]}}).status, 200);
+
+  const double baseline = ProcStatusMb("self", "VmRSS:");
+  std::vector<std::string> ids;
+  for (int s = 0; s < options.sessions.max_sessions; ++s) {
+    // Half offline (which keeps every unfiltered estimate), half causal.
+    const testing::HttpReply opened = http.Post(
+        "/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", s % 2 ? "causal" : "offline"}}}});
+    ASSERT_EQ(opened.status, 201) << opened.text;
+    ids.push_back(opened.body["session"]);
+    for (int f = 0; f < options.sessions.max_frames; f += 300) {
+      ASSERT_EQ(http.Post("/v1/sessions/" + ids.back() + "/frames", append).status, 200);
+    }
+    EXPECT_EQ(http.Post("/v1/sessions/" + ids.back() + "/frames", append).body["error"]["code"], "session_full");
+  }
+  const double per_frame = (ProcStatusMb("self", "VmRSS:") - baseline) * 1048576.0 /
+                           (options.sessions.max_sessions * options.sessions.max_frames);
+  std::printf("session memory: %.0f bytes per frame (budget %zu)\n", per_frame, kSessionFrameBytes);
+
+  ResetPeakRss("self");
+  const double before = ProcStatusMb("self", "VmRSS:");
+  std::string tiny = "{\"frames\": [], \"junk\": [{}";
+  while (tiny.size() + 5 < options.max_body_bytes) tiny += ",{}";
+  tiny += "]}";
+  std::atomic<int> refused{0}, bvhs{0};
+  std::vector<std::thread> clients;
+  for (int c = 0; c < options.http_threads; ++c) {
+    clients.emplace_back([&, c] {
+      Http mine(server->http_port());
+      for (int round = 0; round < 2; ++round) {
+        if ((c + round) % 2) {
+          refused += mine.PostText("/v1/estimate", tiny).status == 413;
+        } else {
+          bvhs += mine.Get("/v1/sessions/" + ids[(c + round) % ids.size()] + "/bvh").status == 200;
+        }
+      }
+    });
+  }
+  testing::DeafDealer deaf(server->zmq_endpoint());
+  for (int i = 0; i < 20; ++i) {
+    deaf.Send(json{{"op", "session.bvh"}, {"session", ids[i % ids.size()]}}.dump());
+  }
+  Dealer queued(server->zmq_endpoint());
+  const std::string message = R"({"op": "estimate", "pad": ")" + std::string(options.max_body_bytes - 64, 'x') + "\"}";
+  for (int i = 0; i < 8; ++i) queued.SendParts({message});
+  for (int i = 0; i < 8; ++i) EXPECT_FALSE(queued.Receive().is_null());
+  for (std::thread& t : clients) t.join();
+  const double peak = ProcStatusMb("self", "VmHWM:") - before;
+  const double mb = 1048576.0;
+  std::printf("peak above the full sessions: %.0f MB; budget %.0f MB (requests %.0f, replies %.0f, ZeroMQ unread %.0f; "
+              "sessions %.0f MB measured %.0f)\n",
+              peak, budget.total() / mb, budget.requests / mb, budget.replies / mb, budget.zmq_unread / mb,
+              budget.sessions / mb, before - baseline);
+  EXPECT_EQ(refused, options.http_threads);
+  EXPECT_EQ(bvhs, options.http_threads);
+  EXPECT_LT(per_frame, kSessionFrameBytes);
+  EXPECT_LT(before - baseline + peak, budget.total() / mb);
 }
 
 }  // namespace

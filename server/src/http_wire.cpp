@@ -19,6 +19,8 @@ using Clock = std::chrono::steady_clock;
 constexpr std::chrono::milliseconds kPollSlice{100};  // how often a wait looks at `stopping`
 constexpr size_t kReceiveChunk = 64 << 10;
 constexpr size_t kMaxChunkLine = 1024;  // "<hex size>[;extensions]"
+// How long a body waits for the request budget before 503 server_busy.
+constexpr std::chrono::milliseconds kBudgetWait{1000};
 
 constexpr const char* kMethods[] = {"GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS"};
 
@@ -277,7 +279,7 @@ std::optional<WireError> Connection::ReadChunked(Deadline deadline, WireRequest*
                     "the chunked request body is longer than the limit of " + std::to_string(limits_.max_body_bytes) +
                         " bytes");
     }
-    if (!request->reservation.Grow(size)) {
+    if (!request->reservation.Grow(size, kBudgetWait)) {
       return WireError{503, "server_busy", "the server holds as many request bytes as it may; retry later", 1};
     }
     for (size_t left = size; left > 0;) {
@@ -335,8 +337,9 @@ Connection::Read Connection::Next(WireRequest* request, WireError* error) {
     return refuse(*e);
   }
   pending_.erase(0, head_end);
+  in_body_ = true;
   const size_t length = content_length.value_or(0);
-  if (!request->reservation.Grow(length)) {
+  if (!request->reservation.Grow(length, kBudgetWait)) {
     return refuse(WireError{503, "server_busy", "the server holds as many request bytes as it may; retry later", 1});
   }
   if (expect_continue && pending_.empty()) {
@@ -347,6 +350,7 @@ Connection::Read Connection::Next(WireRequest* request, WireError* error) {
   if (e) return refuse(*e);
   request->head.append("Content-Length: ").append(std::to_string(request->body.size())).append("\r\n\r\n");
   first_request_done_ = true;
+  in_body_ = false;
   return Read::kRequest;
 }
 
@@ -378,15 +382,22 @@ void Connection::WriteError(const WireError& error, const std::string& json_body
   response += "Connection: close\r\n\r\n" + json_body;
   Write(response.data(), response.size());
   // Let the reply reach the client before the close discards unread input
-  // (a close with unread bytes sends a reset, which may destroy the reply):
-  // what the client still sends is read and dropped while it keeps coming,
-  // for at most half a second.
+  // (a close with unread bytes sends a reset, which may destroy the reply,
+  // and a client still sending its body reads the reply only after that):
+  // what the client still sends is read and dropped while it keeps coming
+  // (pausing at most a second when it is sending a body, else 100 ms), up
+  // to a body's size limit and the request deadline.
   ::shutdown(fd_, SHUT_WR);
   char sink[65536];
-  const Deadline linger = Bounded(Clock::now() + std::chrono::milliseconds(500));
-  for (pollfd p{fd_, POLLIN, 0}; Clock::now() < linger && ::poll(&p, 1, 50) > 0;) {
+  const Deadline linger = Bounded(Clock::now() + limits_.request_timeout);
+  const int pause_ms = in_body_ && error.status != 408 ? 1000 : 100;
+  size_t drained = 0;
+  for (pollfd p{fd_, POLLIN, 0};
+       Clock::now() < linger && drained <= limits_.max_body_bytes && ::poll(&p, 1, pause_ms) > 0;) {
     if (p.revents & (POLLERR | POLLHUP)) break;
-    if (::recv(fd_, sink, sizeof sink, MSG_DONTWAIT) <= 0) break;
+    const ssize_t n = ::recv(fd_, sink, sizeof sink, MSG_DONTWAIT);
+    if (n <= 0) break;
+    drained += n;
   }
 }
 

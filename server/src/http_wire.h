@@ -19,9 +19,11 @@
 //     of its first byte (408 request_timeout), and a kept-alive connection
 //     waits idle_timeout for the next request's first byte;
 //   * every body byte is reserved in the server's ByteBudget first (503
-//     server_busy when it is spent);
+//     server_busy when it stays spent for a second);
 //   * bytes after a request are the next request (pipelining).
-// Every refusal closes the connection, since what follows cannot be framed.
+// Every refusal closes the connection, since what follows cannot be framed;
+// before closing, what the client still sends (a body it is writing) is read
+// and dropped, up to max_body_bytes, so that it can read the refusal.
 // Writes wait at most write_timeout for the client to take more bytes.
 // When `stopping` turns true, a connection between requests ends at once
 // and every wait ends within stop_grace.
@@ -110,6 +112,7 @@ class Connection {
   std::string pending_;  // bytes read but not yet part of a request
   std::optional<Deadline> stop_deadline_;
   bool first_request_done_ = false;  // later requests wait idle_timeout to begin
+  bool in_body_ = false;             // a request's head was read, its body not yet
 };
 
 }  // namespace mocapnet::server

@@ -63,15 +63,10 @@ class Service {
   // name per-client limits use) or returns the 401 / 429 refusal.
   std::optional<Reply> Admit(const std::string& key, const std::string& address, std::string* client);
 
-  // A parsed request costs at most this many times its size in memory
-  // (JsonValueBytes' estimate); a document of many tiny values that would
-  // take more is refused while it is read (413 body_too_large). A request of
-  // keypoints takes 2-4 times its size, one of zeros ("0,0,0") 8 times.
-  static constexpr size_t kJsonAmplification = 12;
   // A request document (HTTP body, ZeroMQ message) parsed within the
   // limits, checked as it is read: nesting (400 invalid_json), more than
   // max_frames_per_request "frames" (413 too_many_frames), memory
-  // (kJsonAmplification). `source` names it in errors ("request body").
+  // (kJsonAmplification, budget.h). `source` names it in errors ("request body").
   std::optional<Reply> ParseRequest(std::string_view text, const std::string& source, json* out) const;
 
   Reply Health() const;

@@ -1,5 +1,6 @@
 #include "zmq_front.h"
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 #include <zmq_addon.hpp>
@@ -183,16 +184,35 @@ void ZmqFront::WorkerLoop(int index) {
   (void)index;
   while (true) {
     Job job;
+    std::deque<Job>::iterator next;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      work_ready_.wait(lock, [&] { return workers_stop_ || !jobs_.empty(); });
+      work_ready_.wait(lock, [&] {
+        next = NextJob();
+        return workers_stop_ || next != jobs_.end();
+      });
       if (jobs_.empty()) return;
-      job = std::move(jobs_.front());
-      jobs_.pop_front();
+      if (next == jobs_.end()) next = jobs_.begin();  // stopping: the rest, in order
+      job = std::move(*next);
+      jobs_.erase(next);
+      ++working_by_peer_[job.envelope[0].to_string()];
     }
     std::vector<zmq::message_t> parts;
     for (zmq::message_t& e : job.envelope) parts.push_back(std::move(e));
     const std::string peer = parts[0].to_string();
+    struct Done {  // the peer's count of requests being worked on, down again however this one ends
+      ZmqFront* front;
+      const std::string& peer;
+      ~Done() {
+        {
+          std::lock_guard<std::mutex> lock(front->mutex_);
+          if (const auto it = front->working_by_peer_.find(peer); it != front->working_by_peer_.end() && --it->second == 0) {
+            front->working_by_peer_.erase(it);
+          }
+        }
+        front->work_ready_.notify_all();
+      }
+    } done{this, peer};
     if (!unread_.Admits(peer)) {
       CountUnread();
       parts.clear();  // an empty message: the I/O thread counts it done, sends nothing
@@ -211,6 +231,14 @@ void ZmqFront::WorkerLoop(int index) {
     parts.push_back(unread_.Message(peer, std::move(reply)));
     zmq::send_multipart(out, parts);
   }
+}
+
+std::deque<ZmqFront::Job>::iterator ZmqFront::NextJob() {
+  const int per_peer = std::max(1, service_->options().zmq_threads - 1);
+  return std::find_if(jobs_.begin(), jobs_.end(), [&](const Job& job) {
+    const auto it = working_by_peer_.find(job.envelope[0].to_string());
+    return it == working_by_peer_.end() || it->second < per_peer;
+  });
 }
 
 void ZmqFront::SendReply(std::vector<zmq::message_t>& envelope, const std::string& reply) {

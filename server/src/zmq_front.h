@@ -20,6 +20,8 @@
 // waiting, or all peers together kMaxUnreadReplyBytesTotal, its requests are
 // dropped unanswered (metric route "unread", error "reply_backlog"), so a
 // peer that does not read costs the server a bounded amount, not its memory.
+// One peer's requests occupy at most all workers but one at a time (the
+// rest wait their turn in the queue), so other peers are still served.
 //
 // Thread safety: Bind(), then Run() on one thread; Stop() from any thread
 // makes Run() stop reading requests, answer those queued but not started
@@ -48,7 +50,7 @@ class ZmqFront {
  public:
   static constexpr size_t kMaxQueuedRequests = 4096;  // beyond: refused with 503 at once
   static constexpr size_t kMaxUnreadReplyBytes = 32 << 20;        // per peer
-  static constexpr size_t kMaxUnreadReplyBytesTotal = 256 << 20;  // all peers
+  static constexpr size_t kMaxUnreadReplyBytesTotal = kMaxUnreadZmqReplyBytes;  // all peers (budget.h)
 
   ZmqFront(Service* service, Metrics* metrics, Logger* log);
   ~ZmqFront();
@@ -90,6 +92,8 @@ class ZmqFront {
   };
 
   void WorkerLoop(int index);
+  // The first queued job whose peer may have another worker (mutex_ held), or jobs_.end().
+  std::deque<Job>::iterator NextJob();
   void Accept(std::vector<zmq::message_t> parts);
   void SendReply(std::vector<zmq::message_t>& envelope, const std::string& reply);
   // On stop: answers every request already received but not read yet with
@@ -110,6 +114,7 @@ class ZmqFront {
   std::condition_variable work_ready_;
   std::deque<Job> jobs_;
   bool workers_stop_ = false;
+  std::map<std::string, int> working_by_peer_;  // jobs being worked on, by peer identity (mutex_)
   int in_flight_ = 0;  // accepted, reply not sent yet (I/O thread only)
   std::atomic<bool> stopping_{false};
   std::vector<std::thread> workers_;
