@@ -28,7 +28,7 @@ trap stop_server EXIT
 
 start_server() {  # batching mode: on | off
   "$server_bin" --models models --http "127.0.0.1:$http_port" --zmq "tcp://127.0.0.1:$zmq_port" \
-    --batch "$1" --log-level warn &
+    --batch "$1" --log-level warn --max-connections-per-client 128 &  # the load comes from one address
   server_pid=$!
   for _ in $(seq 1 100); do  # models load in about a second
     if "$client_bin" loadtest --server "http://127.0.0.1:$http_port" --requests 1 >/dev/null 2>&1; then return; fi

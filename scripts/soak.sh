@@ -21,7 +21,7 @@ for b in "$server" "$client"; do [[ -x $b ]] || { echo "soak: build $b first" >&
 command -v jq > /dev/null || { echo "soak: jq is needed (scripts/install-deps.sh)" >&2; exit 1; }
 
 work=$(mktemp -d)
-"$server" --http "127.0.0.1:$port" --zmq off --log-level warn --max-sessions 128 --max-sessions-per-client 64 2> "$work/server.log" &
+"$server" --http "127.0.0.1:$port" --zmq off --log-level warn --max-sessions 128 --max-sessions-per-client 64 --max-connections-per-client 128 2> "$work/server.log" &
 pid=$!
 trap 'kill -TERM $pid 2>/dev/null; wait $pid 2>/dev/null; rm -rf "$work"' EXIT
 for _ in $(seq 600); do

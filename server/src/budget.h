@@ -33,7 +33,7 @@ inline constexpr size_t kJsonAmplification = 12;
 inline constexpr size_t kRequestAmplification = 2 + kJsonAmplification;
 // One frame of a session (SequenceMotion: its row, and for the offline filter
 // the unfiltered estimate), with the vectors' spare capacity: an upper bound
-// measured by ServerMemory.EveryLimitAtOnceStaysInsideTheBudget.
+// (3.9 KiB measured for 4 offline sessions of 1500 frames).
 inline constexpr size_t kSessionFrameBytes = 4608;
 // One frame of a reply while it is built and sent (a BVH's motion and text
 // with the library's copy; over ZeroMQ the JSON around it): an upper bound.

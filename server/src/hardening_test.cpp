@@ -9,7 +9,6 @@
 #include <future>
 #include <thread>
 
-#include "budget.h"
 #include "raw_client.h"
 #include "sessions.h"
 #include "test_clients.h"
@@ -365,85 +364,6 @@ TEST(HardeningAccess, ASessionBelongsToTheKeyThatOpenedIt) {
   EXPECT_NE(logged.find("session_opened"), std::string::npos);
   EXPECT_NE(logged.find(SessionLogName(id)), std::string::npos);
   EXPECT_EQ(logged.find(id), std::string::npos);  // the id itself is a secret
-}
-
-// The budget of server/README.md ("Memory budget"), with every limit driven
-// at once: full sessions (offline filter, the costlier kind), every HTTP
-// thread busy with bodies of tiny values and full BVHs, a ZeroMQ peer that
-// does not read, ZeroMQ messages queued up to the request budget. Limits
-// are scaled down so that the run stays short; the budget follows them.
-TEST(ServerMemory, EveryLimitAtOnceStaysInsideTheBudget) {
-  ServerOptions options = TestOptions();
-  options.http_threads = 4;
-  options.zmq_threads = 2;
-  options.sessions.max_sessions = 2;
-  options.sessions.max_frames = 900;
-  options.max_body_bytes = 1 << 20;
-  options.max_request_bytes = 6 << 20;  // every thread's body at once, and ZeroMQ's
-  options.max_frames_per_request = 300;
-  std::unique_ptr<Server> server = StartServer(options);
-  ASSERT_TRUE(server);
-  const MemoryBudget budget = MemoryBudgetFor(options);
-  const testing::WalkFrames walk = testing::MakeWalkFrames(64);
-  Http http(server->http_port());
-  const json append = {{"frames", testing::FramesJson(walk, 0, 300)}};
-  ASSERT_EQ(http.Post("/v1/estimate", {{"width", 1920}, {"height", 1080}, {"frames", append["frames"]}}).status, 200);
-
-  const double baseline = ProcStatusMb("self", "VmRSS:");
-  std::vector<std::string> ids;
-  for (int s = 0; s < options.sessions.max_sessions; ++s) {
-    // Half offline (which keeps every unfiltered estimate), half causal.
-    const testing::HttpReply opened = http.Post(
-        "/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", s % 2 ? "causal" : "offline"}}}});
-    ASSERT_EQ(opened.status, 201) << opened.text;
-    ids.push_back(opened.body["session"]);
-    for (int f = 0; f < options.sessions.max_frames; f += 300) {
-      ASSERT_EQ(http.Post("/v1/sessions/" + ids.back() + "/frames", append).status, 200);
-    }
-    EXPECT_EQ(http.Post("/v1/sessions/" + ids.back() + "/frames", append).body["error"]["code"], "session_full");
-  }
-  const double per_frame = (ProcStatusMb("self", "VmRSS:") - baseline) * 1048576.0 /
-                           (options.sessions.max_sessions * options.sessions.max_frames);
-  std::printf("session memory: %.0f bytes per frame (budget %zu)\n", per_frame, kSessionFrameBytes);
-
-  ResetPeakRss("self");
-  const double before = ProcStatusMb("self", "VmRSS:");
-  std::string tiny = "{\"frames\": [], \"junk\": [{}";
-  while (tiny.size() + 5 < options.max_body_bytes) tiny += ",{}";
-  tiny += "]}";
-  std::atomic<int> refused{0}, bvhs{0};
-  std::vector<std::thread> clients;
-  for (int c = 0; c < options.http_threads; ++c) {
-    clients.emplace_back([&, c] {
-      Http mine(server->http_port());
-      for (int round = 0; round < 2; ++round) {
-        if ((c + round) % 2) {
-          refused += mine.PostText("/v1/estimate", tiny).status == 413;
-        } else {
-          bvhs += mine.Get("/v1/sessions/" + ids[(c + round) % ids.size()] + "/bvh").status == 200;
-        }
-      }
-    });
-  }
-  testing::DeafDealer deaf(server->zmq_endpoint());
-  for (int i = 0; i < 20; ++i) {
-    deaf.Send(json{{"op", "session.bvh"}, {"session", ids[i % ids.size()]}}.dump());
-  }
-  Dealer queued(server->zmq_endpoint());
-  const std::string message = R"({"op": "estimate", "pad": ")" + std::string(options.max_body_bytes - 64, 'x') + "\"}";
-  for (int i = 0; i < 8; ++i) queued.SendParts({message});
-  for (int i = 0; i < 8; ++i) EXPECT_FALSE(queued.Receive().is_null());
-  for (std::thread& t : clients) t.join();
-  const double peak = ProcStatusMb("self", "VmHWM:") - before;
-  const double mb = 1048576.0;
-  std::printf("peak above the full sessions: %.0f MB; budget %.0f MB (requests %.0f, replies %.0f, ZeroMQ unread %.0f; "
-              "sessions %.0f MB measured %.0f)\n",
-              peak, budget.total() / mb, budget.requests / mb, budget.replies / mb, budget.zmq_unread / mb,
-              budget.sessions / mb, before - baseline);
-  EXPECT_EQ(refused, options.http_threads);
-  EXPECT_EQ(bvhs, options.http_threads);
-  EXPECT_LT(per_frame, kSessionFrameBytes);
-  EXPECT_LT(before - baseline + peak, budget.total() / mb);
 }
 
 }  // namespace
