@@ -28,7 +28,7 @@ if(MOCAPNET_BUILD_TESTS)
 
   # The attacks of issue 25 against the real binary (scripts/abuse.sh; --short in CI).
   add_executable(mocapnet-abuse src/abuse.cpp)
-  target_include_directories(mocapnet-abuse PRIVATE src)
+  target_include_directories(mocapnet-abuse PRIVATE src include)
   target_link_libraries(mocapnet-abuse PRIVATE mocapnet_args nlohmann_json::nlohmann_json PkgConfig::HTTPLIB cppzmq
                         Threads::Threads)
   add_dependencies(mocapnet-abuse mocapnet-server)

@@ -19,6 +19,7 @@
 #include <zmq_addon.hpp>
 
 #include "args.h"
+#include "budget.h"
 #include "raw_client.h"
 
 // After every Eigen header (see http_front.h).
@@ -264,9 +265,13 @@ Outcome ZmqQueuedBytes(const Target& t) {
     if (reply.is_discarded() || reply.is_null()) break;
     busy += ErrorCode(reply) == "server_busy";
   }
+  // The promise: every request answered, and the queue within the request term of the
+  // memory budget (budget.h) of the default options abuse.sh runs the server with.
+  const double budget_mb = mocapnet::server::MemoryBudgetFor(mocapnet::server::ServerOptions{}).requests / 1048576.0;
+  const double peak_mb = ProcStatusMb(t.pid, "VmHWM:") - before;
   return {std::to_string(answered) + "/" + std::to_string(requests) + " answered, " + std::to_string(busy) +
               " 503 server_busy" + MemoryAfter(t, before),
-          answered == requests && busy > 0};
+          answered == requests && peak_mb < budget_mb};
 }
 
 Outcome ZmqUnreadReplies(const Target& t) {
