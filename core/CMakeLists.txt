@@ -15,6 +15,7 @@ add_library(mocapnet_offline
   src/offline/procedural.cpp
   src/offline/evaluate.cpp
   src/offline/sequence_evaluate.cpp
+  src/offline/scenes.cpp
   src/offline/ensemble_trainer.cpp
   src/offline/asf_amc.cpp
   src/offline/retarget.cpp
@@ -26,6 +27,9 @@ target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offli
 add_library(mocapnet_args tools/args.cpp)
 target_include_directories(mocapnet_args PUBLIC tools)
 target_link_libraries(mocapnet_args PUBLIC mocapnet_status)
+# --coordinates, --fov, --focal: shared by mocapnet and mocapnet-client.
+add_library(mocapnet_input_options tools/input_options.cpp)
+target_link_libraries(mocapnet_input_options PUBLIC mocapnet_args mocapnet_runtime)
 
 add_executable(mocapnet
   tools/mocapnet.cpp
@@ -36,12 +40,13 @@ add_executable(mocapnet
   tools/cmd_convert.cpp
   tools/cmd_bench.cpp
   tools/cmd_eval.cpp
+  tools/cmd_track_eval.cpp
   tools/model_options.cpp
   tools/temporal_options.cpp
   tools/cmd_retarget.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime mocapnet_args)
+target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime mocapnet_args mocapnet_input_options)
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(core_tests
@@ -58,6 +63,10 @@ if(MOCAPNET_BUILD_TESTS)
     src/pose_model_test.cpp
     src/sequence_test.cpp
     src/temporal_test.cpp
+    src/assignment_test.cpp
+    src/tracking_test.cpp
+    src/multi_person_test.cpp
+    src/offline/scenes_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
