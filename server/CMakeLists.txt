@@ -1,6 +1,6 @@
 # mocapnet-server: the service library (mocapnet_server), its binary and tests.
 include(sources.cmake)
-add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/server.cpp)
+add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/http_wire.cpp src/server.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)
@@ -14,6 +14,7 @@ if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
     src/batcher_test.cpp
     src/fault_test.cpp
+    src/hardening_test.cpp
     src/proto_test.cpp
     src/request_test.cpp
     src/sessions_test.cpp
@@ -24,6 +25,15 @@ if(MOCAPNET_BUILD_TESTS)
   target_link_libraries(server_tests PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq
                         GTest::gtest_main)
   gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+  # The attacks of issue 25 against the real binary (scripts/abuse.sh; --short in CI).
+  add_executable(mocapnet-abuse src/abuse.cpp)
+  target_include_directories(mocapnet-abuse PRIVATE src include)
+  target_link_libraries(mocapnet-abuse PRIVATE mocapnet_args nlohmann_json::nlohmann_json PkgConfig::HTTPLIB cppzmq
+                        Threads::Threads)
+  add_dependencies(mocapnet-abuse mocapnet-server)
+  add_test(NAME abuse_short COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/abuse.sh --short --bin $<TARGET_FILE_DIR:mocapnet-server>)
+  set_tests_properties(abuse_short PROPERTIES TIMEOUT 240)
 endif()
 
 if(MOCAPNET_BUILD_BENCHMARKS)
