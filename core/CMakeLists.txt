@@ -7,7 +7,7 @@ include(sources.cmake)
 add_library(mocapnet_runtime ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
-                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads)
+                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads Ceres::ceres)
 
 # Offline: dataset generation, training, evaluation (tools only).
 add_library(mocapnet_offline
@@ -39,6 +39,8 @@ add_executable(mocapnet
   tools/model_options.cpp
   tools/temporal_options.cpp
   tools/cmd_retarget.cpp
+  tools/cmd_limits.cpp
+  tools/refine_options.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime mocapnet_args)
@@ -58,6 +60,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/pose_model_test.cpp
     src/sequence_test.cpp
     src/temporal_test.cpp
+    src/refine_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

@@ -15,5 +15,6 @@ set(MOCAPNET_RUNTIME_SOURCES
   sequence.cpp
   sequence_motion.cpp
   temporal.cpp
+  refine.cpp
 )
 list(TRANSFORM MOCAPNET_RUNTIME_SOURCES PREPEND ${CMAKE_CURRENT_LIST_DIR}/src/)

@@ -21,6 +21,13 @@ info:
     429 rate_limited, too_many_client_sessions (with Retry-After);
     503 too_many_sessions, shutting_down (with Retry-After); 500 internal.
 
+    Refinement (optional, "refine" on /v1/estimate, /v1/bvh and
+    /v1/sessions; schemas/refine.schema.json): the networks' pose is fitted
+    to the request's keypoints (core/include/mocapnet/refine.h); off unless
+    asked. Estimate replies and opened sessions record every refinement
+    setting ("refine"), BVH replies as one line. A server whose models folder
+    has no channel-limits.json refuses "refine" on (400 invalid_request).
+
     Access control (optional, mocapnet-server --api-keys-file): every route
     but /healthz and /readyz then needs "Authorization: Bearer <key>".
 

@@ -15,6 +15,7 @@ build_packages=(
   nlohmann-json3-dev
   libcpp-httplib-dev
   libzmq3-dev cppzmq-dev
+  libceres-dev
 )
 test_packages=(
   libgtest-dev libgmock-dev

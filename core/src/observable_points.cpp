@@ -3,6 +3,7 @@
 
 #include "mocapnet/armature.h"
 #include "mocapnet/keypoints.h"
+#include "mocapnet/observable_points.h"
 
 namespace mocapnet {
 
@@ -55,14 +56,8 @@ const char* const kHandJoints[keypoints::kHandPoints] = {
     "Hand", "Thumb1", "Thumb2", "Thumb2/End", "Index1", "Index2", "Index2/End", "Mid1",
     "Mid2", "Mid2/End", "Ring1", "Ring2", "Ring2/End", "Pinky1", "Pinky2", "Pinky2/End"};
 
-struct ResolvedSource {
-  int joint = -1;
-  int other = -1;
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-};
-
-std::array<ResolvedSource, keypoints::kPointCount> Resolve() {
-  std::array<ResolvedSource, keypoints::kPointCount> out;
+std::array<ObservablePointSource, keypoints::kPointCount> Resolve() {
+  std::array<ObservablePointSource, keypoints::kPointCount> out;
   for (int p = 0; p < keypoints::kBodyPoints; ++p) {
     out[p].joint = canonical::Joint(kBodySources[p].joint);
     if (kBodySources[p].other) out[p].other = canonical::Joint(kBodySources[p].other);
@@ -77,11 +72,16 @@ std::array<ResolvedSource, keypoints::kPointCount> Resolve() {
 
 }  // namespace
 
+const std::array<ObservablePointSource, keypoints::kPointCount>& ObservablePointSources() {
+  static const std::array<ObservablePointSource, keypoints::kPointCount> sources = Resolve();
+  return sources;
+}
+
 std::array<Eigen::Vector3d, keypoints::kPointCount> ObservablePoints(const JointTransforms& pose) {
-  static const std::array<ResolvedSource, keypoints::kPointCount> sources = Resolve();
+  const std::array<ObservablePointSource, keypoints::kPointCount>& sources = ObservablePointSources();
   std::array<Eigen::Vector3d, keypoints::kPointCount> points;
   for (int p = 0; p < keypoints::kPointCount; ++p) {
-    const ResolvedSource& s = sources[p];
+    const ObservablePointSource& s = sources[p];
     if (s.other >= 0) {
       points[p] = 0.5 * (pose.positions[s.joint] + pose.positions[s.other]);
     } else {

@@ -8,8 +8,10 @@
 #include "model_options.h"
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/refine.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/temporal.h"
+#include "refine_options.h"
 #include "temporal_options.h"
 
 namespace mocapnet::tools {
@@ -26,6 +28,25 @@ void ShowProgress(int done, int total) {
   std::fprintf(stderr, "\r[%-*.*s] %d/%d frames", width, filled, "########################################", done, total);
   if (done == total) std::fputc('\n', stderr);
   std::fflush(stderr);
+}
+
+// "refine=on ...: N of M frames refined, reprojection A -> B px" for the summary.
+std::string DescribeRefinement(const RefineOptions& options, const std::vector<RefineStats>& stats) {
+  std::string out = DescribeRefineOptions(options);
+  if (!options.enabled) return out;
+  int refined = 0, fitted = 0;
+  double before = 0, after = 0;
+  for (const RefineStats& s : stats) {
+    refined += s.refined;
+    if (s.points == 0) continue;
+    ++fitted;
+    before += s.initial_pixels;
+    after += s.final_pixels;
+  }
+  char text[160];
+  std::snprintf(text, sizeof text, ": %d of %zu frames refined, mean reprojection %.1f -> %.1f px", refined,
+                stats.size(), fitted ? before / fitted : 0.0, fitted ? after / fitted : 0.0);
+  return out + text;
 }
 
 }  // namespace
@@ -45,6 +66,7 @@ int RunConvert(const std::vector<std::string>& argv) {
       .Option("--quiet", 0, "", "no progress bar and no summary");
   AddModelOptions(&args);
   AddTemporalOptions(&args, kDefaultFilter);
+  AddRefineOptions(&args);
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
   if (!args.Has("--from") || !args.Has("--size") || !args.Has("-o")) {
     return Fail("convert", Status::InvalidArgument("--from, --size and -o are required"));
@@ -53,7 +75,9 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<double> fps = args.Number("--fps", 0.1, 10000);
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
-  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status()}) {
+  Result<RefineOptions> refine = ParseRefineOptions(args);
+  for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status(),
+                          refine.status()}) {
     if (!s.ok()) return Fail("convert", s);
   }
   const auto start = std::chrono::steady_clock::now();
@@ -81,6 +105,8 @@ int RunConvert(const std::vector<std::string>& argv) {
 
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
   if (!model.ok()) return Fail("convert", model.status());
+  Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
+  if (!refiner.ok()) return Fail("convert", refiner.status());
   const bool progress = !args.Has("--quiet") && isatty(STDERR_FILENO);
   const Estimator estimator(*model);
   Result<SequenceMotion> motion = SequenceMotion::Create(*temporal, *fps, **model);
@@ -101,6 +127,12 @@ int RunConvert(const std::vector<std::string>& argv) {
     if (progress) ShowProgress(static_cast<int>(first + n), static_cast<int>(points.size()));
   }
   const double estimate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
+  // Refined in order (each frame pulled toward the previous), then filtered (refine.h).
+  std::vector<RefineStats> refined(points.size());
+  if (*refiner) {
+    RefineSequenceState state;
+    (*refiner)->RefineSequence(points, camera, estimates, &state, refined);
+  }
   motion->Append(estimates, source);
   const MotionAssembler& assembler = motion->assembler();
   const std::string out = args.Get("-o");
@@ -108,11 +140,11 @@ int RunConvert(const std::vector<std::string>& argv) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!args.Has("--quiet")) {
     std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints; "
-                "lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s\n",
+                "lambda %.1f, %.2f s in all, estimator %.0f frames/s; temporal: %s; %s\n",
                 out.c_str(), assembler.frames(), assembler.estimated(), assembler.no_person(),
                 assembler.too_few_points(), (*model)->lambda(), seconds,
                 points.empty() ? 0.0 : points.size() / std::max(1e-9, estimate_seconds),
-                DescribeTemporalOptions(*temporal).c_str());
+                DescribeTemporalOptions(*temporal).c_str(), DescribeRefinement(*refine, refined).c_str());
   }
   return 0;
 }

@@ -6,6 +6,7 @@
 #include "model_options.h"
 #include "mocapnet/offline/evaluate.h"
 #include "mocapnet/offline/sequence_evaluate.h"
+#include "refine_options.h"
 #include "temporal_options.h"
 
 namespace mocapnet::tools {
@@ -35,6 +36,7 @@ Result<std::vector<std::string>> CanonicalFilesUnder(const std::string& dir) {
 int RunSequence(const Args& args, const Estimator& estimator, const std::vector<std::string>& files,
                 const EvaluationOptions& frames, const std::string& format) {
   SequenceEvaluationOptions o;
+  o.refiner = frames.refiner;
   o.noise_pixels = frames.noise_pixels;
   o.stride = frames.stride;
   o.seed = frames.seed;
@@ -83,9 +85,11 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--format", 1, "md", "md (Markdown for people) or json (for scripts)")
       .Option("--sequence", 0, "", "evaluate whole clips as videos through the temporal filters")
       .Option("--joint-drop", 1, "0.05", "with --sequence: probability that a detector misses a joint")
-      .Option("--frame-drop", 1, "0.02", "with --sequence: probability that a detector misses a whole frame");
+      .Option("--frame-drop", 1, "0.02", "with --sequence: probability that a detector misses a whole frame")
+      .Option("--body-only", 0, "", "hide the hand points of every frame (a BODY25 detector without hands)");
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kCausal, false);
+  AddRefineOptions(&args);
   if (int code = ParseOrExit("eval", &args, argv); code >= 0) return code;
   EvaluationOptions o;
   Result<std::vector<double>> noise = args.NumberList("--noise", 0, 200);
@@ -135,6 +139,16 @@ int RunEval(const std::vector<std::string>& argv) {
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
   if (!model.ok()) return Fail("eval", model.status());
   const Estimator estimator(*model);
+  // With --refine on, refined rows or settings are scored beside the unrefined ones.
+  Result<RefineOptions> refine = ParseRefineOptions(args);
+  if (!refine.ok()) return Fail("eval", refine.status());
+  Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
+  if (!refiner.ok()) return Fail("eval", refiner.status());
+  o.refiner = refiner->get();
+  o.body_only = args.Has("--body-only");
+  if (args.Has("--sequence") && o.body_only) {
+    return Fail("eval", Status::InvalidArgument("--body-only is for per-frame evaluation"));
+  }
   if (args.Has("--sequence")) return RunSequence(args, estimator, *files, o, format);
   Result<EvaluationReport> report = RunEvaluation(estimator, *files, baseline ? &*baseline : nullptr, o);
   if (!report.ok()) return Fail("eval", report.status());

@@ -18,6 +18,7 @@ int RunConvert(const std::vector<std::string>& argv);
 int RunBench(const std::vector<std::string>& argv);
 int RunEval(const std::vector<std::string>& argv);
 int RunRetarget(const std::vector<std::string>& argv);
+int RunLimits(const std::vector<std::string>& argv);
 
 // Prints "mocapnet <command>: <message>" and returns 1.
 int Fail(const std::string& command, const Status& status);

@@ -18,6 +18,7 @@ const char* kUsage =
     "  inspect FILE.bvh     print a BVH file's joints, channels and frames\n"
     "  retarget             CMU motion of another skeleton convention (cgspeed MB/3dsMax BVH, ASF/AMC)\n"
     "                       -> canonical BVH, or its agreement with another copy of the trial\n"
+    "  limits               per-channel ranges of the training motion: the refinement's bounds\n"
     "  keypoints            read 2D keypoints (OpenPose JSON file or folder, MocapNET CSV) and summarize them\n"
     "  synth                render training-style samples of BVH motion as OpenPose BODY25 JSON files\n"
     "                       plus the ground-truth BVH\n"
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
   if (command == "bench") return RunBench(args);
   if (command == "eval") return RunEval(args);
   if (command == "retarget") return RunRetarget(args);
+  if (command == "limits") return RunLimits(args);
   std::fprintf(stderr, "mocapnet: unknown command '%s'\n%s", command.c_str(), kUsage);
   return 2;
 }

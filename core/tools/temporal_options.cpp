@@ -1,16 +1,12 @@
 #include "temporal_options.h"
 
+#include "field_flags.h"
+
 namespace mocapnet::tools {
 
 namespace {
 
-struct Flag {
-  const char* option;
-  std::string_view field;
-  const char* help;
-};
-
-const Flag kFlags[] = {
+const FieldFlag kFlags[] = {
     {"--filter", "filter", "temporal filter: off, causal (One Euro, no look-ahead) or offline (zero-lag, whole sequence)"},
     {"--min-cutoff", "filter.min_cutoff", "One Euro cutoff of rotations when still, Hz (lower: less jitter)"},
     {"--beta", "filter.beta", "One Euro cutoff increase per degree/s of rotation speed (higher: less lag)"},
@@ -34,20 +30,13 @@ TemporalOptions Defaults(FilterMode default_filter) {
 
 void AddTemporalOptions(Args* args, FilterMode default_filter, bool with_mode) {
   const TemporalOptions defaults = Defaults(default_filter);
-  for (const Flag& f : kFlags) {
+  for (const FieldFlag& f : kFlags) {
     if (with_mode || f.field != "filter") args->Option(f.option, 1, TemporalOptionValue(defaults, f.field), f.help);
   }
 }
 
 Result<TemporalOptions> ParseTemporalOptions(const Args& args, FilterMode default_filter) {
-  TemporalOptions o = Defaults(default_filter);
-  for (const Flag& f : kFlags) {
-    if (!args.Has(f.option)) continue;  // also options the command did not declare
-    if (Status s = SetTemporalOption(f.field, args.Get(f.option), &o); !s.ok()) {
-      return Status::InvalidArgument(std::string(f.option) + ": " + s.message());
-    }
-  }
-  return o;
+  return ParseFieldFlags<TemporalOptions>(args, kFlags, Defaults(default_filter), SetTemporalOption);
 }
 
 }  // namespace mocapnet::tools

@@ -8,6 +8,7 @@
 #include <regex>
 #include <sstream>
 
+#include "request.h"
 #include "schema_check.h"
 #include "test_clients.h"
 
@@ -51,8 +52,12 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   const json estimate = {{"width", 1920}, {"height", 1080}, {"lambda", 2.0}, {"frames", frames}};
   ExpectMatches(estimate, "estimate-request.schema.json");
   ExpectMatches(http.Post("/v1/estimate", estimate).body, "estimate-reply.schema.json");
+  json refined = estimate;
+  refined["refine"] = {{"enabled", true}, {"iterations", 3}, {"loss", "cauchy"}};
+  ExpectMatches(refined, "estimate-request.schema.json");
+  ExpectMatches(http.Post("/v1/estimate", refined).body, "estimate-reply.schema.json");
 
-  const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}};
+  const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}, {"refine", "on"}};
   ExpectMatches(open, "session-open-request.schema.json");
   const json opened = http.Post("/v1/sessions", open).body;
   ExpectMatches(opened, "session-opened.schema.json");
@@ -99,6 +104,7 @@ TEST(ProtoDocuments, TheCheckerRefusesWhatTheSchemasExclude) {
   const json row(std::vector<double>(131, 0.0));
   const json reply = {{"lambda", 1.0},
                       {"frames", {{{"result", "ok"}, {"row", row}}}},
+                      {"refine", RefineJson(RefineOptions{})},
                       {"timing", {{"parse_ms", 0}, {"estimate_ms", 0}, {"total_ms", 0}}}};
   EXPECT_NE(schemas.Check(reply, "estimate-reply.schema.json").find("/frames/0/row: matches none of anyOf"),
             std::string::npos);

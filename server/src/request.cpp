@@ -103,6 +103,52 @@ Result<TemporalOptions> TemporalField(const json& request, const TemporalOptions
   return options;
 }
 
+namespace {
+constexpr std::string_view kRefinePrefix = "refine.";
+
+// The option value of a JSON scalar ("on" for true), or the error naming `where`.
+Result<std::string> OptionText(const json& value, const std::string& where) {
+  if (value.is_boolean()) return std::string(value.get<bool>() ? "on" : "off");
+  if (value.is_string()) return value.get<std::string>();
+  if (value.is_number()) return value.dump();
+  return Status::InvalidArgument(where + " is " + TypeName(value) + ", expected a number, a string or a boolean");
+}
+}  // namespace
+
+Result<RefineOptions> RefineField(const json& request) {
+  RefineOptions options;
+  const json* refine = FindField(request, "refine");
+  if (!refine) return options;
+  if (!refine->is_object()) {
+    Result<std::string> text = OptionText(*refine, "\"refine\"");
+    if (!text.ok()) return text.status();
+    MOCAPNET_RETURN_IF_ERROR(SetRefineOption("refine", *text, &options));
+    return options;
+  }
+  for (const auto& [key, value] : refine->items()) {
+    Result<std::string> text = OptionText(value, "refine \"" + key.substr(0, 64) + "\"");
+    if (!text.ok()) return text.status();
+    const std::string field = key == "enabled" ? "refine" : std::string(kRefinePrefix) + key;
+    if (Status s = SetRefineOption(field, *text, &options); !s.ok()) return s;
+  }
+  return options;
+}
+
+json RefineJson(const RefineOptions& options) {
+  json out = json::object();
+  for (std::string_view field : RefineOptionFields()) {
+    const std::string value = RefineOptionValue(options, field);
+    const std::string key = field == "refine" ? "enabled" : std::string(field.substr(kRefinePrefix.size()));
+    if (field == "refine") {
+      out[key] = options.enabled;
+      continue;
+    }
+    const json number = json::parse(value, nullptr, false);
+    out[key] = number.is_number() ? number : json(value);
+  }
+  return out;
+}
+
 json TemporalJson(const TemporalOptions& options) {
   json out = json::object();
   for (std::string_view field : TemporalOptionFields()) {

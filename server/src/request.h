@@ -25,6 +25,7 @@
 #include "mocapnet/keypoint_json.h"
 #include "mocapnet/keypoints.h"
 #include "mocapnet/status.h"
+#include "mocapnet/refine.h"
 #include "mocapnet/temporal.h"
 
 namespace mocapnet::server {
@@ -58,6 +59,16 @@ Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, std::op
 Result<TemporalOptions> TemporalField(const json& request, const TemporalOptions& defaults);
 // The options as that object, every field set.
 json TemporalJson(const TemporalOptions& options);
+
+// The optional "refine" field (mocapnet/refine.h): true / false (or "on" /
+// "off") for the default settings, or an object of the RefineOptions
+// fields without their "refine." prefix: {"enabled": true, "iterations": 5,
+// "loss": "cauchy", "loss_scale": 10, "prior": 1, "position_prior": 0.05,
+// "temporal": 1}. Unset fields keep their defaults; absent: off. Errors name
+// the field.
+Result<RefineOptions> RefineField(const json& request);
+// The options as that object, every field set.
+json RefineJson(const RefineOptions& options);
 
 // The optional "format" field.
 Result<std::optional<KeypointFormat>> FormatField(const json& request);

@@ -45,6 +45,20 @@ Result<std::vector<std::shared_ptr<const PoseModel>>> LoadModels(const std::stri
   return models;
 }
 
+// The refinement's channel limits, if the models folder has them (a file
+// that is there but unreadable is an error, not a silent "no refinement").
+Result<std::optional<ChannelLimits>> LoadLimits(const std::string& dir, Logger* log) {
+  const std::string path = dir + "/channel-limits.json";
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    log->Log(LogLevel::kWarn, "refine_unavailable", {{"missing", path}});
+    return std::optional<ChannelLimits>();
+  }
+  Result<ChannelLimits> limits = ReadChannelLimits(path);
+  if (!limits.ok()) return limits.status();
+  return std::optional<ChannelLimits>(*limits);
+}
+
 }  // namespace
 
 struct Server::Impl {
@@ -76,12 +90,15 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
   if (!access.ok()) return access.status();
   Result<std::vector<std::shared_ptr<const PoseModel>>> models = LoadModels(options.models_dir, log);
   if (!models.ok()) return models.status();
+  Result<std::optional<ChannelLimits>> limits = LoadLimits(options.models_dir, log);
+  if (!limits.ok()) return limits.status();
 
   std::unique_ptr<Server> server(new Server());
   server->impl_ = std::make_unique<Impl>();
   Impl& s = *server->impl_;
   s.log = log;
-  s.service = std::make_unique<Service>(std::move(*models), std::move(*access), options, &s.metrics, log);
+  s.service =
+      std::make_unique<Service>(std::move(*models), std::move(*access), options, &s.metrics, log, std::move(*limits));
   if (!options.http.empty()) {
     s.http = std::make_unique<HttpFront>(s.service.get(), &s.metrics, log);
     MOCAPNET_RETURN_IF_ERROR(s.http->Bind(options.http));

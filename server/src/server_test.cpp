@@ -13,6 +13,7 @@
 
 #include "mocapnet/bvh.h"
 #include "mocapnet/estimator.h"
+#include "mocapnet/refine.h"
 #include "test_clients.h"
 
 namespace mocapnet::server {
@@ -112,6 +113,61 @@ TEST_F(ServerTest, EstimateGivesTheEstimatorsRowsRoundedAsInBvh) {
       for (int c = 0; c < canonical::kChannelCount; ++c) EXPECT_NEAR(row[c], e.channels[c], 0.5e-4 + 1e-9);
     }
     EXPECT_GE(r.body["timing"]["total_ms"].get<double>(), r.body["timing"]["estimate_ms"].get<double>());
+  }
+}
+
+TEST_F(ServerTest, RefinedEstimatesAreTheRefinersRowsAndRecordTheirSettings) {
+  Http http(server_->http_port());
+  json request = EstimateRequest(*walk_, 0, 4);
+  request["refine"] = {{"enabled", true}, {"iterations", 3}};
+  const HttpReply r = http.Post("/v1/estimate", request);
+  ASSERT_EQ(r.status, 200) << r.text;
+  EXPECT_EQ(r.body["refine"]["enabled"], true);
+  EXPECT_EQ(r.body["refine"]["iterations"], 3);
+  const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-1.0"));
+  RefineOptions o;
+  o.iterations = 3;
+  const auto refiner = *Refiner::Create(o, *ReadChannelLimits(MOCAPNET_SOURCE_DIR "/models/channel-limits.json"));
+  Estimator::Workspace ws;
+  int changed = 0;
+  for (int i = 0; i < 4; ++i) {
+    const Keypoints2D points = *ToInternal(walk_->people[i], walk_->camera);
+    PoseEstimate e = estimator.EstimateOne(points, &ws);
+    const PoseEstimate network = e;
+    refiner->Refine(points, walk_->camera, {}, nullptr, &e);
+    changed += e.channels != network.channels;
+    const std::vector<double> row = r.body["frames"][i]["row"].get<std::vector<double>>();
+    for (int c = 0; c < canonical::kChannelCount; ++c) EXPECT_NEAR(row[c], e.channels[c], 0.5e-4 + 1e-9);
+  }
+  EXPECT_GT(changed, 0);
+  const HttpReply plain = http.Post("/v1/estimate", EstimateRequest(*walk_, 0, 1));
+  EXPECT_EQ(plain.body["refine"]["enabled"], false);  // off unless asked
+
+  const json frames = testing::FramesJson(*walk_, 0, 8);
+  const json refine = {{"enabled", "on"}, {"temporal", 2}};
+  const HttpReply bvh = http.Post("/v1/bvh", {{"width", 1920}, {"height", 1080}, {"frames", frames}, {"refine", refine}});
+  ASSERT_EQ(bvh.status, 200) << bvh.text.substr(0, 300);
+  const HttpReply opened = http.Post(
+      "/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", "offline"}}}, {"refine", refine}});
+  ASSERT_EQ(opened.status, 201) << opened.text;
+  EXPECT_EQ(opened.body["refine"]["enabled"], true);
+  EXPECT_EQ(opened.body["refine"]["temporal"], 2);
+  EXPECT_NE(opened.body["refine_description"].get<std::string>().find("refine.temporal=2"), std::string::npos);
+  const std::string id = opened.body["session"];
+  ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin(), frames.begin() + 3)}}).status, 200);
+  ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin() + 3, frames.end())}}).status, 200);
+  EXPECT_TRUE(bvh.text == http.Get("/v1/sessions/" + id + "/bvh").text);  // refined in order, however split
+  const HttpReply unrefined = http.Post("/v1/bvh", {{"width", 1920}, {"height", 1080}, {"frames", frames}});
+  EXPECT_FALSE(unrefined.text == bvh.text);
+  http.Delete("/v1/sessions/" + id);
+
+  for (const json& bad : {json{{"iterations", 0}}, json("maybe"), json{{"speed", 1}}, json{{"loss", json::array()}}}) {
+    json refused = EstimateRequest(*walk_, 0, 1);
+    refused["refine"] = bad;
+    const HttpReply e = http.Post("/v1/estimate", refused);
+    EXPECT_EQ(e.status, 400) << bad.dump();
+    EXPECT_EQ(e.body["error"]["code"], "invalid_request");
+    EXPECT_NE(e.body["error"]["message"].get<std::string>().find("refine"), std::string::npos) << e.text;
   }
 }
 

@@ -74,8 +74,9 @@ Reply ErrorReply(int status, const std::string& code, const std::string& message
 }
 
 Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessControl access,
-                 const ServerOptions& options, Metrics* metrics, Logger* log)
-    : options_(options), metrics_(metrics), log_(log), access_(std::move(access)), sessions_(options.sessions) {
+                 const ServerOptions& options, Metrics* metrics, Logger* log, std::optional<ChannelLimits> limits)
+    : options_(options), metrics_(metrics), log_(log), access_(std::move(access)), limits_(std::move(limits)),
+      sessions_(options.sessions) {
   for (auto& model : models) {
     const double lambda = model->lambda();
     auto batcher = std::make_unique<BatchingEstimator>(
@@ -196,15 +197,33 @@ std::optional<Reply> Service::ReadStateless(const json& request, StatelessFrames
   }
   std::vector<const json*> values;
   if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return refused;
-  Result<ParsedFrames> frames =
-      ParseFrames(values, *format, Camera::ForFrame(*width, *height), static_cast<float>(*threshold));
+  out->camera = Camera::ForFrame(*width, *height);
+  Result<ParsedFrames> frames = ParseFrames(values, *format, out->camera, static_cast<float>(*threshold));
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
   out->frames = std::move(*frames);
   out->parse_ms = Milliseconds(start);
   return std::nullopt;
 }
 
-json Service::AppendToMotion(const Engine& engine, const ParsedFrames& frames, SequenceMotion* motion) {
+std::optional<Reply> Service::FindRefiner(const json& request, RefineOptions* options,
+                                          std::shared_ptr<const Refiner>* refiner) const {
+  Result<RefineOptions> asked = RefineField(request);
+  if (!asked.ok()) return BadRequest("invalid_request", asked.status());
+  *options = *asked;
+  refiner->reset();
+  if (!asked->enabled) return std::nullopt;
+  if (!limits_) {
+    return ErrorReply(400, "invalid_request", "refine: this server has no channel limits (" + options_.models_dir +
+                                                  "/channel-limits.json), so it cannot refine");
+  }
+  Result<std::shared_ptr<const Refiner>> made = Refiner::Create(*asked, *limits_);
+  if (!made.ok()) return BadRequest("invalid_request", made.status());
+  *refiner = *made;
+  return std::nullopt;
+}
+
+json Service::AppendToMotion(const Engine& engine, const ParsedFrames& frames, const Camera& camera,
+                             const Refiner* refiner, RefineSequenceState* refined, SequenceMotion* motion) {
   const std::vector<Keypoints2D>& points = frames.points;
   std::vector<Estimator::Heading> headings(points.size());
   engine.batcher->EstimateHeadings(points, headings);
@@ -212,6 +231,7 @@ json Service::AppendToMotion(const Engine& engine, const ParsedFrames& frames, S
   motion->ChooseClasses(headings, classes);
   std::vector<PoseEstimate> estimates(points.size());
   engine.batcher->Estimate(points, estimates, classes);
+  if (refiner) refiner->RefineSequence(points, camera, estimates, refined);
   json out = json::array();
   motion->Append(estimates, frames.source,
                  [&](const PoseEstimate& frame, bool no_person, const std::array<double, canonical::kChannelCount>* pose) {
@@ -224,10 +244,16 @@ Reply Service::Estimate(const json& request) {
   const auto start = Clock::now();
   StatelessFrames e;
   if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
+  RefineOptions refine;
+  std::shared_ptr<const Refiner> refiner;
+  if (std::optional<Reply> refused = FindRefiner(request, &refine, &refiner)) return *refused;
   std::vector<PoseEstimate> estimates(e.frames.points.size());
   const auto estimate_start = Clock::now();
   e.engine->batcher->Estimate(e.frames.points, estimates);
   const double estimate_ms = Milliseconds(estimate_start);
+  const auto refine_start = Clock::now();
+  if (refiner) refiner->RefineFrames(e.frames.points, e.camera, estimates);  // frames of a batch are independent
+  const double refine_ms = Milliseconds(refine_start);
   json out = json::array();
   const PoseModel& model = *e.engine->model;
   for (int s : e.frames.source) {
@@ -240,8 +266,10 @@ Reply Service::Estimate(const json& request) {
   }
   return JsonReply(200, {{"lambda", e.lambda},
                          {"frames", out},
+                         {"refine", RefineJson(refine)},
                          {"timing", {{"parse_ms", e.parse_ms},
                                      {"estimate_ms", estimate_ms},
+                                     {"refine_ms", refine_ms},
                                      {"total_ms", Milliseconds(start)}}}});
 }
 
@@ -254,18 +282,23 @@ Reply Service::Convert(const json& request) {
   defaults.filter = FilterMode::kOffline;
   Result<TemporalOptions> temporal = TemporalField(fields, defaults);
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
+  RefineOptions refine;
+  std::shared_ptr<const Refiner> refiner;
+  if (std::optional<Reply> refused = FindRefiner(fields, &refine, &refiner)) return *refused;
   StatelessFrames e;
   if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
   Result<SequenceMotion> motion = SequenceMotion::Create(*temporal, *fps, *e.engine->model);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
-  AppendToMotion(*e.engine, e.frames, &*motion);
+  RefineSequenceState refined;
+  AppendToMotion(*e.engine, e.frames, e.camera, refiner.get(), &refined, &*motion);
   Reply r;
   r.file = FormatBvh(motion->Finish());
   r.content_type = kBvhContentType;
   r.body = {{"frames", motion->frames()},
             {"estimated", motion->assembler().estimated()},
             {"filename", "mocapnet.bvh"},
-            {"temporal", DescribeTemporalOptions(*temporal)}};
+            {"temporal", DescribeTemporalOptions(*temporal)},
+            {"refine", DescribeRefineOptions(refine)}};
   return r;
 }
 
@@ -288,6 +321,7 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   Result<TemporalOptions> temporal = TemporalField(request, TemporalOptions{});
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
   settings.temporal = *temporal;
+  if (std::optional<Reply> refused = FindRefiner(request, &settings.refine, &settings.refiner)) return *refused;
   Result<SequenceMotion> motion = SequenceMotion::Create(settings.temporal, settings.fps, *engine->model);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
   const auto proposed = request.find("session");
@@ -325,7 +359,9 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"max_frames", options_.sessions.max_frames},
            {"idle_timeout_s", options_.sessions.idle_timeout.count()},
            {"temporal", TemporalJson(settings.temporal)},
-           {"temporal_description", DescribeTemporalOptions(settings.temporal)}});
+           {"temporal_description", DescribeTemporalOptions(settings.temporal)},
+           {"refine", RefineJson(settings.refine)},
+           {"refine_description", DescribeRefineOptions(settings.refine)}});
 }
 
 Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, Reply* error) {
@@ -384,7 +420,8 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Parsed
                           std::to_string(options_.sessions.max_frames));
   }
   const int first = session.motion.frames();
-  const json out = AppendToMotion(engine, frames, &session.motion);
+  const json out = AppendToMotion(engine, frames, session.camera, session.settings.refiner.get(), &session.refined,
+                                  &session.motion);
   session.last_used = Clock::now();
   session.NotifyAppended();
   return JsonReply(200, {{"session", session.id}, {"first_frame", first}, {"frames", out},
@@ -404,7 +441,8 @@ Reply Service::SessionBvh(const std::string& id) {
   r.body = {{"session", session.id},
             {"frames", session.motion.frames()},
             {"filename", "mocapnet-" + session.id + ".bvh"},
-            {"temporal", DescribeTemporalOptions(session.settings.temporal)}};
+            {"temporal", DescribeTemporalOptions(session.settings.temporal)},
+            {"refine", DescribeRefineOptions(session.settings.refine)}};
   return r;
 }
 

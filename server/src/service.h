@@ -19,6 +19,7 @@
 #include <atomic>
 #include <map>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -51,8 +52,10 @@ inline constexpr const char* kBvhContentType = "application/x-bvh";
 
 class Service {
  public:
+  // `limits` (models_dir/channel-limits.json) enable the "refine" field;
+  // without them a request that asks for refinement is refused.
   Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessControl access, const ServerOptions& options,
-          Metrics* metrics, Logger* log);
+          Metrics* metrics, Logger* log, std::optional<ChannelLimits> limits = std::nullopt);
 
   // Access control before any operation but the probes: the API key the
   // request presented ("" if none) and the peer's address. Sets `client` (the
@@ -90,6 +93,7 @@ class Service {
     Engine* engine = nullptr;
     double lambda = 0;
     ParsedFrames frames;
+    Camera camera;
     double parse_ms = 0;
   };
 
@@ -101,7 +105,12 @@ class Service {
   std::optional<Reply> ReadStateless(const json& request, StatelessFrames* out);
   // Estimates frames as the next frames of `motion` (hysteresis, filter) and
   // appends them; returns the per-frame results of the reply.
-  static json AppendToMotion(const Engine& engine, const ParsedFrames& frames, SequenceMotion* motion);
+  // With a refiner, the estimates are refined in order first (refine.h).
+  static json AppendToMotion(const Engine& engine, const ParsedFrames& frames, const Camera& camera,
+                             const Refiner* refiner, RefineSequenceState* refined, SequenceMotion* motion);
+  // The refiner of a request's "refine" field (null when off), or the refusal.
+  std::optional<Reply> FindRefiner(const json& request, RefineOptions* options,
+                                   std::shared_ptr<const Refiner>* refiner) const;
   // The request's frames, unparsed; or the refusal (missing, too many).
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
   Result<std::shared_ptr<Session>> FindSession(const std::string& id, Reply* error);
@@ -113,6 +122,7 @@ class Service {
   AccessControl access_;
   std::map<double, Engine> engines_;
   double default_lambda_ = 1.0;
+  std::optional<ChannelLimits> limits_;
   SessionStore sessions_;
   std::atomic<bool> shutting_down_{false};
 };

@@ -2,7 +2,7 @@
 // complete BVH of everything so far at any time.
 //
 // A session keeps its settings (model, frame size, fps, threshold, temporal
-// filtering) and a SequenceMotion holding one row per frame appended. Appends are applied
+// filtering, refinement) and a SequenceMotion holding one row per frame appended. Appends are applied
 // one at a time, in order (Session::mutex is held for the whole append,
 // estimation included), so no frame is dropped or reordered. A client that
 // pipelines appends numbers them (first_frame): an append that arrives
@@ -29,6 +29,7 @@
 #include <string>
 
 #include "mocapnet/camera.h"
+#include "mocapnet/refine.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/server/server.h"
 #include "mocapnet/status.h"
@@ -43,6 +44,8 @@ struct SessionSettings {
   double fps = 30;
   float threshold = 0.1f;
   TemporalOptions temporal;
+  RefineOptions refine;
+  std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false
 };
 
 class Session {
@@ -65,6 +68,7 @@ class Session {
 
   std::mutex mutex;
   SequenceMotion motion;          // guarded by mutex
+  RefineSequenceState refined;    // guarded by mutex
   Clock::time_point last_used{};  // guarded by mutex
   bool closed = false;            // guarded by mutex
 

@@ -172,10 +172,10 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
   report.classes = static_cast<int>(estimator.model().classes().size());
   std::optional<Baselines> baselines;
   if (baseline_train) baselines = BuildBaselines(*baseline_train, o);
-  const std::vector<std::string> methods = {"mocapnet", "mean pose", "nearest neighbour", "oracle"};
+  const std::vector<std::string> methods = {"mocapnet", "mean pose", "nearest neighbour", "oracle", "mocapnet + refine"};
   std::map<std::pair<int, int>, Tally> overall;  // (method, noise index)
   const int ry = CanonicalArmature().FindChannel(0, ChannelType::kYrotation);
-  double estimate_seconds = 0;
+  double estimate_seconds = 0, refine_seconds = 0;
   std::int64_t estimated_frames = 0;
   Estimator::Workspace ws;
 
@@ -200,14 +200,37 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
     }
     for (size_t ni = 0; ni < o.noise_pixels.size(); ++ni) {
       std::vector<Keypoints2D> queries;
-      for (const Sample& q : samples) queries.push_back(AddPixelNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
+      for (const Sample& q : samples) {
+        queries.push_back(AddPixelNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
+        if (o.body_only) {
+          for (int p = keypoints::kBodyPoints; p < keypoints::kPointCount; ++p) queries.back().Hide(p);
+        }
+      }
       std::vector<PoseEstimate> estimates(queries.size());
       const auto t0 = std::chrono::steady_clock::now();
       estimator.Estimate(queries, estimates, &ws);
       estimate_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       estimated_frames += static_cast<std::int64_t>(queries.size());
+      std::vector<PoseEstimate> refined;
+      if (o.refiner) {
+        refined = estimates;
+        const auto r0 = std::chrono::steady_clock::now();
+        o.refiner->RefineFrames(queries, g.camera, refined);
+        refine_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+      }
       for (size_t k = 0; k < samples.size(); ++k) {
         const Joints truth = EvalJointPositions(samples[k].target.data());
+        if (o.refiner) {
+          Tally& r = tallies[{4, static_cast<int>(ni)}];
+          r.s.method = methods[4];
+          r.s.noise = o.noise_pixels[ni];
+          if (refined[k].result != FrameResult::kOk) {
+            ++r.s.failed;
+          } else {
+            const Joints predicted = EvalJointPositions(refined[k].channels.data());
+            r.Add(ProcrustesError(predicted, truth), RootAlignedError(predicted, truth));
+          }
+        }
         Tally& net = tallies[{0, static_cast<int>(ni)}];
         net.s.method = methods[0];
         net.s.noise = o.noise_pixels[ni];
@@ -257,6 +280,7 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
   }
   for (const auto& [key, tally] : overall) report.overall.push_back(tally.Finish());
   report.estimator_frames_per_second = estimated_frames / std::max(1e-9, estimate_seconds);
+  if (o.refiner) report.refine_milliseconds_per_frame = 1000.0 * refine_seconds / std::max<std::int64_t>(1, estimated_frames);
   return report;
 }
 
@@ -309,6 +333,11 @@ std::string FormatEvaluationMarkdown(const EvaluationReport& r) {
   std::snprintf(tail, sizeof tail, "\nestimator speed during the run: %.0f frames/s (batched, one thread)\n\n",
                 r.estimator_frames_per_second);
   out += tail;
+  if (r.refine_milliseconds_per_frame > 0) {
+    std::snprintf(tail, sizeof tail, "refinement during the run: %.2f ms per frame (one thread)\n\n",
+                  r.refine_milliseconds_per_frame);
+    out += tail;
+  }
   std::snprintf(tail, sizeof tail, "Overall MPJPE-PA at sigma = 0: %.1f mm\n", overall0);
   out += tail;
   return out;
@@ -333,8 +362,9 @@ std::string FormatEvaluationJson(const EvaluationReport& r) {
   }
   json overall = json::array();
   for (const MethodScores& s : r.overall) overall.push_back(row(s));
-  return json{{"files", files}, {"overall", overall}, {"estimator_frames_per_second", r.estimator_frames_per_second}}
-             .dump(2) + "\n";
+  json report = {{"files", files}, {"overall", overall}, {"estimator_frames_per_second", r.estimator_frames_per_second}};
+  if (r.refine_milliseconds_per_frame > 0) report["refine_milliseconds_per_frame"] = r.refine_milliseconds_per_frame;
+  return report.dump(2) + "\n";
 }
 
 }  // namespace mocapnet

@@ -20,8 +20,10 @@ using Row = std::array<double, canonical::kChannelCount>;
 constexpr int kPlacements = 20;
 constexpr int kMaxLag = 10;
 constexpr int kChunk = 512;  // frames per Estimate call, bounding the workspace
-const char* const kSettings[] = {"per frame", "hysteresis", "causal", "offline"};
-constexpr int kSettingCount = 4, kReference = 1;  // lag is measured against "hysteresis"
+// The last three only with a refiner: hysteresis, refinement, then no filter, causal or offline.
+const char* const kSettings[] = {"per frame", "hysteresis", "causal", "offline",
+                                 "refine", "refine + causal", "refine + offline"};
+constexpr int kSettingCount = 7, kUnrefinedSettings = 4, kReference = 1;  // lag is measured against "hysteresis"
 
 // One clip as a video: the true rows and what the camera saw (nullopt: the
 // person left the image).
@@ -102,11 +104,12 @@ void EstimateAll(const Estimator& estimator, const std::vector<Keypoints2D>& fra
   }
 }
 
-// The four settings' outputs for one noisy clip.
+// The settings' outputs for one noisy clip (the refined ones only with a refiner).
 Result<std::array<std::vector<PoseEstimate>, kSettingCount>> RunSettings(const Estimator& estimator,
                                                                           const std::vector<Keypoints2D>& frames,
-                                                                          double fps, const TemporalOptions& temporal,
+                                                                          double fps, const SequenceEvaluationOptions& o,
                                                                           Estimator::Workspace* ws) {
+  const TemporalOptions& temporal = o.temporal;
   std::array<std::vector<PoseEstimate>, kSettingCount> out;
   TemporalOptions per_frame = temporal, hysteresis = temporal, causal = temporal;
   per_frame.filter = hysteresis.filter = FilterMode::kOff;
@@ -131,6 +134,19 @@ Result<std::array<std::vector<PoseEstimate>, kSettingCount>> RunSettings(const E
   EstimateAll(estimator, frames, classes, &out[1], ws);
   out[2] = out[1];
   out[3] = out[1];
+  if (o.refiner) {
+    out[4] = out[1];
+    RefineSequenceState state;
+    o.refiner->RefineSequence(frames, o.generator.camera, out[4], &state);
+    out[5] = out[4];
+    out[6] = out[4];
+    Result<SequenceFilter> refined_hold = SequenceFilter::Create(hysteresis, fps, estimator.model());
+    Result<SequenceFilter> refined_causal = SequenceFilter::Create(causal, fps, estimator.model());
+    for (const Status& s : {refined_hold.status(), refined_causal.status()}) MOCAPNET_RETURN_IF_ERROR(s);
+    refined_hold->Filter(out[4]);
+    refined_causal->Filter(out[5]);
+    SmoothOffline(temporal, fps, out[6]);
+  }
   classes_filter->Filter(out[1]);
   causal_filter->Filter(out[2]);
   SmoothOffline(temporal, fps, out[3]);
@@ -221,6 +237,7 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
   report.temporal = DescribeTemporalOptions(o.temporal);
   const int classes = static_cast<int>(estimator.model().classes().size());
   std::vector<Tally> tallies(kSettingCount * o.noise_pixels.size());
+  const int settings = o.refiner ? kSettingCount : kUnrefinedSettings;
   Estimator::Workspace ws;
   for (size_t fi = 0; fi < files.size(); ++fi) {
     LibraryOptions lo;
@@ -243,21 +260,21 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
       std::mt19937_64 detector_rng(o.seed * 0xD1B54A32D192ED03ull + fi * 7919 + ni);
       const std::vector<Keypoints2D> frames = Detect(clip, o.noise_pixels[ni], o, &detector_rng);
       Result<std::array<std::vector<PoseEstimate>, kSettingCount>> out =
-          RunSettings(estimator, frames, fps, o.temporal, &ws);
+          RunSettings(estimator, frames, fps, o, &ws);
       if (!out.ok()) return out.status();
       int first = 0;
       while (first < poses && (*out)[0][first].result != FrameResult::kOk) ++first;
       if (first == poses) continue;  // nothing estimated in this clip at this noise
       std::vector<Joints> reference, relative;
       ScoreClip(clip, (*out)[kReference], {}, first, classes, &tallies[ni * kSettingCount + kReference], &reference);
-      for (int s = 0; s < kSettingCount; ++s) {
+      for (int s = 0; s < settings; ++s) {
         if (s == kReference) continue;
         ScoreClip(clip, (*out)[s], reference, first, classes, &tallies[ni * kSettingCount + s], &relative);
       }
     }
   }
   for (size_t ni = 0; ni < o.noise_pixels.size(); ++ni) {
-    for (int s = 0; s < kSettingCount; ++s) {
+    for (int s = 0; s < settings; ++s) {
       const Tally& t = tallies[ni * kSettingCount + s];
       SequenceScores r;
       r.setting = kSettings[s];

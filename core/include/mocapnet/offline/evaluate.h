@@ -14,6 +14,7 @@
 #include "mocapnet/estimator.h"
 #include "mocapnet/kinematics.h"
 #include "mocapnet/offline/dataset.h"
+#include "mocapnet/refine.h"
 
 namespace mocapnet {
 
@@ -63,7 +64,10 @@ JointErrors RootAlignedError(const Eigen::Matrix<double, 3, kEvalJointCount>& pr
 // Methods: "mocapnet" (the estimator), and as baselines "mean pose" (the
 // mean training pose: what knowing nothing scores) and "nearest neighbour"
 // (the pose of the training render whose NSDM is closest to the query's);
-// optionally "oracle", the ground truth itself, which checks the scoring path.
+// optionally "oracle", the ground truth itself, which checks the scoring path,
+// and "mocapnet + refine", the estimator's poses refined (refine.h, each
+// frame on its own, with the placement's camera). With body_only, the hand
+// points of every query are hidden (a BODY25 detector without hands).
 
 struct EvaluationOptions {
   std::vector<double> noise_pixels = {0};
@@ -73,6 +77,8 @@ struct EvaluationOptions {
   int baseline_renders = 20000;   // nearest-neighbour database size
   bool oracle = false;            // add an "oracle" row: the ground truth scored by the same code (0 mm)
   GeneratorOptions generator;     // camera, occlusion; noise and dropping are set by the harness
+  const Refiner* refiner = nullptr;  // null: no "mocapnet + refine" rows
+  bool body_only = false;
 };
 
 struct MethodScores {
@@ -95,6 +101,7 @@ struct EvaluationReport {
   std::vector<FileScores> files;
   std::vector<MethodScores> overall;  // per method and noise level, over all files
   double estimator_frames_per_second = 0;
+  double refine_milliseconds_per_frame = 0;  // 0 without a refiner
   int classes = 2;
 };
 

@@ -21,6 +21,9 @@
 //   "hysteresis"  classes by SequenceFilter::ChooseClasses, filter off;
 //   "causal"      hysteresis + the One Euro filter (SequenceFilter::Filter);
 //   "offline"     hysteresis + SmoothOffline.
+// With a refiner (refine.h), three more: the "hysteresis" estimates refined
+// in order (Refiner::RefineSequence, the camera of the placement), then
+// "refine" (no filter), "refine + causal" and "refine + offline".
 //
 // Scores, over the frames from each clip's first estimate on:
 //   * MPJPE-PA (mm) over EvalJoints(), as RunEvaluation;
@@ -45,6 +48,7 @@
 
 #include "mocapnet/estimator.h"
 #include "mocapnet/offline/dataset.h"
+#include "mocapnet/refine.h"
 #include "mocapnet/temporal.h"
 
 namespace mocapnet {
@@ -58,6 +62,7 @@ struct SequenceEvaluationOptions {
   double frame_drop_probability = 0.02;
   TemporalOptions temporal;  // hysteresis and filter parameters; the mode comes from each setting
   GeneratorOptions generator;  // camera, depth range, occlusion
+  const Refiner* refiner = nullptr;  // null: no refined settings
 };
 
 struct SequenceScores {

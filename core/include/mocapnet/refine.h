@@ -1,0 +1,163 @@
+// Refinement: fits the networks' pose to the 2D keypoints it came from
+// (inverse kinematics, as MocapNET 2 added after its networks).
+//
+// Per estimated frame (result kOk), Ceres Solver (Levenberg-Marquardt,
+// automatic derivatives) minimizes over the root position and the rotation
+// channels that vary in the training motion (ChannelLimits):
+//
+//   sum over visible points p of  c_p * rho(|pi(P_p(x)) - k_p|^2)      reprojection
+//   + sum over refined channels i of (w_i (x_i - n_i))^2                prior
+//   + temporal * sum over refined channels i of (w_i (x_i - q_i))^2     sequences only
+//
+// with P_p the observable point p (observable_points.h) through a templated
+// forward kinematics of the canonical armature (its bone lengths; nothing
+// else of the pose changes), pi the pinhole projection of the caller's
+// Camera (camera.h) in pixels, k_p the keypoint in pixels, c_p its
+// confidence (the caller's, else 1 for a visible point; invisible points
+// take no part), rho the Huber or Cauchy loss of scale loss_scale pixels,
+// n the network's channels, q the previous refined frame's (angles unwrapped
+// to within 180 degrees of n), w_i = prior pixels per degree for rotations
+// and position_prior pixels per mm for the root position. Every refined
+// rotation channel stays within its limits; a channel whose limits span
+// 350 degrees or more (and the root's rotation, which the training
+// generator draws freely) is unbounded and wrapped to (-180, 180] after.
+// The network's value is clamped into the limits before the solve.
+//
+// Never worse, never NaN: the refined pose is kept only when the solver
+// reports a usable solution whose cost is below the starting cost and every
+// channel is finite; otherwise the frame keeps the network's channels
+// (RefineStats::refined false).
+//
+// Sequences: estimate, refine (previous = the last refined estimated frame),
+// then the temporal filter (temporal.h); the refinement does not reorder or
+// drop frames.
+//
+// Thread safety: RefineOptions, ChannelLimits and the free functions are
+// plain values and pure functions; a Refiner is immutable after Create and
+// may be shared by threads (each call builds its own Ceres problem);
+// a RefineSequenceState belongs to one sequence and one thread at a time.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mocapnet/camera.h"
+#include "mocapnet/estimator.h"
+#include "mocapnet/keypoints.h"
+#include "mocapnet/status.h"
+
+namespace mocapnet {
+
+enum class RefineLoss { kHuber, kCauchy };
+
+// Defaults chosen on the validation split; see README.md ("Refinement") and
+// models/README.md ("Refinement against the 2D keypoints").
+struct RefineOptions {
+  bool enabled = false;
+  int iterations = 5;             // Levenberg-Marquardt iterations at most
+  RefineLoss loss = RefineLoss::kHuber;
+  double loss_scale = 10;         // pixels: residuals beyond this count less than squared
+  double prior = 1.0;             // pixels per degree away from the network's angle
+  double position_prior = 0.05;   // pixels per mm away from the network's root position
+  double temporal = 1.0;          // weight of the previous-frame term relative to the prior
+};
+
+// Field names, as used by SetRefineOption, the messages, the command line
+// (--refine, --refine-iterations, ...) and the server's JSON: "refine"
+// (on | off), "refine.iterations" (1-100), "refine.loss" (huber | cauchy),
+// "refine.loss_scale" (> 0, at most 1000), "refine.prior" and
+// "refine.position_prior" (>= 0, at most 1000), "refine.temporal" (>= 0,
+// at most 1000).
+//
+// Checks every field's range; the message names the first bad field, e.g.
+// "refine.iterations must be in [1, 100], got 0".
+Status ValidateRefineOptions(const RefineOptions& options);
+// Sets one field from its text ("on", "5"); refuses an unknown field, a
+// malformed number or a value out of range, leaving `options` unchanged.
+Status SetRefineOption(std::string_view field, std::string_view value, RefineOptions* options);
+// Every field name, in the order above.
+const std::vector<std::string_view>& RefineOptionFields();
+// One field's current value as SetRefineOption accepts it.
+std::string RefineOptionValue(const RefineOptions& options, std::string_view field);
+// "refine=on refine.iterations=10 ..." for summaries and session metadata.
+std::string DescribeRefineOptions(const RefineOptions& options);
+
+// Per canonical rotation channel, the range the refinement keeps it in
+// (degrees): the training motion's range widened by a margin. A channel
+// with lower == upper does not vary in training and is not refined.
+struct ChannelLimits {
+  std::array<double, canonical::kChannelCount> lower{}, upper{};  // position channels unused
+  bool Refined(int channel) const { return upper[channel] > lower[channel]; }
+};
+
+// The file `mocapnet limits` writes (JSON: format "mocapnet-channel-limits",
+// version 1, margin_degrees, source, and "channels": one {name, lower,
+// upper} per canonical rotation channel, named as Armature::ChannelName).
+// Reading refuses a missing or repeated channel, a non-finite bound, lower >
+// upper or a bound outside [-360, 360], naming the file and the channel.
+Result<ChannelLimits> ReadChannelLimits(const std::string& path);
+std::string FormatChannelLimitsJson(const ChannelLimits& limits, double margin_degrees, const std::string& source);
+
+// How one frame went. Reprojection errors are the mean pixel distance over
+// the points that took part (0 when none did).
+struct RefineStats {
+  bool refined = false;     // the refined pose was kept
+  int points = 0;           // visible points that took part
+  int iterations = 0;
+  double initial_pixels = 0;  // the network's pose (after clamping into the limits)
+  double final_pixels = 0;    // what the frame now shows
+};
+
+// The last refined frame of a sequence, carried across calls.
+struct RefineSequenceState {
+  std::optional<std::array<double, canonical::kChannelCount>> previous;
+};
+
+class Refiner {
+ public:
+  // Refuses invalid options (ValidateRefineOptions) and limits with no
+  // refined channel. `enabled` is not looked at: callers decide whether to
+  // refine.
+  static Result<std::shared_ptr<const Refiner>> Create(const RefineOptions& options, const ChannelLimits& limits);
+
+  // Refines one frame in place. `confidences` is empty (every visible point
+  // weighs 1) or holds keypoints::kPointCount weights in [0, 1] (anything
+  // else, or NaN, counts as 0). `previous` is null or a canonical row the
+  // temporal term pulls toward. Frames whose result is not kOk are left as
+  // they are. The camera must be valid (Camera::Validate).
+  RefineStats Refine(const Keypoints2D& points, const Camera& camera, std::span<const float> confidences,
+                     const double* previous, PoseEstimate* estimate) const;
+
+  // Independent frames (estimate requests): each frame as Refine with no
+  // previous frame; the same result as refining them one by one.
+  void RefineFrames(std::span<const Keypoints2D> points, const Camera& camera, std::span<PoseEstimate> estimates,
+                    std::span<RefineStats> stats = {}) const;
+  // Consecutive frames of one sequence, in order: each estimated frame is
+  // pulled toward the previous refined one (state->previous, updated).
+  void RefineSequence(std::span<const Keypoints2D> points, const Camera& camera, std::span<PoseEstimate> estimates,
+                      RefineSequenceState* state, std::span<RefineStats> stats = {}) const;
+
+  const RefineOptions& options() const { return options_; }
+  const ChannelLimits& limits() const { return limits_; }
+
+  struct Chains;  // the kinematic chain of every observable point (refine.cpp)
+  Refiner(const RefineOptions& options, const ChannelLimits& limits);
+  ~Refiner();
+
+ private:
+  RefineOptions options_;
+  ChannelLimits limits_;
+  std::unique_ptr<const Chains> chains_;
+};
+
+// Mean pixel distance between the projections of a canonical row's
+// observable points and the visible keypoints (0 if none is visible, or the
+// root is not in front of the camera).
+double ReprojectionPixels(const double* channels, const Keypoints2D& points, const Camera& camera);
+
+}  // namespace mocapnet

@@ -1,0 +1,603 @@
+#include "mocapnet/refine.h"
+
+#include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <tuple>
+#include <utility>
+
+#include "mocapnet/kinematics.h"
+#include "mocapnet/observable_points.h"
+
+namespace mocapnet {
+
+namespace {
+
+constexpr int kRoot = 0;  // the hip: three position channels, then its rotation
+constexpr int kMaxLinks = 12;   // joints in the longest chain (a finger end site's: 10)
+constexpr int kMaxBlocks = 8;   // parameter blocks of a point's cost: the root position and up to 7 rotations
+constexpr double kUnboundedSpanDegrees = 350;
+constexpr double kMinDepthMm = 1;  // a point this close to the camera plane cannot be projected
+constexpr double kRadians = M_PI / 180.0;
+
+// (-180, 180].
+double Wrap(double degrees) {
+  const double r = std::remainder(degrees, 360.0);
+  return r == -180.0 ? 180.0 : r;
+}
+
+// Index of joint j's first rotation channel (canonical joints' three rotation channels are consecutive).
+int FirstRotationChannel(int joint) {
+  const Armature& a = CanonicalArmature();
+  const int first = a.first_channel[joint];
+  for (int k = 0; k < a.channel_counts[joint]; ++k) {
+    if (IsRotation(a.channel_types[first + k])) return first + k;
+  }
+  return -1;
+}
+
+// ------------------------------------------------------------------ chains
+
+// One joint of a point's kinematic chain.
+struct Link {
+  int joint;
+  int parent;  // index in the chain, -1 for the root
+  int block;   // this joint's rotation block among the cost's blocks (block 0 is the root position), -1: fixed
+  std::array<ChannelType, 3> axes{};  // its rotation channels, in file order
+};
+
+// What one observable point depends on.
+struct PointChain {
+  std::vector<Link> links;  // parents before children
+  int terminal = -1, other = -1;  // chain indices of ObservablePointSource joint and other
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  std::vector<int> block_joints;  // joint of each rotation block, in block order (block b + 1)
+};
+
+}  // namespace
+
+struct Refiner::Chains {
+  std::array<PointChain, keypoints::kPointCount> points;
+  std::vector<int> joints;  // joints with at least one refined rotation channel, ascending
+};
+
+namespace {
+
+bool IsRefinedJoint(const ChannelLimits& limits, int joint) {
+  if (joint == kRoot) return true;  // the root's rotation is always refined (drawn freely in training)
+  const int first = FirstRotationChannel(joint);
+  if (first < 0) return false;
+  for (int k = 0; k < 3; ++k) {
+    if (limits.Refined(first + k)) return true;
+  }
+  return false;
+}
+
+PointChain BuildChain(const ObservablePointSource& source, const std::vector<bool>& refined_joint) {
+  const Armature& a = CanonicalArmature();
+  std::vector<bool> in(a.joint_count(), false);
+  for (int end : {source.joint, source.other}) {
+    for (int j = end; j >= 0; j = a.parents[j]) in[j] = true;
+  }
+  // A joint's rotation matters when a chain joint hangs below it, or the
+  // point is offset in its frame.
+  std::vector<bool> rotation_used(a.joint_count(), false);
+  for (int j = 0; j < a.joint_count(); ++j) {
+    if (in[j] && a.parents[j] >= 0) rotation_used[a.parents[j]] = true;
+  }
+  if (source.other < 0 && !source.offset.isZero()) rotation_used[source.joint] = true;
+  PointChain chain;
+  std::vector<int> index(a.joint_count(), -1);
+  for (int j = 0; j < a.joint_count(); ++j) {
+    if (!in[j]) continue;
+    Link link{j, a.parents[j] >= 0 ? index[a.parents[j]] : -1, -1, {}};
+    if (rotation_used[j] && refined_joint[j]) {
+      const int first = FirstRotationChannel(j);
+      for (int k = 0; k < 3; ++k) link.axes[k] = a.channel_types[first + k];
+      chain.block_joints.push_back(j);
+      link.block = static_cast<int>(chain.block_joints.size());
+    }
+    index[j] = static_cast<int>(chain.links.size());
+    chain.links.push_back(link);
+  }
+  chain.terminal = index[source.joint];
+  chain.other = source.other >= 0 ? index[source.other] : -1;
+  chain.offset = source.offset;
+  return chain;
+}
+
+// ------------------------------------------------------------------ kinematics
+
+// r = r * R_axis(degrees), in place: a rotation about one axis mixes only the
+// two other columns (12 multiply-adds instead of a 27 of a full product).
+template <typename T>
+void RotateColumns(ChannelType axis, const T& degrees, Eigen::Matrix<T, 3, 3>* r) {
+  using std::cos;
+  using std::sin;
+  const T c = cos(degrees * kRadians), s = sin(degrees * kRadians);
+  // Rx: (col1, col2) <- (c col1 + s col2, -s col1 + c col2); Ry: (col2, col0); Rz: (col0, col1).
+  const int a = axis == ChannelType::kXrotation ? 1 : axis == ChannelType::kYrotation ? 2 : 0;
+  const int b = (a + 1) % 3;
+  const Eigen::Matrix<T, 3, 1> first = r->col(a), second = r->col(b);
+  r->col(a) = c * first + s * second;
+  r->col(b) = c * second - s * first;
+}
+
+// The reprojection residual of one visible point, in pixels.
+struct PointResidual {
+  const PointChain* chain;
+  const std::vector<Eigen::Matrix3d>* fixed_rotations;  // every joint's local rotation at the starting pose
+  double u, v;                                          // the keypoint, normalized (keypoints.h)
+  double fx, fy;
+
+  // blocks[0] is the root position, blocks[b] the rotation of chain->block_joints[b - 1].
+  template <typename T>
+  bool Evaluate(T const* const* blocks, T* residual) const {
+    const Armature& a = CanonicalArmature();
+    std::array<Eigen::Matrix<T, 3, 3>, kMaxLinks> rotation;
+    std::array<Eigen::Matrix<T, 3, 1>, kMaxLinks> position;
+    for (size_t i = 0; i < chain->links.size(); ++i) {
+      const Link& link = chain->links[i];
+      const Eigen::Vector3d& offset = a.offsets[link.joint];
+      if (link.parent < 0) {
+        position[i] = offset.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(blocks[0]);
+        rotation[i].setIdentity();
+      } else {
+        position[i] = position[link.parent] + rotation[link.parent] * offset;
+        rotation[i] = rotation[link.parent];
+      }
+      if (link.block >= 0) {
+        const T* angles = blocks[link.block];
+        for (int k = 0; k < 3; ++k) RotateColumns(link.axes[k], angles[k], &rotation[i]);
+      } else {
+        rotation[i] = (rotation[i] * (*fixed_rotations)[link.joint]).eval();
+      }
+    }
+    const Eigen::Matrix<T, 3, 1> p =
+        chain->other >= 0 ? Eigen::Matrix<T, 3, 1>(T(0.5) * (position[chain->terminal] + position[chain->other]))
+                          : Eigen::Matrix<T, 3, 1>(position[chain->terminal] + rotation[chain->terminal] * chain->offset);
+    // World (X, Y, Z) is camera (-X, -Y, Z) (camera.h).
+    if (!(p.z() > T(kMinDepthMm))) return false;
+    residual[0] = fx * (-p.x() / p.z() - u);
+    residual[1] = fy * (-p.y() / p.z() - v);
+    return true;
+  }
+};
+
+// PointResidual with its block count fixed at compile time, for Ceres's
+// AutoDiffCostFunction (derivatives on the stack, one pass): called as
+// (block 0, ..., block K-1, residual).
+template <int K>
+struct FixedPointResidual {
+  PointResidual residual;
+  template <typename... A>
+  bool operator()(A... arguments) const {
+    static_assert(sizeof...(A) == K + 1);
+    const auto all = std::make_tuple(arguments...);
+    using T = std::remove_pointer_t<std::tuple_element_t<K, decltype(all)>>;
+    const T* blocks[] = {arguments...};
+    return residual.Evaluate(blocks, std::get<K>(all));
+  }
+};
+
+template <int... I>
+ceres::CostFunction* MakeCost(const PointResidual& r, std::integer_sequence<int, I...>) {
+  constexpr int K = sizeof...(I);
+  return new ceres::AutoDiffCostFunction<FixedPointResidual<K>, 2, (I * 0 + 3)...>(new FixedPointResidual<K>{r});
+}
+
+// The cost of one point; its chain has `blocks` (1 to kMaxBlocks) parameter blocks.
+ceres::CostFunction* PointCost(const PointResidual& r, int blocks) {
+  switch (blocks) {
+    case 1: return MakeCost(r, std::make_integer_sequence<int, 1>());
+    case 2: return MakeCost(r, std::make_integer_sequence<int, 2>());
+    case 3: return MakeCost(r, std::make_integer_sequence<int, 3>());
+    case 4: return MakeCost(r, std::make_integer_sequence<int, 4>());
+    case 5: return MakeCost(r, std::make_integer_sequence<int, 5>());
+    case 6: return MakeCost(r, std::make_integer_sequence<int, 6>());
+    case 7: return MakeCost(r, std::make_integer_sequence<int, 7>());
+    default: return MakeCost(r, std::make_integer_sequence<int, kMaxBlocks>());
+  }
+}
+
+// Per-coordinate prior weights of a block (pixels per degree or per mm).
+ceres::CostFunction* PullToward(const double* target, double weight) {
+  return new ceres::NormalPrior(Eigen::Matrix3d::Identity() * weight, Eigen::Vector3d(target[0], target[1], target[2]));
+}
+
+double PointWeight(std::span<const float> confidences, int p) {
+  if (confidences.empty()) return 1.0;
+  const float c = confidences[p];
+  return c > 0.0f && c <= 1.0f ? c : 0.0;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------ options
+
+namespace {
+
+struct NumberField {
+  std::string_view name;
+  double RefineOptions::*member;
+  double lo;
+  bool lo_open;
+  double hi;
+};
+
+const NumberField kNumberFields[] = {
+    {"refine.loss_scale", &RefineOptions::loss_scale, 0, true, 1000},
+    {"refine.prior", &RefineOptions::prior, 0, false, 1000},
+    {"refine.position_prior", &RefineOptions::position_prior, 0, false, 1000},
+    {"refine.temporal", &RefineOptions::temporal, 0, false, 1000},
+};
+constexpr std::string_view kEnabledField = "refine", kIterationsField = "refine.iterations", kLossField = "refine.loss";
+constexpr int kMaxIterations = 100;
+
+std::string Text(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.9g", v);
+  return text;
+}
+
+Status CheckNumber(const NumberField& f, double v) {
+  const bool low = f.lo_open ? !(v > f.lo) : !(v >= f.lo);
+  if (!std::isfinite(v) || low || v > f.hi) {
+    return Status::InvalidArgument(std::string(f.name) + " must be " + (f.lo_open ? "> " : ">= ") + Text(f.lo) +
+                                   " and <= " + Text(f.hi) + ", got " + Text(v));
+  }
+  return Status::Ok();
+}
+
+Status CheckIterations(double v) {
+  if (!(v >= 1 && v <= kMaxIterations) || v != std::floor(v)) {
+    return Status::InvalidArgument(std::string(kIterationsField) + " must be an integer in [1, " +
+                                   std::to_string(kMaxIterations) + "], got " + Text(v));
+  }
+  return Status::Ok();
+}
+
+Result<double> ParseNumber(std::string_view field, std::string_view value) {
+  double v = 0;
+  const auto [end, error] = std::from_chars(value.data(), value.data() + value.size(), v);
+  if (value.empty() || error != std::errc() || end != value.data() + value.size()) {
+    return Status::InvalidArgument(std::string(field) + ": '" + std::string(value) + "' is not a number");
+  }
+  return v;
+}
+
+}  // namespace
+
+Status ValidateRefineOptions(const RefineOptions& options) {
+  MOCAPNET_RETURN_IF_ERROR(CheckIterations(options.iterations));
+  for (const NumberField& f : kNumberFields) MOCAPNET_RETURN_IF_ERROR(CheckNumber(f, options.*f.member));
+  return Status::Ok();
+}
+
+Status SetRefineOption(std::string_view field, std::string_view value, RefineOptions* options) {
+  if (field == kEnabledField) {
+    if (value != "on" && value != "off") {
+      return Status::InvalidArgument("refine must be on or off, got '" + std::string(value) + "'");
+    }
+    options->enabled = value == "on";
+    return Status::Ok();
+  }
+  if (field == kLossField) {
+    if (value != "huber" && value != "cauchy") {
+      return Status::InvalidArgument("refine.loss must be huber or cauchy, got '" + std::string(value) + "'");
+    }
+    options->loss = value == "huber" ? RefineLoss::kHuber : RefineLoss::kCauchy;
+    return Status::Ok();
+  }
+  if (field == kIterationsField) {
+    Result<double> v = ParseNumber(field, value);
+    if (!v.ok()) return v.status();
+    MOCAPNET_RETURN_IF_ERROR(CheckIterations(*v));
+    options->iterations = static_cast<int>(*v);
+    return Status::Ok();
+  }
+  for (const NumberField& f : kNumberFields) {
+    if (f.name != field) continue;
+    Result<double> v = ParseNumber(field, value);
+    if (!v.ok()) return v.status();
+    MOCAPNET_RETURN_IF_ERROR(CheckNumber(f, *v));
+    options->*f.member = *v;
+    return Status::Ok();
+  }
+  return Status::InvalidArgument("unknown refine option '" + std::string(field) + "'");
+}
+
+const std::vector<std::string_view>& RefineOptionFields() {
+  static const std::vector<std::string_view> names = [] {
+    std::vector<std::string_view> n = {kEnabledField, kIterationsField, kLossField};
+    for (const NumberField& f : kNumberFields) n.push_back(f.name);
+    return n;
+  }();
+  return names;
+}
+
+std::string RefineOptionValue(const RefineOptions& options, std::string_view field) {
+  if (field == kEnabledField) return options.enabled ? "on" : "off";
+  if (field == kIterationsField) return std::to_string(options.iterations);
+  if (field == kLossField) return options.loss == RefineLoss::kHuber ? "huber" : "cauchy";
+  for (const NumberField& f : kNumberFields) {
+    if (f.name == field) return Text(options.*f.member);
+  }
+  return "";
+}
+
+std::string DescribeRefineOptions(const RefineOptions& options) {
+  std::string out;
+  for (std::string_view name : RefineOptionFields()) {
+    if (!out.empty()) out += ' ';
+    out += std::string(name) + "=" + RefineOptionValue(options, name);
+  }
+  return out;
+}
+
+// ------------------------------------------------------------------ limits
+
+namespace {
+constexpr const char* kLimitsFormat = "mocapnet-channel-limits";
+constexpr int kLimitsVersion = 1;
+constexpr double kMaxBound = 360;
+}  // namespace
+
+Result<ChannelLimits> ReadChannelLimits(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::NotFound(path + ": cannot open channel limits");
+  std::stringstream text;
+  text << in.rdbuf();
+  const nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return Status::InvalidArgument(path + ": not a JSON object");
+  if (j.value("format", "") != kLimitsFormat || j.value("version", 0) != kLimitsVersion) {
+    return Status::InvalidArgument(path + ": not a " + kLimitsFormat + " version 1 file");
+  }
+  if (!j.contains("channels") || !j["channels"].is_array()) return Status::InvalidArgument(path + ": no channels array");
+  const Armature& a = CanonicalArmature();
+  ChannelLimits limits;
+  std::vector<bool> seen(canonical::kChannelCount, false);
+  for (size_t i = 0; i < j["channels"].size(); ++i) {
+    const nlohmann::json& c = j["channels"][i];
+    const std::string where = path + " channels[" + std::to_string(i) + "]";
+    if (!c.is_object() || !c.contains("name") || !c["name"].is_string() || !c.contains("lower") ||
+        !c["lower"].is_number() || !c.contains("upper") || !c["upper"].is_number()) {
+      return Status::InvalidArgument(where + ": needs a name and numeric lower and upper");
+    }
+    const std::string name = c["name"].get<std::string>();
+    int channel = -1;
+    for (int k = 0; k < a.channel_count() && channel < 0; ++k) {
+      if (IsRotation(a.channel_types[k]) && a.ChannelName(k) == name) channel = k;
+    }
+    if (channel < 0) return Status::InvalidArgument(where + ": '" + name + "' is not a canonical rotation channel");
+    if (seen[channel]) return Status::InvalidArgument(where + ": '" + name + "' given twice");
+    const double lower = c["lower"].get<double>(), upper = c["upper"].get<double>();
+    if (!std::isfinite(lower) || !std::isfinite(upper) || lower > upper || lower < -kMaxBound || upper > kMaxBound) {
+      return Status::InvalidArgument(where + " (" + name + "): bounds must be finite, lower <= upper, within [-360, 360]");
+    }
+    seen[channel] = true;
+    limits.lower[channel] = lower;
+    limits.upper[channel] = upper;
+  }
+  for (int k = 0; k < a.channel_count(); ++k) {
+    if (IsRotation(a.channel_types[k]) && !seen[k]) {
+      return Status::InvalidArgument(path + ": channel '" + a.ChannelName(k) + "' missing");
+    }
+  }
+  return limits;
+}
+
+std::string FormatChannelLimitsJson(const ChannelLimits& limits, double margin_degrees, const std::string& source) {
+  const Armature& a = CanonicalArmature();
+  nlohmann::json channels = nlohmann::json::array();
+  for (int k = 0; k < a.channel_count(); ++k) {
+    if (!IsRotation(a.channel_types[k])) continue;
+    channels.push_back({{"name", a.ChannelName(k)}, {"lower", limits.lower[k]}, {"upper", limits.upper[k]}});
+  }
+  const nlohmann::json j = {{"format", kLimitsFormat}, {"version", kLimitsVersion},
+                            {"margin_degrees", margin_degrees}, {"source", source}, {"channels", channels}};
+  return j.dump(1) + "\n";
+}
+
+// ------------------------------------------------------------------ refiner
+
+Refiner::Refiner(const RefineOptions& options, const ChannelLimits& limits) : options_(options), limits_(limits) {
+  const Armature& a = CanonicalArmature();
+  auto chains = std::make_unique<Chains>();
+  std::vector<bool> refined(a.joint_count(), false);
+  for (int j = 0; j < a.joint_count(); ++j) {
+    refined[j] = IsRefinedJoint(limits, j);
+    if (refined[j]) chains->joints.push_back(j);
+  }
+  const auto& sources = ObservablePointSources();
+  for (int p = 0; p < keypoints::kPointCount; ++p) chains->points[p] = BuildChain(sources[p], refined);
+  chains_ = std::move(chains);
+}
+
+Refiner::~Refiner() = default;
+
+Result<std::shared_ptr<const Refiner>> Refiner::Create(const RefineOptions& options, const ChannelLimits& limits) {
+  MOCAPNET_RETURN_IF_ERROR(ValidateRefineOptions(options));
+  for (int k = 0; k < canonical::kChannelCount; ++k) {
+    if (IsRotation(CanonicalArmature().channel_types[k]) &&
+        !(std::isfinite(limits.lower[k]) && std::isfinite(limits.upper[k]) && limits.lower[k] <= limits.upper[k])) {
+      return Status::InvalidArgument("channel limits of " + CanonicalArmature().ChannelName(k) +
+                                     " must be finite with lower <= upper");
+    }
+  }
+  auto refiner = std::make_shared<const Refiner>(options, limits);
+  for (const PointChain& c : refiner->chains_->points) {
+    if (static_cast<int>(c.links.size()) > kMaxLinks || 1 + static_cast<int>(c.block_joints.size()) > kMaxBlocks) {
+      return Status::Internal("refine: a point's kinematic chain exceeds the built-in bounds");
+    }
+  }
+  return std::shared_ptr<const Refiner>(std::move(refiner));
+}
+
+namespace {
+
+std::optional<double> MeanPixels(const double* channels, const Keypoints2D& points, const Camera& camera);
+
+// Whether channel k is kept within its limits (else wrapped after the solve).
+bool Bounded(const ChannelLimits& limits, int joint, int k) {
+  return joint != kRoot && limits.Refined(k) && limits.upper[k] - limits.lower[k] < kUnboundedSpanDegrees;
+}
+
+// Adds the rotation block of `joint` at x: bounds, and a manifold holding its unrefined channels.
+void AddRotationBlock(const ChannelLimits& limits, int joint, double* x, ceres::Problem* problem) {
+  const int first = FirstRotationChannel(joint);
+  double* block = x + first;
+  problem->AddParameterBlock(block, 3);
+  std::vector<int> constant;
+  for (int k = 0; k < 3; ++k) {
+    const int c = first + k;
+    if (joint != kRoot && !limits.Refined(c)) {
+      constant.push_back(k);
+    } else if (Bounded(limits, joint, c)) {
+      problem->SetParameterLowerBound(block, k, limits.lower[c]);
+      problem->SetParameterUpperBound(block, k, limits.upper[c]);
+    }
+  }
+  if (!constant.empty()) problem->SetManifold(block, new ceres::SubsetManifold(3, constant));
+}
+
+}  // namespace
+
+RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, std::span<const float> confidences,
+                            const double* previous, PoseEstimate* estimate) const {
+  RefineStats stats;
+  if (estimate->result != FrameResult::kOk) return stats;
+  std::array<double, canonical::kChannelCount> x = estimate->channels;
+  for (int joint : chains_->joints) {
+    const int first = FirstRotationChannel(joint);
+    for (int k = first; k < first + 3; ++k) {
+      if (Bounded(limits_, joint, k)) x[k] = std::clamp(x[k], limits_.lower[k], limits_.upper[k]);
+    }
+  }
+  // A pose with a point behind the camera has no reprojection error to
+  // minimize: the solver could not even start.
+  const std::optional<double> initial = MeanPixels(x.data(), points, camera);
+  if (!initial) return stats;
+  const Armature& a = CanonicalArmature();
+  std::vector<Eigen::Matrix3d> fixed(a.joint_count());
+  for (int j = 0; j < a.joint_count(); ++j) fixed[j] = LocalRotation(a, j, x.data());
+
+  ceres::Problem problem;
+  problem.AddParameterBlock(x.data(), 3);  // the root position
+  for (int joint : chains_->joints) AddRotationBlock(limits_, joint, x.data(), &problem);
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    const double w = PointWeight(confidences, p);
+    if (!points.visible(p) || !(w > 0)) continue;
+    const PointChain& chain = chains_->points[p];
+    std::vector<double*> blocks = {x.data()};
+    for (int joint : chain.block_joints) blocks.push_back(x.data() + FirstRotationChannel(joint));
+    ceres::CostFunction* cost = PointCost(PointResidual{&chain, &fixed, points.u(p), points.v(p), camera.fx, camera.fy},
+                                          static_cast<int>(blocks.size()));
+    ceres::LossFunction* rho = options_.loss == RefineLoss::kHuber
+                                   ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options_.loss_scale))
+                                   : new ceres::CauchyLoss(options_.loss_scale);
+    problem.AddResidualBlock(cost, new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP), blocks);
+    ++stats.points;
+  }
+  if (stats.points == 0) return stats;
+
+  // Prior toward the network, and toward the previous frame (unwrapped to
+  // within 180 degrees of the network's angle, so a turn through +-180 is short).
+  const std::array<double, canonical::kChannelCount> network = x;
+  std::array<double, canonical::kChannelCount> before{};
+  if (previous) {
+    for (int k = 0; k < canonical::kChannelCount; ++k) {
+      before[k] = IsRotation(a.channel_types[k]) ? network[k] + Wrap(previous[k] - network[k]) : previous[k];
+    }
+  }
+  const auto add_priors = [&](double* block, int first, double weight) {
+    if (weight > 0) problem.AddResidualBlock(PullToward(network.data() + first, weight), nullptr, block);
+    const double temporal = weight * std::sqrt(options_.temporal);
+    if (previous && temporal > 0) problem.AddResidualBlock(PullToward(before.data() + first, temporal), nullptr, block);
+  };
+  add_priors(x.data(), 0, options_.position_prior);
+  for (int joint : chains_->joints) {
+    const int first = FirstRotationChannel(joint);
+    add_priors(x.data() + first, first, options_.prior);
+  }
+
+  ceres::Solver::Options so;
+  so.max_num_iterations = options_.iterations;
+  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  so.function_tolerance = 1e-4;  // a relative cost change of 1e-4 is far below a pixel
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+
+  stats.initial_pixels = *initial;
+  stats.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  bool finite = true;
+  for (double v : x) finite = finite && std::isfinite(v);
+  if (summary.IsSolutionUsable() && finite && summary.final_cost < summary.initial_cost) {
+    for (int joint : chains_->joints) {
+      const int first = FirstRotationChannel(joint);
+      for (int k = first; k < first + 3; ++k) {
+        if (!Bounded(limits_, joint, k)) x[k] = Wrap(x[k]);
+      }
+    }
+    estimate->channels = x;
+    stats.refined = true;
+  }
+  stats.final_pixels = ReprojectionPixels(estimate->channels.data(), points, camera);
+  return stats;
+}
+
+void Refiner::RefineFrames(std::span<const Keypoints2D> points, const Camera& camera, std::span<PoseEstimate> estimates,
+                           std::span<RefineStats> stats) const {
+  for (size_t i = 0; i < points.size(); ++i) {
+    const RefineStats s = Refine(points[i], camera, {}, nullptr, &estimates[i]);
+    if (!stats.empty()) stats[i] = s;
+  }
+}
+
+void Refiner::RefineSequence(std::span<const Keypoints2D> points, const Camera& camera,
+                             std::span<PoseEstimate> estimates, RefineSequenceState* state,
+                             std::span<RefineStats> stats) const {
+  for (size_t i = 0; i < points.size(); ++i) {
+    const RefineStats s =
+        Refine(points[i], camera, {}, state->previous ? state->previous->data() : nullptr, &estimates[i]);
+    if (!stats.empty()) stats[i] = s;
+    if (estimates[i].result == FrameResult::kOk) state->previous = estimates[i].channels;
+  }
+}
+
+namespace {
+// The mean pixel distance over the visible points, or nullopt if one of them
+// is not in front of the camera (no projection).
+std::optional<double> MeanPixels(const double* channels, const Keypoints2D& points, const Camera& camera) {
+  JointTransforms pose;
+  ForwardKinematics(CanonicalArmature(), channels, &pose);
+  const std::array<Eigen::Vector3d, keypoints::kPointCount> world = ObservablePoints(pose);
+  double sum = 0;
+  int n = 0;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (!points.visible(p)) continue;
+    const Eigen::Vector3d c = WorldToCamera(world[p]);
+    if (!(c.z() > kMinDepthMm)) return std::nullopt;
+    const Eigen::Vector2d pixel = camera.Project(c);
+    sum += (pixel - Eigen::Vector2d(points.u(p) * camera.fx + camera.cx, points.v(p) * camera.fy + camera.cy)).norm();
+    ++n;
+  }
+  return n ? sum / n : 0.0;
+}
+}  // namespace
+
+double ReprojectionPixels(const double* channels, const Keypoints2D& points, const Camera& camera) {
+  return MeanPixels(channels, points, camera).value_or(0.0);
+}
+
+}  // namespace mocapnet

@@ -1,0 +1,337 @@
+#include "mocapnet/refine.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "mocapnet/kinematics.h"
+
+namespace mocapnet {
+namespace {
+
+// The joints whose rotations vary in the training motion (models/README.md).
+const char* const kBodyJoints[] = {"hip",    "abdomen", "chest",  "neck",     "head",  "rShldr",
+                                   "rForeArm", "rHand", "lShldr", "lForeArm", "lHand", "rThigh",
+                                   "rShin",  "rFoot",   "lThigh", "lShin",    "lFoot"};
+
+// Body rotations free within +-limit degrees, every other rotation fixed.
+ChannelLimits BodyLimits(double limit = 150) {
+  ChannelLimits l;
+  const Armature& a = CanonicalArmature();
+  for (const char* name : kBodyJoints) {
+    const int j = a.FindJoint(name);
+    for (int k = a.first_channel[j]; k < a.first_channel[j] + a.channel_counts[j]; ++k) {
+      if (IsRotation(a.channel_types[k])) l.lower[k] = -limit, l.upper[k] = limit;
+    }
+  }
+  return l;
+}
+
+int Channel(const char* joint, ChannelType type) {
+  const Armature& a = CanonicalArmature();
+  return a.FindChannel(a.FindJoint(joint), type);
+}
+
+// A bent, turned pose 3 m in front of the default camera.
+PoseEstimate TruePose() {
+  PoseEstimate e;
+  e.result = FrameResult::kOk;
+  e.channels = {};
+  e.channels[0] = 150, e.channels[1] = -100, e.channels[2] = 3000;
+  e.channels[Channel("hip", ChannelType::kYrotation)] = 160;  // facing the camera
+  e.channels[Channel("rShldr", ChannelType::kZrotation)] = 40;
+  e.channels[Channel("lForeArm", ChannelType::kYrotation)] = -50;
+  e.channels[Channel("rThigh", ChannelType::kXrotation)] = -30;
+  e.channels[Channel("lShin", ChannelType::kXrotation)] = 35;
+  e.channels[Channel("chest", ChannelType::kXrotation)] = 10;
+  return e;
+}
+
+// What the camera sees of a pose: every observable point, visible.
+Keypoints2D Project(const PoseEstimate& pose) {
+  JointTransforms t;
+  ForwardKinematics(CanonicalArmature(), pose.channels.data(), &t);
+  const auto world = ObservablePoints(t);
+  Keypoints2D k;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    const Eigen::Vector3d c = WorldToCamera(world[p]);
+    k.Set(p, static_cast<float>(c.x() / c.z()), static_cast<float>(c.y() / c.z()));
+  }
+  return k;
+}
+
+// The true pose with every body rotation off by a fixed pattern of up to 9
+// degrees and the root 60 mm off: what a network might say.
+PoseEstimate Perturbed(const PoseEstimate& truth) {
+  PoseEstimate e = truth;
+  const Armature& a = CanonicalArmature();
+  int n = 0;
+  for (const char* name : kBodyJoints) {
+    const int j = a.FindJoint(name);
+    for (int k = a.first_channel[j]; k < a.first_channel[j] + a.channel_counts[j]; ++k) {
+      if (IsRotation(a.channel_types[k])) e.channels[k] += (n % 2 ? 1 : -1) * (3 + n % 7), ++n;
+    }
+  }
+  e.channels[0] += 60;
+  e.channels[2] -= 60;
+  return e;
+}
+
+double RotationDistance(const PoseEstimate& a, const PoseEstimate& b) {
+  double sum = 0;
+  for (int k = 3; k < canonical::kChannelCount; ++k) sum += std::fabs(std::remainder(a.channels[k] - b.channels[k], 360.0));
+  return sum;
+}
+
+std::shared_ptr<const Refiner> MakeRefiner(RefineOptions o = {}, const ChannelLimits& limits = BodyLimits()) {
+  Result<std::shared_ptr<const Refiner>> r = Refiner::Create(o, limits);
+  EXPECT_TRUE(r.ok()) << r.status().message();
+  return *r;
+}
+
+const Camera kCamera = Camera::ForFrame(1920, 1080);
+
+TEST(Refine, PullsAPerturbedPoseBackTowardItsKeypoints) {
+  const PoseEstimate truth = TruePose();
+  const Keypoints2D seen = Project(truth);
+  PoseEstimate e = Perturbed(truth);
+  const PoseEstimate before = e;
+  const RefineStats s = MakeRefiner()->Refine(seen, kCamera, {}, nullptr, &e);
+  EXPECT_TRUE(s.refined);
+  EXPECT_EQ(s.points, keypoints::kPointCount);
+  EXPECT_GT(s.initial_pixels, 10.0);
+  EXPECT_LT(s.final_pixels, 0.25 * s.initial_pixels);
+  EXPECT_NEAR(s.final_pixels, ReprojectionPixels(e.channels.data(), seen, kCamera), 1e-9);
+  EXPECT_LT(RotationDistance(e, truth), RotationDistance(before, truth));
+}
+
+TEST(Refine, LeavesAPoseThatAlreadyFitsWhereItIs) {
+  const PoseEstimate truth = TruePose();
+  PoseEstimate e = truth;
+  MakeRefiner()->Refine(Project(truth), kCamera, {}, nullptr, &e);
+  for (int k = 0; k < canonical::kChannelCount; ++k) EXPECT_NEAR(e.channels[k], truth.channels[k], 1e-3) << k;
+}
+
+TEST(Refine, IgnoresInvisiblePointsAndThoseOfZeroConfidence) {
+  const PoseEstimate truth = TruePose();
+  Keypoints2D seen = Project(truth);
+  seen.Set(keypoints::kRWrist, seen.u(keypoints::kRWrist) + 0.1f, seen.v(keypoints::kRWrist));  // 166 px off
+  Keypoints2D hidden = seen;
+  hidden.Hide(keypoints::kRWrist);
+  std::array<float, keypoints::kPointCount> confidence;
+  confidence.fill(1.0f);
+  confidence[keypoints::kRWrist] = 0.0f;
+  const auto refiner = MakeRefiner();
+  PoseEstimate a = Perturbed(truth), b = a, c = a;
+  refiner->Refine(hidden, kCamera, {}, nullptr, &a);
+  refiner->Refine(seen, kCamera, confidence, nullptr, &b);
+  confidence[keypoints::kRWrist] = std::nanf("");  // NaN counts as 0 too
+  refiner->Refine(seen, kCamera, confidence, nullptr, &c);
+  for (int k = 0; k < canonical::kChannelCount; ++k) {
+    EXPECT_DOUBLE_EQ(a.channels[k], b.channels[k]) << k;
+    EXPECT_DOUBLE_EQ(a.channels[k], c.channels[k]) << k;
+  }
+}
+
+TEST(Refine, ALowConfidencePointPullsLessThanAConfidentOne) {
+  const PoseEstimate truth = TruePose();
+  Keypoints2D seen = Project(truth);
+  const float true_u = seen.u(keypoints::kRWrist);
+  seen.Set(keypoints::kRWrist, true_u + 0.03f, seen.v(keypoints::kRWrist));  // 50 px off
+  std::array<float, keypoints::kPointCount> confidence;
+  confidence.fill(1.0f);
+  const auto refiner = MakeRefiner();
+  PoseEstimate sure = truth, unsure = truth;
+  refiner->Refine(seen, kCamera, confidence, nullptr, &sure);
+  confidence[keypoints::kRWrist] = 0.2f;
+  refiner->Refine(seen, kCamera, confidence, nullptr, &unsure);
+  Keypoints2D wrist_only;
+  wrist_only.Set(keypoints::kRWrist, true_u + 0.03f, seen.v(keypoints::kRWrist));
+  EXPECT_LT(ReprojectionPixels(sure.channels.data(), wrist_only, kCamera),
+            ReprojectionPixels(unsure.channels.data(), wrist_only, kCamera));
+}
+
+TEST(Refine, KeepsEveryRefinedChannelWithinItsLimits) {
+  PoseEstimate truth = TruePose();
+  const int shoulder = Channel("rShldr", ChannelType::kZrotation), forearm = Channel("lForeArm", ChannelType::kYrotation);
+  ChannelLimits limits = BodyLimits();
+  limits.lower[shoulder] = -5, limits.upper[shoulder] = 5;    // the truth (40) lies outside
+  limits.lower[forearm] = -20, limits.upper[forearm] = -10;   // the truth (-50) lies outside
+  PoseEstimate e = Perturbed(truth);
+  e.channels[forearm] = -70;  // starts outside too: clamped
+  const RefineStats s = MakeRefiner({}, limits)->Refine(Project(truth), kCamera, {}, nullptr, &e);
+  EXPECT_TRUE(s.refined);
+  for (int k = 0; k < canonical::kChannelCount; ++k) {
+    if (k < 6 || !IsRotation(CanonicalArmature().channel_types[k])) continue;
+    EXPECT_GE(e.channels[k], limits.lower[k] - 1e-9) << CanonicalArmature().ChannelName(k);
+    EXPECT_LE(e.channels[k], limits.upper[k] + 1e-9) << CanonicalArmature().ChannelName(k);
+  }
+  EXPECT_NEAR(e.channels[shoulder], 5, 0.5);  // pressed against the bound nearest the truth
+}
+
+TEST(Refine, LeavesChannelsWithoutRangeAtTheNetworksValue) {
+  const PoseEstimate truth = TruePose();
+  PoseEstimate e = Perturbed(truth);
+  const int collar = Channel("rCollar", ChannelType::kZrotation);
+  e.channels[collar] = 7;
+  MakeRefiner()->Refine(Project(truth), kCamera, {}, nullptr, &e);
+  EXPECT_EQ(e.channels[collar], 7);
+}
+
+TEST(Refine, RefinesABatchExactlyAsFrameByFrame) {
+  const PoseEstimate truth = TruePose();
+  std::vector<Keypoints2D> seen;
+  std::vector<PoseEstimate> batch;
+  for (int i = 0; i < 3; ++i) {
+    PoseEstimate t = truth;
+    t.channels[0] += 200 * i;
+    seen.push_back(Project(t));
+    batch.push_back(Perturbed(t));
+  }
+  batch[1].result = FrameResult::kTooFewPoints;  // left alone
+  const std::vector<PoseEstimate> network = batch;
+  std::vector<PoseEstimate> single = batch;
+  const auto refiner = MakeRefiner();
+  refiner->RefineFrames(seen, kCamera, batch);
+  for (int i = 0; i < 3; ++i) {
+    refiner->Refine(seen[i], kCamera, {}, nullptr, &single[i]);
+    for (int k = 0; k < canonical::kChannelCount; ++k) EXPECT_EQ(batch[i].channels[k], single[i].channels[k]);
+  }
+  EXPECT_EQ(batch[1].channels, network[1].channels);
+  EXPECT_NE(batch[0].channels, network[0].channels);
+}
+
+TEST(Refine, PullsASequenceFrameTowardThePreviousRefinedFrame) {
+  const PoseEstimate truth = TruePose();
+  const Keypoints2D seen = Project(truth);
+  RefineOptions o;
+  o.temporal = 20;
+  const auto refiner = MakeRefiner(o);
+  std::vector<Keypoints2D> frames = {seen, seen};
+  std::vector<PoseEstimate> sequence = {truth, Perturbed(truth)};
+  RefineSequenceState state;
+  refiner->RefineSequence(frames, kCamera, sequence, &state);
+  ASSERT_TRUE(state.previous.has_value());
+  EXPECT_EQ(*state.previous, sequence[1].channels);
+  PoseEstimate alone = Perturbed(truth), explicit_previous = Perturbed(truth);
+  refiner->Refine(seen, kCamera, {}, nullptr, &alone);
+  refiner->Refine(seen, kCamera, {}, sequence[0].channels.data(), &explicit_previous);
+  EXPECT_EQ(explicit_previous.channels, sequence[1].channels);
+  EXPECT_LT(RotationDistance(sequence[1], truth), RotationDistance(alone, truth));
+}
+
+TEST(Refine, FallsBackToTheNetworksPoseWhenTheSolverCannotStart) {
+  const PoseEstimate truth = TruePose();
+  PoseEstimate behind = Perturbed(truth);
+  behind.channels[2] = -3000;  // behind the camera: no projection exists
+  const PoseEstimate before = behind;
+  const RefineStats s = MakeRefiner()->Refine(Project(truth), kCamera, {}, nullptr, &behind);
+  EXPECT_FALSE(s.refined);
+  EXPECT_EQ(behind.channels, before.channels);
+  for (double v : behind.channels) EXPECT_TRUE(std::isfinite(v));
+}
+
+TEST(Refine, LeavesFramesWithoutAnEstimateOrVisiblePointsAlone) {
+  PoseEstimate missing = Perturbed(TruePose());
+  missing.result = FrameResult::kFilled;
+  const PoseEstimate before = missing;
+  EXPECT_FALSE(MakeRefiner()->Refine(Project(TruePose()), kCamera, {}, nullptr, &missing).refined);
+  EXPECT_EQ(missing.channels, before.channels);
+  PoseEstimate unseen = Perturbed(TruePose());
+  const RefineStats s = MakeRefiner()->Refine(Keypoints2D{}, kCamera, {}, nullptr, &unseen);
+  EXPECT_FALSE(s.refined);
+  EXPECT_EQ(s.points, 0);
+  EXPECT_EQ(unseen.channels, before.channels);
+}
+
+TEST(Refine, CauchyLossFitsToo) {
+  RefineOptions o;
+  o.loss = RefineLoss::kCauchy;
+  PoseEstimate e = Perturbed(TruePose());
+  const RefineStats s = MakeRefiner(o)->Refine(Project(TruePose()), kCamera, {}, nullptr, &e);
+  EXPECT_TRUE(s.refined);
+  EXPECT_LT(s.final_pixels, 0.25 * s.initial_pixels);
+}
+
+TEST(RefineOptions, RejectsBadValuesNamingTheField) {
+  RefineOptions o;
+  const RefineOptions before = o;
+  const std::pair<const char*, const char*> bad[] = {
+      {"refine", "yes"},          {"refine.iterations", "0"},   {"refine.iterations", "2.5"},
+      {"refine.iterations", "101"}, {"refine.loss", "l2"},      {"refine.loss_scale", "0"},
+      {"refine.prior", "-1"},     {"refine.position_prior", "nan"}, {"refine.temporal", "1e9"},
+      {"refine.prior", ""},       {"refine.prior", "1x"},
+  };
+  for (const auto& [field, value] : bad) {
+    const Status s = SetRefineOption(field, value, &o);
+    EXPECT_FALSE(s.ok()) << field << "=" << value;
+    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
+  }
+  EXPECT_FALSE(SetRefineOption("refine.speed", "1", &o).ok());
+  EXPECT_EQ(DescribeRefineOptions(o), DescribeRefineOptions(before));
+  o.iterations = 0;
+  EXPECT_FALSE(ValidateRefineOptions(o).ok());
+  EXPECT_FALSE(Refiner::Create(o, BodyLimits()).ok());
+}
+
+TEST(RefineOptions, EveryFieldReadsBackWhatWasSet) {
+  RefineOptions o;
+  const std::pair<const char*, const char*> good[] = {
+      {"refine", "on"},       {"refine.iterations", "7"}, {"refine.loss", "cauchy"}, {"refine.loss_scale", "4"},
+      {"refine.prior", "0.5"}, {"refine.position_prior", "0"}, {"refine.temporal", "3"}};
+  for (const auto& [field, value] : good) {
+    ASSERT_TRUE(SetRefineOption(field, value, &o).ok()) << field;
+    EXPECT_EQ(RefineOptionValue(o, field), value);
+  }
+  EXPECT_EQ(RefineOptionFields().size(), std::size(good));
+  EXPECT_EQ(DescribeRefineOptions(o),
+            "refine=on refine.iterations=7 refine.loss=cauchy refine.loss_scale=4 refine.prior=0.5 "
+            "refine.position_prior=0 refine.temporal=3");
+}
+
+class ChannelLimitsFile : public ::testing::Test {
+ protected:
+  std::string Write(const std::string& text) {
+    std::ofstream(path_) << text;
+    return path_;
+  }
+  void TearDown() override { std::filesystem::remove(path_); }
+  std::string path_ = (std::filesystem::temp_directory_path() /
+                       ("refine_limits_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + ".json"))
+                          .string();
+};
+
+TEST_F(ChannelLimitsFile, ReadsBackWhatItWrote) {
+  const ChannelLimits limits = BodyLimits(42.5);
+  Result<ChannelLimits> read = ReadChannelLimits(Write(FormatChannelLimitsJson(limits, 5, "test")));
+  ASSERT_TRUE(read.ok()) << read.status().message();
+  EXPECT_EQ(read->lower, limits.lower);
+  EXPECT_EQ(read->upper, limits.upper);
+}
+
+TEST_F(ChannelLimitsFile, RefusesMissingRepeatedAndInvertedChannels) {
+  const std::string good = FormatChannelLimitsJson(BodyLimits(), 5, "test");
+  EXPECT_FALSE(ReadChannelLimits(path_ + ".absent").ok());
+  EXPECT_FALSE(ReadChannelLimits(Write("{")).ok());
+  EXPECT_FALSE(ReadChannelLimits(Write("{\"format\": \"mocapnet-channel-limits\", \"version\": 2, \"channels\": []}")).ok());
+  const Status missing = ReadChannelLimits(Write("{\"format\": \"mocapnet-channel-limits\", \"version\": 1, \"channels\": []}")).status();
+  EXPECT_NE(missing.message().find("hip Zrotation"), std::string::npos) << missing.message();
+  std::string inverted = good;
+  const size_t at = inverted.find("\"lower\": -150.0");
+  ASSERT_NE(at, std::string::npos);
+  inverted.replace(at, 15, "\"lower\": 151.0");
+  const Status s = ReadChannelLimits(Write(inverted)).status();
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("channels["), std::string::npos) << s.message();
+  std::string repeated = good;
+  const size_t first = repeated.find("\"name\": \"hip Yrotation\"");
+  ASSERT_NE(first, std::string::npos);
+  repeated.replace(first, 23, "\"name\": \"hip Zrotation\"");
+  EXPECT_NE(ReadChannelLimits(Write(repeated)).status().message().find("twice"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mocapnet
