@@ -91,6 +91,8 @@ void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& d) {
       .Option("--depth", 1, d.depth, d.depth_help)
       .Option("--filter", 1, d.filter, "temporal filter of the session: off, causal (live One Euro) or offline\n"
               "                          (the whole sequence smoothed when the BVH is fetched)")
+      .Option("--refine", 1, "off", "fit the networks' pose to the 2D keypoints on the server: on or off")
+      .Option("--refine-iterations", 1, "", "with --refine on: iterations at most (default: the server's)")
       .Option("-o", 1, "", "output BVH file (written atomically)")
       .Option("--quiet", 0, "", "no progress line and no summary");
 }
@@ -116,7 +118,14 @@ Result<SessionJob> ReadSessionJob(const tools::Args& args) {
   if (filter != "off" && filter != "causal" && filter != "offline") {
     return Status::InvalidArgument("--filter: expected off, causal or offline, got '" + filter + "'");
   }
-  SessionJob job{*endpoint, *client, {source->width, source->height, *fps, *lambda, std::nullopt, filter},
+  const std::string refine = args.Get("--refine");
+  if (refine != "on" && refine != "off") {
+    return Status::InvalidArgument("--refine: expected on or off, got '" + refine + "'");
+  }
+  Result<int> iterations = args.Has("--refine-iterations") ? args.Integer("--refine-iterations", 1, 100) : Result<int>(0);
+  if (!iterations.ok()) return iterations.status();
+  SessionJob job{*endpoint, *client,
+                 {source->width, source->height, *fps, *lambda, std::nullopt, filter, refine == "on", *iterations},
                  std::move(*frames), *depth, args.Get("-o")};
   if (args.Has("--threshold")) job.session.threshold = source->threshold;
   return job;

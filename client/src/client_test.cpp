@@ -149,6 +149,20 @@ TEST_F(ClientTest, ConvertOverBothProtocolsEqualsLocalConversionByteForByte) {
   }
 }
 
+TEST_F(ClientTest, ConvertWithRefinementEqualsLocalRefinedConversion) {
+  const std::string out = Path("refined-remote.bvh"), local = Path("refined-local.bvh");
+  const CommandResult r = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
+                                 " --size 1920 1080 --lambda 2.0 --batch 7 --refine on --refine-iterations 3 -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const CommandResult l = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path("kp40") + " --size 1920 1080 --models " +
+                                                      MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 -o " + local);
+  ASSERT_EQ(l.exit_code, 0) << l.output;
+  EXPECT_TRUE(FileText(out) == FileText(local)) << "refined over HTTP differs from mocapnet convert --refine on";
+  EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0")) << "the refinement changed nothing";
+  EXPECT_NE(Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
+                   " --size 1920 1080 --refine maybe -o " + out).exit_code, 0);
+}
+
 TEST_F(ClientTest, AStreamAtAHighRateLosesAndReordersNothing) {
   const std::vector<SentFrame> frames = Frames("kp300");
   ASSERT_EQ(frames.size(), 300u);

@@ -71,6 +71,10 @@ Request OpenSessionRequest(const SessionSettings& s) {
   if (s.lambda) body["lambda"] = *s.lambda;
   if (s.threshold) body["threshold"] = *s.threshold;
   if (!s.filter.empty()) body["temporal"] = {{"filter", s.filter}};
+  if (s.refine) {
+    body["refine"] = {{"enabled", true}};
+    if (s.refine_iterations > 0) body["refine"]["iterations"] = s.refine_iterations;
+  }
   return MakeRequest("session.open", body);
 }
 

@@ -489,7 +489,9 @@ RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, std
   std::vector<Eigen::Matrix3d> fixed(a.joint_count());
   for (int j = 0; j < a.joint_count(); ++j) fixed[j] = LocalRotation(a, j, x.data());
 
-  ceres::Problem problem;
+  ceres::Problem::Options po;
+  po.disable_all_safety_checks = true;  // the blocks are built right here, once each
+  ceres::Problem problem(po);
   problem.AddParameterBlock(x.data(), 3);  // the root position
   for (int joint : chains_->joints) AddRotationBlock(limits_, joint, x.data(), &problem);
   for (int p = 0; p < keypoints::kPointCount; ++p) {
@@ -535,6 +537,10 @@ RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, std
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
   so.function_tolerance = 1e-4;  // a relative cost change of 1e-4 is far below a pixel
+  // Steps are still projected onto the limits (Ceres clamps every bounded
+  // coordinate); the line search Ceres adds on bounded problems doubled the
+  // Jacobian evaluations for no accuracy measured (models/README.md).
+  so.max_num_line_search_step_size_iterations = 0;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
 

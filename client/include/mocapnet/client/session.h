@@ -44,6 +44,8 @@ struct SessionSettings {
   std::optional<double> lambda;     // the server's default when absent
   std::optional<float> threshold;   // the server's default (0.1) when absent
   std::string filter;               // temporal filter (off, causal, offline); "" the server's default (causal)
+  bool refine = false;              // fit the pose to the keypoints (mocapnet/refine.h); off is the server's default
+  int refine_iterations = 0;        // with refine: at most this many iterations; 0 the server's default
 };
 
 // The request bodies.
