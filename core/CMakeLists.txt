@@ -7,7 +7,7 @@ include(sources.cmake)
 add_library(mocapnet_runtime ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
-                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads Ceres::ceres)
+                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads mocapnet_ceres)
 
 # Offline: dataset generation, training, evaluation (tools only).
 add_library(mocapnet_offline

@@ -25,6 +25,7 @@ FROM debian:12-slim
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libcpp-httplib0.11 libzmq5 libstdc++6 libgcc-s1 \
+      libceres3 libgoogle-glog0v6 \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system --gid 10001 mocapnet \
  && useradd --system --uid 10001 --gid 10001 --home-dir /opt/mocapnet --shell /usr/sbin/nologin mocapnet

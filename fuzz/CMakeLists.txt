@@ -17,7 +17,7 @@ add_library(mocapnet_fuzz_core STATIC
   ${core}/status.cpp ${core}/mlp_bank.cpp ${core}/tensor_file.cpp ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/core/include)
 target_compile_options(mocapnet_fuzz_core PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
-target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads Ceres::ceres)
+target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads mocapnet_ceres)
 
 # The service and its ZeroMQ message layer (no HTTP library: the fuzzer
 # calls the Service with the parsed body, as the HTTP front does).

@@ -231,7 +231,7 @@ TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
   fs::create_directories(dir_ / "models");
   fs::rename(dir_ / "model", dir_ / "models" / "lambda-6.0");
   CommandResult convert = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --models " + Path("models") +
-                                   " --lambda 6 -o " + Path("out.bvh"));
+                                   " --lambda 6 --refine off -o " + Path("out.bvh"));  // no channel limits in that folder
   EXPECT_EQ(convert.exit_code, 0) << convert.output;
 }
 

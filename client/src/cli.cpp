@@ -91,7 +91,7 @@ void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& d) {
       .Option("--depth", 1, d.depth, d.depth_help)
       .Option("--filter", 1, d.filter, "temporal filter of the session: off, causal (live One Euro) or offline\n"
               "                          (the whole sequence smoothed when the BVH is fetched)")
-      .Option("--refine", 1, "off", "fit the networks' pose to the 2D keypoints on the server: on or off")
+      .Option("--refine", 1, d.refine, "fit the networks' pose to the 2D keypoints on the server: on or off")
       .Option("--refine-iterations", 1, "", "with --refine on: iterations at most (default: the server's)")
       .Option("-o", 1, "", "output BVH file (written atomically)")
       .Option("--quiet", 0, "", "no progress line and no summary");

@@ -54,6 +54,7 @@ struct SessionJobDefaults {
   const char* depth;
   const char* depth_help;
   const char* filter;  // the temporal filter the session asks for (mocapnet/temporal.h)
+  const char* refine;  // whether the session asks for refinement (mocapnet/refine.h): "on" or "off"
 };
 // The server, input, --lambda, --fps, --depth, -o and --quiet options.
 void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& defaults);

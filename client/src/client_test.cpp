@@ -109,12 +109,13 @@ class ClientTest : public ::testing::Test {
 
   // `mocapnet convert` of input `kp` at `fps` with model `lambda`: the BVH text.
   // What `mocapnet convert` writes; streams are compared with its causal filter (live).
+  // Streams are compared with refinement off (mocapnet-client stream's default).
   static std::string LocalBvh(const std::string& kp, const std::string& lambda, const std::string& fps = "30",
-                              const std::string& filter = "offline") {
-    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + ".bvh");
+                              const std::string& filter = "offline", const std::string& refine = "on") {
+    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + "-" + refine + ".bvh");
     if (!fs::exists(out)) {
       const CommandResult r = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path(kp) + " --size 1920 1080 --models " +
-                                                    MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter +
+                                                    MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter + " --refine " + refine +
                                                     " -o " + out);
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
@@ -158,7 +159,7 @@ TEST_F(ClientTest, ConvertWithRefinementEqualsLocalRefinedConversion) {
                                                       MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 -o " + local);
   ASSERT_EQ(l.exit_code, 0) << l.output;
   EXPECT_TRUE(FileText(out) == FileText(local)) << "refined over HTTP differs from mocapnet convert --refine on";
-  EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0")) << "the refinement changed nothing";
+  EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "off")) << "the refinement changed nothing";
   EXPECT_NE(Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
                    " --size 1920 1080 --refine maybe -o " + out).exit_code, 0);
 }
@@ -166,7 +167,7 @@ TEST_F(ClientTest, ConvertWithRefinementEqualsLocalRefinedConversion) {
 TEST_F(ClientTest, AStreamAtAHighRateLosesAndReordersNothing) {
   const std::vector<SentFrame> frames = Frames("kp300");
   ASSERT_EQ(frames.size(), 300u);
-  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal");
+  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal", "off");
   for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
     StreamOptions options;
     options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal"};
@@ -195,7 +196,7 @@ TEST_F(ClientTest, StreamCommandSavesTheCompleteBvh) {
                                  " --size 1920 1080 --fps 400 --lambda 2.0 -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("40 frames (+ T-pose); 40 sent, 40 answered"), std::string::npos) << r.output;
-  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "400", "causal"));
+  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "400", "causal", "off"));
 }
 
 // Stops the server once `after` frames were answered; the stream keeps what it has.
@@ -228,7 +229,7 @@ void StreamLosingTheServer(const std::string& protocol, const std::vector<SentFr
 
 TEST_F(ClientTest, AStreamThatLosesTheServerKeepsTheFramesAnswered) {
   const std::vector<SentFrame> frames = Frames("kp300");
-  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal");
+  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal", "off");
   for (const std::string protocol : {"http", "zmq"}) StreamLosingTheServer(protocol, frames, local);
 }
 
@@ -282,7 +283,7 @@ TEST_F(ClientTest, SigtermEndsAStreamWithTheBvhOfTheFramesSent) {
   const int sent = std::atoi(output.c_str() + at + 25);
   EXPECT_GE(sent, 10);
   EXPECT_LT(sent, 300);
-  const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal"));
+  const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal", "off"));
   ASSERT_EQ(kept.size(), static_cast<size_t>(sent) + 1) << output;
   for (size_t i = 0; i < kept.size(); ++i) ASSERT_EQ(kept[i], all[i]) << "frame " << i;
 }
@@ -306,7 +307,7 @@ TEST_F(ClientTest, StreamCommandThatLosesTheServerWritesWhatItHasAndExits3) {
   ASSERT_NE(wrote, std::string::npos) << output;
   const int kept = std::atoi(output.c_str() + wrote + 12);
   EXPECT_GE(kept, 10) << output;
-  const std::vector<std::string> lines = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal"));
+  const std::vector<std::string> lines = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal", "off"));
   ASSERT_EQ(lines.size(), static_cast<size_t>(kept) + 1) << output;
   for (size_t i = 0; i < lines.size(); ++i) ASSERT_EQ(lines[i], all[i]) << "frame " << i;
 }

@@ -1,7 +1,6 @@
 #include "mocapnet/refine.h"
 
 #include <ceres/ceres.h>
-#include <ceres/normal_prior.h>
 
 #include <algorithm>
 #include <charconv>
@@ -207,9 +206,20 @@ ceres::CostFunction* PointCost(const PointResidual& r, int blocks) {
   }
 }
 
-// Per-coordinate prior weights of a block (pixels per degree or per mm).
+// weight * (x - target) for a block of three (pixels per degree or per mm).
+struct PriorResidual {
+  std::array<double, 3> target;
+  double weight;
+  template <typename T>
+  bool operator()(const T* x, T* residual) const {
+    for (int k = 0; k < 3; ++k) residual[k] = weight * (x[k] - target[k]);
+    return true;
+  }
+};
+
 ceres::CostFunction* PullToward(const double* target, double weight) {
-  return new ceres::NormalPrior(Eigen::Matrix3d::Identity() * weight, Eigen::Vector3d(target[0], target[1], target[2]));
+  return new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(
+      new PriorResidual{{target[0], target[1], target[2]}, weight});
 }
 
 double PointWeight(std::span<const float> confidences, int p) {

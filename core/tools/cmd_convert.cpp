@@ -22,6 +22,9 @@ constexpr int kBatch = 256;
 // The whole sequence is known, so the zero-lag pass is the default (see
 // models/README.md, "Sequences").
 constexpr FilterMode kDefaultFilter = FilterMode::kOffline;
+// Refinement is on: more accurate and less jittery at every noise level
+// measured, at about 1 ms per frame (README.md, "Refinement").
+constexpr bool kDefaultRefine = true;
 
 void ShowProgress(int done, int total) {
   const int width = 40, filled = total ? width * done / total : width;
@@ -66,7 +69,7 @@ int RunConvert(const std::vector<std::string>& argv) {
       .Option("--quiet", 0, "", "no progress bar and no summary");
   AddModelOptions(&args);
   AddTemporalOptions(&args, kDefaultFilter);
-  AddRefineOptions(&args);
+  AddRefineOptions(&args, kDefaultRefine);
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
   if (!args.Has("--from") || !args.Has("--size") || !args.Has("-o")) {
     return Fail("convert", Status::InvalidArgument("--from, --size and -o are required"));
@@ -75,7 +78,7 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<double> fps = args.Number("--fps", 0.1, 10000);
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
-  Result<RefineOptions> refine = ParseRefineOptions(args);
+  Result<RefineOptions> refine = ParseRefineOptions(args, kDefaultRefine);
   for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status(),
                           refine.status()}) {
     if (!s.ok()) return Fail("convert", s);

@@ -89,7 +89,7 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--body-only", 0, "", "hide the hand points of every frame (a BODY25 detector without hands)");
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kCausal, false);
-  AddRefineOptions(&args);
+  AddRefineOptions(&args, false);
   if (int code = ParseOrExit("eval", &args, argv); code >= 0) return code;
   EvaluationOptions o;
   Result<std::vector<double>> noise = args.NumberList("--noise", 0, 200);
@@ -140,7 +140,7 @@ int RunEval(const std::vector<std::string>& argv) {
   if (!model.ok()) return Fail("eval", model.status());
   const Estimator estimator(*model);
   // With --refine on, refined rows or settings are scored beside the unrefined ones.
-  Result<RefineOptions> refine = ParseRefineOptions(args);
+  Result<RefineOptions> refine = ParseRefineOptions(args, false);
   if (!refine.ok()) return Fail("eval", refine.status());
   Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
   if (!refiner.ok()) return Fail("eval", refiner.status());

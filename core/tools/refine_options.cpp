@@ -19,14 +19,22 @@ const FieldFlag kFlags[] = {
 
 }  // namespace
 
-void AddRefineOptions(Args* args) {
-  const RefineOptions defaults;
+namespace {
+RefineOptions Defaults(bool enabled) {
+  RefineOptions o;
+  o.enabled = enabled;
+  return o;
+}
+}  // namespace
+
+void AddRefineOptions(Args* args, bool enabled) {
+  const RefineOptions defaults = Defaults(enabled);
   for (const FieldFlag& f : kFlags) args->Option(f.option, 1, RefineOptionValue(defaults, f.field), f.help);
   args->Option("--limits", 1, "", "channel limits of the refinement (default: <models>/channel-limits.json)");
 }
 
-Result<RefineOptions> ParseRefineOptions(const Args& args) {
-  return ParseFieldFlags<RefineOptions>(args, kFlags, RefineOptions{}, SetRefineOption);
+Result<RefineOptions> ParseRefineOptions(const Args& args, bool enabled) {
+  return ParseFieldFlags<RefineOptions>(args, kFlags, Defaults(enabled), SetRefineOption);
 }
 
 Result<std::shared_ptr<const Refiner>> LoadRefiner(const Args& args, const RefineOptions& options) {

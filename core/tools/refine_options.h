@@ -11,9 +11,10 @@
 
 namespace mocapnet::tools {
 
-void AddRefineOptions(Args* args);
+// `enabled` is the command's default for --refine (convert: on, eval: off).
+void AddRefineOptions(Args* args, bool enabled);
 // Errors name the option and the field: "--refine-iterations: refine.iterations must be ...".
-Result<RefineOptions> ParseRefineOptions(const Args& args);
+Result<RefineOptions> ParseRefineOptions(const Args& args, bool enabled);
 // The refiner of `options` with the limits of --limits (or the models
 // folder's); null when options.enabled is false.
 Result<std::shared_ptr<const Refiner>> LoadRefiner(const Args& args, const RefineOptions& options);
