@@ -16,5 +16,8 @@ set(MOCAPNET_RUNTIME_SOURCES
   sequence_motion.cpp
   temporal.cpp
   refine.cpp
+  assignment.cpp
+  tracking.cpp
+  multi_person.cpp
 )
 list(TRANSFORM MOCAPNET_RUNTIME_SOURCES PREPEND ${CMAKE_CURRENT_LIST_DIR}/src/)

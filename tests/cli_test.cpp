@@ -235,6 +235,40 @@ TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
   EXPECT_EQ(convert.exit_code, 0) << convert.output;
 }
 
+// The "val mse" of `group`'s epoch `epoch` in a training log, or -1.
+double ValidationLoss(const std::string& log, const std::string& group, int epoch) {
+  const std::string key = group + " epoch " + std::to_string(epoch) + ":";
+  const size_t line = log.find(key);
+  if (line == std::string::npos) return -1;
+  const size_t at = log.find("val mse ", line);
+  return at == std::string::npos ? -1 : std::stod(log.substr(at + 8));
+}
+
+TEST_F(Cli, FineTuningStartsFromTheGivenModel) {
+  const std::string common = "train --procedural 120 --samples-per-epoch 1024 --validation-samples 256 --batch 64 "
+                             "--minutes 5 --orientation-minutes 5 --epochs 1";
+  CommandResult donor = Mocapnet(common + " --lambda 6 --out " + Path("donor"));
+  ASSERT_EQ(donor.exit_code, 0) << donor.output;
+  std::ifstream manifest(dir_ / "donor" / "manifest.json");
+  const nlohmann::json m = nlohmann::json::parse(manifest);
+  const double kept = m["training"]["groups"]["B"]["validation_mse_kept_weights"].get<double>();
+  // At a learning rate too small to move the weights, the first epoch of a
+  // fine-tune scores what the donor's kept weights scored: it starts there.
+  CommandResult tuned = Mocapnet(common + " --lambda 6 --lr 1e-8 --init-from " + Path("donor") + " --out " +
+                                 Path("tuned"));
+  ASSERT_EQ(tuned.exit_code, 0) << tuned.output;
+  EXPECT_NEAR(ValidationLoss(tuned.output, "B", 1), kept, 0.0002 + 0.01 * kept) << tuned.output;
+  CommandResult fresh = Mocapnet(common + " --lambda 6 --lr 1e-8 --out " + Path("fresh"));
+  ASSERT_EQ(fresh.exit_code, 0) << fresh.output;
+  EXPECT_GT(ValidationLoss(fresh.output, "B", 1), 1.5 * kept) << fresh.output;
+  // Another lambda has other encoder sizes: refused, naming both.
+  CommandResult other = Mocapnet(common + " --lambda 4 --init-from " + Path("donor") + " --out " + Path("other"));
+  EXPECT_NE(other.exit_code, 0);
+  EXPECT_NE(other.output.find("another lambda or other channels"), std::string::npos) << other.output;
+  CommandResult bad = Mocapnet(common + " --lambda 6 --augmentation some --out " + Path("bad"));
+  EXPECT_NE(bad.output.find("--augmentation must be detectors or none, got 'some'"), std::string::npos) << bad.output;
+}
+
 // Debian's assimp-testmodels clip: CMU 01_01, cgspeed Motionbuilder-friendly.
 TEST_F(Cli, RetargetWritesCanonicalBvhAndComparesCopies) {
   const std::string clip = "/usr/share/assimp/models/BVH/01_01.bvh";
@@ -268,8 +302,176 @@ TEST_F(Cli, RetargetWritesCanonicalBvhAndComparesCopies) {
   EXPECT_NE(neither.output.find("-o"), std::string::npos) << neither.output;
 }
 
+TEST_F(Cli, ConvertWritesOneBvhPerPersonAndTheirTracks) {
+  for (const char* ids : {"", " --ids"}) {
+    const std::string kp = Path(*ids ? "scene-ids" : "scene"), out = Path(*ids ? "people-ids" : "people");
+    CommandResult synth = Mocapnet("synth --procedural 120 --scene crossing --people 2 --count 40" + std::string(ids) +
+                                   " -o " + kp);
+    ASSERT_EQ(synth.exit_code, 0) << synth.output;
+    CommandResult convert = Mocapnet("convert --from " + kp + " --size 1920 1080 --people all --lambda 2.0 --models " +
+                                     models() + " -o " + out);
+    ASSERT_EQ(convert.exit_code, 0) << convert.output;
+    EXPECT_NE(convert.output.find("2 people"), std::string::npos) << convert.output;
+    std::ifstream in(out + "/tracks.json");
+    const nlohmann::json tracks = nlohmann::json::parse(in, nullptr, false);
+    ASSERT_TRUE(tracks.is_object()) << "tracks.json is JSON";
+    EXPECT_EQ(tracks["frames"], 40);
+    ASSERT_EQ(tracks["people"].size(), 2u) << tracks.dump();
+    std::vector<int> detector_ids;
+    for (int k = 0; k < 2; ++k) {
+      const nlohmann::json& person = tracks["people"][k];
+      EXPECT_EQ(person["file"], "person-" + std::to_string(k) + ".bvh");
+      Result<Motion> m = ReadBvhFile(out + "/" + person["file"].get<std::string>());
+      ASSERT_TRUE(m.ok()) << m.status().ToString();
+      const int span = person["last_frame"].get<int>() - person["first_frame"].get<int>() + 1;
+      EXPECT_EQ(m->frame_count(), 1 + span) << "a T-pose, then one frame per frame of the track";
+      EXPECT_TRUE(m->frames.allFinite());
+      detector_ids.push_back(person["detector_id"].get<int>());
+    }
+    std::sort(detector_ids.begin(), detector_ids.end());
+    EXPECT_EQ(detector_ids, (*ids ? std::vector<int>{100, 101} : std::vector<int>{-1, -1})) << "one track per performer";
+    EXPECT_TRUE(tracks["main_person"].is_number());
+
+    CommandResult main = Mocapnet("convert --from " + kp + " --size 1920 1080 --lambda 2.0 --models " + models() +
+                                  " -o " + out + "/main.bvh");
+    ASSERT_EQ(main.exit_code, 0) << main.output;
+    Result<Motion> m = ReadBvhFile(out + "/main.bvh");
+    ASSERT_TRUE(m.ok());
+    EXPECT_EQ(m->frame_count(), 41) << "the default output keeps one frame per input frame";
+  }
+}
+
+TEST_F(Cli, ABadPeopleValueFailsWithOneLine) {
+  ASSERT_EQ(Mocapnet("synth --procedural 60 --count 3 -o " + Path("kp")).exit_code, 0);
+  CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --people some -o " + Path("x.bvh"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--people must be main or all, got 'some'"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_FALSE(fs::exists(Path("x.bvh")));
+  CommandResult eval = Mocapnet("track-eval --procedural 60 --people 2,9");
+  EXPECT_EQ(eval.exit_code, 1);
+  EXPECT_NE(eval.output.find("--people: '9'"), std::string::npos) << eval.output;
+}
+
+TEST_F(Cli, TrackEvalReportsSwitchesAccuracyAndSpeedPerScene) {
+  CommandResult eval = Mocapnet("track-eval --procedural 120 --frames 60 --people 2 --lambda 2.0 --models " + models());
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  for (const char* row : {"| 2 apart, no ids |", "| 2 apart, ids |", "| 2 crossing, no ids |", "| 2 crossing, ids |"}) {
+    EXPECT_NE(eval.output.find(row), std::string::npos) << row << "\n" << eval.output;
+  }
+  EXPECT_NE(eval.output.find("identity switches"), std::string::npos);
+}
+
+// Mean root depth (Zposition, mm) over the frames after the T-pose.
+double MeanRootDepth(const Motion& m) {
+  double sum = 0;
+  for (int f = 1; f < m.frame_count(); ++f) sum += m.frames(f, 2);
+  return sum / (m.frame_count() - 1);
+}
+
+TEST_F(Cli, ALensGivenWithFovPlacesTheRootAsTheDefaultDoes) {
+  // The same walk, 4 m ahead, filmed with the default 60 degree lens and an 80 degree one.
+  const std::string walk = "synth --procedural 90 --count 8 --sequence --heading 180 -o ";
+  ASSERT_EQ(Mocapnet(walk + Path("k60")).exit_code, 0);
+  ASSERT_EQ(Mocapnet(walk + Path("k80") + " --fov 80").exit_code, 0);
+  int run = 0;
+  auto depth = [&](const std::string& from, const std::string& lens) {
+    const std::string out = Path(from + "-" + std::to_string(run++) + ".bvh");
+    CommandResult r = Mocapnet("convert --from " + Path(from) + " --size 1920 1080 --models " + models() +
+                               " --lambda 2.0 --filter off " + lens + " -o " + out);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    Result<Motion> m = ReadBvhFile(out);
+    return m.ok() ? MeanRootDepth(*m) : 0.0;
+  };
+  const double reference = depth("k60", "");
+  const double told = depth("k80", "--fov 80");
+  const double focal = depth("k80", "--focal " + std::to_string(960.0 / std::tan(40.0 * M_PI / 180.0)));
+  const double untold = depth("k80", "");
+  ASSERT_GT(reference, 1000.0);
+  EXPECT_NEAR(told / reference, 1.0, 0.05) << "80 deg render read with --fov 80: " << told << " vs " << reference;
+  EXPECT_NEAR(focal / told, 1.0, 1e-3) << "--focal of the same lens";
+  // Read as 60 degrees, the wider lens's smaller person looks farther away:
+  // tan 40 / tan 30 = 1.45 times as far.
+  EXPECT_GT(untold / reference, 1.3) << untold << " vs " << reference;
+}
+
+TEST_F(Cli, NewOptionsRefuseBadValuesWithOneLine) {
+  ASSERT_EQ(Mocapnet("synth --procedural 90 --count 2 -o " + Path("kp")).exit_code, 0);
+  const std::string convert = "convert --from " + Path("kp") + " --size 1920 1080 --models " + models() + " -o " +
+                              Path("never.bvh") + " ";
+  const struct {
+    std::string args, error;
+  } cases[] = {
+      {convert + "--fov 0", "mocapnet convert: --fov: fov 0 is outside [1, 179] degrees"},
+      {convert + "--fov 180", "mocapnet convert: --fov: fov 180 is outside [1, 179] degrees"},
+      {convert + "--fov wide", "mocapnet convert: --fov: expected a number, got 'wide'"},
+      {convert + "--focal -5", "mocapnet convert: --focal: fx -5 is outside [1, 1e+06] pixels"},
+      {convert + "--focal 1000 --fov 70", "mocapnet convert: give either --fov or --focal, not both"},
+      {convert + "--coordinates metres",
+       "mocapnet convert: --coordinates: expected auto, normalized or pixels, got 'metres'"},
+      {"keypoints --from " + Path("kp") + " --size 1920 1080 --coordinates Pixels",
+       "mocapnet keypoints: --coordinates: expected auto, normalized or pixels, got 'Pixels'"},
+      {"synth --procedural 90 --count 2 -o " + Path("x") + " --fov -3",
+       "mocapnet synth: --fov: fov -3 is outside [1, 179] degrees"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --layout coco19",
+       "mocapnet eval: --layout: expected body25-hands or one of \"body25\", \"coco18\", \"coco17\", \"internal\", "
+       "\"halpe26\", \"coco-wholebody\", \"mediapipe33\", got 'coco19'"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --fov 200",
+       "mocapnet eval: --fov: fov 200 is outside [1, 179] degrees"},
+  };
+  for (const auto& c : cases) {
+    CommandResult r = Mocapnet(c.args);
+    EXPECT_EQ(r.exit_code, 1) << c.args;
+    EXPECT_EQ(r.output, c.error + "\n") << c.args;
+  }
+  EXPECT_FALSE(fs::exists(Path("never.bvh")));
+}
+
+TEST_F(Cli, EvalRendersOnlyWhatALayoutGives) {
+  ASSERT_EQ(Mocapnet("synth --procedural 90 --count 30 -o " + Path("truth")).exit_code, 0);
+  auto overall = [&](const std::string& layout) {
+    CommandResult r = Mocapnet("eval --data " + Path("truth") + " --models " + models() +
+                               " --lambda 2.0 --stride 2 --no-baselines --layout " + layout);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    const size_t at = r.output.rfind("Overall MPJPE-PA");
+    return at == std::string::npos ? std::string("none") : r.output.substr(at);
+  };
+  const std::string all = overall("body25-hands"), coco = overall("coco17"), internal = overall("internal");
+  EXPECT_EQ(all, internal) << "BODY25 with hands gives every internal point";
+  EXPECT_NE(coco, all) << "hiding toes, heels and hands changes the estimates";
+}
+
+TEST_F(Cli, EveryExampleInputIsRead) {
+  const std::string examples = std::string(MOCAPNET_SOURCE_DIR) + "/proto/examples/";
+  const struct {
+    std::string file, size, shows;
+  } cases[] = {
+      {"openpose-body25-hands_000000000000_keypoints.json", "1920 1080", "(body25)"},
+      {"alphapose-halpe26_000000000000_keypoints.json", "1920 1080", "(halpe26)"},
+      {"rtmpose-wholebody.json", "1920 1080", "(coco-wholebody)"},
+      {"mmpose-coco17.json", "1280 720", "(coco17)"},
+      {"mocapnet1.csv", "1920 1080", "(body25)"},
+      {"mocapnet2.csv", "1920 1080", "(internal)"},
+  };
+  for (const auto& c : cases) {
+    CommandResult r = Mocapnet("keypoints --from " + examples + c.file + " --size " + c.size);
+    ASSERT_EQ(r.exit_code, 0) << c.file << ": " << r.output;
+    EXPECT_NE(r.output.find(c.shows), std::string::npos) << c.file << ": " << r.output;
+    EXPECT_EQ(r.output.find("without a person; coordinates"), r.output.rfind("without a person; coordinates"));
+  }
+  CommandResult csv = Mocapnet("keypoints --from " + examples + "mocapnet2.csv --size 1920 1080");
+  EXPECT_NE(csv.output.find("coordinates normalized"), std::string::npos) << csv.output;
+  const std::string out = Path("v2.bvh");
+  CommandResult convert = Mocapnet("convert --from " + examples + "mocapnet2.csv --size 1920 1080 --models " +
+                                   models() + " --lambda 2.0 -o " + out);
+  ASSERT_EQ(convert.exit_code, 0) << convert.output;
+  EXPECT_NE(convert.output.find("coordinates normalized (auto), camera 60 deg fov"), std::string::npos)
+      << convert.output;
+}
+
 TEST_F(Cli, EveryCommandDocumentsItsOptions) {
-  for (const char* command : {"convert", "train", "eval", "bench", "synth", "keypoints", "inspect", "retarget"}) {
+  for (const char* command :
+       {"convert", "train", "eval", "track-eval", "bench", "synth", "keypoints", "inspect", "retarget", "limits"}) {
     CommandResult help = Mocapnet(std::string(command) + " --help");
     EXPECT_EQ(help.exit_code, 0) << command;
     EXPECT_NE(help.output.find("usage: mocapnet " + std::string(command)), std::string::npos) << help.output;
@@ -277,7 +479,8 @@ TEST_F(Cli, EveryCommandDocumentsItsOptions) {
   CommandResult convert = Mocapnet("convert --help");
   for (const char* option : {"--from", "--size", "--fps", "--lambda", "--models", "-o", "--threshold", "--filter",
                              "--hysteresis", "--hysteresis-frames", "--min-cutoff", "--beta", "--d-cutoff",
-                             "--position-min-cutoff", "--position-beta", "--position-d-cutoff"}) {
+                             "--position-min-cutoff", "--position-beta", "--position-d-cutoff", "--people",
+                             "--coordinates", "--fov", "--focal", "--refine", "--refine-iterations"}) {
     EXPECT_NE(convert.output.find(option), std::string::npos) << option;
   }
 }

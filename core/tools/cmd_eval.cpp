@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "commands.h"
+#include "input_options.h"
 #include "model_options.h"
 #include "mocapnet/offline/evaluate.h"
 #include "mocapnet/offline/sequence_evaluate.h"
@@ -41,6 +42,8 @@ int RunSequence(const Args& args, const Estimator& estimator, const std::vector<
   o.stride = frames.stride;
   o.seed = frames.seed;
   o.limit_frames = frames.limit_frames;
+  o.layout = frames.layout;
+  o.generator.camera = frames.generator.camera;
   Result<double> joint_drop = args.Number("--joint-drop", 0, 1), frame_drop = args.Number("--frame-drop", 0, 1);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, FilterMode::kCausal);
   for (const Status& s : {joint_drop.status(), frame_drop.status(), temporal.status()}) {
@@ -86,7 +89,11 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--sequence", 0, "", "evaluate whole clips as videos through the temporal filters")
       .Option("--joint-drop", 1, "0.05", "with --sequence: probability that a detector misses a joint")
       .Option("--frame-drop", 1, "0.02", "with --sequence: probability that a detector misses a whole frame")
-      .Option("--body-only", 0, "", "hide the hand points of every frame (a BODY25 detector without hands)");
+      .Option("--layout", 1, "internal", "the detector layout to render: only the points it gives are shown\n"
+              "                          (body25-hands, body25, coco18, coco17, coco-wholebody, halpe26,\n"
+              "                          mediapipe33, internal = all 57)")
+      .Option("--body-only", 0, "", "the same as --layout body25: the hand points of every frame hidden");
+  AddCameraOptions(&args, false);
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kCausal, false);
   AddRefineOptions(&args, false);
@@ -106,6 +113,20 @@ int RunEval(const std::vector<std::string>& argv) {
   o.seed = static_cast<std::uint64_t>(*seed);
   o.limit_frames = *limit;
   o.oracle = args.Has("--oracle");
+  if (args.Has("--body-only") && args.Has("--layout") && args.Get("--layout") != "body25") {
+    return Fail("eval", Status::InvalidArgument("--body-only is --layout body25: give one of them"));
+  }
+  const std::string layout_name = args.Has("--body-only") ? "body25" : args.Get("--layout");
+  KeypointFormat layout;
+  bool hands = false;
+  if (!ParseLayout(layout_name, &layout, &hands)) {
+    return Fail("eval", Status::InvalidArgument("--layout: expected body25-hands or one of " + KeypointFormatNames() +
+                                                ", got '" + layout_name.substr(0, 40) + "'"));
+  }
+  o.layout = LayoutPoints(layout, hands);
+  Result<Camera> camera = ReadCameraOptions(args, o.generator.camera.width, o.generator.camera.height);
+  if (!camera.ok()) return Fail("eval", camera.status());
+  o.generator.camera = *camera;
   if (args.Has("--sequence") && (o.oracle || args.Has("--baseline-split"))) {
     return Fail("eval", Status::InvalidArgument("--sequence scores temporal settings: no --oracle or baselines"));
   }
@@ -145,10 +166,6 @@ int RunEval(const std::vector<std::string>& argv) {
   Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
   if (!refiner.ok()) return Fail("eval", refiner.status());
   o.refiner = refiner->get();
-  o.body_only = args.Has("--body-only");
-  if (args.Has("--sequence") && o.body_only) {
-    return Fail("eval", Status::InvalidArgument("--body-only is for per-frame evaluation"));
-  }
   if (args.Has("--sequence")) return RunSequence(args, estimator, *files, o, format);
   Result<EvaluationReport> report = RunEvaluation(estimator, *files, baseline ? &*baseline : nullptr, o);
   if (!report.ok()) return Fail("eval", report.status());

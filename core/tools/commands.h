@@ -17,6 +17,7 @@ int RunTrain(const std::vector<std::string>& argv);
 int RunConvert(const std::vector<std::string>& argv);
 int RunBench(const std::vector<std::string>& argv);
 int RunEval(const std::vector<std::string>& argv);
+int RunTrackEval(const std::vector<std::string>& argv);
 int RunRetarget(const std::vector<std::string>& argv);
 int RunLimits(const std::vector<std::string>& argv);
 

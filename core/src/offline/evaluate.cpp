@@ -202,9 +202,7 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
       std::vector<Keypoints2D> queries;
       for (const Sample& q : samples) {
         queries.push_back(AddPixelNoise(q.keypoints, o.noise_pixels[ni], g.camera, &noise_rng));
-        if (o.body_only) {
-          for (int p = keypoints::kBodyPoints; p < keypoints::kPointCount; ++p) queries.back().Hide(p);
-        }
+        ApplyPointMask(o.layout, &queries.back());
       }
       std::vector<PoseEstimate> estimates(queries.size());
       const auto t0 = std::chrono::steady_clock::now();

@@ -66,8 +66,7 @@ JointErrors RootAlignedError(const Eigen::Matrix<double, 3, kEvalJointCount>& pr
 // (the pose of the training render whose NSDM is closest to the query's);
 // optionally "oracle", the ground truth itself, which checks the scoring path,
 // and "mocapnet + refine", the estimator's poses refined (refine.h, each
-// frame on its own, with the placement's camera). With body_only, the hand
-// points of every query are hidden (a BODY25 detector without hands).
+// frame on its own, with the placement's camera).
 
 struct EvaluationOptions {
   std::vector<double> noise_pixels = {0};
@@ -78,7 +77,9 @@ struct EvaluationOptions {
   bool oracle = false;            // add an "oracle" row: the ground truth scored by the same code (0 mm)
   GeneratorOptions generator;     // camera, occlusion; noise and dropping are set by the harness
   const Refiner* refiner = nullptr;  // null: no "mocapnet + refine" rows
-  bool body_only = false;
+  // The points a detector layout gives (keypoints.h, LayoutPoints); the
+  // others are hidden in every query before estimation. Default: all 57.
+  PointMask layout = LayoutPoints(KeypointFormat::kInternal, false);
 };
 
 struct MethodScores {

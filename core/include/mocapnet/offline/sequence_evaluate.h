@@ -63,6 +63,7 @@ struct SequenceEvaluationOptions {
   TemporalOptions temporal;  // hysteresis and filter parameters; the mode comes from each setting
   GeneratorOptions generator;  // camera, depth range, occlusion
   const Refiner* refiner = nullptr;  // null: no refined settings
+  PointMask layout = LayoutPoints(KeypointFormat::kInternal, false);  // as EvaluationOptions::layout
 };
 
 struct SequenceScores {
