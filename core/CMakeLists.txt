@@ -7,7 +7,7 @@ include(sources.cmake)
 add_library(mocapnet_runtime ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
-                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads)
+                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads mocapnet_ceres)
 
 # Offline: dataset generation, training, evaluation (tools only).
 add_library(mocapnet_offline
@@ -44,6 +44,8 @@ add_executable(mocapnet
   tools/model_options.cpp
   tools/temporal_options.cpp
   tools/cmd_retarget.cpp
+  tools/cmd_limits.cpp
+  tools/refine_options.cpp
 )
 target_compile_definitions(mocapnet PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(mocapnet PRIVATE mocapnet_offline mocapnet_runtime mocapnet_args mocapnet_input_options)
@@ -63,6 +65,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/pose_model_test.cpp
     src/sequence_test.cpp
     src/temporal_test.cpp
+    src/refine_test.cpp
     src/assignment_test.cpp
     src/tracking_test.cpp
     src/multi_person_test.cpp

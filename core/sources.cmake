@@ -15,6 +15,7 @@ set(MOCAPNET_RUNTIME_SOURCES
   sequence.cpp
   sequence_motion.cpp
   temporal.cpp
+  refine.cpp
   assignment.cpp
   tracking.cpp
   multi_person.cpp

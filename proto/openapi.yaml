@@ -42,6 +42,13 @@ info:
     transfer coding); 505 http_version_not_supported. Pipelined requests
     are answered in order.
 
+    Refinement (optional, "refine" on /v1/estimate, /v1/bvh and
+    /v1/sessions; schemas/refine.schema.json): the networks' pose is fitted
+    to the request's keypoints (core/include/mocapnet/refine.h); off unless
+    asked. Estimate replies and opened sessions record every refinement
+    setting ("refine"), BVH replies as one line. A server whose models folder
+    has no channel-limits.json refuses "refine" on (400 invalid_request).
+
     Access control (optional, mocapnet-server --api-keys-file): every route
     but /healthz and /readyz then needs "Authorization: Bearer <key>" (the
     scheme in any case). A session belongs to the key that opened it: for

@@ -231,7 +231,7 @@ TEST_F(Cli, TrainingResumesFromItsCheckpoint) {
   fs::create_directories(dir_ / "models");
   fs::rename(dir_ / "model", dir_ / "models" / "lambda-6.0");
   CommandResult convert = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --models " + Path("models") +
-                                   " --lambda 6 -o " + Path("out.bvh"));
+                                   " --lambda 6 --refine off -o " + Path("out.bvh"));  // no channel limits in that folder
   EXPECT_EQ(convert.exit_code, 0) << convert.output;
 }
 
@@ -471,7 +471,7 @@ TEST_F(Cli, EveryExampleInputIsRead) {
 
 TEST_F(Cli, EveryCommandDocumentsItsOptions) {
   for (const char* command :
-       {"convert", "train", "eval", "track-eval", "bench", "synth", "keypoints", "inspect", "retarget"}) {
+       {"convert", "train", "eval", "track-eval", "bench", "synth", "keypoints", "inspect", "retarget", "limits"}) {
     CommandResult help = Mocapnet(std::string(command) + " --help");
     EXPECT_EQ(help.exit_code, 0) << command;
     EXPECT_NE(help.output.find("usage: mocapnet " + std::string(command)), std::string::npos) << help.output;
@@ -480,7 +480,7 @@ TEST_F(Cli, EveryCommandDocumentsItsOptions) {
   for (const char* option : {"--from", "--size", "--fps", "--lambda", "--models", "-o", "--threshold", "--filter",
                              "--hysteresis", "--hysteresis-frames", "--min-cutoff", "--beta", "--d-cutoff",
                              "--position-min-cutoff", "--position-beta", "--position-d-cutoff", "--people",
-                             "--coordinates", "--fov", "--focal"}) {
+                             "--coordinates", "--fov", "--focal", "--refine", "--refine-iterations"}) {
     EXPECT_NE(convert.output.find(option), std::string::npos) << option;
   }
 }

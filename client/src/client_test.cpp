@@ -109,13 +109,15 @@ class ClientTest : public ::testing::Test {
 
   // `mocapnet convert` of input `kp` at `fps` with model `lambda`: the BVH text.
   // What `mocapnet convert` writes; streams are compared with its causal filter (live).
+  // Streams are compared with refinement off (mocapnet-client stream's default).
   static std::string LocalBvh(const std::string& kp, const std::string& lambda, const std::string& fps = "30",
-                              const std::string& filter = "offline", const std::string& fov = "60") {
-    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + "-" + fov + ".bvh");
+                              const std::string& filter = "offline", const std::string& refine = "on",
+                              const std::string& fov = "60") {
+    const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + "-" + refine + "-" + fov + ".bvh");
     if (!fs::exists(out)) {
       const CommandResult r = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path(kp) + " --size 1920 1080 --models " +
                                                     MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter +
-                                                    " --fov " + fov + " -o " + out);
+                                                    " --refine " + refine + " --fov " + fov + " -o " + out);
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
     return FileText(out);
@@ -149,12 +151,26 @@ TEST_F(ClientTest, ConvertOverBothProtocolsEqualsLocalConversionByteForByte) {
   }
 }
 
+TEST_F(ClientTest, ConvertWithRefinementEqualsLocalRefinedConversion) {
+  const std::string out = Path("refined-remote.bvh"), local = Path("refined-local.bvh");
+  const CommandResult r = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
+                                 " --size 1920 1080 --lambda 2.0 --batch 7 --refine on --refine-iterations 3 -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const CommandResult l = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path("kp40") + " --size 1920 1080 --models " +
+                                                      MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 -o " + local);
+  ASSERT_EQ(l.exit_code, 0) << l.output;
+  EXPECT_TRUE(FileText(out) == FileText(local)) << "refined over HTTP differs from mocapnet convert --refine on";
+  EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "off")) << "the refinement changed nothing";
+  EXPECT_NE(Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
+                   " --size 1920 1080 --refine maybe -o " + out).exit_code, 0);
+}
+
 TEST_F(ClientTest, TheLensIsSentSoRemoteAndLocalAgree) {
   const std::string out = Path("remote-75.bvh");
   const CommandResult r = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
                                  " --size 1920 1080 --lambda 2.0 --fov 75 -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "75"));
+  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "on", "75"));
   EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0")) << "the lens changes the root";
   for (const std::string bad : {"--fov 0", "--focal -2", "--coordinates cm"}) {
     const CommandResult refused = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
@@ -168,7 +184,7 @@ TEST_F(ClientTest, TheLensIsSentSoRemoteAndLocalAgree) {
 TEST_F(ClientTest, AStreamAtAHighRateLosesAndReordersNothing) {
   const std::vector<SentFrame> frames = Frames("kp300");
   ASSERT_EQ(frames.size(), 300u);
-  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal");
+  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal", "off");
   for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
     StreamOptions options;
     options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal", std::nullopt};
@@ -197,7 +213,7 @@ TEST_F(ClientTest, StreamCommandSavesTheCompleteBvh) {
                                  " --size 1920 1080 --fps 400 --lambda 2.0 -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("40 frames (+ T-pose); 40 sent, 40 answered"), std::string::npos) << r.output;
-  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "400", "causal"));
+  EXPECT_TRUE(FileText(out) == LocalBvh("kp40", "2.0", "400", "causal", "off"));
 }
 
 // Stops the server once `after` frames were answered; the stream keeps what it has.
@@ -230,7 +246,7 @@ void StreamLosingTheServer(const std::string& protocol, const std::vector<SentFr
 
 TEST_F(ClientTest, AStreamThatLosesTheServerKeepsTheFramesAnswered) {
   const std::vector<SentFrame> frames = Frames("kp300");
-  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal");
+  const std::string local = LocalBvh("kp300", "1.0", "1000", "causal", "off");
   for (const std::string protocol : {"http", "zmq"}) StreamLosingTheServer(protocol, frames, local);
 }
 
@@ -284,7 +300,7 @@ TEST_F(ClientTest, SigtermEndsAStreamWithTheBvhOfTheFramesSent) {
   const int sent = std::atoi(output.c_str() + at + 25);
   EXPECT_GE(sent, 10);
   EXPECT_LT(sent, 300);
-  const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal"));
+  const std::vector<std::string> kept = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal", "off"));
   ASSERT_EQ(kept.size(), static_cast<size_t>(sent) + 1) << output;
   for (size_t i = 0; i < kept.size(); ++i) ASSERT_EQ(kept[i], all[i]) << "frame " << i;
 }
@@ -308,7 +324,7 @@ TEST_F(ClientTest, StreamCommandThatLosesTheServerWritesWhatItHasAndExits3) {
   ASSERT_NE(wrote, std::string::npos) << output;
   const int kept = std::atoi(output.c_str() + wrote + 12);
   EXPECT_GE(kept, 10) << output;
-  const std::vector<std::string> lines = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal"));
+  const std::vector<std::string> lines = MotionLines(FileText(out)), all = MotionLines(LocalBvh("kp300", "1.0", "50", "causal", "off"));
   ASSERT_EQ(lines.size(), static_cast<size_t>(kept) + 1) << output;
   for (size_t i = 0; i < lines.size(); ++i) ASSERT_EQ(lines[i], all[i]) << "frame " << i;
 }

@@ -66,7 +66,8 @@ PersonFrames TrackFrames(const TrackedSequence& tracked, int track) {
 
 Result<std::vector<SequenceMotion>> EstimateSequences(const Estimator& estimator, const TemporalOptions& options,
                                                       double fps, std::span<const PersonFrames> people,
-                                                      const EstimateProgress& progress) {
+                                                      const EstimateProgress& progress,
+                                                      const SequenceRefinement& refinement) {
   // All people's points in one list, so each batch serves everyone.
   std::vector<Keypoints2D> points;
   std::vector<size_t> first;  // per person: its first entry in points
@@ -94,6 +95,16 @@ Result<std::vector<SequenceMotion>> EstimateSequences(const Estimator& estimator
     const size_t n = std::min<size_t>(kSequenceBatch, points.size() - at);
     estimator.Estimate({points.data() + at, n}, {estimates.data() + at, n}, &ws, {classes.data() + at, n});
     if (progress) progress(static_cast<int>(at + n), static_cast<int>(points.size()));
+  }
+  if (refinement.refiner) {
+    std::vector<RefineStats> stats(points.size());
+    for (size_t k = 0; k < people.size(); ++k) {
+      const size_t n = people[k].points.size();
+      RefineSequenceState state;  // each person's frames pulled toward its own previous frame
+      refinement.refiner->RefineSequence({points.data() + first[k], n}, refinement.camera,
+                                         {estimates.data() + first[k], n}, &state, {stats.data() + first[k], n});
+    }
+    if (refinement.stats) *refinement.stats = std::move(stats);
   }
   for (size_t k = 0; k < people.size(); ++k) {
     motions[k].Append({estimates.data() + first[k], people[k].points.size()}, people[k].source);

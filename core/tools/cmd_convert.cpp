@@ -12,8 +12,10 @@
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/multi_person.h"
+#include "mocapnet/refine.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/temporal.h"
+#include "refine_options.h"
 #include "temporal_options.h"
 
 namespace mocapnet::tools {
@@ -23,12 +25,34 @@ namespace {
 // The whole sequence is known, so the zero-lag pass is the default (see
 // models/README.md, "Sequences").
 constexpr FilterMode kDefaultFilter = FilterMode::kOffline;
+// Refinement is on: more accurate and less jittery at every noise level
+// measured, at about 1 ms per frame (README.md, "Refinement").
+constexpr bool kDefaultRefine = true;
 
 void ShowProgress(int done, int total) {
   const int width = 40, filled = total ? width * done / total : width;
   std::fprintf(stderr, "\r[%-*.*s] %d/%d frames", width, filled, "########################################", done, total);
   if (done == total) std::fputc('\n', stderr);
   std::fflush(stderr);
+}
+
+// "refine=on ...: N of M frames refined, reprojection A -> B px" for the summary.
+std::string DescribeRefinement(const RefineOptions& options, const std::vector<RefineStats>& stats) {
+  std::string out = DescribeRefineOptions(options);
+  if (!options.enabled) return out;
+  int refined = 0, fitted = 0;
+  double before = 0, after = 0;
+  for (const RefineStats& s : stats) {
+    refined += s.refined;
+    if (s.points == 0) continue;
+    ++fitted;
+    before += s.initial_pixels;
+    after += s.final_pixels;
+  }
+  char text[160];
+  std::snprintf(text, sizeof text, ": %d of %zu frames refined, mean reprojection %.1f -> %.1f px", refined,
+                stats.size(), fitted ? before / fitted : 0.0, fitted ? after / fitted : 0.0);
+  return out + text;
 }
 
 std::string PersonFile(int person) { return "person-" + std::to_string(person) + ".bvh"; }
@@ -84,6 +108,7 @@ int RunConvert(const std::vector<std::string>& argv) {
   AddCameraOptions(&args, true);
   AddModelOptions(&args);
   AddTemporalOptions(&args, kDefaultFilter);
+  AddRefineOptions(&args, kDefaultRefine);
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
   if (!args.Has("--from") || !args.Has("--size") || !args.Has("-o")) {
     return Fail("convert", Status::InvalidArgument("--from, --size and -o are required"));
@@ -92,6 +117,7 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<double> fps = args.Number("--fps", 0.1, 10000);
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
+  Result<RefineOptions> refine = ParseRefineOptions(args, kDefaultRefine);
   const std::string people_mode = args.Get("--people");
   if (people_mode != "main" && people_mode != "all") {
     return Fail("convert", Status::InvalidArgument("--people must be main or all, got '" + people_mode + "'"));
@@ -99,7 +125,7 @@ int RunConvert(const std::vector<std::string>& argv) {
   const bool all = people_mode == "all";
   Result<Coordinates> coordinates = ReadCoordinatesOption(args);
   for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status(),
-                          coordinates.status()}) {
+                          refine.status(), coordinates.status()}) {
     if (!s.ok()) return Fail("convert", s);
   }
   Result<Camera> camera = ReadCameraOptions(args, *width, *height);
@@ -123,11 +149,16 @@ int RunConvert(const std::vector<std::string>& argv) {
 
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
   if (!model.ok()) return Fail("convert", model.status());
+  Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
+  if (!refiner.ok()) return Fail("convert", refiner.status());
   const bool progress = !args.Has("--quiet") && isatty(STDERR_FILENO);
   const Estimator estimator(*model);
   const auto estimate_start = std::chrono::steady_clock::now();
+  // Each person's estimates refined in order (each frame pulled toward the previous), then filtered (refine.h).
+  std::vector<RefineStats> refined;
   Result<std::vector<SequenceMotion>> motions =
-      EstimateSequences(estimator, *temporal, *fps, people, progress ? ShowProgress : EstimateProgress());
+      EstimateSequences(estimator, *temporal, *fps, people, progress ? ShowProgress : EstimateProgress(),
+                        {refiner->get(), *camera, &refined});
   if (!motions.ok()) return Fail("convert", motions.status());
   const double estimate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
   size_t estimated_points = 0;
@@ -145,12 +176,12 @@ int RunConvert(const std::vector<std::string>& argv) {
                   assembler.estimated(), assembler.no_person(), assembler.too_few_points());
     }
     std::printf("%s: %zu %s; coordinates %s%s, camera %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; "
-                "temporal: %s\n",
+                "temporal: %s; %s\n",
                 out.c_str(), motions->size(), motions->size() == 1 ? "person" : "people",
                 std::string(CoordinatesName(input->coordinates)).c_str(),
                 *coordinates == Coordinates::kAuto ? " (auto)" : "", DescribeCamera(*camera).c_str(),
                 (*model)->lambda(), seconds, estimated_points / std::max(1e-9, estimate_seconds),
-                DescribeTemporalOptions(*temporal).c_str());
+                DescribeTemporalOptions(*temporal).c_str(), DescribeRefinement(*refine, refined).c_str());
   }
   return 0;
 }

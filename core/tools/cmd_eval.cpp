@@ -7,6 +7,7 @@
 #include "model_options.h"
 #include "mocapnet/offline/evaluate.h"
 #include "mocapnet/offline/sequence_evaluate.h"
+#include "refine_options.h"
 #include "temporal_options.h"
 
 namespace mocapnet::tools {
@@ -36,6 +37,7 @@ Result<std::vector<std::string>> CanonicalFilesUnder(const std::string& dir) {
 int RunSequence(const Args& args, const Estimator& estimator, const std::vector<std::string>& files,
                 const EvaluationOptions& frames, const std::string& format) {
   SequenceEvaluationOptions o;
+  o.refiner = frames.refiner;
   o.noise_pixels = frames.noise_pixels;
   o.stride = frames.stride;
   o.seed = frames.seed;
@@ -89,10 +91,12 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--frame-drop", 1, "0.02", "with --sequence: probability that a detector misses a whole frame")
       .Option("--layout", 1, "internal", "the detector layout to render: only the points it gives are shown\n"
               "                          (body25-hands, body25, coco18, coco17, coco-wholebody, halpe26,\n"
-              "                          mediapipe33, internal = all 57)");
+              "                          mediapipe33, internal = all 57)")
+      .Option("--body-only", 0, "", "the same as --layout body25: the hand points of every frame hidden");
   AddCameraOptions(&args, false);
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kCausal, false);
+  AddRefineOptions(&args, false);
   if (int code = ParseOrExit("eval", &args, argv); code >= 0) return code;
   EvaluationOptions o;
   Result<std::vector<double>> noise = args.NumberList("--noise", 0, 200);
@@ -109,11 +113,15 @@ int RunEval(const std::vector<std::string>& argv) {
   o.seed = static_cast<std::uint64_t>(*seed);
   o.limit_frames = *limit;
   o.oracle = args.Has("--oracle");
+  if (args.Has("--body-only") && args.Has("--layout") && args.Get("--layout") != "body25") {
+    return Fail("eval", Status::InvalidArgument("--body-only is --layout body25: give one of them"));
+  }
+  const std::string layout_name = args.Has("--body-only") ? "body25" : args.Get("--layout");
   KeypointFormat layout;
   bool hands = false;
-  if (!ParseLayout(args.Get("--layout"), &layout, &hands)) {
+  if (!ParseLayout(layout_name, &layout, &hands)) {
     return Fail("eval", Status::InvalidArgument("--layout: expected body25-hands or one of " + KeypointFormatNames() +
-                                                ", got '" + args.Get("--layout").substr(0, 40) + "'"));
+                                                ", got '" + layout_name.substr(0, 40) + "'"));
   }
   o.layout = LayoutPoints(layout, hands);
   Result<Camera> camera = ReadCameraOptions(args, o.generator.camera.width, o.generator.camera.height);
@@ -152,6 +160,12 @@ int RunEval(const std::vector<std::string>& argv) {
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
   if (!model.ok()) return Fail("eval", model.status());
   const Estimator estimator(*model);
+  // With --refine on, refined rows or settings are scored beside the unrefined ones.
+  Result<RefineOptions> refine = ParseRefineOptions(args, false);
+  if (!refine.ok()) return Fail("eval", refine.status());
+  Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
+  if (!refiner.ok()) return Fail("eval", refiner.status());
+  o.refiner = refiner->get();
   if (args.Has("--sequence")) return RunSequence(args, estimator, *files, o, format);
   Result<EvaluationReport> report = RunEvaluation(estimator, *files, baseline ? &*baseline : nullptr, o);
   if (!report.ok()) return Fail("eval", report.status());

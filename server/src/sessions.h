@@ -2,7 +2,7 @@
 // complete BVH of everything so far at any time.
 //
 // A session keeps its settings (model, frame size, fps, threshold, temporal
-// filtering) and a SequenceMotion holding one row per frame appended. Appends are applied
+// filtering, refinement) and a SequenceMotion holding one row per frame appended. Appends are applied
 // one at a time, in order (Session::mutex is held for the whole append,
 // estimation included), so no frame is dropped or reordered. A client that
 // pipelines appends numbers them (first_frame): an append that arrives
@@ -33,6 +33,7 @@
 #include <string>
 
 #include "mocapnet/camera.h"
+#include "mocapnet/refine.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/server/server.h"
 #include "mocapnet/status.h"
@@ -48,6 +49,8 @@ struct SessionSettings {
   float threshold = 0.1f;
   Camera camera;  // the lens of the session's video (request.h, CameraField)
   TemporalOptions temporal;
+  RefineOptions refine;
+  std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false
 };
 
 class Session {
@@ -69,6 +72,7 @@ class Session {
 
   std::mutex mutex;
   SequenceMotion motion;          // guarded by mutex
+  RefineSequenceState refined;    // guarded by mutex
   Clock::time_point last_used{};  // guarded by mutex
   bool closed = false;            // guarded by mutex
 

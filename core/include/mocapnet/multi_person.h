@@ -5,13 +5,15 @@
 //   tracked = TrackSequence(frames, camera, threshold, tracker_options, where)
 //   MainPersonFrames(tracked)          // one entry per frame: the default output
 //   TrackFrames(tracked, id)           // the frames of one track, first to last
-//   EstimateSequences(estimator, temporal, fps, {frames...})
+//   EstimateSequences(estimator, temporal, fps, {frames...}, progress, refinement)
 //
 // EstimateSequences runs the estimator over every person's frames together
 // (shared batches: one forward pass per network for all people of up to
 // kSequenceBatch frames), while each person keeps its own SequenceMotion
 // (hysteresis, filter, hold), so a person's motion is the same as if its
-// frames were converted alone.
+// frames were converted alone. With a refiner (refine.h), each person's
+// estimates are refined in order (Refiner::RefineSequence, one state per
+// person) before the filter.
 //
 // Thread safety: pure functions.
 #pragma once
@@ -23,6 +25,7 @@
 
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/refine.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/tracking.h"
 
@@ -62,8 +65,17 @@ PersonFrames TrackFrames(const TrackedSequence& tracked, int track);
 // BVH motion, assembler() the counts). `progress`, if set, is called after
 // each batch with the frames estimated so far and the total.
 using EstimateProgress = std::function<void(int done, int total)>;
+// The refinement of every person's estimates: `refiner` null for none;
+// `camera` the one the points were mapped with; `stats`, if set, gets one
+// entry per estimated frame, person after person.
+struct SequenceRefinement {
+  const Refiner* refiner = nullptr;
+  Camera camera;
+  std::vector<RefineStats>* stats = nullptr;
+};
 Result<std::vector<SequenceMotion>> EstimateSequences(const Estimator& estimator, const TemporalOptions& options,
                                                       double fps, std::span<const PersonFrames> people,
-                                                      const EstimateProgress& progress = {});
+                                                      const EstimateProgress& progress = {},
+                                                      const SequenceRefinement& refinement = {});
 
 }  // namespace mocapnet

@@ -47,6 +47,8 @@ struct SessionSettings {
   std::optional<float> threshold;   // the server's default (0.1) when absent
   std::string filter;               // temporal filter (off, causal, offline); "" the server's default (causal)
   std::optional<Camera> camera;     // sent as "camera" {fx, fy, cx, cy}; the server's default (60 deg) when absent
+  bool refine = false;              // fit the pose to the keypoints (mocapnet/refine.h); off is the server's default
+  int refine_iterations = 0;        // with refine: at most this many iterations; 0 the server's default
 };
 
 // The request bodies.

@@ -14,6 +14,7 @@
 #include "mocapnet/estimator.h"
 #include "mocapnet/kinematics.h"
 #include "mocapnet/offline/dataset.h"
+#include "mocapnet/refine.h"
 
 namespace mocapnet {
 
@@ -63,7 +64,9 @@ JointErrors RootAlignedError(const Eigen::Matrix<double, 3, kEvalJointCount>& pr
 // Methods: "mocapnet" (the estimator), and as baselines "mean pose" (the
 // mean training pose: what knowing nothing scores) and "nearest neighbour"
 // (the pose of the training render whose NSDM is closest to the query's);
-// optionally "oracle", the ground truth itself, which checks the scoring path.
+// optionally "oracle", the ground truth itself, which checks the scoring path,
+// and "mocapnet + refine", the estimator's poses refined (refine.h, each
+// frame on its own, with the placement's camera).
 
 struct EvaluationOptions {
   std::vector<double> noise_pixels = {0};
@@ -73,6 +76,7 @@ struct EvaluationOptions {
   int baseline_renders = 20000;   // nearest-neighbour database size
   bool oracle = false;            // add an "oracle" row: the ground truth scored by the same code (0 mm)
   GeneratorOptions generator;     // camera, occlusion; noise and dropping are set by the harness
+  const Refiner* refiner = nullptr;  // null: no "mocapnet + refine" rows
   // The points a detector layout gives (keypoints.h, LayoutPoints); the
   // others are hidden in every query before estimation. Default: all 57.
   PointMask layout = LayoutPoints(KeypointFormat::kInternal, false);
@@ -98,6 +102,7 @@ struct EvaluationReport {
   std::vector<FileScores> files;
   std::vector<MethodScores> overall;  // per method and noise level, over all files
   double estimator_frames_per_second = 0;
+  double refine_milliseconds_per_frame = 0;  // 0 without a refiner
   int classes = 2;
 };
 
