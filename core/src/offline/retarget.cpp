@@ -114,6 +114,11 @@ const std::vector<JointCorrespondence> kAsf = {
 // hands, feet) also carry a twist line. The collars, buttocks, fingers and eyes are
 // not driven, as in the other conventions (the chest's twist, the line
 // between the clavicles, places the undriven collars and so the shoulders).
+// The forearms are aimed along their parent (JointCorrespondence::
+// aim_along_parent): a straight CC arm gives the daz rest bend, as the other
+// conventions' copied elbow rotations do; aimed at their own canonical bone
+// they put the wrists 5-8 cm from the other conventions' copies of the same
+// trials, against 0.3-3.7 cm this way (models/README.md).
 // The twist and eyes' lines run
 // through joints that hold a constant rotation in every frame (Pelvis,
 // FacialBone); the toes' line runs through CC_Base_*_ToeBase, which bends
@@ -127,10 +132,10 @@ const std::vector<JointCorrespondence> kCharacterCreator = {
     {"neck", "CC_Base_NeckTwist01", "CC_Base_NeckTwist02"},
     {"head", "CC_Base_Head", "CC_Base_R_Eye", "rightEye", "CC_Base_R_Eye", "CC_Base_L_Eye", "rightEye", "leftEye", true},
     {"rShldr", "CC_Base_R_Upperarm", "CC_Base_R_Forearm"},
-    {"rForeArm", "CC_Base_R_Forearm", "CC_Base_R_Hand"},
+    {"rForeArm", "CC_Base_R_Forearm", "CC_Base_R_Hand", nullptr, nullptr, nullptr, nullptr, nullptr, false, true},
     {"rHand", "CC_Base_R_Hand", "CC_Base_R_Mid1", nullptr, "CC_Base_R_Index1", "CC_Base_R_Pinky1", "rIndex1", "rPinky1"},
     {"lShldr", "CC_Base_L_Upperarm", "CC_Base_L_Forearm"},
-    {"lForeArm", "CC_Base_L_Forearm", "CC_Base_L_Hand"},
+    {"lForeArm", "CC_Base_L_Forearm", "CC_Base_L_Hand", nullptr, nullptr, nullptr, nullptr, nullptr, false, true},
     {"lHand", "CC_Base_L_Hand", "CC_Base_L_Mid1", nullptr, "CC_Base_L_Index1", "CC_Base_L_Pinky1", "lIndex1", "lPinky1"},
     {"rThigh", "CC_Base_R_Thigh", "CC_Base_R_Calf"},
     {"rShin", "CC_Base_R_Calf", "CC_Base_R_Foot"},
@@ -226,7 +231,9 @@ Eigen::Matrix3d RowAlignment(const Armature& from, const JointCorrespondence& c,
   const Eigen::Matrix3d to_local = pose.rotations[m.source[j]].transpose();
   auto local = [&](int a, int b) { return Eigen::Vector3d(to_local * (pose.positions[b] - pose.positions[a])); };
   const Eigen::Vector3d u_source = local(m.source[j], m.aim[j]);
-  const Eigen::Vector3d u_canonical = rest_to.positions[aim] - rest_to.positions[j];
+  const Eigen::Vector3d u_canonical =
+      c.aim_along_parent ? Eigen::Vector3d(rest_to.positions[j] - rest_to.positions[CanonicalArmature().parents[j]])
+                         : Eigen::Vector3d(rest_to.positions[aim] - rest_to.positions[j]);
   if (u_source.norm() < 1e-9 || u_canonical.norm() < 1e-9) return Eigen::Matrix3d::Identity();
   if (!c.twist_from) return Eigen::Quaterniond::FromTwoVectors(u_source, u_canonical).toRotationMatrix().transpose();
   const Eigen::Vector3d t_source = local(from.FindJoint(c.twist_from), from.FindJoint(c.twist_to));

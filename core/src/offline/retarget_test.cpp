@@ -2,11 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <tuple>
 
 #include "mocapnet/keypoints.h"
 #include "mocapnet/kinematics.h"
@@ -410,18 +412,53 @@ TEST(Retarget, CharacterCreatorBindRotationsAreUndoneByAimAndTwist) {
   EXPECT_EQ(*convention, Convention::kCharacterCreator);
   Result<Motion> back = RetargetToCanonical(cc.motion, "cc.bvh");
   ASSERT_TRUE(back.ok()) << back.status().message();
-  // Every observable point (joints, and the nose, ears, heels, small toes
-  // and hand points fixed in their segments, which only a matched twist puts
-  // right) lands where the canonical motion has it.
-  double worst = 0;
+  // The points the forearms carry (wrists and hands): those that move when
+  // the canonical forearms turn.
+  std::vector<double> bent(can.channel_count(), 0.0);
+  for (const char* forearm : {"rForeArm", "lForeArm"}) bent[can.first_channel[canonical::Joint(forearm)]] = 30;
+  JointTransforms rest, rest_bent;
+  ForwardKinematics(can, std::vector<double>(can.channel_count(), 0.0).data(), &rest);
+  ForwardKinematics(can, bent.data(), &rest_bent);
+  const auto at_rest = ObservablePoints(rest), at_bent = ObservablePoints(rest_bent);
+  auto carried_by_forearm = [&](int p) { return (at_rest[p] - at_bent[p]).norm() > 1e-6; };
+  auto wrist_of = [&](int p) {
+    return (at_rest[p] - at_rest[keypoints::kRWrist]).norm() < (at_rest[p] - at_rest[keypoints::kLWrist]).norm()
+               ? keypoints::kRWrist
+               : keypoints::kLWrist;
+  };
+  // Every other observable point (joints, and the nose, ears, heels and small
+  // toes fixed in their segments, which only a matched twist puts right)
+  // lands where the canonical motion has it; the hand points land there
+  // relative to their wrist (the hands' own orientation is matched).
+  double worst = 0, worst_hand = 0, worst_forearm_degrees = 0;
   JointTransforms truth, got;
   for (int f = 0; f < rows.rows(); ++f) {
     ForwardKinematics(can, rows.row(f).data(), &truth);
     ForwardKinematics(can, back->frames.row(f).data(), &got);
     const auto want = ObservablePoints(truth), have = ObservablePoints(got);
-    for (int p = 0; p < keypoints::kPointCount; ++p) worst = std::max(worst, (want[p] - have[p]).norm());
+    for (int p = 0; p < keypoints::kPointCount; ++p) {
+      if (!carried_by_forearm(p)) {
+        worst = std::max(worst, (want[p] - have[p]).norm());
+      } else if (p != keypoints::kRWrist && p != keypoints::kLWrist) {
+        const int w = wrist_of(p);
+        worst_hand = std::max(worst_hand, ((want[p] - want[w]) - (have[p] - have[w])).norm());
+      }
+    }
+    // The forearms follow the daz convention (aim_along_parent): the
+    // retargeted forearm turns the upper arm's rest direction to where the
+    // source forearm points, so a straight source arm gives the rest bend.
+    for (const auto& [shoulder, elbow, hand] : {std::tuple{"rShldr", "rForeArm", "rHand"},
+                                                std::tuple{"lShldr", "lForeArm", "lHand"}}) {
+      const int s = canonical::Joint(shoulder), e = canonical::Joint(elbow), h = canonical::Joint(hand);
+      const Eigen::Vector3d upper_rest = (rest.positions[e] - rest.positions[s]).normalized();
+      const Eigen::Vector3d source = (truth.positions[h] - truth.positions[e]).normalized();
+      const double cosine = std::clamp((got.rotations[e] * upper_rest).dot(source), -1.0, 1.0);
+      worst_forearm_degrees = std::max(worst_forearm_degrees, std::acos(cosine) * 180 / M_PI);
+    }
   }
   EXPECT_LT(worst, 1.0) << "mm";
+  EXPECT_LT(worst_hand, 1.0) << "mm";
+  EXPECT_LT(worst_forearm_degrees, 0.1);
 }
 
 TEST(Retarget, ARestPoseJumpAtFrameZeroIsDetected) {

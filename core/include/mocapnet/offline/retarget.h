@@ -83,6 +83,12 @@ struct JointCorrespondence {
   // lateral lines (thighs, eyes) correspond between skeletons better than
   // any line along them does (a rig's waist or eye height is its own).
   bool twist_exact = false;
+  // Matches the source bone's direction with the canonical PARENT bone's rest
+  // direction instead of its own: a straight source limb then gives the
+  // canonical joint's rest rotation, as the other conventions do by copying
+  // the joint's relative rotation (the daz rest pose bends the forearms 17
+  // degrees forward of the upper arms; see retarget.cpp).
+  bool aim_along_parent = false;
 };
 // The correspondence of `convention` (kCanonical: every joint to itself).
 const std::vector<JointCorrespondence>& Correspondence(Convention convention);
