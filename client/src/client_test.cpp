@@ -414,6 +414,20 @@ TEST_F(ClientTest, LoadTestCommandStopsAtItsDurationAndPrintsJson) {
   EXPECT_NE(text.output.find("errors:     none"), std::string::npos) << text.output;
 }
 
+TEST_F(ClientTest, TheLoadTestSendsTheLensItIsGiven) {
+  const CommandResult body = Client("loadtest --print-body --size 1920 1080 --fov 80");
+  ASSERT_EQ(body.exit_code, 0) << body.output;
+  const json sent = json::parse(body.output);
+  ASSERT_TRUE(sent.contains("camera")) << body.output;
+  EXPECT_NEAR(sent["camera"]["fx"].get<double>(), Camera::ForFrame(1920, 1080, 80).fx, 1e-6);
+  EXPECT_FALSE(json::parse(Client("loadtest --print-body --size 1920 1080").output).contains("camera"))
+      << "without --fov the server's default lens is used";
+  for (const std::string sessions : {"", " --sessions"}) {
+    const CommandResult load = Client("loadtest --server " + HttpUrl(*server_) + " --requests 4 --fov 80" + sessions);
+    EXPECT_EQ(load.exit_code, 0) << sessions << ": " << load.output;
+  }
+}
+
 TEST_F(ClientTest, ADeadServerIsReportedInOneLine) {
   const std::string port = std::to_string(DeadPort());
   const std::string quick = " --connect-timeout-ms 200 --retries 1 --retry-backoff-ms 10";

@@ -32,6 +32,7 @@ Status ReadFrames(const tools::Args& args, LoadTestOptions* o) {
   if (!source.ok()) return source.status();
   o->width = source->width;
   o->height = source->height;
+  if (args.Has("--fov") || args.Has("--focal")) o->camera = source->camera;
   if (!args.Has("--from")) {
     o->frames = GeneratedWalkFrames(kGeneratedFrames, o->width, o->height);
     return o->frames.empty() ? Status::InvalidArgument("--size: the walk does not fit a frame that small") : Status::Ok();

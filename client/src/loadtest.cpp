@@ -30,7 +30,8 @@ std::vector<std::string> FrameWindows(const LoadTestOptions& o) {
 
 std::string EstimateBody(const LoadTestOptions& o, const std::string& frames) {
   return "{\"width\":" + std::to_string(o.width) + ",\"height\":" + std::to_string(o.height) +
-         (o.lambda ? ",\"lambda\":" + json(*o.lambda).dump() : "") + ",\"frames\":" + frames + "}";
+         (o.lambda ? ",\"lambda\":" + json(*o.lambda).dump() : "") +
+         (o.camera ? ",\"camera\":" + CameraJson(*o.camera).dump() : "") + ",\"frames\":" + frames + "}";
 }
 
 // Start line for every worker: none starts the clock before all are set up.
@@ -106,6 +107,7 @@ class Worker {
   Status Reopen() {
     if (!session_.empty()) (void)CloseSession(*connection_, session_);
     SessionSettings s{o_.width, o_.height, 30.0, o_.lambda, std::nullopt};
+    s.camera = o_.camera;
     Result<Reply> r = connection_->CallOk(OpenSessionRequest(s), "opening a session");
     if (!r.ok()) return r.status();
     session_ = r->body.value("session", "");

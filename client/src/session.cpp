@@ -59,6 +59,8 @@ json FramesJson(std::span<const SentFrame> frames) {
   return out;
 }
 
+json CameraJson(const Camera& c) { return {{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}}; }
+
 Request EstimateRequest(int width, int height, std::optional<double> lambda, std::span<const SentFrame> frames) {
   json body = {{"width", width}, {"height", height}, {"coordinates", "pixels"}, {"frames", FramesJson(frames)}};
   if (lambda) body["lambda"] = *lambda;
@@ -70,7 +72,7 @@ Request OpenSessionRequest(const SessionSettings& s) {
   if (s.lambda) body["lambda"] = *s.lambda;
   if (s.threshold) body["threshold"] = *s.threshold;
   if (!s.filter.empty()) body["temporal"] = {{"filter", s.filter}};
-  if (s.camera) body["camera"] = {{"fx", s.camera->fx}, {"fy", s.camera->fy}, {"cx", s.camera->cx}, {"cy", s.camera->cy}};
+  if (s.camera) body["camera"] = CameraJson(*s.camera);
   if (s.refine) {
     body["refine"] = {{"enabled", true}};
     if (s.refine_iterations > 0) body["refine"]["iterations"] = s.refine_iterations;

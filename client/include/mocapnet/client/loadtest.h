@@ -37,6 +37,7 @@ struct LoadTestOptions {
   int frames_per_request = 1;
   int width = 1920, height = 1080;
   std::optional<double> lambda;
+  std::optional<Camera> camera;  // sent as "camera" (estimates and sessions); the server's default lens when absent
   bool sessions = false;
   std::vector<SentFrame> frames;  // cycled; must not be empty
 };

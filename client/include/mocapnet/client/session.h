@@ -53,6 +53,8 @@ struct SessionSettings {
 
 // The request bodies.
 nlohmann::json FramesJson(std::span<const SentFrame> frames);
+// A request's "camera": {fx, fy, cx, cy} in pixels.
+nlohmann::json CameraJson(const Camera& camera);
 Request EstimateRequest(int width, int height, std::optional<double> lambda, std::span<const SentFrame> frames);
 Request OpenSessionRequest(const SessionSettings& settings);
 // A numbered append of `frames`, the first of which is frame `first_frame` of the session.
