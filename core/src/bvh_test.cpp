@@ -1,6 +1,7 @@
 #include "mocapnet/bvh.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 
@@ -82,7 +83,7 @@ TEST(Bvh, ReadsTheRealCmuClip) {
 TEST(Bvh, RoundTripsToTheWrittenPrecision) {
   Result<Motion> m = ReadBvhFile(kAssimpClip);
   ASSERT_TRUE(m.ok());
-  const std::string path = (std::filesystem::temp_directory_path() / "mocapnet_bvh_roundtrip.bvh").string();
+  const std::string path = (std::filesystem::temp_directory_path() / ("mocapnet_bvh_roundtrip_" + std::to_string(::getpid()) + ".bvh")).string();
   ASSERT_TRUE(WriteBvhFile(path, *m).ok());
   Result<Motion> back = ReadBvhFile(path);
   std::filesystem::remove(path);

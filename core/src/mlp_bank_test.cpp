@@ -1,6 +1,7 @@
 #include "mocapnet/mlp_bank.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <bit>
@@ -52,7 +53,7 @@ namespace mocapnet {
 namespace {
 
 std::string TempPath(const std::string& name) {
-  return (std::filesystem::path(::testing::TempDir()) / ("mlp_bank_test_" + name)).string();
+  return (std::filesystem::path(::testing::TempDir()) / ("mlp_bank_test_" + std::to_string(::getpid()) + "_" + name)).string();
 }
 
 MlpBankShape Shape(int e, std::vector<int> widths) {

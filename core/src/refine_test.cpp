@@ -1,6 +1,7 @@
 #include "mocapnet/refine.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -300,7 +301,7 @@ class ChannelLimitsFile : public ::testing::Test {
   }
   void TearDown() override { std::filesystem::remove(path_); }
   std::string path_ = (std::filesystem::temp_directory_path() /
-                       ("refine_limits_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + ".json"))
+                       ("refine_limits_" + std::to_string(::getpid()) + ".json"))
                           .string();
 };
 
