@@ -47,7 +47,8 @@ int RunRetarget(const std::vector<std::string>& argv) {
       .Option("-o", 1, "", "output canonical BVH file (written atomically)")
       .Option("--compare", 1, "", "reference copy of the same trial (any convention, usually daz-friendly)")
       .Option("--max-offset", 1, "5", "with --compare: largest frame offset tried between the two copies")
-      .Option("--per-joint", 0, "", "with --compare: also print the mean error of each evaluation joint");
+      .Option("--per-joint", 0, "", "with --compare: also print the mean error of each evaluation joint and how far\n"
+                          "each bone's rotation relative to its parent differs (a twist shows only there)");
   if (int code = ParseOrExit("retarget", &args, argv); code >= 0) return code;
   if (!args.Has("--from")) return Fail("retarget", Status::InvalidArgument("--from FILE is required"));
   if (!args.Has("-o") && !args.Has("--compare")) {
@@ -81,6 +82,10 @@ int RunRetarget(const std::vector<std::string>& argv) {
     if (args.Has("--per-joint")) {
       for (size_t k = 0; k < a->per_joint_mm.size(); ++k) {
         std::printf("  %-9s %6.1f mm\n", EvalJointName(static_cast<int>(k)), a->per_joint_mm[k]);
+      }
+      std::printf("rotation relative to the parent, median difference:\n");
+      for (const auto& [joint, degrees] : a->local_rotation_degrees) {
+        std::printf("  %-9s %6.1f deg\n", joint.c_str(), degrees);
       }
     }
   }

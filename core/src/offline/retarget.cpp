@@ -444,6 +444,31 @@ Result<CanonicalClip> ReadCanonicalClip(const std::string& path, const std::stri
   return clip;
 }
 
+namespace {
+
+// Agreement::local_rotation_degrees of candidate frame i against reference
+// frame i + offset.
+std::vector<std::pair<std::string, double>> LocalRotationDifferences(const Motion& reference,
+                                                                     const Motion& candidate, int offset) {
+  const Armature& a = CanonicalArmature();
+  std::vector<std::pair<std::string, double>> out;
+  for (const auto& [joint, aim] : kCanonicalBones) {
+    const int j = canonical::Joint(joint);
+    std::vector<double> degrees;
+    for (int i = std::max(0, -offset); i < candidate.frame_count() && i + offset < reference.frame_count(); ++i) {
+      const Eigen::Matrix3d d = LocalRotation(a, j, candidate.frames.row(i).data()).transpose() *
+                                LocalRotation(a, j, reference.frames.row(i + offset).data());
+      degrees.push_back(Eigen::AngleAxisd(d).angle() * 180 / M_PI);
+    }
+    if (degrees.empty()) continue;
+    std::nth_element(degrees.begin(), degrees.begin() + degrees.size() / 2, degrees.end());
+    out.emplace_back(joint, degrees[degrees.size() / 2]);
+  }
+  return out;
+}
+
+}  // namespace
+
 Result<Agreement> CompareCanonicalMotions(const Motion& reference, const Motion& candidate, int max_offset) {
   using Joints = Eigen::Matrix<double, 3, kEvalJointCount>;
   auto positions = [](const Motion& m) {
@@ -488,6 +513,7 @@ Result<Agreement> CompareCanonicalMotions(const Motion& reference, const Motion&
   a.offset = best;
   a.mean_mm = mean(e);
   for (int k = 0; k < kEvalJointCount; ++k) a.per_joint_mm.push_back(per_joint[k] / e.size());
+  a.local_rotation_degrees = LocalRotationDifferences(reference, candidate, best);
   std::sort(e.begin(), e.end());
   a.median_mm = e[e.size() / 2];
   a.p95_mm = e[std::min(e.size() - 1, static_cast<size_t>(0.95 * e.size()))];

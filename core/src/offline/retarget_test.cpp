@@ -254,6 +254,32 @@ TEST(Retarget, ReadsAnyConventionAndRefusesUnknownSkeletons) {
   EXPECT_EQ(off->offset, 2);
   EXPECT_EQ(off->frames, 198);
   EXPECT_LT(off->max_mm, 1e-6);
+  for (const auto& [joint, degrees] : off->local_rotation_degrees) EXPECT_LT(degrees, 1e-6) << joint;
+  // A thigh twisted about its own bone moves no evaluation joint but its
+  // rotation: the rotation column is where it shows.
+  Motion twisted = head;
+  const Armature& can = CanonicalArmature();
+  const int thigh = canonical::Joint("rThigh");
+  const Eigen::Vector3d bone = (can.offsets[canonical::Joint("rShin")]).normalized();
+  for (int f = 0; f < twisted.frame_count(); ++f) {
+    double* row = twisted.frames.row(f).data();
+    const Eigen::Matrix3d r = LocalRotation(can, thigh, row) * Eigen::AngleAxisd(M_PI / 6, bone).toRotationMatrix();
+    ASSERT_TRUE(SetLocalRotation(can, thigh, r, row));
+    // The shin keeps its world orientation, so only the thigh's twist differs.
+    const int shin = canonical::Joint("rShin");
+    const Eigen::Matrix3d s = Eigen::AngleAxisd(-M_PI / 6, bone).toRotationMatrix() * LocalRotation(can, shin, row);
+    ASSERT_TRUE(SetLocalRotation(can, shin, s, row));
+  }
+  Result<Agreement> twist = CompareCanonicalMotions(head, twisted, 0);
+  ASSERT_TRUE(twist.ok());
+  EXPECT_LT(twist->max_mm, 1e-3);
+  for (const auto& [joint, degrees] : twist->local_rotation_degrees) {
+    if (joint == "rThigh") {
+      EXPECT_NEAR(degrees, 30, 1e-3);
+    } else if (joint != "rShin") {
+      EXPECT_LT(degrees, 1e-6) << joint;
+    }
+  }
 
   // A skeleton of no CMU convention: the canonical one with a joint renamed
   // matches none.

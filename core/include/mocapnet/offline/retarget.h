@@ -144,6 +144,12 @@ struct Agreement {
   int offset = 0;   // reference frame - candidate frame
   double mean_mm = 0, median_mm = 0, p95_mm = 0, max_mm = 0;  // over frames of the per-frame mean
   std::vector<double> per_joint_mm;  // mean over frames, one per evaluation joint (EvalJointName)
+  // Per bone joint (abdomen ... lFoot, the joints whose bones retargeting
+  // aims): the median over frames of the angle between the two copies'
+  // rotations relative to the parent, degrees. Joint positions miss a twist
+  // about a bone, which this shows (and which a network learning the
+  // channels would see as a second answer).
+  std::vector<std::pair<std::string, double>> local_rotation_degrees;
 };
 Result<Agreement> CompareCanonicalMotions(const Motion& reference, const Motion& candidate, int max_offset);
 
