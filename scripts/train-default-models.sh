@@ -4,8 +4,8 @@
 #
 #   scripts/train-default-models.sh DATA_ROOT OUT_DIR [INIT_DIR]
 #
-# Writes OUT_DIR/lambda-1.0, then OUT_DIR/lambda-2.0, which reuses lambda
-# 1.0's orientation encoder (class A does not depend on lambda). Both use the
+# Writes OUT_DIR/lambda-2.0, then OUT_DIR/lambda-1.0, which reuses lambda
+# 2.0's orientation encoder (class A does not depend on lambda). Both use the
 # detector augmentation (offline/dataset.h, DetectorAugmentation: missing
 # hands, feet and face points, guessed hidden joints, lenses of 40-90 deg,
 # body proportions, near and far people).
@@ -15,7 +15,7 @@
 # lambda-2.0 and lambda-1.0, e.g. the previous shipped models from
 # `git archive f71ad37 models | tar -x`) every group is fine-tuned from
 # those weights and input statistics at a lower learning rate, in about
-# 80 minutes: how the shipped models were made (models/README.md).
+# 70 minutes: how the shipped models were made (models/README.md).
 # Checkpoints go to build/train/; running the script again resumes.
 # A checkpoint of other motion (e.g. of an older split) is refused: delete
 # build/train/ to start over.
@@ -37,16 +37,14 @@ common=(--data "$data" --split models/cmu-split.txt --stride 2 --batch 256 --opt
 # 0.0001 keeps training while the loss still falls by a few percent.
 if [[ -n "$init" ]]; then
   run=fine-tune
-  one=(--lr 0.0003 --init-from "$init/lambda-1.0" --orientation-minutes 6 --minutes 25)
-  two=(--lr 0.0003 --init-from "$init/lambda-2.0" --minutes 15)
+  two=(--lr 0.0003 --init-from "$init/lambda-2.0" --orientation-minutes 6 --minutes 12)
+  one=(--lr 0.0003 --init-from "$init/lambda-1.0" --minutes 18)
 else
   run=scratch
-  one=(--lr 0.001 --orientation-minutes 11 --minutes 27)
-  two=(--lr 0.001 --minutes 20)
+  two=(--lr 0.001 --orientation-minutes 11 --minutes 20)
+  one=(--lr 0.001 --minutes 27)
 fi
-# lambda 1.0 first: the accuracy goals are stated for it, and it trains the
-# orientation encoder that lambda 2.0 reuses.
-build/train/mocapnet train "${common[@]}" "${one[@]}" --lambda 1.0 \
-  --checkpoints "build/train/$run-1.0" --out "$out/lambda-1.0"
-build/train/mocapnet train "${common[@]}" "${two[@]}" --lambda 2.0 --orientation-from "$out/lambda-1.0" \
+build/train/mocapnet train "${common[@]}" "${two[@]}" --lambda 2.0 \
   --checkpoints "build/train/$run-2.0" --out "$out/lambda-2.0"
+build/train/mocapnet train "${common[@]}" "${one[@]}" --lambda 1.0 --orientation-from "$out/lambda-2.0" \
+  --checkpoints "build/train/$run-1.0" --out "$out/lambda-1.0"
