@@ -14,3 +14,24 @@ if(MOCAPNET_BUILD_TESTS)
   add_dependencies(server_process_tests mocapnet-server)
   gtest_discover_tests(server_process_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
+
+# The memory budget of server/README.md, held by the real binary while every
+# limit is driven at once (budget.h computes it from the same options).
+if(MOCAPNET_BUILD_TESTS)
+  add_executable(server_budget_tests server_budget_test.cpp)
+  target_include_directories(server_budget_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src
+                             ${PROJECT_SOURCE_DIR}/server/include ${PROJECT_SOURCE_DIR}/core/include)
+  target_link_libraries(server_budget_tests PRIVATE nlohmann_json::nlohmann_json cppzmq Threads::Threads GTest::gtest_main)
+  target_compile_definitions(server_budget_tests PRIVATE MOCAPNET_SERVER_BIN="$<TARGET_FILE:mocapnet-server>"
+                                                          MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(server_budget_tests mocapnet-server)
+  gtest_discover_tests(server_budget_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()
+
+# The per-client connection bound of docker/nginx/routing.conf with Debian's
+# nginx (scripts/install-deps.sh --deploy), where nginx is installed.
+find_program(MOCAPNET_NGINX nginx PATHS /usr/sbin)
+if(MOCAPNET_BUILD_TESTS AND MOCAPNET_NGINX)
+  add_test(NAME proxy_limits COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/proxy-limits-test.sh --bin $<TARGET_FILE_DIR:mocapnet-server>)
+  set_tests_properties(proxy_limits PROPERTIES TIMEOUT 300)
+endif()

@@ -20,6 +20,7 @@
 #include <httplib.h>
 
 #include "run_command.h"
+#include "server_process.h"
 
 namespace {
 
@@ -29,87 +30,17 @@ using mocapnet::test_support::CommandResult;
 
 CommandResult Command(const std::string& command) { return mocapnet::test_support::RunCommand(command); }
 
+using mocapnet::test_support::ServerProcess;
+
 const std::string kServer = MOCAPNET_SERVER_BIN;
 const std::string kModels = MOCAPNET_SOURCE_DIR "/models";
-
-// A server process whose stderr (the log) is read line by line.
-class ServerProcess {
- public:
-  explicit ServerProcess(const std::vector<std::string>& args) {
-    int fds[2];
-    EXPECT_EQ(pipe(fds), 0);
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(fds[1], STDERR_FILENO);
-      close(fds[0]);
-      std::vector<char*> argv = {const_cast<char*>(kServer.c_str())};
-      for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      execv(kServer.c_str(), argv.data());
-      _exit(127);
-    }
-    close(fds[1]);
-    log_fd_ = fds[0];
-  }
-  ~ServerProcess() {
-    if (pid_ > 0 && !exited_) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    close(log_fd_);
-  }
-
-  // The next log line holding `event`, waiting at most `seconds`.
-  json WaitForEvent(const std::string& event, int seconds = 30) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
-    while (std::chrono::steady_clock::now() < deadline) {
-      for (size_t nl; (nl = buffer_.find('\n')) != std::string::npos;) {
-        const std::string line = buffer_.substr(0, nl);
-        buffer_.erase(0, nl + 1);
-        log_ += line + "\n";
-        const json record = json::parse(line, nullptr, false);
-        if (!record.is_discarded() && record.value("event", "") == event) return record;
-      }
-      pollfd p{log_fd_, POLLIN, 0};
-      if (poll(&p, 1, 100) > 0) {
-        char chunk[4096];
-        const ssize_t n = read(log_fd_, chunk, sizeof chunk);
-        if (n <= 0) break;
-        buffer_.append(chunk, n);
-      }
-    }
-    ADD_FAILURE() << "no '" << event << "' log line; log so far:\n" << log_ << buffer_;
-    return json();
-  }
-
-  // Exit code after a signal, or -1 if it did not exit within `seconds`.
-  int StopWith(int signal, int seconds = 30) {
-    kill(pid_, signal);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
-    int status = 0;
-    while (std::chrono::steady_clock::now() < deadline) {
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        exited_ = true;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
-  }
-
- private:
-  pid_t pid_ = -1;
-  int log_fd_ = -1;
-  bool exited_ = false;
-  std::string buffer_, log_;
-};
 
 TEST(ServerProcess, HelpListsEveryOptionWithItsDefaultAndVariable) {
   const CommandResult help = Command(kServer + " --help");
   EXPECT_EQ(help.exit_code, 0);
   for (const char* text : {"--models", "--http", "(default: 127.0.0.1:8080)", "[$MOCAPNET_HTTP]", "--zmq",
                            "(default: tcp://127.0.0.1:5555)", "--threads", "--max-batch", "--max-wait-us", "--batch",
-                           "--max-sessions", "--session-idle", "[$MOCAPNET_SESSION_IDLE]", "--max-body",
+                           "--max-sessions", "--session-idle", "[$MOCAPNET_SESSION_IDLE]", "--max-body", "--max-unread-zmq-bytes",
                            "--log-json", "SIGTERM"}) {
     EXPECT_NE(help.output.find(text), std::string::npos) << text;
   }

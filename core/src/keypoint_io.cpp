@@ -766,8 +766,12 @@ Result<json> ParseJson(std::string_view text, const std::string& source, const J
   bool in_counted = false;  // the last key at depth 1 was counted_field
   // `depth` is the number of arrays and objects around the event, so a
   // container starting at depth kMaxJsonDepth is one level too many.
+  // Once a limit is passed the parse stops at once (StopParse): returning
+  // false for every later value would make nlohmann search the enclosing
+  // array for each discarded element, quadratic in the values kept.
+  struct StopParse {};
   const json::parser_callback_t keep = [&](int depth, json::parse_event_t event, json& parsed) {
-    if (too_deep || limit != JsonLimit::kNone) return false;
+    if (too_deep || limit != JsonLimit::kNone) throw StopParse{};
     const bool opens = event == json::parse_event_t::array_start || event == json::parse_event_t::object_start;
     if (opens && depth >= kMaxJsonDepth) too_deep = true;
     if (limits.max_bytes > 0 && (bytes += JsonValueBytes(event, parsed)) > limits.max_bytes) limit = JsonLimit::kBytes;
@@ -779,7 +783,11 @@ Result<json> ParseJson(std::string_view text, const std::string& source, const J
     if (in_counted && element && ++counted > limits.max_counted) limit = JsonLimit::kCounted;
     return !too_deep && limit == JsonLimit::kNone;
   };
-  json doc = json::parse(text.begin(), text.end(), keep, /*allow_exceptions=*/false);
+  json doc;
+  try {
+    doc = json::parse(text.begin(), text.end(), keep, /*allow_exceptions=*/false);
+  } catch (const StopParse&) {
+  }
   if (passed) *passed = limit;
   if (too_deep) {
     return Status::InvalidArgument(source + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");

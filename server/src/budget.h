@@ -38,9 +38,10 @@ inline constexpr size_t kSessionFrameBytes = 4608;
 // One frame of a reply while it is built and sent (a BVH's motion and text
 // with the library's copy; over ZeroMQ the JSON around it): an upper bound.
 inline constexpr size_t kReplyFrameBytes = 5120;
-// Replies handed to libzmq that peers have not read yet, all peers together
-// (ZmqFront drops a peer's requests beyond it).
-inline constexpr size_t kMaxUnreadZmqReplyBytes = 256 << 20;
+// The share of ServerOptions::max_unread_zmq_bytes (replies handed to libzmq
+// that peers have not read yet, all peers) one peer may hold; ZmqFront drops
+// a peer's requests beyond it.
+inline constexpr size_t kUnreadZmqPeerShare = 8;
 
 // The most memory the limits let the server use above its baseline (the
 // models and idle threads), by term (server/README.md, "Memory budget").
@@ -48,7 +49,7 @@ struct MemoryBudget {
   size_t requests = 0;    // request bytes held at once x kRequestAmplification
   size_t replies = 0;     // every serving thread building the largest reply
   size_t sessions = 0;    // every session full
-  size_t zmq_unread = 0;  // kMaxUnreadZmqReplyBytes
+  size_t zmq_unread = 0;  // --max-unread-zmq-bytes
   size_t total() const { return requests + replies + sessions + zmq_unread; }
 };
 
@@ -58,7 +59,7 @@ inline MemoryBudget MemoryBudgetFor(const ServerOptions& o) {
   const size_t largest_reply_frames = static_cast<size_t>(std::max(o.sessions.max_frames, o.max_frames_per_request));
   b.replies = static_cast<size_t>(o.http_threads + o.zmq_threads) * largest_reply_frames * kReplyFrameBytes;
   b.sessions = static_cast<size_t>(o.sessions.max_sessions) * static_cast<size_t>(o.sessions.max_frames) * kSessionFrameBytes;
-  b.zmq_unread = o.zmq.empty() ? 0 : kMaxUnreadZmqReplyBytes;
+  b.zmq_unread = o.zmq.empty() ? 0 : o.max_unread_zmq_bytes;
   return b;
 }
 

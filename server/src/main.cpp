@@ -49,6 +49,9 @@ void DeclareOptions(Args* args) {
       .Option("--max-request-bytes", 1, std::to_string(d.max_request_bytes),
               "request bodies and queued ZeroMQ messages held at once, bytes (at least --max-body;\n"
               "                          beyond it 503 server_busy)")
+      .Option("--max-unread-zmq-bytes", 1, std::to_string(d.max_unread_zmq_bytes),
+              "ZeroMQ replies sent and not yet read by their peers, bytes, all peers together (one peer:\n"
+              "                          an eighth); a peer past its share has its requests dropped")
       .Option("--max-connections-per-client", 1, std::to_string(d.max_connections_per_client),
               "HTTP connections one client address may hold open (not with --trust-forwarded-for)")
       .Option("--max-sessions-per-client", 1, std::to_string(d.sessions.max_per_client),
@@ -82,6 +85,7 @@ void DeclareOptions(Args* args) {
                           {"--reorder-wait-ms", "MOCAPNET_REORDER_WAIT_MS"},
                           {"--read-timeout", "MOCAPNET_READ_TIMEOUT"},
                           {"--max-request-bytes", "MOCAPNET_MAX_REQUEST_BYTES"},
+                          {"--max-unread-zmq-bytes", "MOCAPNET_MAX_UNREAD_ZMQ_BYTES"},
                           {"--max-connections-per-client", "MOCAPNET_MAX_CONNECTIONS_PER_CLIENT"},
                           {"--max-sessions-per-client", "MOCAPNET_MAX_SESSIONS_PER_CLIENT"},
                           {"--api-keys-file", "MOCAPNET_API_KEYS_FILE"},
@@ -108,7 +112,7 @@ Result<ServerOptions> ReadOptions(const Args& args) {
     long lo, hi;
     int* out;
   };
-  int max_body = 0, max_request_bytes = 0, idle = 0, reorder = 0;
+  int max_body = 0, max_request_bytes = 0, max_unread_zmq = 0, idle = 0, reorder = 0;
   const IntegerOption integers[] = {
       {"--threads", 1, 1024, &o.http_threads},
       {"--zmq-threads", 1, 1024, &o.zmq_threads},
@@ -117,6 +121,7 @@ Result<ServerOptions> ReadOptions(const Args& args) {
       {"--compute-threads", 1, 256, &o.batching.workers},
       {"--max-body", 1024, 1 << 30, &max_body},
       {"--max-request-bytes", 1024, 1 << 30, &max_request_bytes},
+      {"--max-unread-zmq-bytes", 8192, 1 << 30, &max_unread_zmq},
       {"--max-connections-per-client", 1, 1000000, &o.max_connections_per_client},
       {"--max-frames-per-request", 1, 1000000, &o.max_frames_per_request},
       {"--max-sessions", 1, 1000000, &o.sessions.max_sessions},
@@ -140,6 +145,7 @@ Result<ServerOptions> ReadOptions(const Args& args) {
   o.trust_forwarded_for = args.Has("--trust-forwarded-for");
   o.max_body_bytes = static_cast<size_t>(max_body);
   o.max_request_bytes = static_cast<size_t>(max_request_bytes);
+  o.max_unread_zmq_bytes = static_cast<size_t>(max_unread_zmq);
   if (o.max_request_bytes < o.max_body_bytes) {
     return Status::InvalidArgument("--max-request-bytes (" + std::to_string(max_request_bytes) +
                                    ") must be at least --max-body (" + std::to_string(max_body) + ")");

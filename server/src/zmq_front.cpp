@@ -70,7 +70,7 @@ struct ZmqFront::UnreadReplies::Held {
 bool ZmqFront::UnreadReplies::Admits(const std::string& peer) const {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = by_peer_.find(peer);
-  return total_ < kMaxUnreadReplyBytesTotal && (it == by_peer_.end() || it->second < kMaxUnreadReplyBytes);
+  return total_ < max_total_ && (it == by_peer_.end() || it->second < max_per_peer_);
 }
 
 zmq::message_t ZmqFront::UnreadReplies::Message(const std::string& peer, std::string reply) {
@@ -100,7 +100,7 @@ size_t ZmqFront::UnreadReplies::total() const {
 }
 
 ZmqFront::ZmqFront(Service* service, Metrics* metrics, Logger* log)
-    : service_(service), metrics_(metrics), log_(log), context_(1),
+    : service_(service), metrics_(metrics), log_(log), unread_(service->options().max_unread_zmq_bytes), context_(1),
       front_(context_, zmq::socket_type::router), replies_(context_, zmq::socket_type::pull) {
   // Messages far larger than the body limit are cut off by libzmq itself
   // (the peer is disconnected); those just over it get a JSON error.

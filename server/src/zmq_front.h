@@ -16,8 +16,9 @@
 // Bounds: a queued request's bytes are reserved in the Service's ByteBudget
 // (503 server_busy when spent, as at kMaxQueuedRequests). Replies a peer has
 // not read yet are counted per peer until libzmq has written them (the
-// message's free callback): while a peer has kMaxUnreadReplyBytes or more
-// waiting, or all peers together kMaxUnreadReplyBytesTotal, its requests are
+// message's free callback): while a peer has an eighth of
+// --max-unread-zmq-bytes or more waiting (kUnreadZmqPeerShare), or all peers
+// together --max-unread-zmq-bytes, its requests are
 // dropped unanswered (metric route "unread", error "reply_backlog"), so a
 // peer that does not read costs the server a bounded amount, not its memory.
 // One peer's requests occupy at most all workers but one at a time (the
@@ -49,8 +50,6 @@ namespace mocapnet::server {
 class ZmqFront {
  public:
   static constexpr size_t kMaxQueuedRequests = 4096;  // beyond: refused with 503 at once
-  static constexpr size_t kMaxUnreadReplyBytes = 32 << 20;        // per peer
-  static constexpr size_t kMaxUnreadReplyBytesTotal = kMaxUnreadZmqReplyBytes;  // all peers (budget.h)
 
   ZmqFront(Service* service, Metrics* metrics, Logger* log);
   ~ZmqFront();
@@ -77,6 +76,8 @@ class ZmqFront {
   // Reply bytes handed to libzmq and not yet written out, per peer identity.
   class UnreadReplies {
    public:
+    // At most `total` bytes for all peers, total / kUnreadZmqPeerShare for one.
+    explicit UnreadReplies(size_t total) : max_total_(total), max_per_peer_(total / kUnreadZmqPeerShare) {}
     // Whether `peer` may get another reply now.
     bool Admits(const std::string& peer) const;
     // A message holding `reply` whose bytes count for `peer` until libzmq frees it.
@@ -86,6 +87,7 @@ class ZmqFront {
    private:
     struct Held;
     static void Free(void* data, void* hint);
+    const size_t max_total_, max_per_peer_;
     mutable std::mutex mutex_;
     std::map<std::string, size_t> by_peer_;
     size_t total_ = 0;

@@ -58,6 +58,7 @@ struct ServerOptions {
   int max_frames_per_request = 1024;
   std::chrono::milliseconds reorder_wait{2000};  // how long a numbered append waits for earlier ones
   int http_read_timeout_s = 10;             // an HTTP request's head and body must arrive within this of its first byte
+  size_t max_unread_zmq_bytes = 256 << 20;  // ZeroMQ replies sent and not yet read by their peers, all peers (one peer: an eighth)
   int max_connections_per_client = 16;      // HTTP connections one address holds open at once (a stream of depth 8 uses 9)
   bool trust_forwarded_for = false;         // behind a proxy: the client is X-Forwarded-For's first address
   BatchingOptions batching;
