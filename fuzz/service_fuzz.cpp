@@ -56,7 +56,7 @@ void AppendToFreshSession(const json& body) {
   if (opened.status != 201) Fail("cannot open a session: " + opened.body.dump());
   const std::string id = opened.body["session"].get<std::string>();
   const Reply appended = service->AppendFrames(id, body);
-  const Reply bvh = service->SessionBvh(id);
+  const Reply bvh = service->SessionBvh(id, json::object());
   (void)service->CloseSession(id);
   if (appended.status != 200) return;
   const int total = appended.body["total_frames"].get<int>();

@@ -14,6 +14,7 @@ if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
     src/batcher_test.cpp
     src/fault_test.cpp
+    src/people_test.cpp
     src/hardening_test.cpp
     src/proto_test.cpp
     src/request_test.cpp

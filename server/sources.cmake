@@ -9,6 +9,7 @@ set(MOCAPNET_SERVICE_SOURCES
   request.cpp
   service.cpp
   sessions.cpp
+  tracked_motion.cpp
   zmq_front.cpp
 )
 list(TRANSFORM MOCAPNET_SERVICE_SOURCES PREPEND ${CMAKE_CURRENT_LIST_DIR}/src/)

@@ -186,7 +186,16 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
           if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
           return service_->AppendFrames(req.matches[1], body, client);
         });
-  Route("GET", R"(/v1/sessions/([^/]+)/bvh)", "/v1/sessions/{id}/bvh", with_id(&Service::SessionBvh, service_));
+  Route("GET", R"(/v1/sessions/([^/]+)/bvh)", "/v1/sessions/{id}/bvh",
+        [this](const httplib::Request& req, const std::string& client) {
+          json query = json::object();
+          if (req.get_param_value_count("person") > 1) {
+            return ErrorReply(400, "invalid_request", "person is given more than once; give one person id");
+          }
+          if (req.has_param("person")) query["person"] = req.get_param_value("person");
+          return service_->SessionBvh(req.matches[1], query, client);
+        });
+  Route("GET", R"(/v1/sessions/([^/]+)/people)", "/v1/sessions/{id}/people", with_id(&Service::SessionPeople, service_));
   Route("DELETE", R"(/v1/sessions/([^/]+))", "/v1/sessions/{id}", with_id(&Service::CloseSession, service_));
 
   http_.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {

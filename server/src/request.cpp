@@ -24,18 +24,34 @@ const json* FindField(const json& request, const char* name) {
   return it == request.end() ? nullptr : &*it;
 }
 
-Result<DetectedPerson> PersonOfFrame(const json& frame, const std::string& where, bool* no_person) {
-  *no_person = false;
+// The people of one frame: a person, or the "people" of a frame of several.
+Status PeopleOfFrame(const json& frame, const std::string& where, std::vector<DetectedPerson>* out, bool* several) {
+  out->clear();
+  *several = false;
   if (!frame.is_object()) return Status::InvalidArgument(where + " is " + TypeName(frame) + ", expected an object");
-  if (!frame.contains("people")) return PersonFromJson(frame, kRequestPersonFields, where);
-  Result<KeypointFrame> doc = FrameFromOpenPoseJson(frame, where);
-  if (!doc.ok()) return doc.status();
-  const int main = SelectMainPerson(*doc);
-  if (main < 0) {
-    *no_person = true;
-    return DetectedPerson{};
+  const auto people = frame.find("people");
+  if (people == frame.end()) {
+    Result<DetectedPerson> person = PersonFromJson(frame, kRequestPersonFields, where);
+    if (!person.ok()) return person.status();
+    out->push_back(std::move(*person));
+    return Status::Ok();
   }
-  return doc->people[main];
+  *several = true;
+  if (!people->is_array()) {
+    return Status::InvalidArgument(where + " \"people\" is " + TypeName(*people) + ", expected an array");
+  }
+  if (people->size() > static_cast<size_t>(kMaxPeoplePerFrame)) {
+    return Status::InvalidArgument(where + " has " + std::to_string(people->size()) + " people; at most " +
+                                   std::to_string(kMaxPeoplePerFrame) + " per frame");
+  }
+  for (size_t k = 0; k < people->size(); ++k) {
+    const json& p = (*people)[k];
+    const PersonFields& fields = p.is_object() && p.contains("body") ? kRequestPersonFields : kOpenPoseFields;
+    Result<DetectedPerson> person = PersonFromJson(p, fields, where + " person " + std::to_string(k));
+    if (!person.ok()) return person.status();
+    out->push_back(std::move(*person));
+  }
+  return Status::Ok();
 }
 
 // "frame" for a single frame, else "frames[i]".
@@ -226,41 +242,101 @@ Result<Camera> CameraField(const json& request, int width, int height) {
   return out;
 }
 
-Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, const FrameReading& reading) {
+Result<DetectionFrames> ParseDetections(const std::vector<const json*>& frames, const FrameReading& reading) {
   // Every person first: the coordinate rule looks at the whole request.
-  std::vector<std::optional<DetectedPerson>> people(frames.size());
+  std::vector<KeypointFrame> people(frames.size());
+  std::vector<bool> several(frames.size());
   std::vector<const DetectedPerson*> found;
   for (size_t i = 0; i < frames.size(); ++i) {
     const std::string where = FrameWhere(i, frames.size());
-    bool no_person = false;
-    Result<DetectedPerson> person = PersonOfFrame(*frames[i], where, &no_person);
-    if (!person.ok()) return person.status();
-    if (no_person) continue;
-    if (reading.format && person->format != *reading.format) {
-      return Status::InvalidArgument(where + " body has " + std::to_string(person->body.size()) + " values, but \"format\" " +
-                                     std::string(KeypointFormatName(*reading.format)) + " has " +
-                                     std::to_string(3 * KeypointFormatPoints(*reading.format)));
+    bool many = false;
+    MOCAPNET_RETURN_IF_ERROR(PeopleOfFrame(*frames[i], where, &people[i].people, &many));
+    several[i] = many;
+    for (size_t k = 0; k < people[i].people.size(); ++k) {
+      const DetectedPerson& person = people[i].people[k];
+      if (reading.format && person.format != *reading.format) {
+        return Status::InvalidArgument(where + (many ? " person " + std::to_string(k) : std::string()) + " body has " +
+                                       std::to_string(person.body.size()) + " values, but \"format\" " +
+                                       std::string(KeypointFormatName(*reading.format)) + " has " +
+                                       std::to_string(3 * KeypointFormatPoints(*reading.format)));
+      }
     }
-    people[i] = std::move(*person);
   }
-  for (const std::optional<DetectedPerson>& p : people) {
-    if (p) found.push_back(&*p);
+  for (const KeypointFrame& frame : people) {
+    for (const DetectedPerson& p : frame.people) found.push_back(&p);
   }
   const bool normalized = ResolveCoordinates(reading.coordinates, found) == Coordinates::kNormalized;
-  ParsedFrames out;
-  out.source.reserve(frames.size());
+  DetectionFrames out;
   for (size_t i = 0; i < frames.size(); ++i) {
-    if (!people[i]) {
+    std::vector<Keypoints2D> points;
+    std::vector<int> ids;
+    for (size_t k = 0; k < people[i].people.size(); ++k) {
+      DetectedPerson& person = people[i].people[k];
+      if (normalized) NormalizedToPixels(reading.camera.width, reading.camera.height, &person);
+      const std::string where = FrameWhere(i, frames.size()) + (several[i] ? " person " + std::to_string(k) : "");
+      Result<Keypoints2D> p = ToInternal(person, reading.camera, reading.threshold, where);
+      if (!p.ok()) return p.status();
+      points.push_back(*p);
+      ids.push_back(person.detector_id);
+    }
+    out.selected.push_back(SelectMainPerson(people[i]));
+    out.points.push_back(std::move(points));
+    out.detector_ids.push_back(std::move(ids));
+  }
+  return out;
+}
+
+ParsedFrames SelectedPeople(const DetectionFrames& frames) {
+  ParsedFrames out;
+  out.source.reserve(frames.frames());
+  for (int f = 0; f < frames.frames(); ++f) {
+    const int main = frames.selected[f];
+    if (main < 0) {
       out.source.push_back(-1);
       continue;
     }
-    if (normalized) NormalizedToPixels(reading.camera.width, reading.camera.height, &*people[i]);
-    Result<Keypoints2D> points = ToInternal(*people[i], reading.camera, reading.threshold, FrameWhere(i, frames.size()));
-    if (!points.ok()) return points.status();
     out.source.push_back(static_cast<int>(out.points.size()));
-    out.points.push_back(*points);
+    out.points.push_back(frames.points[f][main]);
   }
   return out;
+}
+
+Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, const FrameReading& reading) {
+  Result<DetectionFrames> detections = ParseDetections(frames, reading);
+  if (!detections.ok()) return detections.status();
+  return SelectedPeople(*detections);
+}
+
+const char* PeopleModeName(PeopleMode mode) { return mode == PeopleMode::kAll ? "all" : "main"; }
+
+Result<PeopleMode> PeopleField(const json& request) {
+  const json* value = FindField(request, "people");
+  if (!value) return PeopleMode::kMain;
+  if (value->is_string() && value->get<std::string>() == "main") return PeopleMode::kMain;
+  if (value->is_string() && value->get<std::string>() == "all") return PeopleMode::kAll;
+  return Status::InvalidArgument("\"people\" is " + DescribeJsonValue(*value) +
+                                 ", expected \"main\" (the main performer) or \"all\" (every tracked person)");
+}
+
+Result<int> PersonIdValue(const json& value, const std::string& name) {
+  const std::string expected = ", expected a person id: a whole number in [0, " + std::to_string(kMaxPersonId) + "]";
+  if (value.is_number_integer()) {
+    const bool negative = value.is_number_unsigned() ? false : value.get<std::int64_t>() < 0;
+    if (negative || value.get<std::uint64_t>() > static_cast<std::uint64_t>(kMaxPersonId)) {
+      return Status::InvalidArgument(name + " " + value.dump() + " is out of range" + expected);
+    }
+    return static_cast<int>(value.get<std::int64_t>());
+  }
+  if (value.is_string()) {
+    const std::string text = value.get<std::string>();
+    if (text.empty() || text.size() > 10 || text.find_first_not_of("0123456789") != std::string::npos) {
+      return Status::InvalidArgument(name + " '" + text.substr(0, 32) + "' is not a person id" + expected);
+    }
+    const long long v = std::stoll(text);
+    if (v > kMaxPersonId) return Status::InvalidArgument(name + " " + text + " is out of range" + expected);
+    return static_cast<int>(v);
+  }
+  return Status::InvalidArgument(name + " is " + DescribeJsonValue(value) + expected);
 }
 
 }  // namespace mocapnet::server

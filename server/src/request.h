@@ -5,9 +5,16 @@
 //   * a person: {"body": [x, y, c, ...], "left_hand": [...], "right_hand": [...]}
 //     in pixels, the body format following from its value count (75 BODY25,
 //     54 COCO-18, 51 COCO-17, 171 internal; keypoint_json.h), hands optional;
-//   * an OpenPose document as OpenPose writes it: {"people": [...]}, of
-//     which the main person (SelectMainPerson) is used; no people means no
-//     person in that frame.
+//   * several people: {"people": [person, ...]}, each person either as
+//     above ({"body": ...}) or as OpenPose writes it ({"pose_keypoints_2d":
+//     ..., "hand_left_keypoints_2d": ..., "hand_right_keypoints_2d": ...}),
+//     each with an optional "person_id" (the detector's identity, an integer
+//     or OpenPose's [id]; -1: none); so an OpenPose document is a frame as
+//     it stands. No people means no person in that frame; at most
+//     kMaxPeoplePerFrame people.
+// ParseFrames keeps the main person of each frame (SelectMainPerson, frame
+// by frame: the stateless estimate); ParseDetections keeps everyone, for
+// the tracker (tracked_motion.h).
 // An optional "format" (a KeypointFormatName: "body25", "coco18", "coco17",
 // "internal", "halpe26", "coco-wholebody", "mediapipe33") makes the service
 // check that every frame's body has that format.
@@ -51,6 +58,10 @@ Result<int> IntegerField(const json& request, const char* name, long lo, long hi
 // The frame values of a request ("frames" or "frame"), unparsed.
 Result<std::vector<const json*>> FrameValues(const json& request);
 
+// More people in one frame are refused (400 invalid_keypoints): the
+// tracker's assignment grows with the cube of the people in view.
+inline constexpr int kMaxPeoplePerFrame = 16;
+
 struct ParsedFrames {
   std::vector<Keypoints2D> points;  // the frames that show a person
   std::vector<int> source;          // per frame: index into points, or -1 (no person)
@@ -65,6 +76,32 @@ struct FrameReading {
 };
 
 Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, const FrameReading& reading);
+
+// Every person of every frame, internal format, in the order given
+// (ParseFrames is SelectedPeople(ParseDetections(...))).
+struct DetectionFrames {
+  std::vector<std::vector<Keypoints2D>> points;  // [frame][detection]
+  std::vector<std::vector<int>> detector_ids;    // [frame][detection], -1: none
+  std::vector<int> selected;                     // [frame]: SelectMainPerson's detection, or -1
+  int frames() const { return static_cast<int>(points.size()); }
+};
+// Errors name the frame and, for frames of several people, the person
+// ("frames[3] person 1 body point 7 (lwrist) x is NaN").
+Result<DetectionFrames> ParseDetections(const std::vector<const json*>& frames, const FrameReading& reading);
+// The selected person of each frame.
+ParsedFrames SelectedPeople(const DetectionFrames& frames);
+
+// Who a session or conversion follows: the main performer (tracked, the
+// single-person output of `mocapnet convert`) or every tracked person.
+enum class PeopleMode { kMain, kAll };
+const char* PeopleModeName(PeopleMode mode);  // "main", "all"
+// The optional "people" field: "main" (default) or "all".
+Result<PeopleMode> PeopleField(const json& request);
+// A person id (a track id, tracking.h): a JSON integer, or a string of
+// decimal digits (an HTTP query parameter), in [0, kMaxPersonId]. `name`
+// names it in errors ("person").
+inline constexpr int kMaxPersonId = 1000000000;
+Result<int> PersonIdValue(const json& value, const std::string& name);
 
 // The optional "temporal" object: {"filter": "causal", "filter.min_cutoff":
 // 1.0, "hysteresis.degrees": 15, ...} (field names of mocapnet/temporal.h);

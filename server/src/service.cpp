@@ -228,8 +228,8 @@ std::optional<Reply> Service::ReadStateless(const json& request, StatelessFrames
   std::vector<const json*> values;
   if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return refused;
   out->camera = *camera;
-  Result<ParsedFrames> frames =
-      ParseFrames(values, {*format, *coordinates, out->camera, static_cast<float>(*threshold)});
+  Result<DetectionFrames> frames =
+      ParseDetections(values, {*format, *coordinates, out->camera, static_cast<float>(*threshold)});
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
   out->frames = std::move(*frames);
   out->parse_ms = Milliseconds(start);
@@ -253,23 +253,62 @@ std::optional<Reply> Service::FindRefiner(const json& request, RefineOptions* op
   return std::nullopt;
 }
 
-json Service::AppendToMotion(const Engine& engine, const ParsedFrames& frames, const Camera& camera,
-                             const Refiner* refiner, RefineSequenceState* refined, SequenceMotion* motion) {
-  const std::vector<Keypoints2D>& points = frames.points;
-  std::vector<Estimator::Heading> headings(points.size());
-  engine.batcher->EstimateHeadings(points, headings);
-  std::vector<int> classes(points.size());
-  motion->ChooseClasses(headings, classes);
-  std::vector<PoseEstimate> estimates(points.size());
-  engine.batcher->Estimate(points, estimates, classes);
-  if (refiner) refiner->RefineSequence(points, camera, estimates, refined);
+json Service::AppendToMotion(const Engine& engine, const DetectionFrames& frames, TrackedMotion* motion) {
+  const int first = motion->frames();
+  const std::vector<TrackedMotion::Output> outputs = motion->Append(frames, *engine.batcher);
+  auto result_of = [&](const TrackedMotion::Output& o) {
+    return FrameJson(o.no_person ? "no_person" : ResultName(o.estimate.result), &o.estimate, *engine.model,
+                     o.row ? &*o.row : nullptr);
+  };
   json out = json::array();
-  motion->Append(estimates, frames.source,
-                 [&](const PoseEstimate& frame, bool no_person, const std::array<double, canonical::kChannelCount>* pose) {
-                   out.push_back(FrameJson(no_person ? "no_person" : ResultName(frame.result), &frame, *engine.model, pose));
-                 });
+  if (motion->mode() == PeopleMode::kMain) {
+    for (const TrackedMotion::Output& o : outputs) out.push_back(result_of(o));
+    return out;
+  }
+  // "all": per frame, the tracked people in it by person id.
+  for (int f = 0; f < frames.frames(); ++f) out.push_back({{"people", json::array()}});
+  for (const TrackedMotion::Output& o : outputs) {
+    json person = result_of(o);
+    person["person"] = o.person;
+    person["confirmed"] = o.confirmed;
+    out[o.frame - first]["people"].push_back(std::move(person));
+  }
   return out;
 }
+
+std::optional<Reply> Service::CheckPersonFrames(const TrackedMotion& motion, const DetectionFrames& frames, int limit,
+                                                const std::string& what) {
+  if (motion.mode() == PeopleMode::kMain) return std::nullopt;  // frames, checked as such
+  const int added = motion.PersonFramesAdded(frames);
+  if (motion.person_frames() + added <= limit) return std::nullopt;
+  return ErrorReply(413, what == "request" ? "too_many_frames" : "session_full",
+                    "the " + what + " holds " + std::to_string(motion.person_frames()) + " person-frames; " +
+                        std::to_string(added) + " more (every tracked person's frames, and one per track started) " +
+                        "would pass the limit of " + std::to_string(limit));
+}
+
+namespace {
+
+// One person of an "all" session or conversion, as the people lists give it.
+json PersonJson(const TrackInfo& info) {
+  return {{"person", info.id},
+          {"detector_id", info.detector_id},
+          {"first_frame", info.first_frame},
+          {"last_frame", info.last_frame},
+          {"frames", info.last_frame - info.first_frame + 1},
+          {"observed_frames", info.observed},
+          {"ended", info.ended}};
+}
+
+json OptionalId(int id) { return id < 0 ? json(nullptr) : json(id); }
+
+std::string JoinIds(const std::vector<int>& ids) {
+  std::string out;
+  for (int id : ids) out += (out.empty() ? "" : ", ") + std::to_string(id);
+  return out.empty() ? "none yet" : out;
+}
+
+}  // namespace
 
 Reply Service::Estimate(const json& request) {
   const auto start = Clock::now();
@@ -278,16 +317,17 @@ Reply Service::Estimate(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(request, &refine, &refiner)) return *refused;
-  std::vector<PoseEstimate> estimates(e.frames.points.size());
+  const ParsedFrames selected = SelectedPeople(e.frames);  // frames are independent: each frame's main person
+  std::vector<PoseEstimate> estimates(selected.points.size());
   const auto estimate_start = Clock::now();
-  e.engine->batcher->Estimate(e.frames.points, estimates);
+  e.engine->batcher->Estimate(selected.points, estimates);
   const double estimate_ms = Milliseconds(estimate_start);
   const auto refine_start = Clock::now();
-  if (refiner) refiner->RefineFrames(e.frames.points, e.camera, estimates);  // frames of a batch are independent
+  if (refiner) refiner->RefineFrames(selected.points, e.camera, estimates);  // frames of a batch are independent
   const double refine_ms = Milliseconds(refine_start);
   json out = json::array();
   const PoseModel& model = *e.engine->model;
-  for (int s : e.frames.source) {
+  for (int s : selected.source) {
     if (s < 0) {
       out.push_back(FrameJson("no_person", nullptr, model, nullptr));
       continue;
@@ -316,17 +356,37 @@ Reply Service::Convert(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(fields, &refine, &refiner)) return *refused;
+  Result<PeopleMode> people = PeopleField(fields);
+  if (!people.ok()) return BadRequest("invalid_request", people.status());
   StatelessFrames e;
   if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
-  Result<SequenceMotion> motion = SequenceMotion::Create(*temporal, *fps, *e.engine->model);
+  Result<TrackedMotion> motion = TrackedMotion::Create(*people, *temporal, *fps, *e.engine->model, refiner, e.camera);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
-  RefineSequenceState refined;
-  AppendToMotion(*e.engine, e.frames, e.camera, refiner.get(), &refined, &*motion);
+  const int limit = std::max(options_.sessions.max_frames, options_.max_frames_per_request);
+  if (std::optional<Reply> refused = CheckPersonFrames(*motion, e.frames, limit, "request")) return *refused;
+  AppendToMotion(*e.engine, e.frames, &*motion);
+  if (*people == PeopleMode::kAll) {
+    // Every person's BVH in order of first appearance: people[k] is
+    // `mocapnet convert --people all`'s person-<k>.bvh.
+    json list = json::array();
+    for (int id : motion->confirmed()) {
+      json person = PersonJson(motion->tracker().tracks()[id]);
+      person["bvh"] = FormatBvh(motion->person(id)->Finish());
+      list.push_back(std::move(person));
+    }
+    return JsonReply(200, {{"frames", motion->frames()},
+                           {"people_mode", "all"},
+                           {"main_person", OptionalId(motion->first_main())},
+                           {"unconfirmed_tracks", motion->tracker().tracks().size() - list.size()},
+                           {"people", list},
+                           {"temporal", DescribeTemporalOptions(*temporal)},
+                           {"refine", DescribeRefineOptions(refine)}});
+  }
   Reply r;
-  r.file = FormatBvh(motion->Finish());
+  r.file = FormatBvh(motion->main().Finish());
   r.content_type = kBvhContentType;
   r.body = {{"frames", motion->frames()},
-            {"estimated", motion->assembler().estimated()},
+            {"estimated", motion->main().assembler().estimated()},
             {"filename", "mocapnet.bvh"},
             {"temporal", DescribeTemporalOptions(*temporal)},
             {"refine", DescribeRefineOptions(refine)}};
@@ -356,7 +416,11 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
   settings.temporal = *temporal;
   if (std::optional<Reply> refused = FindRefiner(request, &settings.refine, &settings.refiner)) return *refused;
-  Result<SequenceMotion> motion = SequenceMotion::Create(settings.temporal, settings.fps, *engine->model);
+  Result<PeopleMode> people = PeopleField(request);
+  if (!people.ok()) return BadRequest("invalid_request", people.status());
+  settings.people = *people;
+  Result<TrackedMotion> motion = TrackedMotion::Create(settings.people, settings.temporal, settings.fps,
+                                                       *engine->model, settings.refiner, settings.camera);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
   const auto proposed = request.find("session");
   if (proposed != request.end() && !proposed->is_string()) {
@@ -382,7 +446,8 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   metrics_->CountSessionOpened();
   metrics_->SetOpenSessions(sessions_.open());
   log_->Log(LogLevel::kInfo, "session_opened",
-            {{"session", SessionLogName((*session)->id)}, {"lambda", LambdaLabel(settings.lambda)}, {"fps", settings.fps}});
+            {{"session", SessionLogName((*session)->id)}, {"lambda", LambdaLabel(settings.lambda)}, {"fps", settings.fps},
+             {"people", PeopleModeName(settings.people)}});
   return JsonReply(201,
           {{"session", (*session)->id},
            {"lambda", settings.lambda},
@@ -397,7 +462,8 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"temporal", TemporalJson(settings.temporal)},
            {"temporal_description", DescribeTemporalOptions(settings.temporal)},
            {"refine", RefineJson(settings.refine)},
-           {"refine_description", DescribeRefineOptions(settings.refine)}});
+           {"refine_description", DescribeRefineOptions(settings.refine)},
+           {"people", PeopleModeName(settings.people)}});
 }
 
 Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, const std::string& client, Reply* error) {
@@ -427,8 +493,8 @@ Reply Service::AppendFrames(const std::string& id, const json& request, const st
   for (const Status& s : {first_frame.status(), format.status(), coordinates.status()}) {
     if (!s.ok()) return BadRequest("invalid_request", s);
   }
-  Result<ParsedFrames> frames =
-      ParseFrames(values, {*format, *coordinates, session.settings.camera, session.settings.threshold});
+  Result<DetectionFrames> frames =
+      ParseDetections(values, {*format, *coordinates, session.settings.camera, session.settings.threshold});
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
   double lambda = 0;
   Result<Engine*> engine = EngineFor({{"lambda", session.settings.lambda}}, &lambda);
@@ -436,7 +502,7 @@ Reply Service::AppendFrames(const std::string& id, const json& request, const st
   return AppendLocked(session, **engine, *frames, *first_frame);
 }
 
-Reply Service::AppendLocked(Session& session, const Engine& engine, const ParsedFrames& frames, int first_frame) {
+Reply Service::AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame) {
   std::unique_lock<std::mutex> lock(session.mutex);
   session.last_used = Clock::now();
   if (first_frame >= 0 && first_frame > session.motion.frames()) {
@@ -460,31 +526,82 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Parsed
                           std::to_string(frames.frames()) + " more would pass the limit of " +
                           std::to_string(options_.sessions.max_frames));
   }
+  if (std::optional<Reply> refused =
+          CheckPersonFrames(session.motion, frames, options_.sessions.max_frames, "session")) {
+    return *refused;
+  }
   const int first = session.motion.frames();
-  const json out = AppendToMotion(engine, frames, session.settings.camera, session.settings.refiner.get(),
-                                  &session.refined, &session.motion);
+  const json out = AppendToMotion(engine, frames, &session.motion);
   session.last_used = Clock::now();
   session.NotifyAppended();
   return JsonReply(200, {{"session", session.id}, {"first_frame", first}, {"frames", out},
                      {"total_frames", session.motion.frames()}});
 }
 
-Reply Service::SessionBvh(const std::string& id, const std::string& client) {
+Reply Service::SessionBvh(const std::string& id, const json& query, const std::string& client) {
+  Reply error;
+  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
+  if (!found.ok()) return error;
+  Session& session = **found;
+  std::optional<int> person;
+  if (const auto it = query.find("person"); query.is_object() && it != query.end()) {
+    Result<int> asked = PersonIdValue(*it, "person");
+    if (!asked.ok()) return BadRequest("invalid_request", asked.status());
+    person = *asked;
+  }
+  std::lock_guard<std::mutex> lock(session.mutex);
+  session.last_used = Clock::now();
+  const bool all = session.settings.people == PeopleMode::kAll;
+  if (person && !all) {
+    return ErrorReply(400, "invalid_request",
+                      "person " + std::to_string(*person) + ": this session follows the main performer (\"people\": "
+                      "\"main\"); open the session with \"people\": \"all\" for one BVH per person");
+  }
+  if (!person && all) {
+    return ErrorReply(400, "invalid_request",
+                      "this session has one BVH per person (\"people\": \"all\"): give the person (?person=K over "
+                      "HTTP, \"person\" over ZeroMQ); its people: " + JoinIds(session.motion.confirmed()));
+  }
+  const SequenceMotion* motion = all ? session.motion.person(*person) : &session.motion.main();
+  if (!motion) {
+    return ErrorReply(404, "not_found",
+                      "session " + session.id + " has no person " + std::to_string(*person) +
+                          " (its people: " + JoinIds(session.motion.confirmed()) + ")");
+  }
+  Reply r;
+  r.file = FormatBvh(motion->Finish());
+  r.content_type = kBvhContentType;
+  const std::string suffix = all ? "-person-" + std::to_string(*person) : "";
+  r.body = {{"session", session.id},
+            {"frames", motion->frames()},
+            {"filename", "mocapnet-" + session.id + suffix + ".bvh"},
+            {"temporal", DescribeTemporalOptions(session.settings.temporal)},
+            {"refine", DescribeRefineOptions(session.settings.refine)}};
+  if (all) r.body["person"] = *person;
+  return r;
+}
+
+Reply Service::SessionPeople(const std::string& id, const std::string& client) {
   Reply error;
   Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
   if (!found.ok()) return error;
   Session& session = **found;
   std::lock_guard<std::mutex> lock(session.mutex);
   session.last_used = Clock::now();
-  Reply r;
-  r.file = FormatBvh(session.motion.Finish());
-  r.content_type = kBvhContentType;
-  r.body = {{"session", session.id},
-            {"frames", session.motion.frames()},
-            {"filename", "mocapnet-" + session.id + ".bvh"},
-            {"temporal", DescribeTemporalOptions(session.settings.temporal)},
-            {"refine", DescribeRefineOptions(session.settings.refine)}};
-  return r;
+  const Tracker& tracker = session.motion.tracker();
+  json people = json::array();
+  int unconfirmed = 0;
+  for (const TrackInfo& info : tracker.tracks()) {
+    if (tracker.confirmed(info.id)) people.push_back(PersonJson(info));
+    else ++unconfirmed;
+  }
+  return JsonReply(200, {{"session", session.id},
+                         {"people_mode", PeopleModeName(session.settings.people)},
+                         {"frames", session.motion.frames()},
+                         {"main_person", OptionalId(tracker.main_track())},
+                         {"first_main_person", OptionalId(session.motion.first_main())},
+                         {"unconfirmed_tracks", unconfirmed},
+                         {"people", people}});
 }
 
 Reply Service::CloseSession(const std::string& id, const std::string& client) {

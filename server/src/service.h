@@ -12,6 +12,10 @@
 // and, from the HTTP framing (http_wire.h): 408 request_timeout, 411
 // length_required, 414 uri_too_long, 417 expectation_failed, 431
 // headers_too_large, 501 not_implemented, 505 http_version_not_supported.
+// Sessions and one-shot conversions track the people of their frames
+// (tracked_motion.h): "people": "main" (default) follows the main performer
+// as `mocapnet convert` does; "all" gives every tracked person its own
+// motion, named by its track id ("person").
 // Motion rows are the canonical armature's 132 channels in the skeleton's
 // channel order, rounded to the BVH writer's 4 decimals, so a row equals
 // the same frame in the session's BVH file.
@@ -78,13 +82,18 @@ class Service {
   Reply Models() const;
   Reply Skeleton() const;
   Reply Estimate(const json& request);
-  // Frames in, the complete BVH of them out (one request, no session).
+  // Frames in, the complete BVH of them out (one request, no session); with
+  // "people": "all" a JSON reply holding every person's BVH.
   Reply Convert(const json& request);
   // `client` is Admit's name. With API keys, a session belongs to the key
   // that opened it: for any other key it is unknown (404 unknown_session).
   Reply OpenSession(const json& request, const std::string& client = "");
   Reply AppendFrames(const std::string& id, const json& request, const std::string& client = "");
-  Reply SessionBvh(const std::string& id, const std::string& client = "");
+  // `query` may hold "person" (a track id; "all" sessions only: one
+  // person's BVH).
+  Reply SessionBvh(const std::string& id, const json& query, const std::string& client = "");
+  // The session's tracks: person id, first and last frame, frame counts.
+  Reply SessionPeople(const std::string& id, const std::string& client = "");
   Reply CloseSession(const std::string& id, const std::string& client = "");
 
   // Closes idle sessions (called periodically by the server).
@@ -106,7 +115,7 @@ class Service {
   struct StatelessFrames {
     Engine* engine = nullptr;
     double lambda = 0;
-    ParsedFrames frames;
+    DetectionFrames frames;
     Camera camera;
     double parse_ms = 0;
   };
@@ -117,18 +126,20 @@ class Service {
   std::optional<Reply> FindEngine(const json& request, Engine** engine, double* lambda);
   // Validates and reads an estimate / convert request; or the refusal.
   std::optional<Reply> ReadStateless(const json& request, StatelessFrames* out);
-  // Estimates frames as the next frames of `motion` (hysteresis, filter) and
-  // appends them; returns the per-frame results of the reply.
-  // With a refiner, the estimates are refined in order first (refine.h).
-  static json AppendToMotion(const Engine& engine, const ParsedFrames& frames, const Camera& camera,
-                             const Refiner* refiner, RefineSequenceState* refined, SequenceMotion* motion);
+  // Tracks and estimates frames as the next frames of `motion` (hysteresis,
+  // filter, refinement) and appends them; returns the per-frame results of
+  // the reply ("frames").
+  static json AppendToMotion(const Engine& engine, const DetectionFrames& frames, TrackedMotion* motion);
+  // The person-frames `frames` would add to `motion` beyond `limit`; or the refusal.
+  static std::optional<Reply> CheckPersonFrames(const TrackedMotion& motion, const DetectionFrames& frames, int limit,
+                                                const std::string& what);
   // The refiner of a request's "refine" field (null when off), or the refusal.
   std::optional<Reply> FindRefiner(const json& request, RefineOptions* options,
                                    std::shared_ptr<const Refiner>* refiner) const;
   // The request's frames, unparsed; or the refusal (missing, too many).
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
   Result<std::shared_ptr<Session>> FindSession(const std::string& id, const std::string& client, Reply* error);
-  Reply AppendLocked(Session& session, const Engine& engine, const ParsedFrames& frames, int first_frame);
+  Reply AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame);
 
   const ServerOptions options_;
   Metrics* const metrics_;

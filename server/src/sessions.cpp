@@ -22,7 +22,7 @@ bool IsSessionId(const std::string& id) {
   return id.size() == 32 && id.find_first_not_of("0123456789abcdef") == std::string::npos;
 }
 
-Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings, SequenceMotion motion,
+Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& settings, TrackedMotion motion,
                                                     const std::string& proposed, const std::string& owner) {
   if (!proposed.empty() && !IsSessionId(proposed)) {
     return Status::InvalidArgument("session id '" + proposed.substr(0, 64) + "' is not 32 lowercase hex digits");

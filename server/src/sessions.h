@@ -2,14 +2,18 @@
 // complete BVH of everything so far at any time.
 //
 // A session keeps its settings (model, frame size, fps, threshold, temporal
-// filtering, refinement) and a SequenceMotion holding one row per frame appended. Appends are applied
+// filtering, refinement, people) and a TrackedMotion (tracked_motion.h): the
+// tracker's state and the motion of the main performer ("people": "main",
+// one row per frame appended) or of every tracked person ("all"). Appends are applied
 // one at a time, in order (Session::mutex is held for the whole append,
 // estimation included), so no frame is dropped or reordered. A client that
 // pipelines appends numbers them (first_frame): an append that arrives
 // before an earlier one waits for it up to a bounded time (WaitForTurn).
 //
 // Limits: at most max_sessions open at once (Open fails with kUnavailable),
-// at most max_frames per session (the append is refused whole), and a
+// at most max_frames per session (the append is refused whole; in a
+// "people": "all" session max_frames bounds the person-frames,
+// TrackedMotion::person_frames), and a
 // session idle for longer than idle_timeout is closed by ExpireIdle(). The
 // ids of the last kRememberedExpired expired sessions are remembered, so a
 // client is told "expired" rather than "unknown".
@@ -34,9 +38,9 @@
 
 #include "mocapnet/camera.h"
 #include "mocapnet/refine.h"
-#include "mocapnet/sequence_motion.h"
 #include "mocapnet/server/server.h"
 #include "mocapnet/status.h"
+#include "tracked_motion.h"
 
 namespace mocapnet::server {
 
@@ -51,11 +55,12 @@ struct SessionSettings {
   TemporalOptions temporal;
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false
+  PeopleMode people = PeopleMode::kMain;
 };
 
 class Session {
  public:
-  Session(std::string id, SessionSettings settings, SequenceMotion motion, std::string owner = "")
+  Session(std::string id, SessionSettings settings, TrackedMotion motion, std::string owner = "")
       : id(std::move(id)), owner(std::move(owner)), settings(settings),
         motion(std::move(motion)) {}
 
@@ -71,8 +76,7 @@ class Session {
   void NotifyAppended() { turn_.notify_all(); }
 
   std::mutex mutex;
-  SequenceMotion motion;          // guarded by mutex
-  RefineSequenceState refined;    // guarded by mutex
+  TrackedMotion motion;           // guarded by mutex
   Clock::time_point last_used{};  // guarded by mutex
   bool closed = false;            // guarded by mutex
 
@@ -94,7 +98,7 @@ class SessionStore {
   // chooses it, so the session lands on the replica its id hashes to).
   // kUnavailable when full; kInvalidArgument for a malformed or taken id;
   // kResourceExhausted when `owner` has max_per_client sessions open.
-  Result<std::shared_ptr<Session>> Open(const SessionSettings& settings, SequenceMotion motion,
+  Result<std::shared_ptr<Session>> Open(const SessionSettings& settings, TrackedMotion motion,
                                         const std::string& id = "", const std::string& owner = "");
   // kNotFound for an unknown id, or one `owner` (when not "") did not open;
   // the message says when it expired instead.

@@ -9,12 +9,15 @@
 namespace mocapnet::server {
 namespace {
 
-const PoseModel& Model() {
+std::shared_ptr<const PoseModel> SharedModel() {
   static std::shared_ptr<const PoseModel> model = *PoseModel::Load(MOCAPNET_SOURCE_DIR "/models/lambda-2.0");
-  return *model;
+  return model;
 }
+const PoseModel& Model() { return *SharedModel(); }
 
-SequenceMotion Motion() { return *SequenceMotion::Create(TemporalOptions{}, 30, Model()); }
+TrackedMotion Motion() {
+  return *TrackedMotion::Create(PeopleMode::kMain, TemporalOptions{}, 30, Model(), nullptr, Camera::ForFrame(640, 480));
+}
 
 SessionSettings Settings() {
   SessionSettings s;
@@ -66,8 +69,12 @@ TEST(Session, AnAppendWaitsForItsTurnAndTimesOut) {
   std::thread earlier([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     std::lock_guard<std::mutex> lock(session.mutex);
-    const int no_person[] = {-1};
-    session.motion.Append({}, no_person);
+    BatchingEstimator batcher(SharedModel(), BatchingOptions{}, [](int) {});
+    DetectionFrames no_person;  // one frame, nobody in it
+    no_person.points.emplace_back();
+    no_person.detector_ids.emplace_back();
+    no_person.selected.push_back(-1);
+    session.motion.Append(no_person, batcher);
     session.NotifyAppended();
   });
   {

@@ -22,8 +22,9 @@ std::string ErrorMessage(const json& id, const Reply& r) {
   return Dump(body);
 }
 
-constexpr const char* kOps[] = {"health",       "ready",          "metrics",     "models",       "skeleton",
-                                "estimate",     "convert",     "session.open",   "session.append", "session.bvh", "session.close"};
+constexpr const char* kOps[] = {"health",         "ready",       "metrics",     "models",
+                                "skeleton",       "estimate",    "convert",     "session.open",
+                                "session.append", "session.bvh", "session.people", "session.close"};
 
 bool IsKnownOp(const std::string& op) {
   for (const char* known : kOps) {
@@ -50,13 +51,14 @@ Reply Dispatch(Service* service, const std::string& op, const json& request, con
     const std::string id = session_id();
     if (id.empty()) return ErrorReply(400, "invalid_request", "\"" + op + "\" needs a \"session\" string");
     if (op == "session.append") return service->AppendFrames(id, request, client);
-    if (op == "session.bvh") return service->SessionBvh(id, client);
+    if (op == "session.bvh") return service->SessionBvh(id, request, client);
+    if (op == "session.people") return service->SessionPeople(id, client);
     if (op == "session.close") return service->CloseSession(id, client);
   }
   return ErrorReply(400, "invalid_request",
                     "unknown op \"" + op.substr(0, 64) +
                         "\" (health, ready, metrics, models, skeleton, estimate, convert, session.open, session.append, "
-                        "session.bvh, session.close)");
+                        "session.bvh, session.people, session.close)");
 }
 
 }  // namespace
