@@ -42,6 +42,25 @@ info:
     transfer coding); 505 http_version_not_supported. Pipelined requests
     are answered in order.
 
+    Several people (schemas/frames.schema.json): a frame may hold several
+    people, {"people": [person, ...]} (an OpenPose document as it stands, or
+    persons of "body" fields; at most 16; optional "person_id", the
+    detector's identity). Sessions and /v1/bvh track them across frames
+    (core/include/mocapnet/tracking.h: detector ids, then Hungarian
+    assignment by keypoint distance with motion prediction). "people":
+    "main" (default) keeps the main performer, chosen at the start (the
+    largest, most central person) and kept by the tracker, as
+    `mocapnet convert` does; "people": "all" gives every tracked person its
+    own motion, named by its track id ("person"), the same files as
+    `mocapnet convert --people all`: append replies give per frame the rows
+    of the people in it, GET /v1/sessions/{id}/people lists the people, GET
+    /v1/sessions/{id}/bvh?person=K returns one person's BVH, and /v1/bvh
+    returns every person's BVH in one JSON reply
+    (schemas/bvh-people-reply.schema.json). All people of a request go
+    through one batched forward pass. In an "all" session --max-session-frames
+    bounds the person-frames (every person's frames, plus one per track
+    started). /v1/estimate takes each frame's most confident person.
+
     Refinement (optional, "refine" on /v1/estimate, /v1/bvh and
     /v1/sessions; schemas/refine.schema.json): the networks' pose is fitted
     to the request's keypoints (core/include/mocapnet/refine.h); off unless
@@ -139,7 +158,11 @@ paths:
   /v1/bvh:
     post:
       summary: Frames to a complete BVH file in one request (no session).
-      description: The file equals the BVH of a session that received the same frames.
+      description: |
+        The file equals the BVH of a session that received the same frames.
+        With "people": "all", a JSON reply instead: every tracked person's
+        BVH (people[k].bvh is `mocapnet convert --people all`'s
+        person-<k>.bvh) with its first and last frame.
       requestBody:
         required: true
         content:
@@ -153,6 +176,8 @@ paths:
           content:
             application/x-bvh:
               schema: {type: string}
+            application/json:
+              schema: {$ref: "schemas/bvh-people-reply.schema.json"}
         "400": {$ref: "#/components/responses/Error"}
         "413": {$ref: "#/components/responses/Error"}
   /v1/sessions:
@@ -195,9 +220,21 @@ paths:
   /v1/sessions/{id}/bvh:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
+      - name: person
+        in: query
+        required: false
+        description: |
+          "people": "all" sessions only, and required there: the person (a
+          track id, GET /v1/sessions/{id}/people) whose BVH to return. Not a
+          whole number in [0, 1000000000], given twice, or given to a "main"
+          session: 400 invalid_request; no such confirmed person: 404 not_found.
+        schema: {type: integer, minimum: 0, maximum: 1000000000}
     get:
-      summary: The complete BVH file of the session so far.
-      description: Header, a T-pose first frame, then every appended frame in order; Frames counts them all and Frame Time is 1/fps.
+      summary: The complete BVH file of the session so far (of one person in an "all" session).
+      description: |
+        Header, a T-pose first frame, then every appended frame in order; Frames counts them all and Frame Time is 1/fps.
+        Of a person (?person=K): a T-pose frame, then one frame per frame from its first to its last detection
+        (`mocapnet convert --people all`'s person-<k>.bvh).
       responses:
         "200":
           description: a BVH file
@@ -206,6 +243,20 @@ paths:
           content:
             application/x-bvh:
               schema: {type: string}
+        "400": {$ref: "#/components/responses/Error"}
+        "404": {$ref: "#/components/responses/Error"}
+        "410": {$ref: "#/components/responses/Error"}
+  /v1/sessions/{id}/people:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      summary: The people tracked in the session (person id, first and last frame, frame counts).
+      responses:
+        "200":
+          description: the confirmed tracks, by first appearance
+          content:
+            application/json:
+              schema: {$ref: "schemas/people-reply.schema.json"}
         "404": {$ref: "#/components/responses/Error"}
         "410": {$ref: "#/components/responses/Error"}
   /v1/sessions/{id}:

@@ -43,3 +43,12 @@ if(MOCAPNET_BUILD_BENCHMARKS)
   target_compile_definitions(request_bench PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(request_bench PRIVATE mocapnet_server mocapnet_offline benchmark::benchmark)
 endif()
+
+# Frames/s per person through a real server (server/README.md, "Several people"); uses the test clients.
+if(MOCAPNET_BUILD_BENCHMARKS AND MOCAPNET_BUILD_TESTS)
+  add_executable(people_bench src/people_bench.cpp)
+  target_include_directories(people_bench PRIVATE src)
+  target_compile_definitions(people_bench PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(people_bench PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq GTest::gtest
+                        benchmark::benchmark)
+endif()

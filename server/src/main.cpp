@@ -39,7 +39,7 @@ void DeclareOptions(Args* args) {
       .Option("--max-body", 1, std::to_string(d.max_body_bytes), "largest HTTP body or ZeroMQ message, bytes")
       .Option("--max-frames-per-request", 1, std::to_string(d.max_frames_per_request), "frames in one request, at most")
       .Option("--max-sessions", 1, std::to_string(d.sessions.max_sessions), "streaming sessions open at once")
-      .Option("--max-session-frames", 1, std::to_string(d.sessions.max_frames), "frames one session may hold")
+      .Option("--max-session-frames", 1, std::to_string(d.sessions.max_frames), "frames one session may hold (a \"people\": \"all\" session: person-frames)")
       .Option("--session-idle", 1, std::to_string(d.sessions.idle_timeout.count()),
               "seconds without requests after which a session is closed")
       .Option("--reorder-wait-ms", 1, std::to_string(d.reorder_wait.count()),

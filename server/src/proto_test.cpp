@@ -75,7 +75,34 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   ExpectMatches(http.Post("/v1/sessions/" + id + "/frames", append).body, "append-reply.schema.json");
   ExpectMatches(http.Delete("/v1/sessions/" + id).body, "session-closed.schema.json");
 
-  for (const json& error : {http.PostText("/v1/estimate", "{").body, http.Post("/v1/estimate", {{"width", 1}}).body,
+  // Several people: an "all" session, its people, and the one-shot conversion of every person.
+  json two = json::array();
+  for (int f = 0; f < 6; ++f) {
+    json person = testing::PersonJson(walk_.people[f % 4]);
+    person["person_id"] = 3;
+    two.push_back({{"people", {person, {{"pose_keypoints_2d", walk_.people[(f + 1) % 4].body}, {"person_id", {9}}}}}});
+  }
+  const json open_all = {{"width", 1920}, {"height", 1080}, {"people", "all"}};
+  ExpectMatches(open_all, "session-open-request.schema.json");
+  const json opened_all = http.Post("/v1/sessions", open_all).body;
+  ExpectMatches(opened_all, "session-opened.schema.json");
+  const std::string all = opened_all["session"];
+  const json append_all = {{"frames", two}};
+  ExpectMatches(append_all, "append-request.schema.json");
+  const json appended = http.Post("/v1/sessions/" + all + "/frames", append_all).body;
+  ExpectMatches(appended, "append-reply.schema.json");
+  EXPECT_EQ(appended["frames"][5]["people"].size(), 2u) << appended.dump().substr(0, 300);
+  const json people = http.Get("/v1/sessions/" + all + "/people").body;
+  ExpectMatches(people, "people-reply.schema.json");
+  EXPECT_EQ(people["people"].size(), 2u) << people.dump();
+  EXPECT_EQ(http.Get("/v1/sessions/" + all + "/bvh?person=0").status, 200);
+  const json convert_all = {{"width", 1920}, {"height", 1080}, {"people", "all"}, {"frames", two}};
+  ExpectMatches(convert_all, "estimate-request.schema.json");
+  ExpectMatches(http.Post("/v1/bvh", convert_all).body, "bvh-people-reply.schema.json");
+
+  for (const json& error : {http.Get("/v1/sessions/" + all + "/bvh?person=x").body,
+                            http.Get("/v1/sessions/" + all + "/bvh?person=5").body,
+                            http.PostText("/v1/estimate", "{").body, http.Post("/v1/estimate", {{"width", 1}}).body,
                             http.Get("/v1/sessions/" + id + "/bvh").body, http.Get("/nowhere").body}) {
     ExpectMatches(error, "error.schema.json");
   }
@@ -104,6 +131,10 @@ TEST_F(ProtoTest, ZeroMqRepliesMatchTheirSchemas) {
   ExpectMatches(opened, "session-opened.schema.json");
   const json bvh = dealer.Call({{"op", "session.bvh"}, {"session", opened["session"]}});
   ExpectMatches(bvh, "zmq-reply.schema.json");
+  ExpectMatches(dealer.Call({{"op", "session.people"}, {"session", opened["session"]}}), "people-reply.schema.json");
+  const json person = {{"op", "session.bvh"}, {"session", opened["session"]}, {"person", 0}};
+  ExpectMatches(person, "zmq-request.schema.json");
+  ExpectMatches(dealer.Call(person), "error.schema.json");  // a "main" session has no per-person files
   ExpectMatches(dealer.Call({{"op", "nope"}}), "error.schema.json");
 }
 
@@ -136,7 +167,7 @@ TEST(ProtoDocuments, OpenApiDocumentsEveryRouteAndItsSchemasExist) {
     EXPECT_NE(openapi.substr(at, next_path - at).find("\n    " + lower + ":"), std::string::npos)
         << method << " " << path << " is not documented";
   }
-  EXPECT_GE(routes, 11);
+  EXPECT_GE(routes, 12);
   const std::regex ref(R"re(\$ref: "(schemas/[^"]+)")re");
   for (std::sregex_iterator it(openapi.begin(), openapi.end(), ref), end; it != end; ++it) {
     const std::string file = kProto + "/" + std::string((*it)[1]);

@@ -38,6 +38,7 @@
 
 #include "batcher.h"
 #include "mocapnet/camera.h"
+#include "mocapnet/multi_person.h"
 #include "mocapnet/refine.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/tracking.h"
