@@ -12,6 +12,7 @@
 #include "mocapnet/offline/procedural.h"
 #include "mocapnet/offline/scenes.h"
 #include "mocapnet/pose_model.h"
+#include "request.h"
 #include "test_clients.h"
 
 namespace mocapnet::server {

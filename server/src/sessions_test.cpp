@@ -16,7 +16,9 @@ std::shared_ptr<const PoseModel> SharedModel() {
 const PoseModel& Model() { return *SharedModel(); }
 
 TrackedMotion Motion() {
-  return *TrackedMotion::Create(PeopleMode::kMain, TemporalOptions{}, 30, Model(), nullptr, Camera::ForFrame(640, 480));
+  Result<TrackedMotion> motion =
+      TrackedMotion::Create(PeopleMode::kMain, TemporalOptions{}, 30, Model(), nullptr, Camera::ForFrame(640, 480));
+  return std::move(*motion);
 }
 
 SessionSettings Settings() {
