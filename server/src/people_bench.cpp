@@ -5,7 +5,7 @@
 // causal filter, no refinement (the server's defaults). Wall time, since
 // the work runs on the server's threads.
 //
-//   build/bin/people_bench [--benchmark_filter=...]
+//   build/bin/people_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 //
 // frames/s: video frames a session takes per second, each person's rate;
 // person_frames/s: the same times the people in view.
@@ -57,19 +57,37 @@ const std::vector<json>& SceneFrames(int people) {
   return frames;
 }
 
+// A keep-alive client without Nagle's delay (a request's head and body are
+// separate writes; with the delay a one-frame request waits for an ACK).
+httplib::Client Client() {
+  httplib::Client c("127.0.0.1", TheServer().http_port());
+  c.set_tcp_nodelay(true);
+  c.set_keep_alive(true);
+  c.set_read_timeout(60);
+  return c;
+}
+
 void BM_AllSessionHttp(benchmark::State& state) {
   const int people = static_cast<int>(state.range(0)), chunk = static_cast<int>(state.range(1));
   const std::vector<json>& frames = SceneFrames(people);
-  testing::Http http(TheServer().http_port());
+  httplib::Client http = Client();
   int64_t sent = 0;
   for (auto _ : state) {
-    const testing::HttpReply opened = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"people", "all"}});
-    const std::string id = opened.body.value("session", "");
-    for (int at = 0; at < kFrames; at += chunk) {
-      const json body = {{"frames", json(frames.begin() + at, frames.begin() + std::min(kFrames, at + chunk))}};
-      if (http.Post("/v1/sessions/" + id + "/frames", body).status != 200) state.SkipWithError("append refused");
+    const json open = {{"width", 1920}, {"height", 1080}, {"people", "all"}};
+    const httplib::Result opened = http.Post("/v1/sessions", open.dump(), "application/json");
+    if (!opened || opened->status != 201) {
+      state.SkipWithError("cannot open a session");
+      break;
     }
-    http.Delete("/v1/sessions/" + id);
+    const std::string id = json::parse(opened->body).value("session", "");
+    for (int at = 0; at < kFrames; at += chunk) {
+      json part = json::array();
+      for (int f = at; f < std::min(kFrames, at + chunk); ++f) part.push_back(frames[f]);
+      const json body = {{"frames", part}};
+      const httplib::Result r = http.Post(("/v1/sessions/" + id + "/frames").c_str(), body.dump(), "application/json");
+      if (!r || r->status != 200) state.SkipWithError("append refused");
+    }
+    http.Delete(("/v1/sessions/" + id).c_str());
     sent += kFrames;
   }
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(sent), benchmark::Counter::kIsRate);
