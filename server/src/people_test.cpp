@@ -180,7 +180,17 @@ TEST_F(PeopleTest, AnAllSessionGivesEveryPersonTheBvhConvertWritesForIt) {
 
 TEST_F(PeopleTest, AMainSessionFollowsOnePerformerAsConvertDoes) {
   for (const bool ids : {false, true}) {
-    const Scene scene = RenderTestScene(SceneLayout::kCrossing, 2, ids);
+    // Three performers apart: the most confident person of each frame (the
+    // server's single-person choice before tracking) changes between them.
+    const Scene scene = RenderTestScene(SceneLayout::kApart, 3, ids);
+    int per_frame_switches = 0, last = -1;
+    for (size_t f = 0; f < scene.frames.size(); ++f) {
+      const int chosen = SelectMainPerson(scene.frames[f]);
+      if (chosen < 0) continue;
+      per_frame_switches += last >= 0 && scene.performer[f][chosen] != last;
+      last = scene.performer[f][chosen];
+    }
+    EXPECT_GT(per_frame_switches, 0) << "a scene in which choosing frame by frame switches performers";
     const Expected expected = CorePath(scene, false, FilterMode::kCausal);
     ASSERT_EQ(MainSwitches(scene, expected.tracked), 0);
     Http http(server_->http_port());
@@ -199,7 +209,7 @@ TEST_F(PeopleTest, AMainSessionFollowsOnePerformerAsConvertDoes) {
     const HttpReply listed = http.Get("/v1/sessions/" + id + "/people");
     ASSERT_EQ(listed.status, 200);
     EXPECT_EQ(listed.body["main_person"], listed.body["first_main_person"]) << "the main performer never changed";
-    EXPECT_EQ(listed.body["people"].size(), 2u) << listed.text;
+    EXPECT_EQ(listed.body["people"].size(), 3u) << listed.text;
     http.Delete("/v1/sessions/" + id);
   }
 }
