@@ -64,7 +64,7 @@ void BM_RefineFrame(benchmark::State& state) {
   for (auto _ : state) {
     const Case& c = cases[i++ % cases.size()];
     PoseEstimate e = c.network;
-    const RefineStats s = (*refiner)->Refine(c.seen, camera, {}, nullptr, &e);
+    const RefineStats s = (*refiner)->Refine(c.seen, camera, nullptr, &e);
     before += s.initial_pixels;
     after += s.final_pixels;
     benchmark::DoNotOptimize(e);

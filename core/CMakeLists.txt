@@ -66,6 +66,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/sequence_test.cpp
     src/temporal_test.cpp
     src/refine_test.cpp
+    src/proportions_test.cpp
     src/assignment_test.cpp
     src/tracking_test.cpp
     src/multi_person_test.cpp

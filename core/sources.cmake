@@ -15,6 +15,7 @@ set(MOCAPNET_RUNTIME_SOURCES
   sequence.cpp
   sequence_motion.cpp
   temporal.cpp
+  proportions.cpp
   refine.cpp
   assignment.cpp
   tracking.cpp

@@ -201,7 +201,7 @@ class Mapper {
     const float* t = &values[3 * source];
     if (t[2] >= threshold_) {
       out_->Set(target, static_cast<float>((t[0] - camera_.cx) / camera_.fx),
-                static_cast<float>((t[1] - camera_.cy) / camera_.fy));
+                static_cast<float>((t[1] - camera_.cy) / camera_.fy), t[2]);
     } else {
       out_->Hide(target);
     }
@@ -211,7 +211,8 @@ class Mapper {
   // only when both are (a midpoint of a guess is a worse guess).
   void Derive(int target, int a, int b) const {
     if (out_->visible(a) && out_->visible(b)) {
-      out_->Set(target, 0.5f * (out_->u(a) + out_->u(b)), 0.5f * (out_->v(a) + out_->v(b)));
+      out_->Set(target, 0.5f * (out_->u(a) + out_->u(b)), 0.5f * (out_->v(a) + out_->v(b)),
+                std::min(out_->confidence(a), out_->confidence(b)));
     } else {
       out_->Hide(target);
     }
@@ -228,11 +229,11 @@ class Mapper {
   Keypoints2D* const out_;
 };
 
-// Pixel triplet of internal point p: confidence 1 if visible, else 0, 0, 0.
+// Pixel triplet of internal point p with its confidence if visible, else 0, 0, 0.
 std::array<float, 3> PixelTriplet(const Keypoints2D& points, int p, const Camera& camera) {
   if (!points.visible(p)) return {0.0f, 0.0f, 0.0f};
   return {static_cast<float>(points.u(p) * camera.fx + camera.cx),
-          static_cast<float>(points.v(p) * camera.fy + camera.cy), 1.0f};
+          static_cast<float>(points.v(p) * camera.fy + camera.cy), points.confidence(p)};
 }
 
 std::vector<float> HandPixels(const Keypoints2D& points, int first, const Camera& camera) {

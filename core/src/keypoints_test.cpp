@@ -117,7 +117,10 @@ TEST(KeypointsTest, Body25NormalizesByTheCamera) {
   EXPECT_NEAR(k.v(keypoints::kLWrist), -0.25f, kTolerance);
   EXPECT_NEAR(k.u(keypoints::kRHeel), -960.0 / 1662.768775, kTolerance);
   EXPECT_NEAR(k.v(keypoints::kRHeel), 540.0 / 1662.768775, kTolerance);
-  EXPECT_EQ(k.xyv[3 * keypoints::kRHeel + 2], 1.0f) << "visibility is 0/1, not the confidence";
+  EXPECT_EQ(k.xyv[3 * keypoints::kRHeel + 2], 1.0f) << "visibility is 0/1 (the networks' input), not the confidence";
+  EXPECT_EQ(k.confidence(keypoints::kRHeel), 0.5f) << "the confidence travels beside it, for the refinement";
+  EXPECT_EQ(k.confidence(keypoints::kNose), 0.9f);
+  EXPECT_EQ(k.confidence(keypoints::kNeck), 0.0f) << "not visible";
   EXPECT_EQ(k.VisibleCount(), 3);
   // Everything else, hands included, is (0, 0, 0).
   for (int pt = 0; pt < kPointCount; ++pt) {
@@ -152,6 +155,20 @@ TEST(KeypointsTest, ConfidenceThreshold) {
     EXPECT_NE(r.status().message().find("clip.json person 0: confidence threshold"), std::string::npos)
         << r.status().message();
   }
+}
+
+TEST(KeypointsTest, ADerivedPointTakesTheLowerConfidenceOfItsSourcesAndBody25WritesItBack) {
+  DetectedPerson p = EmptyPerson(KeypointFormat::kCoco17);
+  SetTriplet(&p.body, 5, 900, 400, 0.8f);   // COCO-17 left shoulder
+  SetTriplet(&p.body, 6, 1000, 400, 0.3f);  // right shoulder
+  const Keypoints2D k = MustMap(p);
+  ASSERT_TRUE(k.visible(keypoints::kNeck));
+  EXPECT_EQ(k.confidence(keypoints::kNeck), 0.3f);
+  EXPECT_EQ(k.confidence(keypoints::kLShoulder), 0.8f);
+  const DetectedPerson back = ToBody25(k, kCamera);
+  EXPECT_EQ(back.body[3 * keypoints::kNeck + 2], 0.3f);
+  EXPECT_EQ(back.body[3 * keypoints::kRShoulder + 2], 0.3f);
+  EXPECT_EQ(back.body[3 * keypoints::kNose + 2], 0.0f);
 }
 
 TEST(KeypointsTest, PortraitFrameIsIsotropic) {

@@ -98,13 +98,25 @@ Result<std::vector<SequenceMotion>> EstimateSequences(const Estimator& estimator
   }
   if (refinement.refiner) {
     std::vector<RefineStats> stats(points.size());
+    std::vector<ProportionFit> fits(people.size());
     for (size_t k = 0; k < people.size(); ++k) {
       const size_t n = people[k].points.size();
+      const std::span<const Keypoints2D> person_points(points.data() + first[k], n);
+      const std::span<PoseEstimate> person_estimates(estimates.data() + first[k], n);
+      std::shared_ptr<const Refiner> own;  // the refiner through this person's own proportions
+      fits[k].proportions = refinement.refiner->proportions();
+      if (refinement.estimate_proportions) {
+        fits[k] = refinement.refiner->EstimateProportions(person_points, refinement.camera, person_estimates);
+        Result<std::shared_ptr<const Refiner>> r = refinement.refiner->WithProportions(fits[k].proportions);
+        if (!r.ok()) return r.status();
+        own = *r;
+      }
+      const Refiner& refiner = own ? *own : *refinement.refiner;
       RefineSequenceState state;  // each person's frames pulled toward its own previous frame
-      refinement.refiner->RefineSequence({points.data() + first[k], n}, refinement.camera,
-                                         {estimates.data() + first[k], n}, &state, {stats.data() + first[k], n});
+      refiner.RefineSequence(person_points, refinement.camera, person_estimates, &state, {stats.data() + first[k], n});
     }
     if (refinement.stats) *refinement.stats = std::move(stats);
+    if (refinement.proportions) *refinement.proportions = std::move(fits);
   }
   for (size_t k = 0; k < people.size(); ++k) {
     motions[k].Append({estimates.data() + first[k], people[k].points.size()}, people[k].source);

@@ -50,6 +50,7 @@ struct Link {
   int parent;  // index in the chain, -1 for the root
   int block;   // this joint's rotation block among the cost's blocks (block 0 is the root position), -1: fixed
   std::array<ChannelType, 3> axes{};  // its rotation channels, in file order
+  int segment = -1;  // the proportion segment its offset belongs to (proportions.h), -1: none
 };
 
 // What one observable point depends on.
@@ -96,7 +97,7 @@ PointChain BuildChain(const ObservablePointSource& source, const std::vector<boo
   std::vector<int> index(a.joint_count(), -1);
   for (int j = 0; j < a.joint_count(); ++j) {
     if (!in[j]) continue;
-    Link link{j, a.parents[j] >= 0 ? index[a.parents[j]] : -1, -1, {}};
+    Link link{j, a.parents[j] >= 0 ? index[a.parents[j]] : -1, -1, {}, ProportionSegmentOfJoint(j)};
     if (rotation_used[j] && refined_joint[j]) {
       const int first = FirstRotationChannel(j);
       for (int k = 0; k < 3; ++k) link.axes[k] = a.channel_types[first + k];
@@ -135,19 +136,24 @@ struct PointResidual {
   const std::vector<Eigen::Matrix3d>* fixed_rotations;  // every joint's local rotation at the starting pose
   double u, v;                                          // the keypoint, normalized (keypoints.h)
   double fx, fy;
+  const std::vector<Eigen::Vector3d>* offsets;  // every joint's rest offset (the refiner's body)
+  int scale_block = -1;  // the block of kProportionSegments factors on those offsets (estimation), -1: none
 
-  // blocks[0] is the root position, blocks[b] the rotation of chain->block_joints[b - 1].
+  // blocks[0] is the root position, blocks[b] the rotation of chain->block_joints[b - 1], then the scales if any.
   template <typename T>
   bool Evaluate(T const* const* blocks, T* residual) const {
-    const Armature& a = CanonicalArmature();
     std::array<Eigen::Matrix<T, 3, 3>, kMaxLinks> rotation;
     std::array<Eigen::Matrix<T, 3, 1>, kMaxLinks> position;
     for (size_t i = 0; i < chain->links.size(); ++i) {
       const Link& link = chain->links[i];
-      const Eigen::Vector3d& offset = a.offsets[link.joint];
+      const Eigen::Vector3d& offset = (*offsets)[link.joint];
       if (link.parent < 0) {
         position[i] = offset.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(blocks[0]);
         rotation[i].setIdentity();
+      } else if (scale_block >= 0 && link.segment >= 0) {
+        const Eigen::Matrix<T, 3, 1> scaled = offset.cast<T>() * blocks[scale_block][link.segment];
+        position[i] = position[link.parent] + rotation[link.parent] * scaled;
+        rotation[i] = rotation[link.parent];
       } else {
         position[i] = position[link.parent] + rotation[link.parent] * offset;
         rotation[i] = rotation[link.parent];
@@ -192,19 +198,45 @@ ceres::CostFunction* MakeCost(const PointResidual& r, std::integer_sequence<int,
   return new ceres::AutoDiffCostFunction<FixedPointResidual<K>, 2, (I * 0 + 3)...>(new FixedPointResidual<K>{r});
 }
 
-// The cost of one point; its chain has `blocks` (1 to kMaxBlocks) parameter blocks.
+// The same with the proportions' block last.
+template <int... I>
+ceres::CostFunction* MakeScaledCost(const PointResidual& r, std::integer_sequence<int, I...>) {
+  constexpr int K = sizeof...(I) + 1;
+  return new ceres::AutoDiffCostFunction<FixedPointResidual<K>, 2, (I * 0 + 3)..., kProportionSegments>(
+      new FixedPointResidual<K>{r});
+}
+
+template <int B>
+ceres::CostFunction* CostOf(const PointResidual& r) {
+  return r.scale_block >= 0 ? MakeScaledCost(r, std::make_integer_sequence<int, B>())
+                            : MakeCost(r, std::make_integer_sequence<int, B>());
+}
+
+// The cost of one point; its chain has `blocks` (1 to kMaxBlocks) parameter
+// blocks of three, and the proportions' block after them if r.scale_block >= 0.
 ceres::CostFunction* PointCost(const PointResidual& r, int blocks) {
   switch (blocks) {
-    case 1: return MakeCost(r, std::make_integer_sequence<int, 1>());
-    case 2: return MakeCost(r, std::make_integer_sequence<int, 2>());
-    case 3: return MakeCost(r, std::make_integer_sequence<int, 3>());
-    case 4: return MakeCost(r, std::make_integer_sequence<int, 4>());
-    case 5: return MakeCost(r, std::make_integer_sequence<int, 5>());
-    case 6: return MakeCost(r, std::make_integer_sequence<int, 6>());
-    case 7: return MakeCost(r, std::make_integer_sequence<int, 7>());
-    default: return MakeCost(r, std::make_integer_sequence<int, kMaxBlocks>());
+    case 1: return CostOf<1>(r);
+    case 2: return CostOf<2>(r);
+    case 3: return CostOf<3>(r);
+    case 4: return CostOf<4>(r);
+    case 5: return CostOf<5>(r);
+    case 6: return CostOf<6>(r);
+    case 7: return CostOf<7>(r);
+    default: return CostOf<kMaxBlocks>(r);
   }
 }
+
+// weight * (factor - center) for the proportions' block.
+struct ProportionPriorResidual {
+  std::array<double, kProportionSegments> center;
+  double weight;
+  template <typename T>
+  bool operator()(const T* f, T* residual) const {
+    for (int s = 0; s < kProportionSegments; ++s) residual[s] = weight * (f[s] - center[s]);
+    return true;
+  }
+};
 
 // weight * (x - target) for a block of three (pixels per degree or per mm).
 struct PriorResidual {
@@ -222,9 +254,10 @@ ceres::CostFunction* PullToward(const double* target, double weight) {
       new PriorResidual{{target[0], target[1], target[2]}, weight});
 }
 
-double PointWeight(std::span<const float> confidences, int p) {
-  if (confidences.empty()) return 1.0;
-  const float c = confidences[p];
+// The detector's confidence of a visible point (keypoints.h); anything
+// outside (0, 1], NaN included, takes no part.
+double PointWeight(const Keypoints2D& points, int p) {
+  const float c = points.confidence(p);
   return c > 0.0f && c <= 1.0f ? c : 0.0;
 }
 
@@ -418,7 +451,8 @@ std::string FormatChannelLimitsJson(const ChannelLimits& limits, double margin_d
 
 // ------------------------------------------------------------------ refiner
 
-Refiner::Refiner(const RefineOptions& options, const ChannelLimits& limits) : options_(options), limits_(limits) {
+Refiner::Refiner(const RefineOptions& options, const ChannelLimits& limits, const BodyProportions& proportions)
+    : options_(options), limits_(limits), proportions_(proportions), body_(ScaledArmature(proportions)) {
   const Armature& a = CanonicalArmature();
   auto chains = std::make_unique<Chains>();
   std::vector<bool> refined(a.joint_count(), false);
@@ -433,8 +467,10 @@ Refiner::Refiner(const RefineOptions& options, const ChannelLimits& limits) : op
 
 Refiner::~Refiner() = default;
 
-Result<std::shared_ptr<const Refiner>> Refiner::Create(const RefineOptions& options, const ChannelLimits& limits) {
+Result<std::shared_ptr<const Refiner>> Refiner::Create(const RefineOptions& options, const ChannelLimits& limits,
+                                                       const BodyProportions& proportions) {
   MOCAPNET_RETURN_IF_ERROR(ValidateRefineOptions(options));
+  MOCAPNET_RETURN_IF_ERROR(ValidateBodyProportions(proportions));
   for (int k = 0; k < canonical::kChannelCount; ++k) {
     if (IsRotation(CanonicalArmature().channel_types[k]) &&
         !(std::isfinite(limits.lower[k]) && std::isfinite(limits.upper[k]) && limits.lower[k] <= limits.upper[k])) {
@@ -442,7 +478,7 @@ Result<std::shared_ptr<const Refiner>> Refiner::Create(const RefineOptions& opti
                                      " must be finite with lower <= upper");
     }
   }
-  auto refiner = std::make_shared<const Refiner>(options, limits);
+  auto refiner = std::make_shared<const Refiner>(options, limits, proportions);
   for (const PointChain& c : refiner->chains_->points) {
     if (static_cast<int>(c.links.size()) > kMaxLinks || 1 + static_cast<int>(c.block_joints.size()) > kMaxBlocks) {
       return Status::Internal("refine: a point's kinematic chain exceeds the built-in bounds");
@@ -451,9 +487,14 @@ Result<std::shared_ptr<const Refiner>> Refiner::Create(const RefineOptions& opti
   return std::shared_ptr<const Refiner>(std::move(refiner));
 }
 
+Result<std::shared_ptr<const Refiner>> Refiner::WithProportions(const BodyProportions& proportions) const {
+  return Create(options_, limits_, proportions);
+}
+
 namespace {
 
-std::optional<double> MeanPixels(const double* channels, const Keypoints2D& points, const Camera& camera);
+std::optional<double> MeanPixels(const double* channels, const Keypoints2D& points, const Camera& camera,
+                                 const Armature& body);
 
 // Whether channel k is kept within its limits (else wrapped after the solve).
 bool Bounded(const ChannelLimits& limits, int joint, int k) {
@@ -478,51 +519,72 @@ void AddRotationBlock(const ChannelLimits& limits, int joint, double* x, ceres::
   if (!constant.empty()) problem->SetManifold(block, new ceres::SubsetManifold(3, constant));
 }
 
-}  // namespace
-
-RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, std::span<const float> confidences,
-                            const double* previous, PoseEstimate* estimate) const {
-  RefineStats stats;
-  if (estimate->result != FrameResult::kOk) return stats;
-  std::array<double, canonical::kChannelCount> x = estimate->channels;
-  for (int joint : chains_->joints) {
+// The network's channels clamped into the limits: where a fit starts.
+std::array<double, canonical::kChannelCount> ClampedStart(const ChannelLimits& limits, const std::vector<int>& joints,
+                                                          const std::array<double, canonical::kChannelCount>& channels) {
+  std::array<double, canonical::kChannelCount> x = channels;
+  for (int joint : joints) {
     const int first = FirstRotationChannel(joint);
     for (int k = first; k < first + 3; ++k) {
-      if (Bounded(limits_, joint, k)) x[k] = std::clamp(x[k], limits_.lower[k], limits_.upper[k]);
+      if (Bounded(limits, joint, k)) x[k] = std::clamp(x[k], limits.lower[k], limits.upper[k]);
     }
   }
-  // A pose with a point behind the camera has no reprojection error to
-  // minimize: the solver could not even start.
-  const std::optional<double> initial = MeanPixels(x.data(), points, camera);
-  if (!initial) return stats;
-  const Armature& a = CanonicalArmature();
-  std::vector<Eigen::Matrix3d> fixed(a.joint_count());
-  for (int j = 0; j < a.joint_count(); ++j) fixed[j] = LocalRotation(a, j, x.data());
+  return x;
+}
 
-  ceres::Problem::Options po;
-  po.disable_all_safety_checks = true;  // the blocks are built right here, once each
-  ceres::Problem problem(po);
-  problem.AddParameterBlock(x.data(), 3);  // the root position
-  for (int joint : chains_->joints) AddRotationBlock(limits_, joint, x.data(), &problem);
-  for (int p = 0; p < keypoints::kPointCount; ++p) {
-    const double w = PointWeight(confidences, p);
-    if (!points.visible(p) || !(w > 0)) continue;
-    const PointChain& chain = chains_->points[p];
-    std::vector<double*> blocks = {x.data()};
-    for (int joint : chain.block_joints) blocks.push_back(x.data() + FirstRotationChannel(joint));
-    ceres::CostFunction* cost = PointCost(PointResidual{&chain, &fixed, points.u(p), points.v(p), camera.fx, camera.fy},
-                                          static_cast<int>(blocks.size()));
-    ceres::LossFunction* rho = options_.loss == RefineLoss::kHuber
-                                   ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options_.loss_scale))
-                                   : new ceres::CauchyLoss(options_.loss_scale);
-    problem.AddResidualBlock(cost, new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP), blocks);
-    ++stats.points;
+// Wraps the unbounded channels to (-180, 180] after a solve.
+void WrapUnbounded(const ChannelLimits& limits, const std::vector<int>& joints, double* x) {
+  for (int joint : joints) {
+    const int first = FirstRotationChannel(joint);
+    for (int k = first; k < first + 3; ++k) {
+      if (!Bounded(limits, joint, k)) x[k] = Wrap(x[k]);
+    }
   }
-  if (stats.points == 0) return stats;
+}
 
+bool AllFinite(const double* x, int n) {
+  for (int k = 0; k < n; ++k) {
+    if (!std::isfinite(x[k])) return false;
+  }
+  return true;
+}
+
+// One frame's part of a problem: its blocks at x (bounds and manifolds), a
+// reprojection residual per visible point of positive confidence, the prior
+// toward `network` and, with `previous`, the pull toward it. `fixed` gets
+// every joint's local rotation at x and must outlive the solve; `scales`,
+// if set, is the proportions' block every point's kinematics multiply by.
+// Returns the number of points added.
+int AddFrame(const Refiner::Chains& chains, const RefineOptions& options, const ChannelLimits& limits,
+             const std::vector<Eigen::Vector3d>& offsets, const Keypoints2D& points, const Camera& camera,
+             const double* network, const double* previous, double* scales, double* x,
+             std::vector<Eigen::Matrix3d>* fixed, ceres::Problem* problem) {
+  const Armature& a = CanonicalArmature();
+  fixed->resize(a.joint_count());
+  for (int j = 0; j < a.joint_count(); ++j) (*fixed)[j] = LocalRotation(a, j, x);
+  problem->AddParameterBlock(x, 3);  // the root position
+  for (int joint : chains.joints) AddRotationBlock(limits, joint, x, problem);
+  int added = 0;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    const double w = PointWeight(points, p);
+    if (!points.visible(p) || !(w > 0)) continue;
+    const PointChain& chain = chains.points[p];
+    std::vector<double*> blocks = {x};
+    for (int joint : chain.block_joints) blocks.push_back(x + FirstRotationChannel(joint));
+    const int rotation_blocks = static_cast<int>(blocks.size());
+    if (scales) blocks.push_back(scales);
+    ceres::CostFunction* cost = PointCost(PointResidual{&chain, fixed, points.u(p), points.v(p), camera.fx, camera.fy,
+                                                        &offsets, scales ? rotation_blocks : -1},
+                                          rotation_blocks);
+    ceres::LossFunction* rho = options.loss == RefineLoss::kHuber
+                                   ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
+                                   : new ceres::CauchyLoss(options.loss_scale);
+    problem->AddResidualBlock(cost, new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP), blocks);
+    ++added;
+  }
+  if (added == 0) return 0;
   // Prior toward the network, and toward the previous frame (unwrapped to
   // within 180 degrees of the network's angle, so a turn through +-180 is short).
-  const std::array<double, canonical::kChannelCount> network = x;
   std::array<double, canonical::kChannelCount> before{};
   if (previous) {
     for (int k = 0; k < canonical::kChannelCount; ++k) {
@@ -530,18 +592,21 @@ RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, std
     }
   }
   const auto add_priors = [&](double* block, int first, double weight) {
-    if (weight > 0) problem.AddResidualBlock(PullToward(network.data() + first, weight), nullptr, block);
-    const double temporal = weight * std::sqrt(options_.temporal);
-    if (previous && temporal > 0) problem.AddResidualBlock(PullToward(before.data() + first, temporal), nullptr, block);
+    if (weight > 0) problem->AddResidualBlock(PullToward(network + first, weight), nullptr, block);
+    const double temporal = weight * std::sqrt(options.temporal);
+    if (previous && temporal > 0) problem->AddResidualBlock(PullToward(before.data() + first, temporal), nullptr, block);
   };
-  add_priors(x.data(), 0, options_.position_prior);
-  for (int joint : chains_->joints) {
+  add_priors(x, 0, options.position_prior);
+  for (int joint : chains.joints) {
     const int first = FirstRotationChannel(joint);
-    add_priors(x.data() + first, first, options_.prior);
+    add_priors(x + first, first, options.prior);
   }
+  return added;
+}
 
+ceres::Solver::Options SolverOptions(int iterations) {
   ceres::Solver::Options so;
-  so.max_num_iterations = options_.iterations;
+  so.max_num_iterations = iterations;
   so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
@@ -551,31 +616,120 @@ RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, std
   // coordinate); the line search Ceres adds on bounded problems doubled the
   // Jacobian evaluations for no accuracy measured (models/README.md).
   so.max_num_line_search_step_size_iterations = 0;
+  return so;
+}
+
+}  // namespace
+
+RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, const double* previous,
+                            PoseEstimate* estimate) const {
+  RefineStats stats;
+  if (estimate->result != FrameResult::kOk) return stats;
+  std::array<double, canonical::kChannelCount> x = ClampedStart(limits_, chains_->joints, estimate->channels);
+  // A pose with a point behind the camera has no reprojection error to
+  // minimize: the solver could not even start.
+  const std::optional<double> initial = MeanPixels(x.data(), points, camera, body_);
+  if (!initial) return stats;
+  ceres::Problem::Options po;
+  po.disable_all_safety_checks = true;  // the blocks are built right here, once each
+  ceres::Problem problem(po);
+  const std::array<double, canonical::kChannelCount> network = x;
+  std::vector<Eigen::Matrix3d> fixed;
+  stats.points = AddFrame(*chains_, options_, limits_, body_.offsets, points, camera, network.data(), previous,
+                          nullptr, x.data(), &fixed, &problem);
+  if (stats.points == 0) return stats;
+
   ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
+  ceres::Solve(SolverOptions(options_.iterations), &problem, &summary);
 
   stats.initial_pixels = *initial;
   stats.iterations = static_cast<int>(summary.iterations.size()) - 1;
-  bool finite = true;
-  for (double v : x) finite = finite && std::isfinite(v);
-  if (summary.IsSolutionUsable() && finite && summary.final_cost < summary.initial_cost) {
-    for (int joint : chains_->joints) {
-      const int first = FirstRotationChannel(joint);
-      for (int k = first; k < first + 3; ++k) {
-        if (!Bounded(limits_, joint, k)) x[k] = Wrap(x[k]);
-      }
-    }
+  if (summary.IsSolutionUsable() && AllFinite(x.data(), canonical::kChannelCount) &&
+      summary.final_cost < summary.initial_cost) {
+    WrapUnbounded(limits_, chains_->joints, x.data());
     estimate->channels = x;
     stats.refined = true;
   }
-  stats.final_pixels = ReprojectionPixels(estimate->channels.data(), points, camera);
+  stats.final_pixels = MeanPixels(estimate->channels.data(), points, camera, body_).value_or(0.0);
   return stats;
+}
+
+ProportionFit Refiner::EstimateProportions(std::span<const Keypoints2D> points, const Camera& camera,
+                                           std::span<const PoseEstimate> estimates) const {
+  ProportionFit fit;
+  fit.proportions = proportions_;
+  std::vector<size_t> usable;
+  for (size_t i = 0; i < points.size() && i < estimates.size(); ++i) {
+    if (estimates[i].result != FrameResult::kOk) continue;
+    const auto x = ClampedStart(limits_, chains_->joints, estimates[i].channels);
+    if (points[i].VisibleCount() > 0 && MeanPixels(x.data(), points[i], camera, body_)) usable.push_back(i);
+  }
+  std::vector<size_t> chosen;
+  const size_t n = std::min<size_t>(usable.size(), kProportionFrames);
+  for (size_t k = 0; k < n; ++k) chosen.push_back(usable[k * usable.size() / n]);  // evenly spread, in order
+  if (chosen.empty()) return fit;
+
+  // The factors multiply the canonical lengths, starting from the refiner's own.
+  const Armature& canonical_body = CanonicalArmature();
+  std::array<double, kProportionSegments> scales;
+  for (int s = 0; s < kProportionSegments; ++s) scales[s] = proportions_.factors[s];
+  std::vector<std::array<double, canonical::kChannelCount>> x(chosen.size()), network(chosen.size());
+  std::vector<std::vector<Eigen::Matrix3d>> fixed(chosen.size());
+  ceres::Problem::Options po;
+  po.disable_all_safety_checks = true;
+  ceres::Problem problem(po);
+  problem.AddParameterBlock(scales.data(), kProportionSegments);
+  for (int s = 0; s < kProportionSegments; ++s) {
+    const double center = proportions_.factors[s];
+    problem.SetParameterLowerBound(scales.data(), s, std::max(kMinProportion, center - kProportionBound));
+    problem.SetParameterUpperBound(scales.data(), s, std::min(kMaxProportion, center + kProportionBound));
+  }
+  double initial = 0;
+  int frames = 0;
+  for (size_t k = 0; k < chosen.size(); ++k) {
+    const size_t i = chosen[k];
+    x[k] = network[k] = ClampedStart(limits_, chains_->joints, estimates[i].channels);
+    initial += *MeanPixels(x[k].data(), points[i], camera, body_);
+    frames += AddFrame(*chains_, options_, limits_, canonical_body.offsets, points[i], camera, network[k].data(),
+                       nullptr, scales.data(), x[k].data(), &fixed[k], &problem) > 0;
+  }
+  if (frames == 0) return fit;
+  // Pulled toward the refiner's own proportions (1 for a canonical refiner).
+  problem.AddResidualBlock(
+      new ceres::AutoDiffCostFunction<ProportionPriorResidual, kProportionSegments, kProportionSegments>(
+          new ProportionPriorResidual{proportions_.factors, kProportionPrior * std::sqrt(double(frames))}),
+      nullptr, scales.data());
+
+  ceres::Solver::Options so = SolverOptions(kProportionIterations);
+  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;  // block-diagonal frames coupled only by the factors
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+
+  fit.frames = static_cast<int>(chosen.size());
+  fit.initial_pixels = initial / chosen.size();
+  fit.final_pixels = fit.initial_pixels;
+  if (!(summary.IsSolutionUsable() && summary.final_cost < summary.initial_cost &&
+        AllFinite(scales.data(), kProportionSegments))) {
+    return fit;
+  }
+  BodyProportions found;
+  for (int s = 0; s < kProportionSegments; ++s) found.factors[s] = scales[s];
+  if (!ValidateBodyProportions(found).ok()) return fit;
+  fit.proportions = found;
+  fit.estimated = true;
+  const Armature body = ScaledArmature(found);
+  double final = 0;
+  for (size_t k = 0; k < chosen.size(); ++k) {
+    final += MeanPixels(x[k].data(), points[chosen[k]], camera, body).value_or(0.0);
+  }
+  fit.final_pixels = final / chosen.size();
+  return fit;
 }
 
 void Refiner::RefineFrames(std::span<const Keypoints2D> points, const Camera& camera, std::span<PoseEstimate> estimates,
                            std::span<RefineStats> stats) const {
   for (size_t i = 0; i < points.size(); ++i) {
-    const RefineStats s = Refine(points[i], camera, {}, nullptr, &estimates[i]);
+    const RefineStats s = Refine(points[i], camera, nullptr, &estimates[i]);
     if (!stats.empty()) stats[i] = s;
   }
 }
@@ -584,8 +738,7 @@ void Refiner::RefineSequence(std::span<const Keypoints2D> points, const Camera& 
                              std::span<PoseEstimate> estimates, RefineSequenceState* state,
                              std::span<RefineStats> stats) const {
   for (size_t i = 0; i < points.size(); ++i) {
-    const RefineStats s =
-        Refine(points[i], camera, {}, state->previous ? state->previous->data() : nullptr, &estimates[i]);
+    const RefineStats s = Refine(points[i], camera, state->previous ? state->previous->data() : nullptr, &estimates[i]);
     if (!stats.empty()) stats[i] = s;
     if (estimates[i].result == FrameResult::kOk) state->previous = estimates[i].channels;
   }
@@ -594,9 +747,10 @@ void Refiner::RefineSequence(std::span<const Keypoints2D> points, const Camera& 
 namespace {
 // The mean pixel distance over the visible points, or nullopt if one of them
 // is not in front of the camera (no projection).
-std::optional<double> MeanPixels(const double* channels, const Keypoints2D& points, const Camera& camera) {
+std::optional<double> MeanPixels(const double* channels, const Keypoints2D& points, const Camera& camera,
+                                 const Armature& body) {
   JointTransforms pose;
-  ForwardKinematics(CanonicalArmature(), channels, &pose);
+  ForwardKinematics(body, channels, &pose);
   const std::array<Eigen::Vector3d, keypoints::kPointCount> world = ObservablePoints(pose);
   double sum = 0;
   int n = 0;
@@ -613,7 +767,12 @@ std::optional<double> MeanPixels(const double* channels, const Keypoints2D& poin
 }  // namespace
 
 double ReprojectionPixels(const double* channels, const Keypoints2D& points, const Camera& camera) {
-  return MeanPixels(channels, points, camera).value_or(0.0);
+  return MeanPixels(channels, points, camera, CanonicalArmature()).value_or(0.0);
+}
+
+double ReprojectionPixels(const double* channels, const Keypoints2D& points, const Camera& camera,
+                          const Armature& body) {
+  return MeanPixels(channels, points, camera, body).value_or(0.0);
 }
 
 }  // namespace mocapnet

@@ -51,9 +51,9 @@ PoseEstimate TruePose() {
 }
 
 // What the camera sees of a pose: every observable point, visible.
-Keypoints2D Project(const PoseEstimate& pose) {
+Keypoints2D Project(const PoseEstimate& pose, const Armature& body = CanonicalArmature()) {
   JointTransforms t;
-  ForwardKinematics(CanonicalArmature(), pose.channels.data(), &t);
+  ForwardKinematics(body, pose.channels.data(), &t);
   const auto world = ObservablePoints(t);
   Keypoints2D k;
   for (int p = 0; p < keypoints::kPointCount; ++p) {
@@ -99,7 +99,7 @@ TEST(Refine, PullsAPerturbedPoseBackTowardItsKeypoints) {
   const Keypoints2D seen = Project(truth);
   PoseEstimate e = Perturbed(truth);
   const PoseEstimate before = e;
-  const RefineStats s = MakeRefiner()->Refine(seen, kCamera, {}, nullptr, &e);
+  const RefineStats s = MakeRefiner()->Refine(seen, kCamera, nullptr, &e);
   EXPECT_TRUE(s.refined);
   EXPECT_EQ(s.points, keypoints::kPointCount);
   EXPECT_GT(s.initial_pixels, 10.0);
@@ -111,47 +111,58 @@ TEST(Refine, PullsAPerturbedPoseBackTowardItsKeypoints) {
 TEST(Refine, LeavesAPoseThatAlreadyFitsWhereItIs) {
   const PoseEstimate truth = TruePose();
   PoseEstimate e = truth;
-  MakeRefiner()->Refine(Project(truth), kCamera, {}, nullptr, &e);
+  MakeRefiner()->Refine(Project(truth), kCamera, nullptr, &e);
   for (int k = 0; k < canonical::kChannelCount; ++k) EXPECT_NEAR(e.channels[k], truth.channels[k], 1e-3) << k;
 }
 
-TEST(Refine, IgnoresInvisiblePointsAndThoseOfZeroConfidence) {
+// The true pose's keypoints as a detector document gives them (BODY25 and
+// OpenPose hands in pixels), with the right wrist `offset_pixels` to the
+// right at `confidence`, read back through ToInternal as every input is.
+Keypoints2D DetectedWithWristOutlier(float offset_pixels, float confidence) {
+  DetectedPerson person = ToBody25(Project(TruePose()), kCamera);
+  person.body[3 * keypoints::kRWrist] += offset_pixels;
+  person.body[3 * keypoints::kRWrist + 2] = confidence;
+  Result<Keypoints2D> points = ToInternal(person, kCamera);
+  EXPECT_TRUE(points.ok()) << points.status().message();
+  return *points;
+}
+
+TEST(Refine, IgnoresInvisiblePointsAndThoseBelowTheConfidenceThreshold) {
   const PoseEstimate truth = TruePose();
-  Keypoints2D seen = Project(truth);
-  seen.Set(keypoints::kRWrist, seen.u(keypoints::kRWrist) + 0.1f, seen.v(keypoints::kRWrist));  // 166 px off
-  Keypoints2D hidden = seen;
+  Keypoints2D hidden = Project(truth);
   hidden.Hide(keypoints::kRWrist);
-  std::array<float, keypoints::kPointCount> confidence;
-  confidence.fill(1.0f);
-  confidence[keypoints::kRWrist] = 0.0f;
+  const Keypoints2D unsure = DetectedWithWristOutlier(166, 0.05f);  // below the default threshold 0.1
+  ASSERT_FALSE(unsure.visible(keypoints::kRWrist));
+  Keypoints2D nan_weight = DetectedWithWristOutlier(166, 1.0f);
+  nan_weight.confidences[keypoints::kRWrist] = std::nanf("");  // a NaN weight counts as 0
   const auto refiner = MakeRefiner();
   PoseEstimate a = Perturbed(truth), b = a, c = a;
-  refiner->Refine(hidden, kCamera, {}, nullptr, &a);
-  refiner->Refine(seen, kCamera, confidence, nullptr, &b);
-  confidence[keypoints::kRWrist] = std::nanf("");  // NaN counts as 0 too
-  refiner->Refine(seen, kCamera, confidence, nullptr, &c);
+  const RefineStats sa = refiner->Refine(hidden, kCamera, nullptr, &a);
+  const RefineStats sb = refiner->Refine(unsure, kCamera, nullptr, &b);
+  refiner->Refine(nan_weight, kCamera, nullptr, &c);
+  EXPECT_EQ(sa.points, sb.points);
   for (int k = 0; k < canonical::kChannelCount; ++k) {
-    EXPECT_DOUBLE_EQ(a.channels[k], b.channels[k]) << k;
-    EXPECT_DOUBLE_EQ(a.channels[k], c.channels[k]) << k;
+    EXPECT_NEAR(a.channels[k], b.channels[k], 1e-6) << k;  // the document's pixels round to float
+    EXPECT_NEAR(a.channels[k], c.channels[k], 1e-6) << k;
   }
 }
 
-TEST(Refine, ALowConfidencePointPullsLessThanAConfidentOne) {
+TEST(Refine, ALowConfidenceOutlierFromTheInputDocumentPullsLessThanAConfidentOne) {
   const PoseEstimate truth = TruePose();
-  Keypoints2D seen = Project(truth);
-  const float true_u = seen.u(keypoints::kRWrist);
-  seen.Set(keypoints::kRWrist, true_u + 0.03f, seen.v(keypoints::kRWrist));  // 50 px off
-  std::array<float, keypoints::kPointCount> confidence;
-  confidence.fill(1.0f);
+  const Keypoints2D sure = DetectedWithWristOutlier(50, 1.0f), unsure = DetectedWithWristOutlier(50, 0.2f);
+  EXPECT_FLOAT_EQ(sure.confidence(keypoints::kRWrist), 1.0f);
+  EXPECT_FLOAT_EQ(unsure.confidence(keypoints::kRWrist), 0.2f);
   const auto refiner = MakeRefiner();
-  PoseEstimate sure = truth, unsure = truth;
-  refiner->Refine(seen, kCamera, confidence, nullptr, &sure);
-  confidence[keypoints::kRWrist] = 0.2f;
-  refiner->Refine(seen, kCamera, confidence, nullptr, &unsure);
+  PoseEstimate pulled_hard = truth, pulled_less = truth;
+  refiner->Refine(sure, kCamera, nullptr, &pulled_hard);
+  refiner->Refine(unsure, kCamera, nullptr, &pulled_less);
+  // Distance of the fitted right wrist from the outlier: smaller when the outlier was trusted.
   Keypoints2D wrist_only;
-  wrist_only.Set(keypoints::kRWrist, true_u + 0.03f, seen.v(keypoints::kRWrist));
-  EXPECT_LT(ReprojectionPixels(sure.channels.data(), wrist_only, kCamera),
-            ReprojectionPixels(unsure.channels.data(), wrist_only, kCamera));
+  wrist_only.Set(keypoints::kRWrist, sure.u(keypoints::kRWrist), sure.v(keypoints::kRWrist));
+  const double to_outlier_sure = ReprojectionPixels(pulled_hard.channels.data(), wrist_only, kCamera);
+  const double to_outlier_unsure = ReprojectionPixels(pulled_less.channels.data(), wrist_only, kCamera);
+  EXPECT_LT(to_outlier_sure, to_outlier_unsure - 5.0);
+  EXPECT_LT(to_outlier_unsure, 50.0);  // and yet it still pulls a little
 }
 
 TEST(Refine, KeepsEveryRefinedChannelWithinItsLimits) {
@@ -162,7 +173,7 @@ TEST(Refine, KeepsEveryRefinedChannelWithinItsLimits) {
   limits.lower[forearm] = -20, limits.upper[forearm] = -10;   // the truth (-50) lies outside
   PoseEstimate e = Perturbed(truth);
   e.channels[forearm] = -70;  // starts outside too: clamped
-  const RefineStats s = MakeRefiner({}, limits)->Refine(Project(truth), kCamera, {}, nullptr, &e);
+  const RefineStats s = MakeRefiner({}, limits)->Refine(Project(truth), kCamera, nullptr, &e);
   EXPECT_TRUE(s.refined);
   for (int k = 0; k < canonical::kChannelCount; ++k) {
     if (k < 6 || !IsRotation(CanonicalArmature().channel_types[k])) continue;
@@ -177,7 +188,7 @@ TEST(Refine, LeavesChannelsWithoutRangeAtTheNetworksValue) {
   PoseEstimate e = Perturbed(truth);
   const int collar = Channel("rCollar", ChannelType::kZrotation);
   e.channels[collar] = 7;
-  MakeRefiner()->Refine(Project(truth), kCamera, {}, nullptr, &e);
+  MakeRefiner()->Refine(Project(truth), kCamera, nullptr, &e);
   EXPECT_EQ(e.channels[collar], 7);
 }
 
@@ -197,7 +208,7 @@ TEST(Refine, RefinesABatchExactlyAsFrameByFrame) {
   const auto refiner = MakeRefiner();
   refiner->RefineFrames(seen, kCamera, batch);
   for (int i = 0; i < 3; ++i) {
-    refiner->Refine(seen[i], kCamera, {}, nullptr, &single[i]);
+    refiner->Refine(seen[i], kCamera, nullptr, &single[i]);
     for (int k = 0; k < canonical::kChannelCount; ++k) EXPECT_EQ(batch[i].channels[k], single[i].channels[k]);
   }
   EXPECT_EQ(batch[1].channels, network[1].channels);
@@ -217,8 +228,8 @@ TEST(Refine, PullsASequenceFrameTowardThePreviousRefinedFrame) {
   ASSERT_TRUE(state.previous.has_value());
   EXPECT_EQ(*state.previous, sequence[1].channels);
   PoseEstimate alone = Perturbed(truth), explicit_previous = Perturbed(truth);
-  refiner->Refine(seen, kCamera, {}, nullptr, &alone);
-  refiner->Refine(seen, kCamera, {}, sequence[0].channels.data(), &explicit_previous);
+  refiner->Refine(seen, kCamera, nullptr, &alone);
+  refiner->Refine(seen, kCamera, sequence[0].channels.data(), &explicit_previous);
   EXPECT_EQ(explicit_previous.channels, sequence[1].channels);
   EXPECT_LT(RotationDistance(sequence[1], truth), RotationDistance(alone, truth));
 }
@@ -228,7 +239,7 @@ TEST(Refine, FallsBackToTheNetworksPoseWhenTheSolverCannotStart) {
   PoseEstimate behind = Perturbed(truth);
   behind.channels[2] = -3000;  // behind the camera: no projection exists
   const PoseEstimate before = behind;
-  const RefineStats s = MakeRefiner()->Refine(Project(truth), kCamera, {}, nullptr, &behind);
+  const RefineStats s = MakeRefiner()->Refine(Project(truth), kCamera, nullptr, &behind);
   EXPECT_FALSE(s.refined);
   EXPECT_EQ(behind.channels, before.channels);
   for (double v : behind.channels) EXPECT_TRUE(std::isfinite(v));
@@ -238,10 +249,10 @@ TEST(Refine, LeavesFramesWithoutAnEstimateOrVisiblePointsAlone) {
   PoseEstimate missing = Perturbed(TruePose());
   missing.result = FrameResult::kFilled;
   const PoseEstimate before = missing;
-  EXPECT_FALSE(MakeRefiner()->Refine(Project(TruePose()), kCamera, {}, nullptr, &missing).refined);
+  EXPECT_FALSE(MakeRefiner()->Refine(Project(TruePose()), kCamera, nullptr, &missing).refined);
   EXPECT_EQ(missing.channels, before.channels);
   PoseEstimate unseen = Perturbed(TruePose());
-  const RefineStats s = MakeRefiner()->Refine(Keypoints2D{}, kCamera, {}, nullptr, &unseen);
+  const RefineStats s = MakeRefiner()->Refine(Keypoints2D{}, kCamera, nullptr, &unseen);
   EXPECT_FALSE(s.refined);
   EXPECT_EQ(s.points, 0);
   EXPECT_EQ(unseen.channels, before.channels);
@@ -251,7 +262,7 @@ TEST(Refine, CauchyLossFitsToo) {
   RefineOptions o;
   o.loss = RefineLoss::kCauchy;
   PoseEstimate e = Perturbed(TruePose());
-  const RefineStats s = MakeRefiner(o)->Refine(Project(TruePose()), kCamera, {}, nullptr, &e);
+  const RefineStats s = MakeRefiner(o)->Refine(Project(TruePose()), kCamera, nullptr, &e);
   EXPECT_TRUE(s.refined);
   EXPECT_LT(s.final_pixels, 0.25 * s.initial_pixels);
 }
@@ -331,6 +342,92 @@ TEST_F(ChannelLimitsFile, RefusesMissingRepeatedAndInvertedChannels) {
   ASSERT_NE(first, std::string::npos);
   repeated.replace(first, 23, "\"name\": \"hip Zrotation\"");
   EXPECT_NE(ReadChannelLimits(Write(repeated)).status().message().find("twice"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mocapnet
+
+namespace mocapnet {
+namespace {
+
+// Legs 10 % longer, arms 8 % shorter, a wider pelvis: a performer unlike the armature.
+BodyProportions LongLegsShortArms() {
+  Result<BodyProportions> p = ParseBodyProportions("thigh=1.1,shin=1.1,upper_arm=0.92,forearm=0.92,hip_width=1.08");
+  EXPECT_TRUE(p.ok()) << p.status().message();
+  return *p;
+}
+
+// Frame i of a varied sequence: the true pose turned, bent and moved differently.
+PoseEstimate VariedPose(int i) {
+  PoseEstimate e = TruePose();
+  e.channels[Channel("hip", ChannelType::kYrotation)] = 160 - 25 * i;
+  e.channels[Channel("rShldr", ChannelType::kZrotation)] = 40 - 9 * i;
+  e.channels[Channel("lShldr", ChannelType::kXrotation)] = -20 + 7 * i;
+  e.channels[Channel("rForeArm", ChannelType::kYrotation)] = 15 * (i % 3);
+  e.channels[Channel("rThigh", ChannelType::kXrotation)] = -30 + 8 * i;
+  e.channels[Channel("lThigh", ChannelType::kXrotation)] = 10 - 6 * i;
+  e.channels[Channel("rShin", ChannelType::kXrotation)] = 5 * i;
+  e.channels[0] = 150 - 40 * i;
+  e.channels[2] = 3000 + 150 * i;
+  return e;
+}
+
+TEST(RefineProportions, AFitThroughThePerformersLengthsReprojectsBetterAndStaysOnTheCanonicalArmature) {
+  const BodyProportions body = LongLegsShortArms();
+  const PoseEstimate truth = TruePose();
+  const Keypoints2D seen = Project(truth, ScaledArmature(body));
+  const auto canonical = MakeRefiner();
+  Result<std::shared_ptr<const Refiner>> performer = canonical->WithProportions(body);
+  ASSERT_TRUE(performer.ok()) << performer.status().message();
+  EXPECT_EQ((*performer)->proportions().factors, body.factors);
+  PoseEstimate a = Perturbed(truth), b = a;
+  const RefineStats through_canonical = canonical->Refine(seen, kCamera, nullptr, &a);
+  const RefineStats through_performer = (*performer)->Refine(seen, kCamera, nullptr, &b);
+  EXPECT_LT(through_performer.final_pixels, 0.5 * through_canonical.final_pixels);
+  EXPECT_NEAR(through_performer.final_pixels, ReprojectionPixels(b.channels.data(), seen, kCamera, ScaledArmature(body)),
+              1e-9);
+  EXPECT_LT(RotationDistance(b, truth), RotationDistance(a, truth)) << "the angles come closer to the truth";
+}
+
+TEST(RefineProportions, EstimatesThePerformersSegmentsFromASequence) {
+  const BodyProportions body = LongLegsShortArms();
+  const Armature performer = ScaledArmature(body);
+  std::vector<Keypoints2D> frames;
+  std::vector<PoseEstimate> estimates;
+  for (int i = 0; i < 8; ++i) {
+    frames.push_back(Project(VariedPose(i), performer));
+    estimates.push_back(Perturbed(VariedPose(i)));
+  }
+  const ProportionFit fit = MakeRefiner()->EstimateProportions(frames, kCamera, estimates);
+  ASSERT_TRUE(fit.estimated);
+  EXPECT_EQ(fit.frames, 8);
+  EXPECT_LT(fit.final_pixels, 0.5 * fit.initial_pixels);
+  // The overall size trades against the depth: compare the segments relative to the spine's.
+  const double size = fit.proportions.factors[0];
+  for (int s : {3, 4, 6, 7}) {  // upper_arm, forearm, thigh, shin
+    EXPECT_NEAR(fit.proportions.factors[s] / size, body.factors[s], 0.04) << ProportionSegmentName(s);
+  }
+  EXPECT_GT(fit.proportions.factors[6] / size, fit.proportions.factors[3] / size + 0.1) << "legs longer than arms";
+  // The same frames, the same answer.
+  const ProportionFit again = MakeRefiner()->EstimateProportions(frames, kCamera, estimates);
+  EXPECT_EQ(again.proportions.factors, fit.proportions.factors);
+}
+
+TEST(RefineProportions, WithoutAUsableFrameTheRefinersOwnProportionsAreKept) {
+  std::vector<Keypoints2D> frames(3);
+  std::vector<PoseEstimate> estimates(3);  // none estimated
+  const ProportionFit fit = MakeRefiner()->EstimateProportions(frames, kCamera, estimates);
+  EXPECT_FALSE(fit.estimated);
+  EXPECT_EQ(fit.frames, 0);
+  EXPECT_TRUE(fit.proportions.canonical());
+}
+
+TEST(RefineProportions, RefusesProportionsOutOfRange) {
+  BodyProportions wild;
+  wild.factors[6] = 2.0;
+  Result<std::shared_ptr<const Refiner>> r = Refiner::Create({}, BodyLimits(), wild);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().message(), "proportions.thigh must be in [0.5, 1.5], got 2");
 }
 
 }  // namespace

@@ -28,6 +28,9 @@ constexpr FilterMode kDefaultFilter = FilterMode::kOffline;
 // Refinement is on: more accurate and less jittery at every noise level
 // measured, at about 1 ms per frame (README.md, "Refinement").
 constexpr bool kDefaultRefine = true;
+// The refinement fits through the canonical lengths unless told otherwise
+// (models/README.md, "Proportions").
+constexpr const char* kDefaultProportions = "off";
 
 void ShowProgress(int done, int total) {
   const int width = 40, filled = total ? width * done / total : width;
@@ -53,6 +56,19 @@ std::string DescribeRefinement(const RefineOptions& options, const std::vector<R
   std::snprintf(text, sizeof text, ": %d of %zu frames refined, mean reprojection %.1f -> %.1f px", refined,
                 stats.size(), fitted ? before / fitted : 0.0, fitted ? after / fitted : 0.0);
   return out + text;
+}
+
+// "proportions=auto: person 0 spine=1.020,... (48 frames, 12.1 -> 7.3 px)" for the summary.
+std::string DescribeProportions(const ProportionsChoice& choice, const std::vector<ProportionFit>& fits) {
+  std::string out = "proportions=" + choice.Describe();
+  if (!choice.estimate) return out;
+  for (size_t k = 0; k < fits.size(); ++k) {
+    char text[96];
+    std::snprintf(text, sizeof text, " (%s%d frames, fit %.1f -> %.1f px)", fits[k].estimated ? "" : "not estimated, ",
+                  fits[k].frames, fits[k].initial_pixels, fits[k].final_pixels);
+    out += (k ? "; person " : ": person ") + std::to_string(k) + " " + FormatBodyProportions(fits[k].proportions) + text;
+  }
+  return out;
 }
 
 std::string PersonFile(int person) { return "person-" + std::to_string(person) + ".bvh"; }
@@ -109,6 +125,7 @@ int RunConvert(const std::vector<std::string>& argv) {
   AddModelOptions(&args);
   AddTemporalOptions(&args, kDefaultFilter);
   AddRefineOptions(&args, kDefaultRefine);
+  AddProportionsOption(&args, kDefaultProportions);
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
   if (!args.Has("--from") || !args.Has("--size") || !args.Has("-o")) {
     return Fail("convert", Status::InvalidArgument("--from, --size and -o are required"));
@@ -118,6 +135,9 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
   Result<RefineOptions> refine = ParseRefineOptions(args, kDefaultRefine);
+  if (!refine.ok()) return Fail("convert", refine.status());
+  Result<ProportionsChoice> proportions = ParseProportionsOption(args, *refine);
+  if (!proportions.ok()) return Fail("convert", proportions.status());
   const std::string people_mode = args.Get("--people");
   if (people_mode != "main" && people_mode != "all") {
     return Fail("convert", Status::InvalidArgument("--people must be main or all, got '" + people_mode + "'"));
@@ -149,16 +169,17 @@ int RunConvert(const std::vector<std::string>& argv) {
 
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);
   if (!model.ok()) return Fail("convert", model.status());
-  Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
+  Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine, proportions->given);
   if (!refiner.ok()) return Fail("convert", refiner.status());
   const bool progress = !args.Has("--quiet") && isatty(STDERR_FILENO);
   const Estimator estimator(*model);
   const auto estimate_start = std::chrono::steady_clock::now();
   // Each person's estimates refined in order (each frame pulled toward the previous), then filtered (refine.h).
   std::vector<RefineStats> refined;
+  std::vector<ProportionFit> fits;
   Result<std::vector<SequenceMotion>> motions =
       EstimateSequences(estimator, *temporal, *fps, people, progress ? ShowProgress : EstimateProgress(),
-                        {refiner->get(), *camera, &refined});
+                        {refiner->get(), *camera, &refined, proportions->estimate, &fits});
   if (!motions.ok()) return Fail("convert", motions.status());
   const double estimate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
   size_t estimated_points = 0;
@@ -176,12 +197,13 @@ int RunConvert(const std::vector<std::string>& argv) {
                   assembler.estimated(), assembler.no_person(), assembler.too_few_points());
     }
     std::printf("%s: %zu %s; coordinates %s%s, camera %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; "
-                "temporal: %s; %s\n",
+                "temporal: %s; %s; %s\n",
                 out.c_str(), motions->size(), motions->size() == 1 ? "person" : "people",
                 std::string(CoordinatesName(input->coordinates)).c_str(),
                 *coordinates == Coordinates::kAuto ? " (auto)" : "", DescribeCamera(*camera).c_str(),
                 (*model)->lambda(), seconds, estimated_points / std::max(1e-9, estimate_seconds),
-                DescribeTemporalOptions(*temporal).c_str(), DescribeRefinement(*refine, refined).c_str());
+                DescribeTemporalOptions(*temporal).c_str(), DescribeRefinement(*refine, refined).c_str(),
+                DescribeProportions(*proportions, fits).c_str());
   }
   return 0;
 }

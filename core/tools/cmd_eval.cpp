@@ -1,5 +1,6 @@
 // mocapnet eval: accuracy on held-out motion (see offline/evaluate.h).
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "commands.h"
@@ -59,6 +60,16 @@ int RunSequence(const Args& args, const Estimator& estimator, const std::vector<
   return 0;
 }
 
+// The S of --render-proportions random:S, in (0, 0.5].
+Result<double> ParseSpread(const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !(v > 0 && v <= 0.5)) {
+    return Status::InvalidArgument("random:S needs a spread S in (0, 0.5], got '" + text.substr(0, 40) + "'");
+  }
+  return v;
+}
+
 }  // namespace
 
 int RunEval(const std::vector<std::string>& argv) {
@@ -97,6 +108,12 @@ int RunEval(const std::vector<std::string>& argv) {
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kCausal, false);
   AddRefineOptions(&args, false);
+  args.Option("--proportions", 1, "off", "with --refine on, also score the refinement through other segment lengths:\n"
+              "                          auto (estimated per file and noise level from its frames), true (the ones\n"
+              "                          the file was rendered with), or both: auto,true")
+      .Option("--render-proportions", 1, "off", "the body the frames are rendered through: off (canonical), a list\n"
+              "                          such as thigh=1.1,shin=1.1,upper_arm=0.92 or a JSON file (proportions.h),\n"
+              "                          or random:S, each file its own body with every factor uniform in 1 +- S");
   if (int code = ParseOrExit("eval", &args, argv); code >= 0) return code;
   EvaluationOptions o;
   Result<std::vector<double>> noise = args.NumberList("--noise", 0, 200);
@@ -166,6 +183,39 @@ int RunEval(const std::vector<std::string>& argv) {
   Result<std::shared_ptr<const Refiner>> refiner = LoadRefiner(args, *refine);
   if (!refiner.ok()) return Fail("eval", refiner.status());
   o.refiner = refiner->get();
+  const std::string modes = args.Get("--proportions");
+  if (modes != "off") {
+    if (!o.refiner) return Fail("eval", Status::InvalidArgument("--proportions " + modes + " needs --refine on"));
+    for (size_t at = 0; at <= modes.size();) {
+      const size_t comma = std::min(modes.find(',', at), modes.size());
+      const std::string mode = modes.substr(at, comma - at);
+      if (mode == "auto") {
+        o.proportions_auto = true;
+      } else if (mode == "true") {
+        o.proportions_true = true;
+      } else {
+        return Fail("eval", Status::InvalidArgument("--proportions: expected off, auto, true or auto,true, got '" +
+                                                    modes.substr(0, 40) + "'"));
+      }
+      at = comma + 1;
+    }
+  }
+  const std::string render = args.Get("--render-proportions");
+  if (render.rfind("random:", 0) == 0) {
+    Result<double> spread = ParseSpread(render.substr(7));
+    if (!spread.ok()) return Fail("eval", spread.status().WithContext("--render-proportions"));
+    o.render_proportion_spread = *spread;
+  } else if (render != "off") {
+    Result<ProportionsChoice> body = ParseProportions(render);
+    if (!body.ok() || body->estimate) {
+      return Fail("eval", body.ok() ? Status::InvalidArgument("--render-proportions: auto is not a body")
+                                    : body.status().WithContext("--render-proportions"));
+    }
+    o.generator.body = body->given;
+  }
+  if (args.Has("--sequence") && (o.proportions_auto || o.proportions_true || render != "off")) {
+    return Fail("eval", Status::InvalidArgument("--proportions and --render-proportions score single frames: no --sequence"));
+  }
   if (args.Has("--sequence")) return RunSequence(args, estimator, *files, o, format);
   Result<EvaluationReport> report = RunEvaluation(estimator, *files, baseline ? &*baseline : nullptr, o);
   if (!report.ok()) return Fail("eval", report.status());

@@ -37,13 +37,59 @@ Result<RefineOptions> ParseRefineOptions(const Args& args, bool enabled) {
   return ParseFieldFlags<RefineOptions>(args, kFlags, Defaults(enabled), SetRefineOption);
 }
 
-Result<std::shared_ptr<const Refiner>> LoadRefiner(const Args& args, const RefineOptions& options) {
+Result<std::shared_ptr<const Refiner>> LoadRefiner(const Args& args, const RefineOptions& options,
+                                                   const BodyProportions& proportions) {
   if (!options.enabled) return std::shared_ptr<const Refiner>();
   const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsDir();
   const std::string path = args.Has("--limits") ? args.Get("--limits") : models + "/channel-limits.json";
   Result<ChannelLimits> limits = ReadChannelLimits(path);
   if (!limits.ok()) return limits.status();
-  return Refiner::Create(options, *limits);
+  return Refiner::Create(options, *limits, proportions);
+}
+
+std::string ProportionsChoice::Describe() const {
+  if (estimate) return "auto";
+  return given.canonical() ? "off" : FormatBodyProportions(given);
+}
+
+void AddProportionsOption(Args* args, const std::string& default_value) {
+  args->Option("--proportions", 1, default_value,
+               "the performer's segment lengths for the refinement's kinematics (the BVH stays on the\n"
+               "                          canonical armature): off, auto (estimated from the sequence), a list\n"
+               "                          such as thigh=1.1,shin=1.05,upper_arm=0.92 (segments: spine, neck,\n"
+               "                          shoulder_width, upper_arm, forearm, hip_width, thigh, shin; others 1)\n"
+               "                          or a JSON file of the same ({\"thigh\": 1.1})");
+}
+
+Result<ProportionsChoice> ParseProportions(const std::string& value) {
+  ProportionsChoice choice;
+  if (value == "off") return choice;
+  if (value == "auto") {
+    choice.estimate = true;
+    return choice;
+  }
+  Result<BodyProportions> given = value.find('=') != std::string::npos ? ParseBodyProportions(value)
+                                                                       : ReadBodyProportionsFile(value);
+  if (!given.ok()) {
+    if (given.status().code() == Status::Code::kNotFound || given.status().code() == Status::Code::kIoError) {
+      return Status::InvalidArgument("'" + value.substr(0, 80) +
+                                     "' is not off, auto, a list such as thigh=1.1,shin=1.05, nor a readable file");
+    }
+    return given.status();
+  }
+  choice.given = *given;
+  return choice;
+}
+
+Result<ProportionsChoice> ParseProportionsOption(const Args& args, const RefineOptions& refine) {
+  Result<ProportionsChoice> choice = ParseProportions(args.Get("--proportions"));
+  if (!choice.ok()) return choice.status().WithContext("--proportions");
+  if (!refine.enabled && args.Has("--proportions") && choice->Describe() != "off") {
+    return Status::InvalidArgument("--proportions " + args.Get("--proportions").substr(0, 80) +
+                                   " changes only the refinement: it needs --refine on");
+  }
+  if (!refine.enabled) return ProportionsChoice{};
+  return choice;
 }
 
 }  // namespace mocapnet::tools

@@ -134,7 +134,7 @@ TEST_F(ServerTest, RefinedEstimatesAreTheRefinersRowsAndRecordTheirSettings) {
     const Keypoints2D points = *ToInternal(walk_->people[i], walk_->camera);
     PoseEstimate e = estimator.EstimateOne(points, &ws);
     const PoseEstimate network = e;
-    refiner->Refine(points, walk_->camera, {}, nullptr, &e);
+    refiner->Refine(points, walk_->camera, nullptr, &e);
     changed += e.channels != network.channels;
     const std::vector<double> row = r.body["frames"][i]["row"].get<std::vector<double>>();
     for (int c = 0; c < canonical::kChannelCount; ++c) EXPECT_NEAR(row[c], e.channels[c], 0.5e-4 + 1e-9);

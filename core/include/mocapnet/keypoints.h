@@ -95,14 +95,29 @@ std::string_view PointName(int point);
 }  // namespace keypoints
 
 // The internal 2D input of one person in one frame.
+//
+// xyv is what the networks read (nsdm.h): visibility is 0 or 1, as they were
+// trained. The detector's confidence of each visible point travels beside
+// it, for the refinement's weights (refine.h): ToInternal keeps the
+// detector's value (a derived point takes the lower of its two sources'),
+// points made without one (renders, tests) have 1. Invisible points have 0.
 struct Keypoints2D {
   std::array<float, keypoints::kInputSize> xyv{};
+  std::array<float, keypoints::kPointCount> confidences{};
 
   float u(int p) const { return xyv[3 * p]; }
   float v(int p) const { return xyv[3 * p + 1]; }
   bool visible(int p) const { return xyv[3 * p + 2] != 0.0f; }
-  void Set(int p, float u, float v) { xyv[3 * p] = u; xyv[3 * p + 1] = v; xyv[3 * p + 2] = 1.0f; }
-  void Hide(int p) { xyv[3 * p] = xyv[3 * p + 1] = xyv[3 * p + 2] = 0.0f; }
+  // The detector's confidence of a visible point, in (0, 1]; 0 if not visible.
+  float confidence(int p) const { return visible(p) ? confidences[p] : 0.0f; }
+  // `confidence` in (0, 1]: the point is visible.
+  void Set(int p, float u, float v, float confidence = 1.0f) {
+    xyv[3 * p] = u;
+    xyv[3 * p + 1] = v;
+    xyv[3 * p + 2] = 1.0f;
+    confidences[p] = confidence;
+  }
+  void Hide(int p) { xyv[3 * p] = xyv[3 * p + 1] = xyv[3 * p + 2] = confidences[p] = 0.0f; }
   int VisibleCount() const;
 };
 
@@ -181,7 +196,7 @@ Result<Keypoints2D> ToInternal(const DetectedPerson& person, const Camera& camer
                                const std::string& where = "keypoints");
 
 // The inverse for writing files: BODY25 body and OpenPose hands in pixels,
-// confidence 1 for visible points and (0, 0, 0) for the others. Hand points
+// each visible point with its confidence and (0, 0, 0) for the others. Hand points
 // the internal format does not carry (the finger tips) are written invisible.
 DetectedPerson ToBody25(const Keypoints2D& points, const Camera& camera);
 

@@ -67,11 +67,18 @@ PersonFrames TrackFrames(const TrackedSequence& tracked, int track);
 using EstimateProgress = std::function<void(int done, int total)>;
 // The refinement of every person's estimates: `refiner` null for none;
 // `camera` the one the points were mapped with; `stats`, if set, gets one
-// entry per estimated frame, person after person.
+// entry per estimated frame, person after person. With
+// `estimate_proportions`, each person's segment lengths are first estimated
+// from its own frames (Refiner::EstimateProportions on the networks'
+// estimates) and its frames refined through them; `proportions`, if set,
+// gets one fit per person (the refiner's own proportions, not estimated,
+// without).
 struct SequenceRefinement {
   const Refiner* refiner = nullptr;
   Camera camera;
   std::vector<RefineStats>* stats = nullptr;
+  bool estimate_proportions = false;
+  std::vector<ProportionFit>* proportions = nullptr;
 };
 Result<std::vector<SequenceMotion>> EstimateSequences(const Estimator& estimator, const TemporalOptions& options,
                                                       double fps, std::span<const PersonFrames> people,

@@ -10,11 +10,12 @@
 //   + temporal * sum over refined channels i of (w_i (x_i - q_i))^2     sequences only
 //
 // with P_p the observable point p (observable_points.h) through a templated
-// forward kinematics of the canonical armature (its bone lengths; nothing
-// else of the pose changes), pi the pinhole projection of the caller's
+// forward kinematics of the canonical armature (its bone lengths, or the
+// performer's: see Proportions below; nothing else of the pose changes), pi the pinhole projection of the caller's
 // Camera (camera.h) in pixels, k_p the keypoint in pixels, c_p its
-// confidence (the caller's, else 1 for a visible point; invisible points
-// take no part), rho the Huber or Cauchy loss of scale loss_scale pixels,
+// detector confidence (Keypoints2D::confidence: what the input document
+// gave, 1 for points without one; invisible points, among them those below
+// the confidence threshold, take no part), rho the Huber or Cauchy loss of scale loss_scale pixels,
 // n the network's channels, q the previous refined frame's (angles unwrapped
 // to within 180 degrees of n), w_i = prior pixels per degree for rotations
 // and position_prior pixels per mm for the root position. Every refined
@@ -31,6 +32,12 @@
 // Sequences: estimate, refine (previous = the last refined estimated frame),
 // then the temporal filter (temporal.h); the refinement does not reorder or
 // drop frames.
+//
+// Proportions: a Refiner made with BodyProportions (proportions.h) fits
+// through the canonical armature with those segment lengths (the
+// performer's), while the channels it writes stay those of the canonical
+// armature: the output BVH keeps the canonical offsets. The proportions are
+// given by the user or estimated from a sequence (EstimateProportions).
 //
 // Thread safety: RefineOptions, ChannelLimits and the free functions are
 // plain values and pure functions; a Refiner is immutable after Create and
@@ -49,6 +56,7 @@
 #include "mocapnet/camera.h"
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoints.h"
+#include "mocapnet/proportions.h"
 #include "mocapnet/status.h"
 
 namespace mocapnet {
@@ -104,7 +112,7 @@ Result<ChannelLimits> ReadChannelLimits(const std::string& path);
 std::string FormatChannelLimitsJson(const ChannelLimits& limits, double margin_degrees, const std::string& source);
 
 // How one frame went. Reprojection errors are the mean pixel distance over
-// the points that took part (0 when none did).
+// the points that took part (0 when none did), through the refiner's body.
 struct RefineStats {
   bool refined = false;     // the refined pose was kept
   int points = 0;           // visible points that took part
@@ -118,20 +126,55 @@ struct RefineSequenceState {
   std::optional<std::array<double, canonical::kChannelCount>> previous;
 };
 
+// What EstimateProportions found.
+struct ProportionFit {
+  BodyProportions proportions;  // canonical unless estimated
+  bool estimated = false;       // the solver lowered the cost; else the refiner's own proportions were kept
+  int frames = 0;               // frames the fit used
+  double initial_pixels = 0;    // mean reprojection over them: the networks' poses, the refiner's body
+  double final_pixels = 0;      // the jointly fitted poses through the fitted body
+};
+
+// The joint fit of EstimateProportions: at most this many frames, spread
+// evenly over the sequence; each factor within 1 +- kProportionBound, pulled
+// toward 1 by kProportionPrior pixels per unit of factor, per frame used;
+// at most kProportionIterations Levenberg-Marquardt iterations.
+inline constexpr int kProportionFrames = 48;
+inline constexpr double kProportionBound = 0.2;
+inline constexpr double kProportionPrior = 20;
+inline constexpr int kProportionIterations = 30;
+
 class Refiner {
  public:
-  // Refuses invalid options (ValidateRefineOptions) and limits with no
-  // refined channel. `enabled` is not looked at: callers decide whether to
-  // refine.
-  static Result<std::shared_ptr<const Refiner>> Create(const RefineOptions& options, const ChannelLimits& limits);
+  // Refuses invalid options (ValidateRefineOptions), limits with no
+  // refined channel and invalid proportions (ValidateBodyProportions).
+  // `enabled` is not looked at: callers decide whether to refine.
+  static Result<std::shared_ptr<const Refiner>> Create(const RefineOptions& options, const ChannelLimits& limits,
+                                                       const BodyProportions& proportions = {});
+  // The same options and limits with other proportions.
+  Result<std::shared_ptr<const Refiner>> WithProportions(const BodyProportions& proportions) const;
 
-  // Refines one frame in place. `confidences` is empty (every visible point
-  // weighs 1) or holds keypoints::kPointCount weights in [0, 1] (anything
-  // else, or NaN, counts as 0). `previous` is null or a canonical row the
-  // temporal term pulls toward. Frames whose result is not kOk are left as
-  // they are. The camera must be valid (Camera::Validate).
-  RefineStats Refine(const Keypoints2D& points, const Camera& camera, std::span<const float> confidences,
-                     const double* previous, PoseEstimate* estimate) const;
+  // The performer's segment factors, from one person's frames and their
+  // networks' estimates (same size): the frames estimated kOk with every
+  // visible point in front of the camera, at most kProportionFrames of them
+  // spread evenly, are fitted together, each frame's root position and
+  // rotations (as Refine: the same loss, confidences, priors toward its
+  // network's channels and limits, no previous-frame term) and one set of
+  // factors shared by all. Sparse Cholesky (the frames couple only through
+  // the factors). Two 2D views of a body cannot tell a bigger person further
+  // off from a smaller one nearer: the priors on the factors and on the root
+  // positions settle the overall size. Without a usable frame, or if the
+  // solver does not lower the cost, the refiner's own proportions are
+  // returned (estimated false). Deterministic.
+  ProportionFit EstimateProportions(std::span<const Keypoints2D> points, const Camera& camera,
+                                    std::span<const PoseEstimate> estimates) const;
+
+  // Refines one frame in place. Each visible point weighs its confidence
+  // (a value outside (0, 1], or NaN, counts as 0). `previous` is null or a
+  // canonical row the temporal term pulls toward. Frames whose result is not
+  // kOk are left as they are. The camera must be valid (Camera::Validate).
+  RefineStats Refine(const Keypoints2D& points, const Camera& camera, const double* previous,
+                     PoseEstimate* estimate) const;
 
   // Independent frames (estimate requests): each frame as Refine with no
   // previous frame; the same result as refining them one by one.
@@ -144,20 +187,26 @@ class Refiner {
 
   const RefineOptions& options() const { return options_; }
   const ChannelLimits& limits() const { return limits_; }
+  const BodyProportions& proportions() const { return proportions_; }
 
   struct Chains;  // the kinematic chain of every observable point (refine.cpp)
-  Refiner(const RefineOptions& options, const ChannelLimits& limits);
+  Refiner(const RefineOptions& options, const ChannelLimits& limits, const BodyProportions& proportions);
   ~Refiner();
 
  private:
   RefineOptions options_;
   ChannelLimits limits_;
+  BodyProportions proportions_;
+  Armature body_;  // the canonical armature with proportions_ (ScaledArmature)
   std::unique_ptr<const Chains> chains_;
 };
 
 // Mean pixel distance between the projections of a canonical row's
-// observable points and the visible keypoints (0 if none is visible, or the
-// root is not in front of the camera).
+// observable points and the visible keypoints (0 if none is visible, or a
+// visible point is not in front of the camera), through the canonical
+// armature or `body` (an armature of the canonical hierarchy).
 double ReprojectionPixels(const double* channels, const Keypoints2D& points, const Camera& camera);
+double ReprojectionPixels(const double* channels, const Keypoints2D& points, const Camera& camera,
+                          const Armature& body);
 
 }  // namespace mocapnet

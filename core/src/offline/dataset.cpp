@@ -307,30 +307,21 @@ void ApplySelfOcclusion(const std::array<Eigen::Vector3d, keypoints::kPointCount
   }
 }
 
-Armature ScaledArmature(const std::array<double, kProportionSegments>& factors) {
-  // The joints whose offset (from their parent) is each segment.
-  static const std::vector<std::vector<const char*>> kSegmentJoints = {
-      {"abdomen", "chest", "neck"}, {"head"},  {"rShldr", "lShldr"}, {"rForeArm", "lForeArm"},
-      {"rHand", "lHand"},           {"rButtock", "lButtock"}, {"rShin", "lShin"}, {"rFoot", "lFoot"}};
-  Armature a = CanonicalArmature();
-  for (int s = 0; s < kProportionSegments; ++s) {
-    for (const char* name : kSegmentJoints[s]) a.offsets[a.FindJoint(name)] *= factors[s];
-  }
-  return a;
-}
-
 SampleGenerator::SampleGenerator(const PoseLibrary* library, GeneratorOptions options,
                                  OrientationClass orientation, std::uint64_t class_salt)
     : library_(library), options_(std::move(options)), orientation_(std::move(orientation)),
       class_salt_(class_salt) {
   const DetectorAugmentation& aug = options_.augmentation;
-  if (!aug.enabled) return;
+  if (!aug.enabled) {
+    bodies_.push_back(ScaledArmature(options_.body));
+    return;
+  }
   // The same bodies for every class and thread: they depend on the seed only.
   std::mt19937_64 rng(SplitMix64(options_.seed ^ 0xB0D1E5ull));
   for (int v = 0; v < std::max(1, aug.proportion_variants); ++v) {
-    std::array<double, kProportionSegments> factors;
-    for (double& f : factors) f = Uniform(&rng, 1.0 - aug.proportion_spread, 1.0 + aug.proportion_spread);
-    bodies_.push_back(ScaledArmature(factors));
+    BodyProportions body;
+    for (double& f : body.factors) f = Uniform(&rng, 1.0 - aug.proportion_spread, 1.0 + aug.proportion_spread);
+    bodies_.push_back(ScaledArmature(body));
   }
 }
 
@@ -427,7 +418,7 @@ bool SampleGenerator::Generate(std::uint64_t epoch, std::int64_t index, Sample* 
     row[root.ry] = WrapDegrees(orientation_.ry_center +
                                Uniform(&rng, -orientation_.ry_half_width, orientation_.ry_half_width));
     Camera lens = options_.camera;
-    const Armature* body = &CanonicalArmature();
+    const Armature* body = &bodies_.front();
     double depth_max = options_.depth_max_mm;
     if (aug.enabled) {
       const double fov = Uniform(&rng, aug.fov_min_degrees, aug.fov_max_degrees) * M_PI / 180.0;

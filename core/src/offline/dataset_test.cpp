@@ -401,9 +401,8 @@ TEST(DetectorAugmentation, ReportsSomeHiddenJointsAtAGuessedPosition) {
 }
 
 TEST(DetectorAugmentation, ScaledArmaturesChangeSegmentsLeftAndRightAlike) {
-  std::array<double, kProportionSegments> f;
-  f.fill(1.0);
-  f[6] = 1.1;  // thigh
+  BodyProportions f;
+  f.factors[6] = 1.1;  // thigh
   const Armature a = ScaledArmature(f);
   const Armature& c = CanonicalArmature();
   for (const char* shin : {"rShin", "lShin"}) {

@@ -59,7 +59,8 @@ Keypoints2D AddPixelNoise(const Keypoints2D& k, double sigma_pixels, const Camer
   Keypoints2D out = k;
   for (int p = 0; p < keypoints::kPointCount; ++p) {
     if (!k.visible(p)) continue;
-    out.Set(p, static_cast<float>(k.u(p) + n(*rng) / camera.fx), static_cast<float>(k.v(p) + n(*rng) / camera.fy));
+    out.Set(p, static_cast<float>(k.u(p) + n(*rng) / camera.fx), static_cast<float>(k.v(p) + n(*rng) / camera.fy),
+            k.confidence(p));
   }
   return out;
 }
@@ -170,16 +171,21 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
   if (o.noise_pixels.empty()) return Status::InvalidArgument("no noise levels");
   EvaluationReport report;
   report.classes = static_cast<int>(estimator.model().classes().size());
+  report.noise_pixels = o.noise_pixels;
   std::optional<Baselines> baselines;
   if (baseline_train) baselines = BuildBaselines(*baseline_train, o);
-  const std::vector<std::string> methods = {"mocapnet", "mean pose", "nearest neighbour", "oracle", "mocapnet + refine"};
+  const std::vector<std::string> methods = {"mocapnet",          "mean pose",
+                                            "nearest neighbour", "oracle",
+                                            "mocapnet + refine", "mocapnet + refine, proportions auto",
+                                            "mocapnet + refine, proportions true"};
   std::map<std::pair<int, int>, Tally> overall;  // (method, noise index)
   const int ry = CanonicalArmature().FindChannel(0, ChannelType::kYrotation);
   double estimate_seconds = 0, refine_seconds = 0;
   std::int64_t estimated_frames = 0;
   Estimator::Workspace ws;
 
-  for (const std::string& file : files) {
+  for (size_t file_index = 0; file_index < files.size(); ++file_index) {
+    const std::string& file = files[file_index];
     LibraryOptions lo;
     lo.stride = o.stride;
     Result<PoseLibrary> lib = LoadPoseLibrary({file}, lo);
@@ -189,7 +195,20 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
     g.max_noise_pixels = 0;
     g.drop_probability = 0;
     g.seed = o.seed;
+    if (o.render_proportion_spread > 0) {
+      std::mt19937_64 body_rng(o.seed * 104729 + file_index);
+      std::uniform_real_distribution<double> factor(1 - o.render_proportion_spread, 1 + o.render_proportion_spread);
+      for (double& f : g.body.factors) f = factor(body_rng);
+    }
     SampleGenerator gen(&*lib, g, ClassA(), 0x6576);
+    FileScores fs{FileLabel(file), {}, g.body, {}};
+    // The refiner through the rendered body ("proportions true").
+    std::shared_ptr<const Refiner> true_refiner;
+    if (o.refiner && o.proportions_true) {
+      Result<std::shared_ptr<const Refiner>> r = o.refiner->WithProportions(g.body);
+      if (!r.ok()) return r.status();
+      true_refiner = *r;
+    }
     std::map<std::pair<int, int>, Tally> tallies;
     std::mt19937_64 noise_rng(o.seed * 7919 + 13);
     std::vector<Sample> samples;
@@ -209,23 +228,36 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
       estimator.Estimate(queries, estimates, &ws);
       estimate_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       estimated_frames += static_cast<std::int64_t>(queries.size());
-      std::vector<PoseEstimate> refined;
+      // Refined rows: method index -> refined estimates.
+      std::map<int, std::vector<PoseEstimate>> refined;
       if (o.refiner) {
-        refined = estimates;
+        refined[4] = estimates;
         const auto r0 = std::chrono::steady_clock::now();
-        o.refiner->RefineFrames(queries, g.camera, refined);
+        o.refiner->RefineFrames(queries, g.camera, refined[4]);
         refine_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
+        if (o.proportions_auto) {
+          const ProportionFit fit = o.refiner->EstimateProportions(queries, g.camera, estimates);
+          fs.estimated.push_back(fit.proportions);
+          Result<std::shared_ptr<const Refiner>> own = o.refiner->WithProportions(fit.proportions);
+          if (!own.ok()) return own.status();
+          refined[5] = estimates;
+          (*own)->RefineFrames(queries, g.camera, refined[5]);
+        }
+        if (true_refiner) {
+          refined[6] = estimates;
+          true_refiner->RefineFrames(queries, g.camera, refined[6]);
+        }
       }
       for (size_t k = 0; k < samples.size(); ++k) {
         const Joints truth = EvalJointPositions(samples[k].target.data());
-        if (o.refiner) {
-          Tally& r = tallies[{4, static_cast<int>(ni)}];
-          r.s.method = methods[4];
+        for (const auto& [method, rows] : refined) {
+          Tally& r = tallies[{method, static_cast<int>(ni)}];
+          r.s.method = methods[method];
           r.s.noise = o.noise_pixels[ni];
-          if (refined[k].result != FrameResult::kOk) {
+          if (rows[k].result != FrameResult::kOk) {
             ++r.s.failed;
           } else {
-            const Joints predicted = EvalJointPositions(refined[k].channels.data());
+            const Joints predicted = EvalJointPositions(rows[k].channels.data());
             r.Add(ProcrustesError(predicted, truth), RootAlignedError(predicted, truth));
           }
         }
@@ -266,7 +298,6 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
         nn.Add(ProcrustesError(nearest, truth), RootAlignedError(nearest, truth));
       }
     }
-    FileScores fs{FileLabel(file), {}};
     for (const auto& [key, tally] : tallies) {
       fs.rows.push_back(tally.Finish());
       Tally& o_t = overall[key];
@@ -300,12 +331,40 @@ const char* kHeader =
     "|---|---|---|---|---|---|---|\n";
 }  // namespace
 
+// Mean |estimated - rendered| factor over the segments and files, per noise level.
+std::vector<double> ProportionErrors(const EvaluationReport& r) {
+  std::vector<double> error;
+  for (const FileScores& f : r.files) {
+    error.resize(std::max(error.size(), f.estimated.size()), 0.0);
+    for (size_t n = 0; n < f.estimated.size(); ++n) {
+      for (int s = 0; s < kProportionSegments; ++s) {
+        error[n] += std::fabs(f.estimated[n].factors[s] - f.rendered.factors[s]) / (kProportionSegments * r.files.size());
+      }
+    }
+  }
+  return error;
+}
+
 std::string FormatEvaluationMarkdown(const EvaluationReport& r) {
   std::string out;
   for (const FileScores& f : r.files) {
-    out += "### " + f.file + "\n\n" + kHeader;
+    out += "### " + f.file + "\n\n";
+    if (!f.rendered.canonical()) out += "rendered with proportions " + FormatBodyProportions(f.rendered) + "\n\n";
+    for (size_t n = 0; n < f.estimated.size(); ++n) {
+      char label[64];
+      std::snprintf(label, sizeof label, "estimated proportions at σ = %g px: ", r.noise_pixels[n]);
+      out += label + FormatBodyProportions(f.estimated[n]) + "\n\n";
+    }
+    out += kHeader;
     for (const MethodScores& s : f.rows) out += Row(s);
     out += "\n";
+  }
+  const std::vector<double> proportion_errors = ProportionErrors(r);
+  for (size_t n = 0; n < proportion_errors.size(); ++n) {
+    char line[160];
+    std::snprintf(line, sizeof line, "proportions auto at σ = %g px: mean |estimated - rendered| factor %.3f\n\n",
+                  r.noise_pixels[n], proportion_errors[n]);
+    out += line;
   }
   out += "### All files\n\n" + std::string(kHeader);
   for (const MethodScores& s : r.overall) out += Row(s);
@@ -356,12 +415,18 @@ std::string FormatEvaluationJson(const EvaluationReport& r) {
   for (const FileScores& f : r.files) {
     json rows = json::array();
     for (const MethodScores& s : f.rows) rows.push_back(row(s));
-    files.push_back({{"file", f.file}, {"rows", rows}});
+    json file = {{"file", f.file}, {"rows", rows}, {"rendered_proportions", FormatBodyProportions(f.rendered)}};
+    if (!f.estimated.empty()) {
+      file["estimated_proportions"] = json::array();
+      for (const BodyProportions& e : f.estimated) file["estimated_proportions"].push_back(FormatBodyProportions(e));
+    }
+    files.push_back(file);
   }
   json overall = json::array();
   for (const MethodScores& s : r.overall) overall.push_back(row(s));
   json report = {{"files", files}, {"overall", overall}, {"estimator_frames_per_second", r.estimator_frames_per_second}};
   if (r.refine_milliseconds_per_frame > 0) report["refine_milliseconds_per_frame"] = r.refine_milliseconds_per_frame;
+  if (const std::vector<double> e = ProportionErrors(r); !e.empty()) report["proportion_factor_errors"] = e;
   return report.dump(2) + "\n";
 }
 

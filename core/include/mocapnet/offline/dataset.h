@@ -45,6 +45,7 @@
 #include "mocapnet/camera.h"
 #include "mocapnet/keypoints.h"
 #include "mocapnet/nsdm.h"
+#include "mocapnet/proportions.h"
 #include "mocapnet/status.h"
 
 namespace mocapnet {
@@ -149,8 +150,8 @@ struct OcclusionOptions {
 //   * person size: the depth is drawn in [depth_min_mm, far_depth_mm] (far,
 //     small people as well as near ones);
 //   * proportions: the pose is rendered with one of proportion_variants
-//     armatures whose segment lengths (spine, neck, shoulder and hip width,
-//     upper arm, forearm, thigh, shin) are the canonical ones times a factor
+//     armatures whose segment lengths (proportions.h: spine, neck, shoulder
+//     and hip width, upper arm, forearm, thigh, shin) are the canonical ones times a factor
 //     drawn uniformly in [1 - proportion_spread, 1 + proportion_spread], left
 //     and right alike; the target stays the canonical channels;
 //   * hidden joints reported: each point self-occlusion hides is, with
@@ -190,6 +191,11 @@ struct GeneratorOptions {
   double drop_probability = 0.05;
   int max_attempts = 200;         // placements tried before a pose is given up
   DetectorAugmentation augmentation;
+  // Without augmentation: every sample rendered through the canonical
+  // armature with these proportions (proportions.h) instead of the canonical
+  // lengths; the target stays the canonical channels. `mocapnet eval
+  // --render-proportions`.
+  BodyProportions body;
   std::uint64_t seed = 1;
 };
 
@@ -244,14 +250,8 @@ class SampleGenerator {
   GeneratorOptions options_;
   OrientationClass orientation_;
   std::uint64_t class_salt_;
-  std::vector<Armature> bodies_;  // proportion variants (augmentation), empty without
+  std::vector<Armature> bodies_;  // proportion variants (augmentation), else the one body of options.body
 };
-
-// An armature of the canonical hierarchy whose segment lengths are scaled
-// (DetectorAugmentation, "proportions"): factors in the order spine, neck,
-// shoulder width, upper arm, forearm, hip width, thigh, shin.
-inline constexpr int kProportionSegments = 8;
-Armature ScaledArmature(const std::array<double, kProportionSegments>& factors);
 
 // Marks occluded points of `points` invisible, given their 3D camera
 // coordinates (see OcclusionOptions).

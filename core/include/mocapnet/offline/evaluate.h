@@ -66,7 +66,17 @@ JointErrors RootAlignedError(const Eigen::Matrix<double, 3, kEvalJointCount>& pr
 // (the pose of the training render whose NSDM is closest to the query's);
 // optionally "oracle", the ground truth itself, which checks the scoring path,
 // and "mocapnet + refine", the estimator's poses refined (refine.h, each
-// frame on its own, with the placement's camera).
+// frame on its own, with the placement's camera, through the refiner's
+// proportions), with "mocapnet + refine, proportions auto" (through the
+// proportions Refiner::EstimateProportions finds from the file's frames at
+// that noise level) and "mocapnet + refine, proportions true" (through the
+// proportions the file was rendered with).
+//
+// Bodies: the frames are rendered through generator.body (proportions.h;
+// canonical by default), or with render_proportion_spread > 0 through a body
+// drawn per file (each factor uniform in 1 +- spread, from the seed and the
+// file's index). The truth stays the canonical armature's joints under the
+// true channels: the output is on the canonical armature.
 
 struct EvaluationOptions {
   std::vector<double> noise_pixels = {0};
@@ -77,6 +87,9 @@ struct EvaluationOptions {
   bool oracle = false;            // add an "oracle" row: the ground truth scored by the same code (0 mm)
   GeneratorOptions generator;     // camera, occlusion; noise and dropping are set by the harness
   const Refiner* refiner = nullptr;  // null: no "mocapnet + refine" rows
+  bool proportions_auto = false;     // with a refiner: the "proportions auto" rows
+  bool proportions_true = false;     // with a refiner: the "proportions true" rows
+  double render_proportion_spread = 0;
   // The points a detector layout gives (keypoints.h, LayoutPoints); the
   // others are hidden in every query before estimation. Default: all 57.
   PointMask layout = LayoutPoints(KeypointFormat::kInternal, false);
@@ -96,11 +109,14 @@ struct MethodScores {
 struct FileScores {
   std::string file;
   std::vector<MethodScores> rows;
+  BodyProportions rendered;                  // the body its frames were rendered with
+  std::vector<BodyProportions> estimated;    // per noise level, with proportions_auto
 };
 
 struct EvaluationReport {
   std::vector<FileScores> files;
   std::vector<MethodScores> overall;  // per method and noise level, over all files
+  std::vector<double> noise_pixels;   // the noise levels, in order
   double estimator_frames_per_second = 0;
   double refine_milliseconds_per_frame = 0;  // 0 without a refiner
   int classes = 2;
