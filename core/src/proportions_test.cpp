@@ -38,13 +38,13 @@ TEST(Proportions, TheWrittenListReadsBack) {
 }
 
 TEST(Proportions, BadListsNameTheField) {
-  EXPECT_EQ(ParseError("thig=1.1").substr(0, 34), "proportions: unknown segment 'thig'");
+  EXPECT_EQ(ParseError("thig=1.1").substr(0, 35), "proportions: unknown segment 'thig'");
   EXPECT_EQ(ParseError("thigh=1.1x"), "proportions.thigh: '1.1x' is not a number");
   EXPECT_EQ(ParseError("thigh"), "proportions.thigh: '' is not a number");
   EXPECT_EQ(ParseError("thigh=2"), "proportions.thigh must be in [0.5, 1.5], got 2");
   EXPECT_EQ(ParseError("shin=nan"), "proportions.shin must be in [0.5, 1.5], got nan");
   EXPECT_EQ(ParseError("shin=1,shin=1.1"), "proportions.shin given twice");
-  EXPECT_EQ(ParseError("").substr(0, 24), "proportions: empty list");
+  EXPECT_EQ(ParseError("").substr(0, 23), "proportions: empty list");
 }
 
 TEST(Proportions, ScaledArmaturesChangeOnlyTheirSegmentsLeftAndRightAlike) {

@@ -129,7 +129,7 @@ Keypoints2D DetectedWithWristOutlier(float offset_pixels, float confidence) {
 
 TEST(Refine, IgnoresInvisiblePointsAndThoseBelowTheConfidenceThreshold) {
   const PoseEstimate truth = TruePose();
-  Keypoints2D hidden = Project(truth);
+  Keypoints2D hidden = DetectedWithWristOutlier(166, 1.0f);
   hidden.Hide(keypoints::kRWrist);
   const Keypoints2D unsure = DetectedWithWristOutlier(166, 0.05f);  // below the default threshold 0.1
   ASSERT_FALSE(unsure.visible(keypoints::kRWrist));
@@ -142,14 +142,17 @@ TEST(Refine, IgnoresInvisiblePointsAndThoseBelowTheConfidenceThreshold) {
   refiner->Refine(nan_weight, kCamera, nullptr, &c);
   EXPECT_EQ(sa.points, sb.points);
   for (int k = 0; k < canonical::kChannelCount; ++k) {
-    EXPECT_NEAR(a.channels[k], b.channels[k], 1e-6) << k;  // the document's pixels round to float
-    EXPECT_NEAR(a.channels[k], c.channels[k], 1e-6) << k;
+    EXPECT_DOUBLE_EQ(a.channels[k], b.channels[k]) << k;
+    EXPECT_DOUBLE_EQ(a.channels[k], c.channels[k]) << k;
   }
 }
 
 TEST(Refine, ALowConfidenceOutlierFromTheInputDocumentPullsLessThanAConfidentOne) {
   const PoseEstimate truth = TruePose();
-  const Keypoints2D sure = DetectedWithWristOutlier(50, 1.0f), unsure = DetectedWithWristOutlier(50, 0.2f);
+  Keypoints2D sure = DetectedWithWristOutlier(50, 1.0f), unsure = DetectedWithWristOutlier(50, 0.2f);
+  // Body only (as most detectors give): with the hand's own wrist point the
+  // outlier fights 16 true hand points and hardly moves either way.
+  for (int p = keypoints::kBodyPoints; p < keypoints::kPointCount; ++p) sure.Hide(p), unsure.Hide(p);
   EXPECT_FLOAT_EQ(sure.confidence(keypoints::kRWrist), 1.0f);
   EXPECT_FLOAT_EQ(unsure.confidence(keypoints::kRWrist), 0.2f);
   const auto refiner = MakeRefiner();
