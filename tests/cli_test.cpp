@@ -418,6 +418,20 @@ TEST_F(Cli, NewOptionsRefuseBadValuesWithOneLine) {
        "\"halpe26\", \"coco-wholebody\", \"mediapipe33\", got 'coco19'"},
       {"eval --data " + Path("kp") + " --models " + models() + " --fov 200",
        "mocapnet eval: --fov: fov 200 is outside [1, 179] degrees"},
+      {convert + "--proportions thigh=2",
+       "mocapnet convert: --proportions: proportions.thigh must be in [0.5, 1.5], got 2"},
+      {convert + "--proportions shin=1,shin=1.1", "mocapnet convert: --proportions: proportions.shin given twice"},
+      {convert + "--proportions " + Path("none.json"),
+       "mocapnet convert: --proportions: '" + Path("none.json") +
+           "' is not off, auto, a list such as thigh=1.1,shin=1.05, nor a readable file"},
+      {convert + "--refine off --proportions auto",
+       "mocapnet convert: --proportions auto changes only the refinement: it needs --refine on"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --proportions auto",
+       "mocapnet eval: --proportions auto needs --refine on"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --refine on --proportions guess",
+       "mocapnet eval: --proportions: expected off, auto, true or auto,true, got 'guess'"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --render-proportions random:2",
+       "mocapnet eval: --render-proportions: random:S needs a spread S in (0, 0.5], got '2'"},
   };
   for (const auto& c : cases) {
     CommandResult r = Mocapnet(c.args);
@@ -425,6 +439,34 @@ TEST_F(Cli, NewOptionsRefuseBadValuesWithOneLine) {
     EXPECT_EQ(r.output, c.error + "\n") << c.args;
   }
   EXPECT_FALSE(fs::exists(Path("never.bvh")));
+}
+
+TEST_F(Cli, ConvertFitsThroughThePerformersProportionsAndKeepsTheCanonicalArmature) {
+  ASSERT_EQ(Mocapnet("synth --procedural 90 --count 30 --sequence --heading 150 -o " + Path("kp")).exit_code, 0);
+  std::map<std::string, Motion> out;
+  for (const std::string proportions : {"off", "auto", "thigh=1.1,upper_arm=0.92"}) {
+    const std::string bvh = Path("p" + std::to_string(out.size()) + ".bvh");
+    CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --lambda 2.0 --models " + models() +
+                               " --proportions " + proportions + " -o " + bvh);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    Result<Motion> m = ReadBvhFile(bvh);
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    EXPECT_TRUE(m->frames.allFinite());
+    out[proportions] = *m;
+    if (proportions == "auto") {
+      EXPECT_NE(r.output.find("proportions=auto: person 0 spine="), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find(" frames, fit "), std::string::npos) << r.output;
+    } else if (proportions == "off") {
+      EXPECT_NE(r.output.find("; proportions=off\n"), std::string::npos) << r.output;
+    } else {
+      EXPECT_NE(r.output.find("proportions=spine=1.000,neck=1.000,shoulder_width=1.000,upper_arm=0.920,"), std::string::npos)
+          << r.output;
+    }
+  }
+  // The same armature every time (the proportions change only the fit), but other channels.
+  EXPECT_EQ(out["auto"].armature.offsets, out["off"].armature.offsets);
+  EXPECT_EQ(out["thigh=1.1,upper_arm=0.92"].armature.offsets, out["off"].armature.offsets);
+  EXPECT_NE(out["thigh=1.1,upper_arm=0.92"].frames, out["off"].frames);
 }
 
 TEST_F(Cli, EvalRendersOnlyWhatALayoutGives) {

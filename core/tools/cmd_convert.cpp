@@ -28,9 +28,10 @@ constexpr FilterMode kDefaultFilter = FilterMode::kOffline;
 // Refinement is on: more accurate and less jittery at every noise level
 // measured, at about 1 ms per frame (README.md, "Refinement").
 constexpr bool kDefaultRefine = true;
-// The refinement fits through the canonical lengths unless told otherwise
-// (models/README.md, "Proportions").
-constexpr const char* kDefaultProportions = "off";
+// The refinement fits through the performer's segment lengths, estimated
+// from the sequence: 7-13 % lower MPJPE-PA for bodies unlike the armature,
+// no change for the armature's own (models/README.md, "Proportions").
+constexpr const char* kDefaultProportions = "auto";
 
 void ShowProgress(int done, int total) {
   const int width = 40, filled = total ? width * done / total : width;
