@@ -161,7 +161,7 @@ class Refiner {
   // rotations (as Refine: the same loss, confidences, priors toward its
   // network's channels and limits, no previous-frame term) and one set of
   // factors shared by all. Sparse Cholesky (the frames couple only through
-  // the factors). Two 2D views of a body cannot tell a bigger person further
+  // the factors). A 2D view cannot tell a bigger person further
   // off from a smaller one nearer: the priors on the factors and on the root
   // positions settle the overall size. Without a usable frame, or if the
   // solver does not lower the cost, the refiner's own proportions are
