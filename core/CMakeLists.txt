@@ -69,6 +69,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/assignment_test.cpp
     src/tracking_test.cpp
     src/multi_person_test.cpp
+    src/floor_test.cpp
     src/offline/scenes_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)

@@ -19,5 +19,6 @@ set(MOCAPNET_RUNTIME_SOURCES
   assignment.cpp
   tracking.cpp
   multi_person.cpp
+  floor.cpp
 )
 list(TRANSFORM MOCAPNET_RUNTIME_SOURCES PREPEND ${CMAKE_CURRENT_LIST_DIR}/src/)
