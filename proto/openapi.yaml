@@ -49,6 +49,21 @@ info:
     setting ("refine"), BVH replies as one line. A server whose models folder
     has no channel-limits.json refuses "refine" on (400 invalid_request).
 
+    Floor (optional, "floor": true / false or "on" / "off" on /v1/bvh and
+    /v1/sessions; off when absent; core/include/mocapnet/floor.h): the BVH
+    is written upright, the floor at Y = 0, the first frame's root above the
+    origin and world +Z the camera's viewing direction along the floor, with
+    the camera's pitch, roll and height learnt from the whole sequence and
+    planted feet locked. BVH replies record the floor found as one line
+    ("floor": "floor: pitch 14.8 deg, roll -0.3 deg, camera 1496 mm above
+    it (812 contact foot-frames)"), opened sessions the setting ("floor":
+    true). A session's appended frames are reported upright with the floor
+    estimated from the frames so far once 30 have arrived (re-estimated
+    every 30 frames from the latest 900, no foot locking; in the camera
+    frame before); its BVH uses the whole sequence. /v1/estimate keeps the
+    camera frame (a single frame has no floor to learn) and refuses
+    "floor": true (400 invalid_request).
+
     Access control (optional, mocapnet-server --api-keys-file): every route
     but /healthz and /readyz then needs "Authorization: Bearer <key>" (the
     scheme in any case). A session belongs to the key that opened it: for

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mocapnet/bvh.h"
+#include "mocapnet/kinematics.h"
 #include "run_command.h"
 
 namespace mocapnet {
@@ -49,7 +50,7 @@ TEST_F(Cli, ConvertsOpenPoseFilesToACompleteBvh) {
   for (const char* lambda : {"1.0", "2.0"}) {
     const std::string out = Path(std::string("walk-") + lambda + ".bvh");
     CommandResult convert = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --fps 25 --models " + models() +
-                           " --lambda " + lambda + " -o " + out);
+                           " --lambda " + lambda + " --floor off -o " + out);
     ASSERT_EQ(convert.exit_code, 0) << convert.output;
     EXPECT_NE(convert.output.find("12 frames (+ T-pose), 12 estimated"), std::string::npos) << convert.output;
     Result<Motion> m = ReadBvhFile(out);
@@ -378,7 +379,7 @@ TEST_F(Cli, ALensGivenWithFovPlacesTheRootAsTheDefaultDoes) {
   auto depth = [&](const std::string& from, const std::string& lens) {
     const std::string out = Path(from + "-" + std::to_string(run++) + ".bvh");
     CommandResult r = Mocapnet("convert --from " + Path(from) + " --size 1920 1080 --models " + models() +
-                               " --lambda 2.0 --filter off " + lens + " -o " + out);
+                               " --lambda 2.0 --filter off --floor off " + lens + " -o " + out);
     EXPECT_EQ(r.exit_code, 0) << r.output;
     Result<Motion> m = ReadBvhFile(out);
     return m.ok() ? MeanRootDepth(*m) : 0.0;
@@ -395,6 +396,54 @@ TEST_F(Cli, ALensGivenWithFovPlacesTheRootAsTheDefaultDoes) {
   EXPECT_GT(untold / reference, 1.3) << untold << " vs " << reference;
 }
 
+// The lower ankle's height (mm) in every frame after the T-pose.
+std::vector<double> LowerAnkleHeights(const Motion& m) {
+  const int left = m.armature.FindJoint("lFoot"), right = m.armature.FindJoint("rFoot");
+  std::vector<double> heights;
+  JointTransforms t;
+  for (int f = 1; f < m.frame_count(); ++f) {
+    ForwardKinematics(m.armature, m.frames.row(f).data(), &t);
+    heights.push_back(std::min(t.positions[left].y(), t.positions[right].y()));
+  }
+  return heights;
+}
+
+double MedianOf(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+TEST_F(Cli, ConvertStandsAPitchedCamerasWalkOnItsFloor) {
+  // A walk on the floor 4 m ahead of a camera 1.5 m up, looking down 15 degrees.
+  CommandResult synth = Mocapnet("synth --procedural 90 --count 60 --sequence --heading 180 --camera-pitch 15 "
+                                 "--camera-height 1500 -o " + Path("kp"));
+  ASSERT_EQ(synth.exit_code, 0) << synth.output;
+  std::map<std::string, Motion> out;
+  for (const std::string floor : {"on", "off"}) {
+    const std::string file = Path("walk-" + floor + ".bvh");
+    CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --models " + models() +
+                               " --lambda 2.0 --floor " + floor + " -o " + file);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find(floor == "on" ? "floor: pitch " : "floor: off (camera frame)"), std::string::npos) << r.output;
+    Result<Motion> m = ReadBvhFile(file);
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    ASSERT_EQ(m->frame_count(), 61);
+    out[floor] = *m;
+  }
+  Result<Motion> truth = ReadBvhFile(Path("kp") + "/ground_truth-world.bvh");
+  ASSERT_TRUE(truth.ok()) << truth.status().ToString();
+  Motion truth_rows = *truth;  // LowerAnkleHeights skips a first (T-pose) row: give it one
+  truth_rows.frames.conservativeResize(truth->frame_count() + 1, Eigen::NoChange);
+  truth_rows.frames.bottomRows(truth->frame_count()) = truth->frames;
+  const double truth_median = MedianOf(LowerAnkleHeights(truth_rows));
+  // On: the feet on Y = 0, the first frame's root above the origin; off: the floor far below the camera.
+  EXPECT_NEAR(MedianOf(LowerAnkleHeights(out["on"])), truth_median, 60.0);
+  EXPECT_NEAR(out["on"].frames(1, 0), 0.0, 1e-3);
+  EXPECT_NEAR(out["on"].frames(1, 2), 0.0, 1e-3);
+  EXPECT_LT(MedianOf(LowerAnkleHeights(out["off"])), -800.0);
+  for (int c = 3; c < canonical::kChannelCount; ++c) EXPECT_EQ(out["on"].frames(0, c), 0.0) << "T-pose channel " << c;
+}
+
 TEST_F(Cli, NewOptionsRefuseBadValuesWithOneLine) {
   ASSERT_EQ(Mocapnet("synth --procedural 90 --count 2 -o " + Path("kp")).exit_code, 0);
   const std::string convert = "convert --from " + Path("kp") + " --size 1920 1080 --models " + models() + " -o " +
@@ -407,6 +456,11 @@ TEST_F(Cli, NewOptionsRefuseBadValuesWithOneLine) {
       {convert + "--fov wide", "mocapnet convert: --fov: expected a number, got 'wide'"},
       {convert + "--focal -5", "mocapnet convert: --focal: fx -5 is outside [1, 1e+06] pixels"},
       {convert + "--focal 1000 --fov 70", "mocapnet convert: give either --fov or --focal, not both"},
+      {convert + "--floor maybe", "mocapnet convert: --floor must be on or off, got 'maybe'"},
+      {"synth --procedural 90 --count 2 --sequence -o " + Path("x") + " --camera-pitch 95",
+       "mocapnet synth: --camera-pitch: 95 is outside [-89, 89]"},
+      {"eval --data " + Path("kp") + " --models " + models() + " --floor on",
+       "mocapnet eval: --floor and --camera-pitch/-roll/-height need --sequence"},
       {convert + "--coordinates metres",
        "mocapnet convert: --coordinates: expected auto, normalized or pixels, got 'metres'"},
       {"keypoints --from " + Path("kp") + " --size 1920 1080 --coordinates Pixels",

@@ -100,6 +100,7 @@ void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& d) {
               "                          (the whole sequence smoothed when the BVH is fetched)")
       .Option("--refine", 1, d.refine, "fit the networks' pose to the 2D keypoints on the server: on or off")
       .Option("--refine-iterations", 1, "", "with --refine on: iterations at most (default: the server's)")
+      .Option("--floor", 1, d.floor, "the motion upright on its floor, planted feet locked (mocapnet/floor.h): on or off")
       .Option("-o", 1, "", "output BVH file (written atomically)")
       .Option("--quiet", 0, "", "no progress line and no summary");
 }
@@ -129,10 +130,12 @@ Result<SessionJob> ReadSessionJob(const tools::Args& args) {
   if (refine != "on" && refine != "off") {
     return Status::InvalidArgument("--refine: expected on or off, got '" + refine + "'");
   }
+  const std::string floor = args.Get("--floor");
+  if (floor != "on" && floor != "off") return Status::InvalidArgument("--floor: expected on or off, got '" + floor + "'");
   Result<int> iterations = args.Has("--refine-iterations") ? args.Integer("--refine-iterations", 1, 100) : Result<int>(0);
   if (!iterations.ok()) return iterations.status();
   SessionJob job{*endpoint, *client,
-                 {source->width, source->height, *fps, *lambda, std::nullopt, filter, source->camera, refine == "on", *iterations},
+                 {source->width, source->height, *fps, *lambda, std::nullopt, filter, source->camera, refine == "on", *iterations, floor == "on"},
                  std::move(*frames), *depth, args.Get("-o")};
   if (args.Has("--threshold")) job.session.threshold = source->threshold;
   return job;

@@ -114,10 +114,12 @@ class ClientTest : public ::testing::Test {
                               const std::string& filter = "offline", const std::string& refine = "on",
                               const std::string& fov = "60") {
     const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + "-" + refine + "-" + fov + ".bvh");
+    // The floor as each client command asks by default: convert (offline) like mocapnet convert, on; stream (causal), off.
+    const std::string floor = filter == "causal" ? "off" : "on";
     if (!fs::exists(out)) {
       const CommandResult r = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path(kp) + " --size 1920 1080 --models " +
                                                     MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter +
-                                                    " --refine " + refine + " --fov " + fov + " -o " + out);
+                                                    " --refine " + refine + " --fov " + fov + " --floor " + floor + " -o " + out);
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
     return FileText(out);

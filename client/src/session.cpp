@@ -75,6 +75,7 @@ Request OpenSessionRequest(const SessionSettings& s) {
     body["refine"] = {{"enabled", true}};
     if (s.refine_iterations > 0) body["refine"]["iterations"] = s.refine_iterations;
   }
+  if (s.floor) body["floor"] = true;
   return MakeRequest("session.open", body);
 }
 

@@ -363,15 +363,16 @@ FloorEstimate EstimateFloor(const Motion& motion, double fps) {
   return estimate;
 }
 
-Motion ToUpright(const Motion& motion, const FloorEstimate& floor) {
+Motion ToUpright(const Motion& motion, const FloorEstimate& floor, const double* origin_row) {
   Motion out = motion;
+  if (out.frame_count() == 0) return out;
   const Eigen::Matrix3d r = UprightRotation(floor.mount);
   const Eigen::Vector3d lift(0, floor.mount.height_mm, 0);
-  Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+  Eigen::Vector3d shift = r * RootPosition(origin_row ? origin_row : out.frames.row(0).data());
+  shift.y() = 0;
   for (int row = 0; row < out.frame_count(); ++row) {
     double* channels = out.frames.row(row).data();
     const Eigen::Vector3d root = r * RootPosition(channels) + lift;
-    if (row == 0) shift = Eigen::Vector3d(root.x(), 0, root.z());
     SetRootPosition(root - shift, channels);
     SetRotationNear(0, r * LocalRotation(out.armature, 0, channels), channels);
   }

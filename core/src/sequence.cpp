@@ -1,5 +1,7 @@
 #include "mocapnet/sequence.h"
 
+#include <algorithm>
+
 namespace mocapnet {
 
 void MotionAssembler::AddEstimate(const PoseEstimate& estimate, bool no_person) {
@@ -34,6 +36,24 @@ Motion MotionAssembler::Finish() const {
     const int k = kinds_[f];
     const std::array<double, canonical::kChannelCount>& row = k >= 0 ? rows_[k] : first;
     for (int c = 0; c < canonical::kChannelCount; ++c) m.frames(f + 1, c) = row[c];
+  }
+  return m;
+}
+
+Motion MotionAssembler::Tail(int rows) const {
+  Motion m;
+  m.armature = CanonicalArmature();
+  m.frame_time = frame_time_;
+  const int n = std::max(0, std::min(rows, frames()));
+  m.frames.resize(n, canonical::kChannelCount);
+  if (rows_.empty()) {
+    m.frames.resize(0, canonical::kChannelCount);
+    return m;
+  }
+  for (int r = 0; r < n; ++r) {
+    const int k = kinds_[frames() - n + r];
+    const std::array<double, canonical::kChannelCount>& row = rows_[k >= 0 ? k : 0];
+    for (int c = 0; c < canonical::kChannelCount; ++c) m.frames(r, c) = row[c];
   }
   return m;
 }

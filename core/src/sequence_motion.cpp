@@ -35,11 +35,32 @@ void SequenceMotion::Append(std::span<const PoseEstimate> estimates, std::span<c
   filter_.Filter(timeline);
   for (size_t f = 0; f < timeline.size(); ++f) {
     assembler_.AddEstimate(timeline[f], source[f] < 0);
-    if (on_frame) on_frame(timeline[f], source[f] < 0, assembler_.LastPose());
+    const std::array<double, canonical::kChannelCount>* pose = assembler_.LastPose();
+    if (floor_ && pose) pose = LiveUpright(*pose);
+    if (on_frame) on_frame(timeline[f], source[f] < 0, pose);
   }
 }
 
-Motion SequenceMotion::Finish() const {
+const std::array<double, canonical::kChannelCount>* SequenceMotion::LiveUpright(
+    const std::array<double, canonical::kChannelCount>& pose) {
+  if (!first_pose_) first_pose_ = pose;
+  if (assembler_.frames() % kLiveFloorFrames == 0) live_floor_ = EstimateFloor(assembler_.Tail(kLiveFloorWindow), fps_);
+  if (!live_floor_) return &pose;
+  Motion row;
+  row.armature = CanonicalArmature();
+  row.frames.resize(1, canonical::kChannelCount);
+  for (int c = 0; c < canonical::kChannelCount; ++c) row.frames(0, c) = pose[c];
+  row = ToUpright(row, *live_floor_, first_pose_->data());
+  for (int c = 0; c < canonical::kChannelCount; ++c) live_pose_[c] = row.frames(0, c);
+  return &live_pose_;
+}
+
+Motion SequenceMotion::Finish(FloorEstimate* floor) const {
+  Motion motion = Assemble();
+  return floor_ ? StandOnFloor(motion, fps_, floor) : motion;
+}
+
+Motion SequenceMotion::Assemble() const {
   if (options().filter != FilterMode::kOffline) return assembler_.Finish();
   std::vector<PoseEstimate> smoothed = unfiltered_;
   SmoothOffline(options(), fps_, smoothed);

@@ -10,6 +10,7 @@
 #include "input_options.h"
 #include "model_options.h"
 #include "mocapnet/estimator.h"
+#include "mocapnet/floor.h"
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/multi_person.h"
 #include "mocapnet/refine.h"
@@ -28,6 +29,16 @@ constexpr FilterMode kDefaultFilter = FilterMode::kOffline;
 // Refinement is on: more accurate and less jittery at every noise level
 // measured, at about 1 ms per frame (README.md, "Refinement").
 constexpr bool kDefaultRefine = true;
+// The floor is on: upright motion standing on Y = 0 with planted feet
+// (README.md, "Floor"; models/README.md, "Floor and foot contact").
+constexpr bool kDefaultFloor = true;
+
+Result<bool> ParseOnOff(const Args& args, const std::string& option) {
+  const std::string v = args.Get(option);
+  if (v == "on") return true;
+  if (v == "off") return false;
+  return Status::InvalidArgument(option + " must be on or off, got '" + v.substr(0, 40) + "'");
+}
 
 void ShowProgress(int done, int total) {
   const int width = 40, filled = total ? width * done / total : width;
@@ -58,7 +69,7 @@ std::string DescribeRefinement(const RefineOptions& options, const std::vector<R
 std::string PersonFile(int person) { return "person-" + std::to_string(person) + ".bvh"; }
 
 // --people all: DIR/person-<k>.bvh per confirmed track, then DIR/tracks.json.
-Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const std::vector<SequenceMotion>& motions) {
+Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const std::vector<Motion>& motions) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return Status::IoError(dir + ": cannot create directory (" + ec.message() + ")");
@@ -69,7 +80,7 @@ Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const
   nlohmann::json people = nlohmann::json::array();
   int main_person = -1;
   for (size_t k = 0; k < motions.size(); ++k) {
-    MOCAPNET_RETURN_IF_ERROR(WriteBvhFile(dir + "/" + PersonFile(static_cast<int>(k)), motions[k].Finish()));
+    MOCAPNET_RETURN_IF_ERROR(WriteBvhFile(dir + "/" + PersonFile(static_cast<int>(k)), motions[k]));
     const TrackInfo& info = tracked.tracks[tracked.people[k]];
     people.push_back({{"person", k}, {"file", PersonFile(static_cast<int>(k))}, {"track", info.id},
                       {"detector_id", info.detector_id}, {"first_frame", info.first_frame},
@@ -103,6 +114,9 @@ int RunConvert(const std::vector<std::string>& argv) {
       .Option("--people", 1, "main", "main: one BVH of the main performer (the largest, most central person at\n"
               "                          the start, kept by the tracker); all: DIR/person-<k>.bvh per tracked\n"
               "                          person (k by first appearance) and DIR/tracks.json (mocapnet/tracking.h)")
+      .Option("--floor", 1, kDefaultFloor ? "on" : "off",
+              "on: learn the camera's pitch, roll and height from the motion, write it upright with the floor\n"
+              "                          at Y = 0 and planted feet locked (mocapnet/floor.h); off: the camera's frame")
       .Option("--quiet", 0, "", "no progress bar and no summary");
   AddCoordinatesOption(&args);
   AddCameraOptions(&args, true);
@@ -118,6 +132,7 @@ int RunConvert(const std::vector<std::string>& argv) {
   Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
   Result<RefineOptions> refine = ParseRefineOptions(args, kDefaultRefine);
+  Result<bool> floor = ParseOnOff(args, "--floor");
   const std::string people_mode = args.Get("--people");
   if (people_mode != "main" && people_mode != "all") {
     return Fail("convert", Status::InvalidArgument("--people must be main or all, got '" + people_mode + "'"));
@@ -125,7 +140,7 @@ int RunConvert(const std::vector<std::string>& argv) {
   const bool all = people_mode == "all";
   Result<Coordinates> coordinates = ReadCoordinatesOption(args);
   for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status(),
-                          refine.status(), coordinates.status()}) {
+                          refine.status(), floor.status(), coordinates.status()}) {
     if (!s.ok()) return Fail("convert", s);
   }
   Result<Camera> camera = ReadCameraOptions(args, *width, *height);
@@ -163,17 +178,24 @@ int RunConvert(const std::vector<std::string>& argv) {
   const double estimate_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - estimate_start).count();
   size_t estimated_points = 0;
   for (const PersonFrames& p : people) estimated_points += p.points.size();
+  std::vector<Motion> finished;
+  std::vector<FloorEstimate> floors(motions->size());
+  for (size_t k = 0; k < motions->size(); ++k) {
+    (*motions)[k].SetFloor(*floor);
+    finished.push_back((*motions)[k].Finish(&floors[k]));
+  }
   const std::string out = args.Get("-o");
-  if (Status s = all ? WritePeople(out, *tracked, *motions) : WriteBvhFile(out, motions->front().Finish()); !s.ok()) {
+  if (Status s = all ? WritePeople(out, *tracked, finished) : WriteBvhFile(out, finished.front()); !s.ok()) {
     return Fail("convert", s);
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!args.Has("--quiet")) {
     for (size_t k = 0; k < motions->size(); ++k) {
       const MotionAssembler& assembler = (*motions)[k].assembler();
-      std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints\n",
+      std::printf("%s: %d frames (+ T-pose), %d estimated, %d without a person, %d with too few joints; %s\n",
                   all ? (out + "/" + PersonFile(static_cast<int>(k))).c_str() : out.c_str(), assembler.frames(),
-                  assembler.estimated(), assembler.no_person(), assembler.too_few_points());
+                  assembler.estimated(), assembler.no_person(), assembler.too_few_points(),
+                  *floor ? DescribeFloor(floors[k]).c_str() : "floor: off (camera frame)");
     }
     std::printf("%s: %zu %s; coordinates %s%s, camera %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; "
                 "temporal: %s; %s\n",

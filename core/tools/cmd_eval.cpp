@@ -52,6 +52,15 @@ int RunSequence(const Args& args, const Estimator& estimator, const std::vector<
   o.joint_drop_probability = *joint_drop;
   o.frame_drop_probability = *frame_drop;
   o.temporal = *temporal;
+  Result<std::optional<CameraMount>> mount = ReadCameraMount(args);
+  if (!mount.ok()) return Fail("eval", mount.status());
+  o.mount = *mount;
+  if (args.Has("--floor")) {
+    const std::string v = args.Get("--floor");
+    if (v != "on" && v != "off") return Fail("eval", Status::InvalidArgument("--floor must be on or off, got '" + v.substr(0, 40) + "'"));
+    o.floor = v == "on";
+    if (!o.mount) o.mount = CameraMount{0, 0, 1500};
+  }
   Result<SequenceReport> report = RunSequenceEvaluation(estimator, files, o);
   if (!report.ok()) return Fail("eval", report.status());
   const std::string text = format == "json" ? FormatSequenceJson(*report) : FormatSequenceMarkdown(*report);
@@ -92,8 +101,12 @@ int RunEval(const std::vector<std::string>& argv) {
       .Option("--layout", 1, "internal", "the detector layout to render: only the points it gives are shown\n"
               "                          (body25-hands, body25, coco18, coco17, coco-wholebody, halpe26,\n"
               "                          mediapipe33, internal = all 57)")
-      .Option("--body-only", 0, "", "the same as --layout body25: the hand points of every frame hidden");
+      .Option("--body-only", 0, "", "the same as --layout body25: the hand points of every frame hidden")
+      .Option("--floor", 1, "", "with --sequence: score the floor (mocapnet/floor.h) of the last setting with it on or\n"
+              "                          off: ankle height, lean, foot contact, sliding, the recovered floor; the clips\n"
+              "                          stand on the floor before the camera of --camera-pitch/-roll/-height");
   AddCameraOptions(&args, false);
+  AddCameraMountOptions(&args);
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kCausal, false);
   AddRefineOptions(&args, false);
@@ -127,6 +140,10 @@ int RunEval(const std::vector<std::string>& argv) {
   Result<Camera> camera = ReadCameraOptions(args, o.generator.camera.width, o.generator.camera.height);
   if (!camera.ok()) return Fail("eval", camera.status());
   o.generator.camera = *camera;
+  if (!args.Has("--sequence") && (args.Has("--floor") || args.Has("--camera-pitch") || args.Has("--camera-roll") ||
+                                   args.Has("--camera-height"))) {
+    return Fail("eval", Status::InvalidArgument("--floor and --camera-pitch/-roll/-height need --sequence"));
+  }
   if (args.Has("--sequence") && (o.oracle || args.Has("--baseline-split"))) {
     return Fail("eval", Status::InvalidArgument("--sequence scores temporal settings: no --oracle or baselines"));
   }

@@ -65,28 +65,50 @@ Status WriteSamples(const SampleGenerator& gen, int count, const std::string& di
 // Consecutive poses seen by one fixed camera: the clip's first frame is put
 // 4 m in front of the camera, turned by `heading` about the vertical axis;
 // later frames keep their own root motion relative to the first.
+// With a camera mount the clip stands on the floor instead: its own
+// heights, lifted or lowered so its lowest sole (floor.h) touches Y = 0, its
+// first root 4 m ahead along the floor, and the camera above the world
+// origin sees it through ToCameraFrame (floor.h); ground_truth.bvh is what
+// the camera sees, ground_truth-world.bvh the motion upright on its floor.
 Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int count, double heading,
-                     const std::string& dir, bool realism, std::uint64_t seed) {
+                     const std::string& dir, bool realism, std::uint64_t seed, const std::optional<CameraMount>& mount) {
   SampleWriter out(dir, count);
   MOCAPNET_RETURN_IF_ERROR(out.Open());
   const Camera& camera = gen.options().camera;
-  const Eigen::Vector3d anchor = CameraToWorld(camera.BackProject(camera.cx, camera.cy, 4000.0));
+  const Eigen::Vector3d anchor =
+      mount ? Eigen::Vector3d(0, 0, 4000.0) : CameraToWorld(camera.BackProject(camera.cx, camera.cy, 4000.0));
   const Eigen::Matrix3d turn = AxisRotation(ChannelType::kYrotation, heading);
+  Motion placed;
+  placed.armature = CanonicalArmature();
+  placed.frame_time = library.clip_pose_interval.empty() ? 1.0 / 30 : library.clip_pose_interval[0];
+  placed.frames.resize(count, canonical::kChannelCount);
+  for (int f = 0; f < count; ++f) {
+    const int pose = f % library.pose_count();
+    double* row = placed.frames.row(f).data();
+    for (int c = 0; c < canonical::kChannelCount; ++c) row[c] = library.poses(pose, c);
+    Eigen::Vector3d moved = library.poses.row(pose).head<3>().transpose() - library.poses.row(0).head<3>().transpose();
+    if (mount) moved.y() = library.poses(pose, 1);  // on the floor: heights are the clip's own
+    const Eigen::Vector3d root = anchor + turn * moved;
+    for (int c = 0; c < 3; ++c) row[c] = root[c];
+    TurnRootAboutVertical(heading, row);
+  }
+  Motion seen = placed;
+  if (mount) {
+    const FootTrack feet = TrackFeet(placed, Eigen::Vector3d::UnitY(), 0.0, 1.0 / placed.frame_time);
+    double lowest = 1e300;
+    for (const auto& h : feet.height_mm) lowest = std::min({lowest, h[0], h[1]});
+    placed.frames.col(1).array() -= lowest;
+    seen = ToCameraFrame(placed, *mount);
+  }
   std::mt19937_64 rng(seed);
   Sample s;
   for (int f = 0; f < count; ++f) {
-    const int pose = f % library.pose_count();
-    std::array<double, canonical::kChannelCount> row;
-    for (int c = 0; c < canonical::kChannelCount; ++c) row[c] = library.poses(pose, c);
-    const Eigen::Vector3d moved = library.poses.row(pose).head<3>().transpose() - library.poses.row(0).head<3>().transpose();
-    const Eigen::Vector3d root = anchor + turn * moved;
-    for (int c = 0; c < 3; ++c) row[c] = root[c];
-    TurnRootAboutVertical(heading, row.data());
-    if (!gen.Render(row.data(), &s, &rng, false, realism)) {
+    if (!gen.Render(seen.frames.row(f).data(), &s, &rng, false, realism)) {
       return Status::InvalidArgument("frame " + std::to_string(f) + " leaves the image");
     }
     MOCAPNET_RETURN_IF_ERROR(out.Add(s, camera));
   }
+  if (mount) MOCAPNET_RETURN_IF_ERROR(WriteBvhFile(dir + "/ground_truth-world.bvh", placed));
   return out.Finish();
 }
 
@@ -139,6 +161,7 @@ int RunSynth(const std::vector<std::string>& argv) {
       .Option("--people", 1, "2", "with --scene: number of performers (1 to 3)")
       .Option("--ids", 0, "", "with --scene: give each performer a detector person_id (100 + p)");
   AddCameraOptions(&args, false);
+  AddCameraMountOptions(&args);
   if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
   if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
   Result<int> count = args.Integer("--count", 1, 1000000);
@@ -186,7 +209,10 @@ int RunSynth(const std::vector<std::string>& argv) {
   } else if (args.Has("--sequence")) {
     Result<double> heading = args.Has("--heading") ? args.Number("--heading", -360, 360) : Result<double>(180.0);
     if (!heading.ok()) return Fail("synth", heading.status());
-    if (Status s = WriteSequence(gen, *library, *count, *heading, dir, args.Has("--noisy"), options.seed); !s.ok()) {
+    Result<std::optional<CameraMount>> mount = ReadCameraMount(args);
+    if (!mount.ok()) return Fail("synth", mount.status());
+    if (Status s = WriteSequence(gen, *library, *count, *heading, dir, args.Has("--noisy"), options.seed, *mount);
+        !s.ok()) {
       return Fail("synth", s);
     }
   } else if (Status s = WriteSamples(gen, *count, dir); !s.ok()) {

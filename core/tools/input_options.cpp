@@ -24,6 +24,23 @@ void AddCameraOptions(Args* args, bool focal) {
   if (focal) args->Option("--focal", 1, "", "instead of --fov: focal length in pixels (fx = fy)");
 }
 
+void AddCameraMountOptions(Args* args) {
+  args->Option("--camera-pitch", 1, "0", "the camera looks down by this many degrees at the floor (with --camera-height;\n"
+               "                          the motion stands on the floor in front of it)")
+      .Option("--camera-roll", 1, "0", "the camera is rolled by this many degrees about its viewing axis")
+      .Option("--camera-height", 1, "1500", "the camera's height above the floor, mm");
+}
+
+Result<std::optional<CameraMount>> ReadCameraMount(const Args& args) {
+  if (!args.Has("--camera-pitch") && !args.Has("--camera-roll") && !args.Has("--camera-height")) {
+    return std::optional<CameraMount>();
+  }
+  Result<double> pitch = args.Number("--camera-pitch", -89, 89), roll = args.Number("--camera-roll", -89, 89),
+                 height = args.Number("--camera-height", 0, 100000);
+  for (const Status& s : {pitch.status(), roll.status(), height.status()}) MOCAPNET_RETURN_IF_ERROR(s);
+  return std::optional<CameraMount>(CameraMount{*pitch, *roll, *height});
+}
+
 Result<Camera> ReadCameraOptions(const Args& args, int width, int height) {
   if (args.Has("--focal")) {
     if (args.Has("--fov")) return Status::InvalidArgument("give either --fov or --focal, not both");

@@ -18,7 +18,10 @@
 #include <string>
 
 #include "args.h"
+#include <optional>
+
 #include "mocapnet/camera.h"
+#include "mocapnet/floor.h"
 #include "mocapnet/keypoints.h"
 
 namespace mocapnet::tools {
@@ -30,6 +33,12 @@ Result<Coordinates> ReadCoordinatesOption(const Args& args);
 void AddCameraOptions(Args* args, bool focal);
 // The camera for a width x height frame; errors name the option.
 Result<Camera> ReadCameraOptions(const Args& args, int width, int height);
+// --camera-pitch, --camera-roll, --camera-height (synth, eval): a camera
+// mounted above a floor (mocapnet/floor.h). ReadCameraMount gives nullopt
+// when none of them is given; errors name the option.
+void AddCameraMountOptions(Args* args);
+Result<std::optional<CameraMount>> ReadCameraMount(const Args& args);
+
 // "60 deg fov (fx 1662.8)", for summaries.
 std::string DescribeCamera(const Camera& camera);
 

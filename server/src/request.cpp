@@ -139,6 +139,15 @@ Result<RefineOptions> RefineField(const json& request) {
   return options;
 }
 
+Result<bool> FloorField(const json& request, bool absent) {
+  const json* floor = FindField(request, "floor");
+  if (!floor) return absent;
+  if (floor->is_boolean()) return floor->get<bool>();
+  if (floor->is_string() && (*floor == "on" || *floor == "off")) return *floor == "on";
+  return Status::InvalidArgument("\"floor\" is " + (floor->is_string() ? "'" + floor->get<std::string>().substr(0, 40) + "'" : TypeName(*floor)) +
+                                 ", expected true, false, \"on\" or \"off\"");
+}
+
 json RefineJson(const RefineOptions& options) {
   json out = json::object();
   for (std::string_view field : RefineOptionFields()) {

@@ -83,6 +83,11 @@ Result<RefineOptions> RefineField(const json& request);
 // The options as that object, every field set.
 json RefineJson(const RefineOptions& options);
 
+// The optional "floor" field (mocapnet/floor.h) of /v1/bvh and session
+// opens: true / false (or "on" / "off"); absent: `absent`. Errors name the
+// field.
+Result<bool> FloorField(const json& request, bool absent);
+
 // The optional "format" field.
 Result<std::optional<KeypointFormat>> FormatField(const json& request);
 // The optional "coordinates" field.

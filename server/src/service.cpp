@@ -6,11 +6,17 @@
 
 #include "mocapnet/armature.h"
 #include "mocapnet/bvh.h"
+#include "mocapnet/floor.h"
 #include "mocapnet/keypoint_json.h"
 
 namespace mocapnet::server {
 
 namespace {
+
+// "floor" in /v1/bvh and session requests when absent: off, so a request
+// gets the camera-frame motion it always got; clients ask for the floor
+// (mocapnet-client sends `mocapnet convert`'s default, README.md "Floor").
+constexpr bool kDefaultFloor = false;
 
 using Seconds = std::chrono::duration<double>;
 
@@ -278,6 +284,13 @@ Reply Service::Estimate(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(request, &refine, &refiner)) return *refused;
+  // Single frames have no sequence to learn a floor from: they stay in the camera frame.
+  if (Result<bool> floor = FloorField(request, false); !floor.ok() || *floor) {
+    return ErrorReply(400, "invalid_request",
+                      floor.ok() ? "floor: /v1/estimate keeps the camera frame (a single frame has no floor to learn); "
+                                   "ask /v1/bvh or a session for \"floor\": true"
+                                 : floor.status().message());
+  }
   std::vector<PoseEstimate> estimates(e.frames.points.size());
   const auto estimate_start = Clock::now();
   e.engine->batcher->Estimate(e.frames.points, estimates);
@@ -318,18 +331,23 @@ Reply Service::Convert(const json& request) {
   if (std::optional<Reply> refused = FindRefiner(fields, &refine, &refiner)) return *refused;
   StatelessFrames e;
   if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
+  Result<bool> floor = FloorField(fields, kDefaultFloor);
+  if (!floor.ok()) return BadRequest("invalid_request", floor.status());
   Result<SequenceMotion> motion = SequenceMotion::Create(*temporal, *fps, *e.engine->model);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
+  motion->SetFloor(*floor);
   RefineSequenceState refined;
   AppendToMotion(*e.engine, e.frames, e.camera, refiner.get(), &refined, &*motion);
   Reply r;
-  r.file = FormatBvh(motion->Finish());
+  FloorEstimate estimate;
+  r.file = FormatBvh(motion->Finish(&estimate));
   r.content_type = kBvhContentType;
   r.body = {{"frames", motion->frames()},
             {"estimated", motion->assembler().estimated()},
             {"filename", "mocapnet.bvh"},
             {"temporal", DescribeTemporalOptions(*temporal)},
-            {"refine", DescribeRefineOptions(refine)}};
+            {"refine", DescribeRefineOptions(refine)},
+            {"floor", *floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
   return r;
 }
 
@@ -356,8 +374,12 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
   settings.temporal = *temporal;
   if (std::optional<Reply> refused = FindRefiner(request, &settings.refine, &settings.refiner)) return *refused;
+  Result<bool> floor = FloorField(request, kDefaultFloor);
+  if (!floor.ok()) return BadRequest("invalid_request", floor.status());
+  settings.floor = *floor;
   Result<SequenceMotion> motion = SequenceMotion::Create(settings.temporal, settings.fps, *engine->model);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
+  motion->SetFloor(settings.floor);
   const auto proposed = request.find("session");
   if (proposed != request.end() && !proposed->is_string()) {
     return ErrorReply(400, "invalid_request", "\"session\" must be a string of 32 hex digits");
@@ -397,7 +419,8 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"temporal", TemporalJson(settings.temporal)},
            {"temporal_description", DescribeTemporalOptions(settings.temporal)},
            {"refine", RefineJson(settings.refine)},
-           {"refine_description", DescribeRefineOptions(settings.refine)}});
+           {"refine_description", DescribeRefineOptions(settings.refine)},
+           {"floor", settings.floor}});
 }
 
 Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, const std::string& client, Reply* error) {
@@ -477,13 +500,15 @@ Reply Service::SessionBvh(const std::string& id, const std::string& client) {
   std::lock_guard<std::mutex> lock(session.mutex);
   session.last_used = Clock::now();
   Reply r;
-  r.file = FormatBvh(session.motion.Finish());
+  FloorEstimate estimate;
+  r.file = FormatBvh(session.motion.Finish(&estimate));
   r.content_type = kBvhContentType;
   r.body = {{"session", session.id},
             {"frames", session.motion.frames()},
             {"filename", "mocapnet-" + session.id + ".bvh"},
             {"temporal", DescribeTemporalOptions(session.settings.temporal)},
-            {"refine", DescribeRefineOptions(session.settings.refine)}};
+            {"refine", DescribeRefineOptions(session.settings.refine)},
+            {"floor", session.settings.floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
   return r;
 }
 

@@ -51,6 +51,7 @@ struct SessionSettings {
   TemporalOptions temporal;
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false
+  bool floor = false;  // the motion upright on its floor (mocapnet/floor.h, SequenceMotion::SetFloor)
 };
 
 class Session {

@@ -106,8 +106,9 @@ struct FloorEstimate {
 // camera at height 0.
 FloorEstimate EstimateFloor(const Motion& motion, double fps);
 
-// The motion upright (see the header), every row.
-Motion ToUpright(const Motion& motion, const FloorEstimate& floor);
+// The motion upright (see the header), every row; the horizontal origin
+// is under the root of `origin_row` (a motion row) if given, else of row 0.
+Motion ToUpright(const Motion& motion, const FloorEstimate& floor, const double* origin_row = nullptr);
 
 // The inverse: an upright world motion (floor at Y = 0) as the camera on
 // `mount`, above the world origin, sees it (camera BVH frame), every row.

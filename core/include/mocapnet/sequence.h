@@ -46,6 +46,9 @@ class MotionAssembler {
 
   // The whole motion on the canonical armature (frames() + 1 rows).
   Motion Finish() const;
+  // The last min(rows, frames()) frames as Finish() shows them, without the
+  // T-pose row (the live floor estimate's window, floor.h).
+  Motion Tail(int rows) const;
 
  private:
   double frame_time_;

@@ -15,17 +15,31 @@
 // (SmoothOffline); the poses Append reports are then the unsmoothed ones
 // (held over missing frames), since later frames are not known yet.
 //
+// Floor (SetFloor(true), floor.h): Finish() gives the motion upright with
+// the floor at Y = 0 and the planted feet locked (StandOnFloor over the
+// whole sequence). The live path cannot see the future: from the
+// kLiveFloorFrames-th frame on, the poses Append reports are put upright
+// with the floor estimated from the latest kLiveFloorWindow frames so far
+// (re-estimated every kLiveFloorFrames frames, so a live pose can shift a
+// little at each update), without foot locking; before that they stay in
+// the camera frame. Single frames are never put upright.
+//
 // Thread safety: one thread at a time.
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <span>
 #include <vector>
 
+#include "mocapnet/floor.h"
 #include "mocapnet/sequence.h"
 #include "mocapnet/temporal.h"
 
 namespace mocapnet {
+
+inline constexpr int kLiveFloorFrames = 30;
+inline constexpr int kLiveFloorWindow = 900;
 
 class SequenceMotion {
  public:
@@ -50,16 +64,31 @@ class SequenceMotion {
   const MotionAssembler& assembler() const { return assembler_; }
   const TemporalOptions& options() const { return filter_.options(); }
 
-  Motion Finish() const;
+  // Off by default. The live path follows it from the next Append on;
+  // Finish() whenever it is called.
+  void SetFloor(bool on) { floor_ = on; }
+  bool floor() const { return floor_; }
+  // The floor the live path uses now (empty before the first estimate).
+  const std::optional<FloorEstimate>& live_floor() const { return live_floor_; }
+
+  // With the floor on, `floor`, if set, gets the whole sequence's floor.
+  Motion Finish(FloorEstimate* floor = nullptr) const;
 
  private:
   SequenceMotion(SequenceFilter filter, double fps);
+  Motion Assemble() const;  // the camera-frame motion
+  // The live pose upright (floor on), or `pose` itself before the first floor estimate.
+  const std::array<double, canonical::kChannelCount>* LiveUpright(const std::array<double, canonical::kChannelCount>& pose);
 
   SequenceFilter filter_;
   double fps_;
   MotionAssembler assembler_;
   std::vector<PoseEstimate> unfiltered_;  // kOffline only: every frame, for Finish()
   std::vector<bool> no_person_;           // kOffline only
+  bool floor_ = false;
+  std::optional<FloorEstimate> live_floor_;
+  std::optional<std::array<double, canonical::kChannelCount>> first_pose_;  // the live origin
+  std::array<double, canonical::kChannelCount> live_pose_{};
 };
 
 }  // namespace mocapnet

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "mocapnet/kinematics.h"
+#include "mocapnet/sequence.h"
 #include "mocapnet/offline/evaluate.h"
 
 namespace mocapnet {
@@ -28,7 +29,8 @@ constexpr int kSettingCount = 7, kUnrefinedSettings = 4, kReference = 1;  // lag
 // One clip as a video: the true rows and what the camera saw (nullopt: the
 // person left the image).
 struct Clip {
-  std::vector<Row> truth;
+  std::vector<Row> truth;  // camera frame
+  Motion world;            // with a mount: the truth upright on its floor
   std::vector<std::optional<Keypoints2D>> seen;
   double fps = 30;
 };
@@ -63,6 +65,67 @@ Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen
       const Eigen::Vector3d root = anchor + turn * moved;
       for (int k = 0; k < 3; ++k) row[position[k]] = root[k];
       TurnRootAboutVertical(heading, row.data());
+      const bool in_image = gen.Render(row.data(), &s, rng, false, false);
+      clip.truth.push_back(row);
+      clip.seen.push_back(in_image ? std::optional<Keypoints2D>(s.keypoints) : std::nullopt);
+      seen += in_image;
+    }
+    if (seen > best_seen) {
+      best = std::move(clip);
+      best_seen = seen;
+    }
+  }
+  return best;
+}
+
+Motion RowsToMotion(const std::vector<Row>& rows, double frame_time) {
+  Motion m;
+  m.armature = CanonicalArmature();
+  m.frame_time = frame_time;
+  m.frames.resize(rows.size(), canonical::kChannelCount);
+  for (size_t r = 0; r < rows.size(); ++r) {
+    for (int c = 0; c < canonical::kChannelCount; ++c) m.frames(r, c) = rows[r][c];
+  }
+  return m;
+}
+
+// Places the whole clip on the floor in front of the mounted camera (see
+// the header), the best of 2 * kPlacements tries as PlaceClip.
+Clip PlaceOnFloor(const PoseLibrary& library, int poses, const SampleGenerator& gen, const CameraMount& mount,
+                  std::mt19937_64* rng) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int f = 0; f < poses; ++f) {
+    for (int k = 0; k < 3; ++k) mean[k] += library.poses(f, k) / poses;
+  }
+  const GeneratorOptions& g = gen.options();
+  const Eigen::Matrix3d up = UprightRotation(mount);
+  Clip best;
+  int best_seen = -1;
+  Sample s;
+  for (int attempt = 0; attempt < 2 * kPlacements && best_seen < poses; ++attempt) {
+    const double heading = Uniform(rng, -180.0, 180.0);
+    const Eigen::Matrix3d turn = AxisRotation(ChannelType::kYrotation, heading);
+    const Eigen::Vector3d seen_at = CameraToWorld(g.camera.BackProject(
+        Uniform(rng, 0.0, g.camera.width), Uniform(rng, 0.0, g.camera.height), Uniform(rng, g.depth_min_mm, g.depth_max_mm)));
+    Eigen::Vector3d anchor = up * seen_at;  // horizontal place in the world; heights are the clip's own
+    anchor.y() = 0;
+    Clip clip;
+    std::vector<Row> world;
+    for (int f = 0; f < poses; ++f) {
+      Row row;
+      for (int c = 0; c < canonical::kChannelCount; ++c) row[c] = library.poses(f, c);
+      Eigen::Vector3d moved(row[0] - mean.x(), 0, row[2] - mean.z());
+      const Eigen::Vector3d root = anchor + turn * moved + Eigen::Vector3d(0, row[1], 0);
+      for (int k = 0; k < 3; ++k) row[k] = root[k];
+      TurnRootAboutVertical(heading, row.data());
+      world.push_back(row);
+    }
+    clip.world = RowsToMotion(world, library.clip_pose_interval[0]);
+    const Motion seen_motion = ToCameraFrame(clip.world, mount);
+    int seen = 0;
+    for (int f = 0; f < poses; ++f) {
+      Row row;
+      for (int c = 0; c < canonical::kChannelCount; ++c) row[c] = seen_motion.frames(f, c);
       const bool in_image = gen.Render(row.data(), &s, rng, false, false);
       clip.truth.push_back(row);
       clip.seen.push_back(in_image ? std::optional<Keypoints2D>(s.keypoints) : std::nullopt);
@@ -227,6 +290,97 @@ double BestLag(const Tally& t) {
   return best - kMaxLag + offset;
 }
 
+// Sums of the floor scores at one noise level.
+struct FloorTally {
+  int frames = 0, clips = 0, contact_frames = 0, slide_terms = 0, truth_slide_terms = 0;
+  double ankle_median = 0, truth_median = 0, ankle_spread = 0, truth_spread = 0, lean = 0, truth_lean = 0;
+  double contact_height = 0, sliding = 0, truth_sliding = 0, tilt = 0, height_error = 0;
+};
+
+struct BodyTrack {
+  std::vector<double> lower_ankle, lean;
+  std::vector<Eigen::Vector3d> ankle[2];
+};
+
+BodyTrack TrackBody(const Motion& m, int first) {
+  const Armature& a = m.armature;
+  const int hip = a.FindJoint("hip"), neck = a.FindJoint("neck"), ankle[2] = {a.FindJoint("lFoot"), a.FindJoint("rFoot")};
+  BodyTrack b;
+  JointTransforms t;
+  for (int r = first; r < m.frame_count(); ++r) {
+    ForwardKinematics(a, m.frames.row(r).data(), &t);
+    b.lower_ankle.push_back(std::min(t.positions[ankle[0]].y(), t.positions[ankle[1]].y()));
+    const Eigen::Vector3d spine = (t.positions[neck] - t.positions[hip]).normalized();
+    b.lean.push_back(std::acos(std::clamp(spine.y(), -1.0, 1.0)) * 180.0 / M_PI);
+    for (int k = 0; k < 2; ++k) b.ankle[k].push_back(t.positions[ankle[k]]);
+  }
+  return b;
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+double Spread(const std::vector<double>& v) {
+  if (v.empty()) return 0;
+  double mean = 0, sq = 0;
+  for (double x : v) mean += x / v.size();
+  for (double x : v) sq += (x - mean) * (x - mean) / v.size();
+  return std::sqrt(sq);
+}
+double Mean(const std::vector<double>& v) {
+  double sum = 0;
+  for (double x : v) sum += x;
+  return v.empty() ? 0 : sum / v.size();
+}
+
+// The floor scores of one clip's output (see the header), from its first estimated frame on.
+void ScoreFloor(const Clip& clip, const std::vector<PoseEstimate>& out, double fps, const CameraMount& mount,
+                bool floor_on, int first, FloorTally* t) {
+  MotionAssembler assembler(1.0 / fps);
+  for (size_t f = 0; f < out.size(); ++f) assembler.AddEstimate(out[f], !clip.seen[f].has_value());
+  Motion motion = assembler.Finish();
+  FloorEstimate estimate;  // off: the camera's own frame, Y up at the camera's height 0
+  if (floor_on) motion = StandOnFloor(motion, fps, &estimate);
+  motion.frames = motion.frames.bottomRows(motion.frame_count() - 1).eval();  // without the T-pose
+  const BodyTrack o = TrackBody(motion, first), w = TrackBody(clip.world, first);
+  const Eigen::Vector3d true_up = UprightRotation(mount).transpose() * Eigen::Vector3d::UnitY();
+  const int n = static_cast<int>(o.lean.size());
+  t->frames += n;
+  ++t->clips;
+  t->ankle_median += Median(o.lower_ankle);
+  t->truth_median += Median(w.lower_ankle);
+  t->ankle_spread += Spread(o.lower_ankle);
+  t->truth_spread += Spread(w.lower_ankle);
+  t->lean += Mean(o.lean);
+  t->truth_lean += Mean(w.lean);
+  t->tilt += std::acos(std::clamp(estimate.up.normalized().dot(true_up), -1.0, 1.0)) * 180.0 / M_PI;
+  t->height_error += std::fabs(estimate.mount.height_mm - mount.height_mm);
+  std::vector<double> soles;
+  // The truth's contacts, on its own floor level (the lowest tenth of its sole heights).
+  const FootTrack truth_feet = TrackFeet(clip.world, Eigen::Vector3d::UnitY(), 0.0, fps);
+  for (const auto& h : truth_feet.height_mm) soles.push_back(std::min(h[0], h[1]));
+  std::vector<double> sorted = soles;
+  std::sort(sorted.begin(), sorted.end());
+  const double level = sorted.empty() ? 0.0 : sorted[sorted.size() / 10];
+  const std::vector<std::array<bool, 2>> contacts =
+      DetectContacts(TrackFeet(clip.world, Eigen::Vector3d::UnitY(), level, fps));
+  const auto horizontal = [](const Eigen::Vector3d& d) { return std::hypot(d.x(), d.z()); };
+  for (int k = 0; k < n; ++k) {
+    for (int foot = 0; foot < 2; ++foot) {
+      const int f = first + k;
+      if (!contacts[f][foot]) continue;
+      ++t->contact_frames;
+      t->contact_height += std::fabs(o.ankle[foot][k].y() - w.ankle[foot][k].y());
+      if (k == 0 || !contacts[f - 1][foot]) continue;
+      t->sliding += horizontal(o.ankle[foot][k] - o.ankle[foot][k - 1]);
+      t->truth_sliding += horizontal(w.ankle[foot][k] - w.ankle[foot][k - 1]);
+      ++t->slide_terms;
+    }
+  }
+}
+
 }  // namespace
 
 Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const std::vector<std::string>& files,
@@ -240,6 +394,15 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
   std::vector<Tally> tallies(kSettingCount * o.noise_pixels.size());
   const int settings = o.refiner ? kSettingCount : kUnrefinedSettings;
   Estimator::Workspace ws;
+  if (o.floor && !o.mount) return Status::InvalidArgument("a floor evaluation needs a camera mount");
+  if (o.mount) {
+    MOCAPNET_RETURN_IF_ERROR(ValidateCameraMount(*o.mount));
+    char text[160];
+    std::snprintf(text, sizeof text, "pitch %g deg, roll %g deg, height %g mm", o.mount->pitch_degrees,
+                  o.mount->roll_degrees, o.mount->height_mm);
+    report.mount = text;
+  }
+  std::vector<FloorTally> floor_tallies(o.noise_pixels.size());
   for (size_t fi = 0; fi < files.size(); ++fi) {
     LibraryOptions lo;
     lo.stride = o.stride;
@@ -251,7 +414,8 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
     g.drop_probability = 0;
     const SampleGenerator gen(&*library, g, ClassA(), 0);
     std::mt19937_64 placement_rng(o.seed * 0x9E3779B97F4A7C15ull + fi);
-    const Clip clip = PlaceClip(*library, poses, gen, &placement_rng);
+    const Clip clip = o.mount ? PlaceOnFloor(*library, poses, gen, *o.mount, &placement_rng)
+                              : PlaceClip(*library, poses, gen, &placement_rng);
     const double fps = 1.0 / library->clip_pose_interval[0];
     char line[512];
     std::snprintf(line, sizeof line, "%s: %d frames at %.0f fps", std::filesystem::path(files[fi]).filename().c_str(),
@@ -272,6 +436,7 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
         if (s == kReference) continue;
         ScoreClip(clip, (*out)[s], reference, first, classes, &tallies[ni * kSettingCount + s], &relative);
       }
+      if (o.floor) ScoreFloor(clip, (*out)[settings - 1], fps, *o.mount, *o.floor, first, &floor_tallies[ni]);
     }
   }
   for (size_t ni = 0; ni < o.noise_pixels.size(); ++ni) {
@@ -293,6 +458,27 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
       report.rows.push_back(r);
     }
   }
+  for (size_t ni = 0; o.floor && ni < o.noise_pixels.size(); ++ni) {
+    const FloorTally& t = floor_tallies[ni];
+    const double clips = std::max(1, t.clips);
+    FloorScores f;
+    f.setting = std::string(kSettings[settings - 1]) + (*o.floor ? " + floor on" : " + floor off");
+    f.noise = o.noise_pixels[ni];
+    f.frames = t.frames;
+    f.ankle_median = t.ankle_median / clips;
+    f.truth_ankle_median = t.truth_median / clips;
+    f.ankle_spread = t.ankle_spread / clips;
+    f.truth_ankle_spread = t.truth_spread / clips;
+    f.lean = t.lean / clips;
+    f.truth_lean = t.truth_lean / clips;
+    f.contact_frames = t.contact_frames;
+    f.contact_height_error = t.contact_height / std::max(1, t.contact_frames);
+    f.sliding = t.sliding / std::max(1, t.slide_terms);
+    f.truth_sliding = t.truth_sliding / std::max(1, t.slide_terms);
+    f.floor_tilt = t.tilt / clips;
+    f.floor_height_error = t.height_error / clips;
+    report.floor.push_back(f);
+  }
   return report;
 }
 
@@ -310,6 +496,21 @@ std::string FormatSequenceMarkdown(const SequenceReport& r) {
                   s.root_error, s.root_jitter, s.flips, 100.0 * s.class_right, s.lag_frames);
     out += line;
   }
+  if (!r.mount.empty()) out += "\nCamera: " + r.mount + "\n";
+  if (!r.floor.empty()) {
+    out += "\n| setting | noise σ (px) | frames | lower ankle median (mm) | truth | lower ankle spread (mm) | truth "
+           "| mean lean (°) | truth | contact foot-frames | contact height error (mm) | sliding (mm/frame) | truth "
+           "| floor tilt (°) | floor height error (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    for (const FloorScores& f : r.floor) {
+      char line[400];
+      std::snprintf(line, sizeof line,
+                    "| %s | %g | %d | %.0f | %.0f | %.0f | %.0f | %.1f | %.1f | %d | %.0f | %.1f | %.1f | %.1f | %.0f |\n",
+                    f.setting.c_str(), f.noise, f.frames, f.ankle_median, f.truth_ankle_median, f.ankle_spread,
+                    f.truth_ankle_spread, f.lean, f.truth_lean, f.contact_frames, f.contact_height_error, f.sliding,
+                    f.truth_sliding, f.floor_tilt, f.floor_height_error);
+      out += line;
+    }
+  }
   return out;
 }
 
@@ -323,7 +524,18 @@ std::string FormatSequenceJson(const SequenceReport& r) {
                     {"root_jitter_mm_per_frame2", s.root_jitter}, {"flips", s.flips},
                     {"class_side_right", s.class_right}, {"lag_frames", s.lag_frames}});
   }
-  return json{{"clips", r.clips}, {"temporal", r.temporal}, {"rows", rows}}.dump(2) + "\n";
+  json floor = json::array();
+  for (const FloorScores& f : r.floor) {
+    floor.push_back({{"setting", f.setting}, {"noise_px", f.noise}, {"frames", f.frames},
+                     {"lower_ankle_median_mm", f.ankle_median}, {"truth_lower_ankle_median_mm", f.truth_ankle_median},
+                     {"lower_ankle_spread_mm", f.ankle_spread}, {"truth_lower_ankle_spread_mm", f.truth_ankle_spread},
+                     {"mean_lean_degrees", f.lean}, {"truth_mean_lean_degrees", f.truth_lean},
+                     {"contact_foot_frames", f.contact_frames}, {"contact_height_error_mm", f.contact_height_error},
+                     {"sliding_mm_per_frame", f.sliding}, {"truth_sliding_mm_per_frame", f.truth_sliding},
+                     {"floor_tilt_degrees", f.floor_tilt}, {"floor_height_error_mm", f.floor_height_error}});
+  }
+  return json{{"clips", r.clips}, {"temporal", r.temporal}, {"rows", rows}, {"mount", r.mount}, {"floor", floor}}.dump(2) +
+         "\n";
 }
 
 }  // namespace mocapnet

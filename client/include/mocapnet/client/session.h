@@ -49,6 +49,7 @@ struct SessionSettings {
   std::optional<Camera> camera;     // sent as "camera" {fx, fy, cx, cy}; the server's default (60 deg) when absent
   bool refine = false;              // fit the pose to the keypoints (mocapnet/refine.h); off is the server's default
   int refine_iterations = 0;        // with refine: at most this many iterations; 0 the server's default
+  bool floor = false;               // the motion upright on its floor (mocapnet/floor.h); off is the server's default
 };
 
 // The request bodies.

@@ -40,13 +40,36 @@
 //     "hysteresis" output's at t - L (parabolic sub-frame refinement); the
 //     filters' added latency.
 //
+// Floor (floor.h). With a camera mount, each clip is instead placed on the
+// floor (its own Y, the CMU floor at Y = 0) in front of a camera at that
+// height, pitch and roll above the world origin: a random heading, the
+// clip's mean root under a random image point at a random depth; the
+// camera sees it through ToCameraFrame. With `floor` set as well, the last
+// setting ("refine + offline" with a refiner, else "offline") is assembled
+// as `mocapnet convert` does (MotionAssembler) and, with floor on, put
+// upright with its feet locked (StandOnFloor; off: the camera frame as
+// written), then scored against the upright truth per noise level:
+//   * the lower ankle's height: median and spread (standard deviation)
+//     over frames, output and truth (the output's floor is Y = 0 of its
+//     frame: with floor off, the camera's);
+//   * lean: the mean angle between hip-to-neck and +Y, output and truth;
+//   * contact: over the truth's contact frames (DetectContacts on the
+//     truth), the mean |ankle height - truth's| and the mean horizontal
+//     ankle movement per frame (sliding, mm / frame), output and truth;
+//   * the recovered floor: the angle between its normal and the true up
+//     (off: the camera's own Y, i.e. the camera's tilt), and its height
+//     error.
+//
 // Thread safety: pure function.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include <optional>
+
 #include "mocapnet/estimator.h"
+#include "mocapnet/floor.h"
 #include "mocapnet/offline/dataset.h"
 #include "mocapnet/refine.h"
 #include "mocapnet/temporal.h"
@@ -64,6 +87,22 @@ struct SequenceEvaluationOptions {
   GeneratorOptions generator;  // camera, depth range, occlusion
   const Refiner* refiner = nullptr;  // null: no refined settings
   PointMask layout = LayoutPoints(KeypointFormat::kInternal, false);  // as EvaluationOptions::layout
+  std::optional<CameraMount> mount;  // the camera above a floor (see above); nullopt: the generator's placement
+  std::optional<bool> floor;         // with a mount: score the floor with it on or off
+};
+
+struct FloorScores {
+  std::string setting;  // "offline" or "refine + offline", then " + floor on|off"
+  double noise = 0;
+  int frames = 0;
+  double ankle_median = 0, truth_ankle_median = 0;  // mm, the lower ankle's height
+  double ankle_spread = 0, truth_ankle_spread = 0;  // mm, its standard deviation
+  double lean = 0, truth_lean = 0;                  // degrees, mean
+  int contact_frames = 0;                           // foot-frames of truth contact
+  double contact_height_error = 0;                  // mm, mean
+  double sliding = 0, truth_sliding = 0;            // mm / frame during contact
+  double floor_tilt = 0;                            // degrees from the true up
+  double floor_height_error = 0;                    // mm, mean |estimated - true camera height|
 };
 
 struct SequenceScores {
@@ -84,6 +123,8 @@ struct SequenceReport {
   std::vector<std::string> clips;  // "name: N frames at F fps"
   std::string temporal;            // DescribeTemporalOptions of the filter settings
   std::vector<SequenceScores> rows;  // per setting and noise level, over all clips
+  std::string mount;                 // "pitch 15 deg, roll 0 deg, height 1500 mm", or empty
+  std::vector<FloorScores> floor;    // per noise level, with options.floor
 };
 
 Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const std::vector<std::string>& files,
