@@ -165,6 +165,8 @@ paths:
           description: a BVH file (T-pose first frame, then one frame per input frame)
           headers:
             Content-Disposition: {schema: {type: string}, description: attachment; filename="mocapnet.bvh"}
+            X-Mocapnet-Temporal: {schema: {type: string}, description: the temporal settings as one line}
+            X-Mocapnet-Floor: {schema: {type: string}, description: 'the floor found ("floor: pitch 14.8 deg, roll -0.3 deg, camera 1496 mm above it (812 contact foot-frames)") or "floor: off (camera frame)"'}
           content:
             application/x-bvh:
               schema: {type: string}
@@ -218,6 +220,8 @@ paths:
           description: a BVH file
           headers:
             Content-Disposition: {schema: {type: string}, description: attachment; filename="mocapnet-<id>.bvh"}
+            X-Mocapnet-Temporal: {schema: {type: string}, description: the temporal settings as one line}
+            X-Mocapnet-Floor: {schema: {type: string}, description: the floor found over the whole session, or "floor: off (camera frame)"}
           content:
             application/x-bvh:
               schema: {type: string}

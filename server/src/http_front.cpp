@@ -297,6 +297,9 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
     if (reply.body.contains("temporal") && reply.body["temporal"].is_string()) {
       res.set_header("X-Mocapnet-Temporal", reply.body["temporal"].get<std::string>());
     }
+    if (reply.body.contains("floor") && reply.body["floor"].is_string()) {
+      res.set_header("X-Mocapnet-Floor", reply.body["floor"].get<std::string>());
+    }
     if (reply.body.contains("filename")) {
       res.set_header("Content-Disposition",
                      "attachment; filename=\"" + reply.body["filename"].get<std::string>() + "\"");

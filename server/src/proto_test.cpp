@@ -64,7 +64,8 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   EXPECT_EQ(estimated.status, 200) << estimated.body.dump().substr(0, 300);
   ExpectMatches(estimated.body, "estimate-reply.schema.json");
 
-  const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}, {"camera", {{"fov", 75}}}, {"refine", "on"}};
+  const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}, {"camera", {{"fov", 75}}}, {"refine", "on"},
+                     {"floor", true}};
   ExpectMatches(open, "session-open-request.schema.json");
   const json opened = http.Post("/v1/sessions", open).body;
   ExpectMatches(opened, "session-opened.schema.json");

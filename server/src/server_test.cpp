@@ -171,6 +171,79 @@ TEST_F(ServerTest, RefinedEstimatesAreTheRefinersRowsAndRecordTheirSettings) {
   }
 }
 
+TEST_F(ServerTest, TheFloorIsAskedPerRequestRecordedAndRefusedForSingleFrames) {
+  Http http(server_->http_port());
+  const json frames = testing::FramesJson(*walk_, 0, 64);
+  const json request = {{"width", 1920}, {"height", 1080}, {"frames", frames}, {"floor", true}};
+  const HttpReply upright = http.Post("/v1/bvh", request);
+  ASSERT_EQ(upright.status, 200) << upright.text.substr(0, 300);
+  EXPECT_EQ(upright.header("X-Mocapnet-Floor").rfind("floor: pitch ", 0), 0u) << upright.header("X-Mocapnet-Floor");
+  const HttpReply camera = http.Post("/v1/bvh", {{"width", 1920}, {"height", 1080}, {"frames", frames}});
+  EXPECT_EQ(camera.header("X-Mocapnet-Floor"), "floor: off (camera frame)");  // off unless asked
+  Result<Motion> on = ParseBvh(upright.text, "floor on"), off = ParseBvh(camera.text, "floor off");
+  ASSERT_TRUE(on.ok() && off.ok());
+  // Upright: the first frame's root above the origin; the camera frame keeps it ahead of the camera.
+  EXPECT_NEAR(on->frames(1, 0), 0.0, 1e-3);
+  EXPECT_NEAR(on->frames(1, 2), 0.0, 1e-3);
+  EXPECT_GT(off->frames(1, 2), 1000.0);
+
+  // A session with the floor records it, reports frames upright once it has 30, and its BVH is the one-shot file.
+  const HttpReply opened = http.Post(
+      "/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", "offline"}}}, {"floor", "on"}});
+  ASSERT_EQ(opened.status, 201) << opened.text;
+  EXPECT_EQ(opened.body["floor"], true);
+  const std::string id = opened.body["session"];
+  const HttpReply appended = http.Post("/v1/sessions/" + id + "/frames", {{"frames", frames}});
+  ASSERT_EQ(appended.status, 200) << appended.text.substr(0, 300);
+  const std::vector<std::vector<double>> live = Rows(appended.body);
+  ASSERT_EQ(live.size(), 64u);
+  const HttpReply plain = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", "offline"}}}});
+  const std::string plain_id = plain.body["session"];
+  const std::vector<std::vector<double>> camera_rows =
+      Rows(http.Post("/v1/sessions/" + plain_id + "/frames", {{"frames", frames}}).body);
+  http.Delete("/v1/sessions/" + plain_id);
+  ASSERT_EQ(camera_rows.size(), 64u);
+  EXPECT_EQ(live[29], camera_rows[29]) << "before 30 frames, the camera frame";
+  EXPECT_NE(live[30], camera_rows[30]) << "from 30 frames on, upright";
+  EXPECT_NEAR(live[63][1] - live[30][1], camera_rows[63][1] - camera_rows[30][1], 2000.0);  // finite, same scale
+  const HttpReply session_bvh = http.Get("/v1/sessions/" + id + "/bvh");
+  EXPECT_TRUE(session_bvh.text == upright.text);
+  EXPECT_EQ(session_bvh.header("X-Mocapnet-Floor"), upright.header("X-Mocapnet-Floor"));
+  http.Delete("/v1/sessions/" + id);
+
+  // Over ZeroMQ the same file, the floor found in the reply.
+  Dealer dealer(server_->zmq_endpoint());
+  json zmq_request = request;
+  zmq_request["op"] = "convert";
+  zmq_request["id"] = 7;
+  const json converted = dealer.Call(zmq_request);
+  ASSERT_EQ(converted["status"], 200) << converted.dump().substr(0, 300);
+  EXPECT_EQ(converted["floor"], upright.header("X-Mocapnet-Floor"));
+  EXPECT_TRUE(converted["bvh"].get<std::string>() == upright.text);
+  const json zmq_opened = dealer.Call({{"op", "session.open"}, {"id", 8}, {"width", 1920}, {"height", 1080}, {"floor", true}});
+  EXPECT_EQ(zmq_opened["floor"], true) << zmq_opened.dump();
+  dealer.Call({{"op", "session.close"}, {"id", 9}, {"session", zmq_opened["session"]}});
+
+  // Single frames keep the camera frame; bad values are refused naming the field.
+  json single = EstimateRequest(*walk_, 0, 1);
+  single["floor"] = true;
+  const HttpReply refused = http.Post("/v1/estimate", single);
+  EXPECT_EQ(refused.status, 400);
+  EXPECT_NE(refused.body["error"]["message"].get<std::string>().find("floor"), std::string::npos) << refused.text;
+  single["floor"] = false;
+  EXPECT_EQ(http.Post("/v1/estimate", single).status, 200);
+  for (const json& bad : {json(3), json("maybe"), json::array()}) {
+    json wrong = request;
+    wrong["floor"] = bad;
+    const HttpReply e = http.Post("/v1/bvh", wrong);
+    EXPECT_EQ(e.status, 400) << bad.dump();
+    EXPECT_EQ(e.body["error"]["code"], "invalid_request");
+    EXPECT_NE(e.body["error"]["message"].get<std::string>().find("\"floor\""), std::string::npos) << e.text;
+    const HttpReply o = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"floor", bad}});
+    EXPECT_EQ(o.status, 400) << bad.dump();
+  }
+}
+
 TEST_F(ServerTest, EstimateAcceptsOpenPoseDocumentsAndFramesWithoutPeople) {
   Http http(server_->http_port());
   json frames = json::array();
