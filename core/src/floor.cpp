@@ -171,9 +171,11 @@ bool FitPlane(const std::vector<Eigen::Vector3d>& soles, const Eigen::Vector3d& 
     const Eigen::Vector3d raw = n + x(0) * e1 + x(1) * e2;
     n = raw.normalized();
     c = x(2) / raw.norm();
+    // A foot can rise above the floor but not sink into it: points above
+    // the plane (a foot not quite planted) lose weight sooner than below.
     for (size_t i = 0; i < soles.size(); ++i) {
-      const double r = std::fabs(n.dot(soles[i]) - c);
-      w[i] = r <= kFloorHuberMm ? 1.0 : kFloorHuberMm / r;
+      const double r = n.dot(soles[i]) - c, scale = r > 0 ? kFloorHuberAboveMm : kFloorHuberMm;
+      w[i] = std::fabs(r) <= scale ? 1.0 : scale / std::fabs(r);
     }
   }
   if (!n.allFinite() || !std::isfinite(c)) return false;
@@ -218,13 +220,12 @@ Lock PlanLock(const Points& p, int foot, const std::vector<std::array<bool, 2>>&
     }
     anchor /= (e - s + 1);
     anchor.y() = above_sole / (e - s + 1);  // the sole on the floor
-    for (int t = std::max(0, s - kLockBlendFrames); t <= std::min(n - 1, e + kLockBlendFrames); ++t) {
-      const int outside = t < s ? s - t : (t > e ? t - e : 0);
-      const double w = 1.0 - static_cast<double>(outside) / (kLockBlendFrames + 1);
-      if (w > lock.weight[t]) {
-        lock.weight[t] = w;
-        lock.target[t] = anchor;
-      }
+    // Ramps inside the contact, where the foot is already slow: pulling a
+    // swinging foot toward where it will land (or was) would speed it up.
+    for (int t = s; t <= e; ++t) {
+      lock.weight[t] = std::min({1.0, static_cast<double>(t - s + 1) / kLockBlendFrames,
+                                 static_cast<double>(e - t + 1) / kLockBlendFrames});
+      lock.target[t] = anchor;
     }
     s = e + 1;
   }
@@ -397,27 +398,40 @@ std::vector<std::array<bool, 2>> LockFeet(Motion* upright, double fps) {
   const std::vector<std::array<bool, 2>> contacts = DetectContacts(Track(p, up, 0.0, fps));
   const Lock locks[2] = {PlanLock(p, 0, contacts), PlanLock(p, 1, contacts)};
   const Legs& l = CanonicalLegs();
+  const int n = upright->frame_count();
   JointTransforms t;
-  for (int row = 0; row < upright->frame_count(); ++row) {
+  // How far each row's root must go down for its locked ankles to be in
+  // reach, then spread over the neighbouring rows (ramps of kLockBlendFrames)
+  // so the body never drops in one frame.
+  std::vector<double> drop(n, 0.0);
+  for (int row = 0; row < n; ++row) {
     if (locks[0].weight[row] == 0 && locks[1].weight[row] == 0) continue;
-    double* channels = upright->frames.row(row).data();
-    ForwardKinematics(upright->armature, channels, &t);
-    Eigen::Vector3d target[2];
-    double drop = 0;
+    ForwardKinematics(upright->armature, upright->frames.row(row).data(), &t);
     for (int f = 0; f < 2; ++f) {
       const double w = locks[f].weight[row];
-      target[f] = w * locks[f].target[row] + (1 - w) * t.positions[l.ankle[f]];
       if (w == 0) continue;
+      const Eigen::Vector3d target = w * locks[f].target[row] + (1 - w) * t.positions[l.ankle[f]];
       const double reach = kReach * ((t.positions[l.shin[f]] - t.positions[l.thigh[f]]).norm() +
                                      (t.positions[l.ankle[f]] - t.positions[l.shin[f]]).norm());
-      drop = std::max(drop, Drop(t.positions[l.thigh[f]], target[f], reach));
+      drop[row] = std::max(drop[row], Drop(t.positions[l.thigh[f]], target, reach));
     }
-    if (drop > 0) {
-      SetRootPosition(RootPosition(channels) - Eigen::Vector3d(0, drop, 0), channels);
-      ForwardKinematics(upright->armature, channels, &t);
+  }
+  std::vector<double> spread(n, 0.0);
+  for (int row = 0; row < n; ++row) {
+    for (int k = -kLockBlendFrames; k <= kLockBlendFrames; ++k) {
+      const int at = row + k;
+      if (at < 0 || at >= n) continue;
+      spread[row] = std::max(spread[row], drop[at] * (1.0 - std::abs(k) / (kLockBlendFrames + 1.0)));
     }
+  }
+  for (int row = 0; row < n; ++row) {
+    double* channels = upright->frames.row(row).data();
+    if (spread[row] > 0) SetRootPosition(RootPosition(channels) - Eigen::Vector3d(0, spread[row], 0), channels);
+    if (locks[0].weight[row] == 0 && locks[1].weight[row] == 0) continue;
+    ForwardKinematics(upright->armature, channels, &t);
     for (int f = 0; f < 2; ++f) {
-      if (locks[f].weight[row] > 0) ReachWithLeg(t, f, target[f], channels);
+      const double w = locks[f].weight[row];
+      if (w > 0) ReachWithLeg(t, f, w * locks[f].target[row] + (1 - w) * t.positions[l.ankle[f]], channels);
     }
   }
   return contacts;

@@ -36,15 +36,23 @@ Feet MeasureFeet(const Motion& m) {
 
 Eigen::Vector3d RootPositionOf(const Motion& m, int row) { return {m.frames(row, 0), m.frames(row, 1), m.frames(row, 2)}; }
 
-// The estimator's kind of error on a motion: every frame's root moved and
-// every rotation turned by independent Gaussian noise.
+// The estimator's kind of error after the offline filter: every channel off
+// by its own slowly varying error (first-order autoregressive, coefficient
+// 0.9), of standard deviation root_mm on the root position and degrees on
+// every rotation.
 Motion Jittered(const Motion& m, double root_mm, double degrees, std::uint64_t seed) {
+  constexpr double kKeep = 0.9;
+  const double fresh = std::sqrt(1 - kKeep * kKeep);
   Motion out = m;
   std::mt19937_64 rng(seed);
-  std::normal_distribution<double> position(0.0, root_mm), angle(0.0, degrees);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  std::vector<double> error(out.armature.channel_count());
+  for (double& e : error) e = unit(rng);
   for (int r = 0; r < out.frame_count(); ++r) {
-    for (int c = 0; c < 3; ++c) out.frames(r, c) += position(rng);
-    for (int c = 3; c < out.armature.channel_count(); ++c) out.frames(r, c) += angle(rng);
+    for (int c = 0; c < out.armature.channel_count(); ++c) {
+      error[c] = kKeep * error[c] + fresh * unit(rng);
+      out.frames(r, c) += error[c] * (c < 3 ? root_mm : degrees);
+    }
   }
   return out;
 }
@@ -91,7 +99,7 @@ class FloorFromTiltedCamera : public ::testing::TestWithParam<CameraMount> {};
 TEST_P(FloorFromTiltedCamera, RecoversPitchRollAndHeightFromNoisyPoses) {
   const CameraMount truth = GetParam();
   const Motion world = GroundedWalk(kFrames, kFps, 40);
-  const Motion seen = Jittered(ToCameraFrame(world, truth), 15, 1.5, 3);
+  const Motion seen = Jittered(ToCameraFrame(world, truth), 20, 1.0, 3);
   const FloorEstimate floor = EstimateFloor(seen, kFps);
   EXPECT_NEAR(floor.mount.pitch_degrees, truth.pitch_degrees, 2.0) << DescribeFloor(floor);
   EXPECT_NEAR(floor.mount.roll_degrees, truth.roll_degrees, 2.0) << DescribeFloor(floor);
@@ -106,7 +114,7 @@ INSTANTIATE_TEST_SUITE_P(Mounts, FloorFromTiltedCamera,
 TEST(StandOnFloor, PutsATiltedCamerasMotionUprightOnTheFloorWithItsFeetStill) {
   const CameraMount truth{15, 4, 1500};
   const Motion world = GroundedWalk(kFrames, kFps, 40);
-  const Motion seen = Jittered(ToCameraFrame(world, truth), 15, 1.5, 7);
+  const Motion seen = Jittered(ToCameraFrame(world, truth), 20, 1.0, 7);
   Motion with_tpose = seen;
   with_tpose.frames.resize(kFrames + 1, seen.armature.channel_count());
   with_tpose.frames.row(0).setZero();
@@ -138,17 +146,19 @@ TEST(StandOnFloor, PutsATiltedCamerasMotionUprightOnTheFloorWithItsFeetStill) {
   ASSERT_GT(n, kFrames / 2);
   EXPECT_LT(height_error / n, 30.0);
   const double sliding = Sliding(out, contacts), before = Sliding(camera, contacts);
-  EXPECT_LT(sliding, 5.0) << "before locking: " << before;
-  EXPECT_GT(before, 10.0);  // the jitter the locking removed
-  // No pops: no ankle jumps by more than the truth's fastest step plus the jitter.
-  double fastest_truth = 0, fastest = 0;
+  EXPECT_LT(sliding, 10.0) << "before locking: " << before;  // the goal of issue 26
+  EXPECT_LT(sliding, 0.5 * before);  // the drift the locking removed
+  // No pops: locking adds no jump to the fastest ankle movement of the motion it locked.
+  Motion unlocked = ToUpright(seen, floor);
+  const Feet free = MeasureFeet(unlocked);
+  double fastest_free = 0, fastest = 0;
   for (int t = 1; t < kFrames; ++t) {
     for (int k = 0; k < 2; ++k) {
-      fastest_truth = std::max(fastest_truth, (truth_feet.ankle[k][t] - truth_feet.ankle[k][t - 1]).norm());
+      fastest_free = std::max(fastest_free, (free.ankle[k][t] - free.ankle[k][t - 1]).norm());
       fastest = std::max(fastest, (out.ankle[k][t] - out.ankle[k][t - 1]).norm());
     }
   }
-  EXPECT_LT(fastest, fastest_truth + 60.0);
+  EXPECT_LT(fastest, fastest_free + 30.0);
 }
 
 TEST(DetectContacts, NeedsLowAndSlowAndDoesNotFlicker) {

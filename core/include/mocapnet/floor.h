@@ -16,7 +16,8 @@
 // Starting from the body's mean up direction (hip to neck), a few rounds of:
 // detect contacts (DetectContacts: low and slow) under the current up, then
 // fit a plane to the contact soles by iteratively reweighted least squares
-// (Huber, kFloorHuberMm), its normal held near the body's up by a prior
+// (Huber, kFloorHuberMm below the plane and kFloorHuberAboveMm above it: a
+// foot rises above the floor, never into it), its normal held near the body's up by a prior
 // worth kFloorPriorSpreadMm of spread (so a performer standing in one spot,
 // whose soles do not span a plane, gets the body's up). Pitch and roll come
 // from the plane's normal, the height from its distance to the camera.
@@ -37,10 +38,12 @@
 //
 // Locking (LockFeet): in each contact the ankle is held at one place (its
 // mean over the contact, lowered so the sole touches Y = 0), blended in and
-// out over kLockBlendFrames frames either side so there is no pop; the leg
+// out over the first and last kLockBlendFrames frames of the contact (where
+// the foot is already slow) so there is no pop; the leg
 // (thigh and shin) reaches it by analytic two-bone inverse kinematics, the
 // foot keeps its world orientation, and the root is lowered when the ankle
-// is out of the leg's reach.
+// is out of the leg's reach (spread over kLockBlendFrames rows either side,
+// so the body never drops in one frame).
 //
 // Single frames have no sequence to learn a floor from: they stay in the
 // camera frame.
@@ -78,8 +81,9 @@ inline constexpr double kReleaseHeightMm = 100;
 inline constexpr double kContactSpeedMmPerSecond = 400;
 inline constexpr double kReleaseSpeedMmPerSecond = 700;
 inline constexpr int kMinContactFrames = 3;
-inline constexpr int kLockBlendFrames = 4;
-inline constexpr double kFloorHuberMm = 30;
+inline constexpr int kLockBlendFrames = 3;
+inline constexpr double kFloorHuberMm = 30;       // below the plane
+inline constexpr double kFloorHuberAboveMm = 10;  // above it
 inline constexpr double kFloorPriorSpreadMm = 150;
 
 // Per frame and foot (0 left, 1 right): the sole's height above the floor
