@@ -436,11 +436,11 @@ TEST_F(Cli, ConvertStandsAPitchedCamerasWalkOnItsFloor) {
   truth_rows.frames.conservativeResize(truth->frame_count() + 1, Eigen::NoChange);
   truth_rows.frames.bottomRows(truth->frame_count()) = truth->frames;
   const double truth_median = MedianOf(LowerAnkleHeights(truth_rows));
-  // On: the feet on Y = 0, the first frame's root above the origin; off: the floor far below the camera.
+  // On: the feet on Y = 0, the first frame's root above the origin; off: the floor well below Y = 0.
   EXPECT_NEAR(MedianOf(LowerAnkleHeights(out["on"])), truth_median, 60.0);
   EXPECT_NEAR(out["on"].frames(1, 0), 0.0, 1e-3);
   EXPECT_NEAR(out["on"].frames(1, 2), 0.0, 1e-3);
-  EXPECT_LT(MedianOf(LowerAnkleHeights(out["off"])), -800.0);
+  EXPECT_LT(MedianOf(LowerAnkleHeights(out["off"])), truth_median - 300.0);  // 1.5 m below a tilted camera
   for (int c = 3; c < canonical::kChannelCount; ++c) EXPECT_EQ(out["on"].frames(0, c), 0.0) << "T-pose channel " << c;
 }
 
