@@ -203,8 +203,8 @@ TEST_F(ServerTest, TheFloorIsAskedPerRequestRecordedAndRefusedForSingleFrames) {
       Rows(http.Post("/v1/sessions/" + plain_id + "/frames", {{"frames", frames}}).body);
   http.Delete("/v1/sessions/" + plain_id);
   ASSERT_EQ(camera_rows.size(), 64u);
-  EXPECT_EQ(live[29], camera_rows[29]) << "before 30 frames, the camera frame";
-  EXPECT_NE(live[30], camera_rows[30]) << "from 30 frames on, upright";
+  EXPECT_EQ(live[28], camera_rows[28]) << "before the 30th frame, the camera frame";
+  EXPECT_NE(live[29], camera_rows[29]) << "from the 30th frame on, upright";
   EXPECT_NEAR(live[63][1] - live[30][1], camera_rows[63][1] - camera_rows[30][1], 2000.0);  // finite, same scale
   const HttpReply session_bvh = http.Get("/v1/sessions/" + id + "/bvh");
   EXPECT_TRUE(session_bvh.text == upright.text);
