@@ -114,10 +114,15 @@ class ClientTest : public ::testing::Test {
                               const std::string& filter = "offline", const std::string& refine = "on",
                               const std::string& fov = "60") {
     const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + "-" + refine + "-" + fov + ".bvh");
+    // The floor as each client command asks by default: convert (offline) like mocapnet convert, on; stream (causal), off.
+    const std::string floor = filter == "causal" ? "off" : "on";
+    // The server refines through the armature's lengths (its requests take no
+    // proportions estimate yet), so the local reference does too.
+    const std::string proportions = refine == "on" ? " --proportions off" : "";
     if (!fs::exists(out)) {
       const CommandResult r = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path(kp) + " --size 1920 1080 --models " +
                                                     MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter +
-                                                    " --refine " + refine + " --fov " + fov + " -o " + out);
+                                                    " --refine " + refine + proportions + " --fov " + fov + " --floor " + floor + " -o " + out);
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
     return FileText(out);
@@ -157,7 +162,7 @@ TEST_F(ClientTest, ConvertWithRefinementEqualsLocalRefinedConversion) {
                                  " --size 1920 1080 --lambda 2.0 --batch 7 --refine on --refine-iterations 3 -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const CommandResult l = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path("kp40") + " --size 1920 1080 --models " +
-                                                      MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 -o " + local);
+                                                      MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 --proportions off -o " + local);
   ASSERT_EQ(l.exit_code, 0) << l.output;
   EXPECT_TRUE(FileText(out) == FileText(local)) << "refined over HTTP differs from mocapnet convert --refine on";
   EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "off")) << "the refinement changed nothing";

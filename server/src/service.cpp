@@ -6,11 +6,17 @@
 
 #include "mocapnet/armature.h"
 #include "mocapnet/bvh.h"
+#include "mocapnet/floor.h"
 #include "mocapnet/keypoint_json.h"
 
 namespace mocapnet::server {
 
 namespace {
+
+// "floor" in /v1/bvh and session requests when absent: off, so a request
+// gets the camera-frame motion it always got; clients ask for the floor
+// (mocapnet-client sends `mocapnet convert`'s default, README.md "Floor").
+constexpr bool kDefaultFloor = false;
 
 using Seconds = std::chrono::duration<double>;
 
@@ -317,6 +323,13 @@ Reply Service::Estimate(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(request, &refine, &refiner)) return *refused;
+  // Single frames have no sequence to learn a floor from: they stay in the camera frame.
+  if (Result<bool> floor = FloorField(request, false); !floor.ok() || *floor) {
+    return ErrorReply(400, "invalid_request",
+                      floor.ok() ? "floor: /v1/estimate keeps the camera frame (a single frame has no floor to learn); "
+                                   "ask /v1/bvh or a session for \"floor\": true"
+                                 : floor.status().message());
+  }
   const ParsedFrames selected = SelectedPeople(e.frames);  // frames are independent: each frame's main person
   std::vector<PoseEstimate> estimates(selected.points.size());
   const auto estimate_start = Clock::now();
@@ -360,10 +373,13 @@ Reply Service::Convert(const json& request) {
   if (!people.ok()) return BadRequest("invalid_request", people.status());
   StatelessFrames e;
   if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
+  Result<bool> floor = FloorField(fields, kDefaultFloor);
+  if (!floor.ok()) return BadRequest("invalid_request", floor.status());
   Result<TrackedMotion> motion = TrackedMotion::Create(*people, *temporal, *fps, *e.engine->model, refiner, e.camera);
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
   const int limit = std::max(options_.sessions.max_frames, options_.max_frames_per_request);
   if (std::optional<Reply> refused = CheckPersonFrames(*motion, e.frames, limit, "request")) return *refused;
+  motion->SetFloor(*floor);
   AppendToMotion(*e.engine, e.frames, &*motion);
   if (*people == PeopleMode::kAll) {
     // Every person's BVH in order of first appearance: people[k] is
@@ -371,7 +387,9 @@ Reply Service::Convert(const json& request) {
     json list = json::array();
     for (int id : motion->confirmed()) {
       json person = PersonJson(motion->tracker().tracks()[id]);
-      person["bvh"] = FormatBvh(motion->person(id)->Finish());
+      FloorEstimate estimate;
+      person["bvh"] = FormatBvh(motion->person(id)->Finish(&estimate));
+      if (*floor) person["floor"] = DescribeFloor(estimate);
       list.push_back(std::move(person));
     }
     return JsonReply(200, {{"frames", motion->frames()},
@@ -380,16 +398,19 @@ Reply Service::Convert(const json& request) {
                            {"unconfirmed_tracks", motion->tracker().tracks().size() - list.size()},
                            {"people", list},
                            {"temporal", DescribeTemporalOptions(*temporal)},
-                           {"refine", DescribeRefineOptions(refine)}});
+                           {"refine", DescribeRefineOptions(refine)},
+                           {"floor", *floor ? "floor: per person" : "floor: off (camera frame)"}});
   }
   Reply r;
-  r.file = FormatBvh(motion->main().Finish());
+  FloorEstimate estimate;
+  r.file = FormatBvh(motion->main().Finish(&estimate));
   r.content_type = kBvhContentType;
   r.body = {{"frames", motion->frames()},
             {"estimated", motion->main().assembler().estimated()},
             {"filename", "mocapnet.bvh"},
             {"temporal", DescribeTemporalOptions(*temporal)},
-            {"refine", DescribeRefineOptions(refine)}};
+            {"refine", DescribeRefineOptions(refine)},
+            {"floor", *floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
   return r;
 }
 
@@ -421,7 +442,11 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   settings.people = *people;
   Result<TrackedMotion> motion = TrackedMotion::Create(settings.people, settings.temporal, settings.fps,
                                                        *engine->model, settings.refiner, settings.camera);
+  Result<bool> floor = FloorField(request, kDefaultFloor);
+  if (!floor.ok()) return BadRequest("invalid_request", floor.status());
+  settings.floor = *floor;
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
+  motion->SetFloor(settings.floor);
   const auto proposed = request.find("session");
   if (proposed != request.end() && !proposed->is_string()) {
     return ErrorReply(400, "invalid_request", "\"session\" must be a string of 32 hex digits");
@@ -463,7 +488,8 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"temporal_description", DescribeTemporalOptions(settings.temporal)},
            {"refine", RefineJson(settings.refine)},
            {"refine_description", DescribeRefineOptions(settings.refine)},
-           {"people", PeopleModeName(settings.people)}});
+           {"people", PeopleModeName(settings.people)},
+           {"floor", settings.floor}});
 }
 
 Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, const std::string& client, Reply* error) {
@@ -569,14 +595,16 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
                           " (its people: " + JoinIds(session.motion.confirmed()) + ")");
   }
   Reply r;
-  r.file = FormatBvh(motion->Finish());
+  FloorEstimate estimate;
+  r.file = FormatBvh(motion->Finish(&estimate));
   r.content_type = kBvhContentType;
   const std::string suffix = all ? "-person-" + std::to_string(*person) : "";
   r.body = {{"session", session.id},
             {"frames", motion->frames()},
             {"filename", "mocapnet-" + session.id + suffix + ".bvh"},
             {"temporal", DescribeTemporalOptions(session.settings.temporal)},
-            {"refine", DescribeRefineOptions(session.settings.refine)}};
+            {"refine", DescribeRefineOptions(session.settings.refine)},
+            {"floor", session.settings.floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
   if (all) r.body["person"] = *person;
   return r;
 }

@@ -56,6 +56,7 @@ struct SessionSettings {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false
   PeopleMode people = PeopleMode::kMain;
+  bool floor = false;  // the motion upright on its floor (mocapnet/floor.h, SequenceMotion::SetFloor)
 };
 
 class Session {

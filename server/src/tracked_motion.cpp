@@ -27,8 +27,16 @@ TrackedMotion::Person& TrackedMotion::PersonFor(int track) {
     // The options were validated by Create, so this cannot fail.
     Result<SequenceMotion> motion = SequenceMotion::Create(temporal_, fps_, *model_);
     people_[slot] = std::make_unique<Person>(Person{std::move(*motion), {}});
+    people_[slot]->motion.SetFloor(floor_);
   }
   return *people_[slot];
+}
+
+void TrackedMotion::SetFloor(bool on) {
+  floor_ = on;
+  for (const std::unique_ptr<Person>& p : people_) {
+    if (p) p->motion.SetFloor(on);
+  }
 }
 
 std::vector<TrackedMotion::Share> TrackedMotion::Plan(PeopleMode mode, Tracker* tracker, std::vector<int>* next_frame,

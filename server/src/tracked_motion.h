@@ -76,6 +76,9 @@ class TrackedMotion {
   // detection, by track id.
   std::vector<Output> Append(const DetectionFrames& frames, BatchingEstimator& batcher);
 
+  // Every person's motion stands on its floor (SequenceMotion::SetFloor),
+  // those that start later too.
+  void SetFloor(bool on);
   PeopleMode mode() const { return mode_; }
   int frames() const { return tracker_.frames(); }
   int person_frames() const { return person_frames_; }
@@ -120,6 +123,7 @@ class TrackedMotion {
   Camera camera_;
   Tracker tracker_;
   std::vector<std::unique_ptr<Person>> people_;  // kMain: one; kAll: by track id (null: not started)
+  bool floor_ = false;
   std::vector<int> next_frame_;                  // kAll, by track id: the frame its motion holds next
   int person_frames_ = 0;
   int first_main_ = -1;
