@@ -37,6 +37,15 @@ struct Clip {
 
 double Uniform(std::mt19937_64* rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(*rng); }
 
+// Adds one frame of a clip: the true row and what the camera saw of it
+// (nullopt: the person left the image). Returns whether it was seen.
+bool AddSeenFrame(const Row& row, const SampleGenerator& gen, std::mt19937_64* rng, Sample* s, Clip* clip) {
+  const bool in_image = gen.Render(row.data(), s, rng, false, false);
+  clip->truth.push_back(row);
+  clip->seen.push_back(in_image ? std::optional<Keypoints2D>(s->keypoints) : std::nullopt);
+  return in_image;
+}
+
 // Places the whole clip with one camera (see the header): up to kPlacements
 // tries, the first that keeps every frame in the image, else the best.
 Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen, std::mt19937_64* rng) {
@@ -65,10 +74,7 @@ Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen
       const Eigen::Vector3d root = anchor + turn * moved;
       for (int k = 0; k < 3; ++k) row[position[k]] = root[k];
       TurnRootAboutVertical(heading, row.data());
-      const bool in_image = gen.Render(row.data(), &s, rng, false, false);
-      clip.truth.push_back(row);
-      clip.seen.push_back(in_image ? std::optional<Keypoints2D>(s.keypoints) : std::nullopt);
-      seen += in_image;
+      seen += AddSeenFrame(row, gen, rng, &s, &clip);
     }
     if (seen > best_seen) {
       best = std::move(clip);
@@ -126,10 +132,7 @@ Clip PlaceOnFloor(const PoseLibrary& library, int poses, const SampleGenerator& 
     for (int f = 0; f < poses; ++f) {
       Row row;
       for (int c = 0; c < canonical::kChannelCount; ++c) row[c] = seen_motion.frames(f, c);
-      const bool in_image = gen.Render(row.data(), &s, rng, false, false);
-      clip.truth.push_back(row);
-      clip.seen.push_back(in_image ? std::optional<Keypoints2D>(s.keypoints) : std::nullopt);
-      seen += in_image;
+      seen += AddSeenFrame(row, gen, rng, &s, &clip);
     }
     if (seen > best_seen) {
       best = std::move(clip);
