@@ -16,10 +16,8 @@ if(MOCAPNET_BUILD_TESTS)
 endif()
 
 # The memory budget of server/README.md against the real binary while every
-# limit is driven at once (budget.h computes it from the same options). A
-# measurement, not in ctest: its one test is disabled until the peak stays
-# inside the budget (it exceeds it by 5-6 MiB, server/README.md "Memory
-# budget"); run it with build/bin/server_budget_tests --gtest_also_run_disabled_tests.
+# limit is driven at once (budget.h computes it from the same options). It
+# measures the server's peak memory, so it runs alone.
 if(MOCAPNET_BUILD_TESTS)
   add_executable(server_budget_tests server_budget_test.cpp)
   target_include_directories(server_budget_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src
@@ -28,6 +26,7 @@ if(MOCAPNET_BUILD_TESTS)
   target_compile_definitions(server_budget_tests PRIVATE MOCAPNET_SERVER_BIN="$<TARGET_FILE:mocapnet-server>"
                                                           MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(server_budget_tests mocapnet-server)
+  gtest_discover_tests(server_budget_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
 
 # The per-client connection bound of docker/nginx/routing.conf with Debian's

@@ -161,6 +161,22 @@ class Dealer {
   zmq::socket_t socket_;
 };
 
+// A normal ZeroMQ client's health request: it retries after the delay a
+// server_busy reply asks for (the request budget is shared by both fronts,
+// and ZeroMQ refuses at once rather than wait), up to the reply deadline.
+json ZmqHealth(const std::string& endpoint) {
+  Dealer normal(endpoint);
+  const auto deadline = std::chrono::steady_clock::now() + kReplyDeadline;
+  json reply;
+  do {
+    normal.Send(R"({"op": "health"})");
+    reply = normal.Receive();
+    if (!reply.is_object() || ErrorCode(reply) != "server_busy") break;
+    std::this_thread::sleep_for(seconds(reply.value("retry_after_s", 1)));
+  } while (std::chrono::steady_clock::now() < deadline);
+  return reply;
+}
+
 // The server's counter of ZeroMQ requests dropped for unread replies.
 double ReplyBacklogDrops(int port) {
   const std::string name = "mocapnet_request_errors_total{protocol=\"zmq\",route=\"unread\",error=\"reply_backlog\"}";
@@ -169,12 +185,7 @@ double ReplyBacklogDrops(int port) {
   return at == std::string::npos ? 0 : std::stod(metrics.body.substr(at + name.size()));
 }
 
-// DISABLED: it does not hold yet (issue 25; server/README.md, "Memory budget"):
-// the peak measured (90 MiB) exceeds the budget (84 MiB) by a few MiB, for a
-// reason not established yet (libzmq's receive queue of the queued messages
-// is not in the formula: a candidate); on a loaded machine the run takes
-// minutes. Run it with --gtest_also_run_disabled_tests.
-TEST(ServerBudget, DISABLED_EveryLimitDrivenAtOnceStaysInsideTheMemoryBudget) {
+TEST(ServerBudget, EveryLimitDrivenAtOnceStaysInsideTheMemoryBudget) {
   const ServerOptions limits = SmallLimits();
   const MemoryBudget budget = MemoryBudgetFor(limits);
   ServerProcess server(Arguments(limits));
@@ -282,14 +293,15 @@ TEST(ServerBudget, DISABLED_EveryLimitDrivenAtOnceStaysInsideTheMemoryBudget) {
   // Normal clients, while the storm goes on: answered at all (no deadline on speed).
   while (storming < limits.http_threads + 1) std::this_thread::yield();
   const RawReply health = Call(port, Get("/healthz"));
-  Dealer normal(zmq_endpoint);
-  normal.Send(R"({"op": "health"})");
-  const json zmq_health = normal.Receive();
+  const json zmq_health = ZmqHealth(zmq_endpoint);
   for (std::thread& t : storm) t.join();
 
-  // The peers that do not read were cut off (a bound, not an allowance).
+  // The peers that do not read are cut off (a bound, not an allowance).
+  // Their requests may have been refused server_busy while the storm held
+  // the request bytes, so they keep asking until the bound is seen.
   const auto deadline = std::chrono::steady_clock::now() + kReplyDeadline;
   while (ReplyBacklogDrops(port) == 0 && std::chrono::steady_clock::now() < deadline) {
+    for (auto& peer : deaf) peer->Send(json{{"op", "session.bvh"}, {"session", sessions[0]}}.dump());
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   const double drops = ReplyBacklogDrops(port);

@@ -759,10 +759,51 @@ size_t JsonValueBytes(json::parse_event_t event, const json& parsed) {
   }
 }
 
+namespace {
+
+// The memory a parsed document holds at its peak: the values kept
+// (JsonValueBytes) plus two more copies of the largest array at each depth.
+// A growing vector moves its elements into a new buffer while the old one is
+// still held, and nlohmann destroys a value by moving its children onto a
+// stack of its own, a vector that grows the same way while the array still
+// holds them (json.hpp, json_value::destroy). Counting the values alone let
+// a 1 MiB array of numbers (12 x allowed) peak at 18 x its size when refused.
+class ParseMemory {
+ public:
+  // The estimate after `event` (nlohmann's callback argument).
+  size_t Add(json::parse_event_t event, const json& parsed) {
+    using E = json::parse_event_t;
+    const bool element = event == E::value || event == E::array_start || event == E::object_start;
+    if (element && depth_ > 0 && open_is_array_[depth_ - 1]) {
+      size_t& largest = largest_array_[depth_ - 1];
+      if (++elements_[depth_ - 1] > largest) largest = elements_[depth_ - 1], ++copy_elements_;
+    }
+    if ((event == E::array_start || event == E::object_start) && depth_ < kDepths) {
+      open_is_array_[depth_] = event == E::array_start;
+      elements_[depth_++] = 0;
+    }
+    if ((event == E::array_end || event == E::object_end) && depth_ > 0) --depth_;
+    values_ += JsonValueBytes(event, parsed);
+    return values_ + copy_elements_ * 2 * sizeof(json);
+  }
+
+ private:
+  static constexpr size_t kDepths = kMaxJsonDepth + 1;  // ParseJson stops one level deeper
+  size_t depth_ = 0;
+  std::array<bool, kDepths> open_is_array_{};
+  std::array<size_t, kDepths> elements_{};       // of the open container at each depth
+  std::array<size_t, kDepths> largest_array_{};  // the most elements an array at each depth had
+  size_t copy_elements_ = 0;                     // the sum of largest_array_
+  size_t values_ = 0;
+};
+
+}  // namespace
+
 Result<json> ParseJson(std::string_view text, const std::string& source, const JsonLimits& limits, JsonLimit* passed) {
   bool too_deep = false;
   JsonLimit limit = JsonLimit::kNone;
-  size_t bytes = 0, counted = 0;
+  ParseMemory memory;
+  size_t counted = 0;
   bool in_counted = false;  // the last key at depth 1 was counted_field
   // `depth` is the number of arrays and objects around the event, so a
   // container starting at depth kMaxJsonDepth is one level too many.
@@ -774,7 +815,7 @@ Result<json> ParseJson(std::string_view text, const std::string& source, const J
     if (too_deep || limit != JsonLimit::kNone) throw StopParse{};
     const bool opens = event == json::parse_event_t::array_start || event == json::parse_event_t::object_start;
     if (opens && depth >= kMaxJsonDepth) too_deep = true;
-    if (limits.max_bytes > 0 && (bytes += JsonValueBytes(event, parsed)) > limits.max_bytes) limit = JsonLimit::kBytes;
+    if (limits.max_bytes > 0 && memory.Add(event, parsed) > limits.max_bytes) limit = JsonLimit::kBytes;
     if (limits.counted_field && depth == 1 && event == json::parse_event_t::key) {
       in_counted = parsed.get_ref<const std::string&>() == limits.counted_field;
     }

@@ -23,10 +23,11 @@
 namespace mocapnet::server {
 
 // A parsed request costs at most this many times its size in memory
-// (JsonValueBytes' estimate; Service::ParseRequest); a document of many tiny
-// values that would take more is refused while it is read (413
-// body_too_large). A request of keypoints takes 2-4 times its size, one of
-// zeros ("0,0,0") 8 times.
+// (ParseJson's estimate: the values and two copies of the largest array at
+// each depth; Service::ParseRequest); a document of many tiny values that
+// would take more is refused while it is read (413 body_too_large). A
+// request of keypoints takes 2-4 times its size, one of zeros ("0,0,0") 8
+// times.
 inline constexpr size_t kJsonAmplification = 12;
 // A request body or message held: the bytes read (HttpWire, libzmq), the
 // library's or the queue's copy, and its parse.

@@ -46,8 +46,10 @@ Result<nlohmann::json> ParseJson(std::string_view text, const std::string& sourc
 // costs memory in proportion to the bounds, not to what it asks for: once a
 // bound is passed, everything after is discarded as it is read.
 struct JsonLimits {
-  // The memory the parsed value may take, estimated as values are read
-  // (JsonValueBytes per value); 0: no bound.
+  // The memory the parsed value may take at its peak, estimated as values
+  // are read: JsonValueBytes per value, plus two copies of the elements of
+  // the largest array at each depth (a vector's growth, and nlohmann's
+  // destruction, which moves children onto a stack); 0: no bound.
   size_t max_bytes = 0;
   // The top-level object's array field whose elements are counted ("frames"),
   // and how many it may have; nullptr: none.
