@@ -1,6 +1,7 @@
 # mocapnet-server: the service library (mocapnet_server), its binary and tests.
 include(sources.cmake)
-add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/http_wire.cpp src/server.cpp)
+add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/http_wire.cpp src/server.cpp
+            src/viewer_files.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)

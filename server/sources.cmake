@@ -4,6 +4,7 @@
 set(MOCAPNET_SERVICE_SOURCES
   access.cpp
   batcher.cpp
+  events.cpp
   log.cpp
   metrics.cpp
   request.cpp

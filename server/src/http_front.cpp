@@ -196,6 +196,13 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
           return service_->SessionBvh(req.matches[1], query, client);
         });
   Route("GET", R"(/v1/sessions/([^/]+)/people)", "/v1/sessions/{id}/people", with_id(&Service::SessionPeople, service_));
+  Route("GET", R"(/v1/sessions/([^/]+)/events)", "/v1/sessions/{id}/events", with_id(&Service::OpenEvents, service_));
+  Route("GET", "/v1/sessions", "/v1/sessions",
+        [this](const httplib::Request&, const std::string& client) { return service_->ListSessions(client); });
+  viewer_.Load(o.viewer, o.viewer_dir, o.http);
+  Route("GET", "/viewer/?", "/viewer", [this](const httplib::Request&, const std::string&) { return viewer_.Get(""); });
+  Route("GET", R"(/viewer/([A-Za-z0-9._/-]+))", "/viewer/{file}",
+        [this](const httplib::Request& req, const std::string&) { return viewer_.Get(req.matches[1]); });
   Route("DELETE", R"(/v1/sessions/([^/]+))", "/v1/sessions/{id}", with_id(&Service::CloseSession, service_));
 
   http_.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
@@ -299,6 +306,7 @@ void HttpFront::Route(const char* method, const std::string& pattern, const std:
 }
 
 void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
+  if (reply.stream) return SendStream(reply.stream, res);
   res.status = reply.status;
   if (reply.retry_after_s > 0) res.set_header("Retry-After", std::to_string(reply.retry_after_s));
   if (reply.status == 401) res.set_header("WWW-Authenticate", "Bearer");
@@ -313,10 +321,63 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
       res.set_header("Content-Disposition",
                      "attachment; filename=\"" + reply.body["filename"].get<std::string>() + "\"");
     }
+    if (reply.content_type.starts_with("text/html")) {
+      // The viewer's page loads nothing from other hosts (it works offline); the browser holds it to that.
+      res.set_header("Content-Security-Policy",
+                     "default-src 'self'; img-src 'self' blob: data:; style-src 'self' 'unsafe-inline'");
+    }
     res.set_content(reply.file, reply.content_type.c_str());
     return;
   }
   res.set_content(reply.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n", kJson);
+}
+
+namespace {
+
+// The Server-Sent Events text of one batch: frames as "frame" events (id:
+// the frame number), frames this subscriber lost as one "skipped" event
+// before them, the session's end as "end".
+std::string EventText(const EventSubscriber::Batch& batch) {
+  std::string text;
+  if (batch.skipped > 0) text += "event: skipped\ndata: {\"frames\":" + std::to_string(batch.skipped) + "}\n\n";
+  for (const SessionEvent& e : batch.events) {
+    text += "id: " + std::to_string(e.frame) + "\nevent: frame\ndata: " + *e.data + "\n\n";
+  }
+  if (batch.ended) text += "event: end\ndata: {\"reason\":\"the session was closed or expired\"}\n\n";
+  return text;
+}
+
+}  // namespace
+
+void HttpFront::SendStream(std::shared_ptr<EventStream> stream, httplib::Response& res) const {
+  res.status = 200;
+  res.set_header("Cache-Control", "no-store");
+  res.set_header("X-Accel-Buffering", "no");  // nginx: pass each event on as it comes
+  auto last_write = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  res.set_chunked_content_provider("text/event-stream", [this, stream, last_write](size_t offset, httplib::DataSink& sink) {
+    if (stopping_) {
+      sink.done();
+      return true;
+    }
+    std::string text;
+    bool ended = false;
+    if (offset == 0) {
+      // retry: how long a browser's EventSource waits before reconnecting.
+      text = "retry: 2000\nevent: session\ndata: " + stream->hello().dump(-1, ' ', false, json::error_handler_t::replace) + "\n\n";
+    } else {
+      const EventSubscriber::Batch batch = stream->subscriber().Next(kEventWaitSlice);
+      text = EventText(batch);
+      ended = batch.ended;
+      if (text.empty() && std::chrono::steady_clock::now() - *last_write >= kEventKeepAlive) text = ": keep-alive\n\n";
+    }
+    // An empty write would end the library's chunked loop: write only text.
+    if (!text.empty()) {
+      if (!sink.write(text.data(), text.size())) return false;
+      *last_write = std::chrono::steady_clock::now();
+    }
+    if (ended) sink.done();
+    return true;
+  });
 }
 
 bool ListeningServer::RaiseBacklog(int backlog) { return ::listen(svr_sock_, backlog) == 0; }

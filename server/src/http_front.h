@@ -1,10 +1,20 @@
 // HttpFront: the HTTP/JSON face of the Service (cpp-httplib).
 //
 // Routes (proto/openapi.yaml): GET /healthz, /readyz, /metrics, /v1/models,
-// /v1/skeleton; POST /v1/estimate, /v1/sessions,
+// /v1/skeleton, /v1/sessions; POST /v1/estimate, /v1/sessions,
 // /v1/sessions/{id}/frames; GET and DELETE /v1/sessions/{id}/bvh and
-// /v1/sessions/{id}. Every error, the library's own included (unknown route,
-// body too large, malformed request line), gets the Service's JSON error body.
+// /v1/sessions/{id}; GET /v1/sessions/{id}/events (Server-Sent Events);
+// GET /viewer and /viewer/{file} (viewer_files.h). Every error, the
+// library's own included (unknown route, body too large, malformed request
+// line), gets the Service's JSON error body.
+//
+// Event streams: each holds its HTTP thread while open (at most
+// ServerOptions::max_event_streams at once, Service::OpenEvents); its
+// writer waits for frames in slices of kEventWaitSlice, so it notices a
+// stopping server, and sends a comment line after kEventKeepAlive without
+// frames, so that proxies keep the connection and a client that went away
+// is noticed. A client that stops reading loses frames (events.h), then is
+// dropped when a write has waited WireLimits::write_timeout.
 //
 // Connections: requests are read by http_wire.h (bounds on the head, the
 // body, the time a request takes to arrive, pipelining) before the library
@@ -30,6 +40,7 @@
 #include "log.h"
 #include "metrics.h"
 #include "service.h"
+#include "viewer_files.h"
 
 // After every header that uses Eigen: httplib.h includes <resolv.h>, whose
 // `_res` macro breaks Eigen's declarations that name a parameter `_res`.
@@ -73,6 +84,8 @@ class HttpFront {
   using Operation = std::function<Reply(const httplib::Request&, const std::string& client)>;
   void Route(const char* method, const std::string& pattern, const std::string& route, Operation op);
   void Send(const Reply& reply, httplib::Response& res) const;
+  // An event stream's reply: the chunked text/event-stream body.
+  void SendStream(std::shared_ptr<EventStream> stream, httplib::Response& res) const;
   // Who the request is from, for per-client limits without API keys.
   std::string ClientAddress(const httplib::Request& req) const;
   // Reads, answers and closes one connection (a worker thread of the pool).
@@ -90,7 +103,10 @@ class HttpFront {
   std::atomic<bool> stopping_{false};
   std::mutex connections_mutex_;
   std::map<std::string, int> connections_;  // open per client address
-
+  ViewerFiles viewer_;
 };
+
+inline constexpr std::chrono::milliseconds kEventWaitSlice{200};
+inline constexpr std::chrono::seconds kEventKeepAlive{15};
 
 }  // namespace mocapnet::server

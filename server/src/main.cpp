@@ -18,6 +18,13 @@ using mocapnet::Status;
 using mocapnet::server::ServerOptions;
 using mocapnet::tools::Args;
 
+// The built viewer (scripts/build-viewer.sh) sits beside the binary: build/bin/viewer/.
+std::string DefaultViewerDir() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? "viewer" : (exe.parent_path() / "viewer").string();
+}
+
 std::string DefaultModelsDir() {
   if (std::filesystem::exists("models")) return "models";
   return MOCAPNET_SOURCE_DIR "/models";
@@ -64,6 +71,12 @@ void DeclareOptions(Args* args) {
       .Option("--rate-burst", 1, std::to_string(d.access.burst), "requests a client may send at once before the rate applies")
       .Option("--trust-forwarded-for", 0, "", "behind a proxy (nginx, docker/): a client is the first address of\n"
               "                          X-Forwarded-For, not the proxy (only when every request comes through it)")
+      .Option("--max-event-streams", 1, std::to_string(d.max_event_streams),
+              "GET /v1/sessions/{id}/events streams open at once, all clients, and at most half of\n"
+              "                          --threads (each holds an HTTP thread); beyond it 503 too_many_streams")
+      .Option("--viewer", 1, d.viewer, "the browser viewer at GET /viewer: on, off, or auto (on when --http is a\n"
+              "                          loopback address)")
+      .Option("--viewer-dir", 1, DefaultViewerDir(), "the built viewer's files (scripts/build.sh puts them beside the binary)")
       .Option("--drain-seconds", 1, "0", "on SIGTERM, first answer /readyz with 503 and refuse new sessions for this\n"
               "                          long, so a load balancer stops routing here, then stop")
       .Option("--log-level", 1, "info", "debug, info, warn, error or off")
@@ -93,6 +106,9 @@ void DeclareOptions(Args* args) {
                           {"--rate-limit", "MOCAPNET_RATE_LIMIT"},
                           {"--rate-burst", "MOCAPNET_RATE_BURST"},
                           {"--trust-forwarded-for", "MOCAPNET_TRUST_FORWARDED_FOR"},
+                          {"--max-event-streams", "MOCAPNET_MAX_EVENT_STREAMS"},
+                          {"--viewer", "MOCAPNET_VIEWER"},
+                          {"--viewer-dir", "MOCAPNET_VIEWER_DIR"},
                           {"--drain-seconds", "MOCAPNET_DRAIN_SECONDS"},
                           {"--log-level", "MOCAPNET_LOG_LEVEL"},
                           {"--log-json", "MOCAPNET_LOG_JSON"}};
@@ -131,6 +147,7 @@ Result<ServerOptions> ReadOptions(const Args& args) {
       {"--read-timeout", 1, 3600, &o.http_read_timeout_s},
       {"--max-sessions-per-client", 1, 1000000, &o.sessions.max_per_client},
       {"--rate-burst", 1, 1000000, &o.access.burst},
+      {"--max-event-streams", 0, 1023, &o.max_event_streams},
   };
   for (const IntegerOption& i : integers) {
     Result<int> v = args.Integer(i.name, i.lo, i.hi);
@@ -150,6 +167,11 @@ Result<ServerOptions> ReadOptions(const Args& args) {
     return Status::InvalidArgument("--max-request-bytes (" + std::to_string(max_request_bytes) +
                                    ") must be at least --max-body (" + std::to_string(max_body) + ")");
   }
+  o.viewer = args.Get("--viewer");
+  if (o.viewer != "on" && o.viewer != "off" && o.viewer != "auto") {
+    return Status::InvalidArgument("--viewer: expected on, off or auto, got '" + o.viewer + "'");
+  }
+  o.viewer_dir = args.Get("--viewer-dir");
   o.sessions.idle_timeout = std::chrono::seconds(idle);
   o.reorder_wait = std::chrono::milliseconds(reorder);
   return o;

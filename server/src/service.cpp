@@ -74,6 +74,15 @@ std::string Reply::error_code() const {
   return (*e)["code"].get<std::string>();
 }
 
+EventStream::EventStream(std::shared_ptr<Session> session, std::atomic<int>* open_streams, json hello)
+    : session_(std::move(session)), subscriber_(session_->events.Subscribe()), open_streams_(open_streams),
+      hello_(std::move(hello)) {}
+
+EventStream::~EventStream() {
+  session_->events.Unsubscribe(subscriber_.get());
+  --*open_streams_;
+}
+
 Reply ErrorReply(int status, const std::string& code, const std::string& message) {
   Reply r;
   r.status = status;
@@ -560,8 +569,22 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Detect
   const json out = AppendToMotion(engine, frames, &session.motion);
   session.last_used = Clock::now();
   session.NotifyAppended();
+  PublishFrames(session, first, out);
   return JsonReply(200, {{"session", session.id}, {"first_frame", first}, {"frames", out},
                      {"total_frames", session.motion.frames()}});
+}
+
+void Service::PublishFrames(Session& session, int first, const json& frames) {
+  if (session.events.subscribers() == 0) return;  // nobody follows: no text to make
+  std::vector<SessionEvent> events;
+  events.reserve(frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    json event = frames[i];
+    event["frame"] = first + static_cast<int>(i);
+    events.push_back({first + static_cast<int>(i),
+                      std::make_shared<const std::string>(event.dump(-1, ' ', false, json::error_handler_t::replace))});
+  }
+  session.events.Publish(events);
 }
 
 Reply Service::SessionBvh(const std::string& id, const json& query, const std::string& client) {
@@ -645,6 +668,55 @@ Reply Service::CloseSession(const std::string& id, const std::string& client) {
   metrics_->SetOpenSessions(sessions_.open());
   log_->Log(LogLevel::kInfo, "session_closed", {{"session", SessionLogName(id)}, {"frames", frames}});
   return JsonReply(200, {{"session", id}, {"closed", true}, {"frames", frames}});
+}
+
+namespace {
+
+// A session as the list and the event stream's first event describe it.
+json SessionSummary(const Session& session, int frames) {
+  return {{"session", session.id},
+          {"frames", frames},
+          {"lambda", session.settings.lambda},
+          {"width", session.settings.width},
+          {"height", session.settings.height},
+          {"fps", session.settings.fps},
+          {"people", PeopleModeName(session.settings.people)},
+          {"floor", session.settings.floor}};
+}
+
+}  // namespace
+
+Reply Service::ListSessions(const std::string& client) {
+  json list = json::array();
+  for (const std::shared_ptr<Session>& session : sessions_.List(client)) {
+    std::lock_guard<std::mutex> lock(session->mutex);
+    if (!session->closed) list.push_back(SessionSummary(*session, session->motion.frames()));
+  }
+  return JsonReply(200, {{"sessions", list}});
+}
+
+Reply Service::OpenEvents(const std::string& id, const std::string& client) {
+  Reply error;
+  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
+  if (!found.ok()) return error;
+  // Taken before the stream exists; the stream gives it back when destroyed.
+  const int limit = std::min(options_.max_event_streams, options_.http_threads / 2);
+  if (++open_streams_ > limit) {
+    --open_streams_;
+    Reply r = ErrorReply(503, "too_many_streams",
+                         std::to_string(limit) + " event streams are open, the server's limit (--max-event-streams, "
+                         "at most half of --threads); close one");
+    r.retry_after_s = 1;
+    return r;
+  }
+  Session& session = **found;
+  // Subscribed under the session's lock: no frame falls between the count
+  // in the first event and the first frame event.
+  std::lock_guard<std::mutex> lock(session.mutex);
+  session.last_used = Clock::now();
+  Reply r;
+  r.stream = std::make_shared<EventStream>(*found, &open_streams_, SessionSummary(session, session.motion.frames()));
+  return r;
 }
 
 void Service::ExpireIdleSessions() {

@@ -8,7 +8,8 @@
 //   404 unknown_session, not_found        410 session_expired
 //   409 out_of_order, already_appended                       413 body_too_large, too_many_frames, session_full
 //   401 unauthorized                       429 rate_limited, too_many_client_sessions
-//   503 too_many_sessions, shutting_down, server_busy, too_many_connections   500 internal
+//   503 too_many_sessions, shutting_down, server_busy, too_many_connections,
+//       too_many_streams, viewer_not_built                   500 internal
 // and, from the HTTP framing (http_wire.h): 408 request_timeout, 411
 // length_required, 414 uri_too_long, 417 expectation_failed, 431
 // headers_too_large, 501 not_implemented, 505 http_version_not_supported.
@@ -45,18 +46,43 @@ namespace mocapnet::server {
 
 using nlohmann::json;
 
+class EventStream;
+
 struct Reply {
   int status = 200;
   json body = json::object();  // the JSON reply, or metadata of a file reply
   std::string file;            // a file reply's contents (BVH, metrics text)
   std::string content_type;    // of `file`
   int retry_after_s = 0;       // > 0: the client should wait this long (429, 503)
+  std::shared_ptr<EventStream> stream;  // a live event stream to send (HTTP only; OpenEvents)
   std::string error_code() const;  // body.error.code, or "" for a success
 };
 
 Reply ErrorReply(int status, const std::string& code, const std::string& message);
 
 inline constexpr const char* kBvhContentType = "application/x-bvh";
+
+// A live subscription to one session's frames (GET /v1/sessions/{id}/events):
+// `hello()` is its first event (the session as it stands), then the
+// subscriber's batches. It holds one of ServerOptions::max_event_streams
+// (each stream holds an HTTP thread for as long as it is open) until
+// destroyed. Thread safety: used by one writer thread.
+class EventStream {
+ public:
+  EventStream(std::shared_ptr<Session> session, std::atomic<int>* open_streams, json hello);
+  ~EventStream();
+  EventStream(const EventStream&) = delete;
+  EventStream& operator=(const EventStream&) = delete;
+
+  EventSubscriber& subscriber() { return *subscriber_; }
+  const json& hello() const { return hello_; }
+
+ private:
+  const std::shared_ptr<Session> session_;
+  const std::shared_ptr<EventSubscriber> subscriber_;
+  std::atomic<int>* const open_streams_;
+  const json hello_;
+};
 
 class Service {
  public:
@@ -95,6 +121,13 @@ class Service {
   // The session's tracks: person id, first and last frame, frame counts.
   Reply SessionPeople(const std::string& id, const std::string& client = "");
   Reply CloseSession(const std::string& id, const std::string& client = "");
+  // The open sessions `client` opened (sessions belong to their owner:
+  // without API keys, the client's address), oldest first.
+  Reply ListSessions(const std::string& client = "");
+  // A reply whose `stream` follows the session's frames as they are
+  // estimated; or the refusal (unknown session as every route; 503
+  // too_many_streams with max_event_streams open).
+  Reply OpenEvents(const std::string& id, const std::string& client = "");
 
   // Closes idle sessions (called periodically by the server).
   void ExpireIdleSessions();
@@ -140,6 +173,9 @@ class Service {
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
   Result<std::shared_ptr<Session>> FindSession(const std::string& id, const std::string& client, Reply* error);
   Reply AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame);
+  // The appended frames' results (AppendToMotion's) to the session's event
+  // subscribers, one event per frame numbered from `first`; session.mutex held.
+  static void PublishFrames(Session& session, int first, const json& frames);
 
   const ServerOptions options_;
   Metrics* const metrics_;
@@ -151,6 +187,7 @@ class Service {
   SessionStore sessions_;
   std::atomic<bool> shutting_down_{false};
   ByteBudget request_bytes_;
+  std::atomic<int> open_streams_{0};  // EventStreams alive
 };
 
 }  // namespace mocapnet::server

@@ -1,5 +1,6 @@
 #include "sessions.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 
@@ -43,6 +44,7 @@ Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& setti
   while (sessions_.count(id) || expired_.count(id)) id = NewId();
   auto session = std::make_shared<Session>(id, settings, std::move(motion), owner);
   session->last_used = Clock::now();
+  session->opened = ++opened_;
   sessions_[id] = session;
   ++open_by_owner_[owner];
   return session;
@@ -91,6 +93,7 @@ bool SessionStore::Close(const std::string& id) {
   std::lock_guard<std::mutex> lock(session->mutex);
   session->closed = true;
   session->NotifyAppended();
+  session->events.End();
   return true;
 }
 
@@ -118,8 +121,22 @@ int SessionStore::ExpireIdle(Clock::time_point now) {
     std::lock_guard<std::mutex> lock(session->mutex);
     session->closed = true;
     session->NotifyAppended();
+    session->events.End();
   }
   return static_cast<int>(idle.size());
+}
+
+std::vector<std::shared_ptr<Session>> SessionStore::List(const std::string& owner) const {
+  std::vector<std::shared_ptr<Session>> out;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [id, session] : sessions_) {
+      if (session->owner == owner) out.push_back(session);
+    }
+  }
+  // Oldest first: a session's age is its order of opening for its owner.
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a->opened < b->opened; });
+  return out;
 }
 
 int SessionStore::open() const {

@@ -18,6 +18,9 @@
 // ids of the last kRememberedExpired expired sessions are remembered, so a
 // client is told "expired" rather than "unknown".
 //
+// Events: each session fans its estimated frames out to live subscribers
+// (Session::events, events.h); closing or expiring a session ends them.
+//
 // Owners: a session belongs to the client that opened it. Find and Expired
 // given an owner treat another owner's session as unknown, so that a client
 // cannot use, or even confirm, an id it did not open. Ids are secrets (128
@@ -29,16 +32,19 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <deque>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "mocapnet/camera.h"
 #include "mocapnet/refine.h"
 #include "mocapnet/server/server.h"
+#include "events.h"
 #include "mocapnet/status.h"
 #include "tracked_motion.h"
 
@@ -68,6 +74,7 @@ class Session {
   const std::string id;
   const std::string owner;  // the client that opened it (AccessControl's name)
   const SessionSettings settings;
+  uint64_t opened = 0;  // the store's count of sessions opened when this one was (set by Open)
 
   // Waits (lock held on `mutex`) until the session's next frame is
   // `first_frame`, up to `timeout`. Returns false on timeout or when the
@@ -77,6 +84,7 @@ class Session {
   void NotifyAppended() { turn_.notify_all(); }
 
   std::mutex mutex;
+  SessionEvents events{kEventQueueFrames};  // its own lock; published to with `mutex` held
   TrackedMotion motion;           // guarded by mutex
   Clock::time_point last_used{};  // guarded by mutex
   bool closed = false;            // guarded by mutex
@@ -106,6 +114,8 @@ class SessionStore {
   Result<std::shared_ptr<Session>> Find(const std::string& id, const std::string& owner = "");
   // Whether `id` is one of the remembered expired sessions (of `owner`, when not "").
   bool Expired(const std::string& id, const std::string& owner = "") const;
+  // The open sessions of `owner`, oldest first.
+  std::vector<std::shared_ptr<Session>> List(const std::string& owner) const;
   // Removes the session; false if it was not open.
   bool Close(const std::string& id);
   // Closes sessions idle since before now - idle_timeout; returns how many.
@@ -125,6 +135,7 @@ class SessionStore {
   std::deque<std::string> expired_order_;
   std::map<std::string, std::string> expired_;  // id -> owner
   std::mt19937_64 random_;
+  uint64_t opened_ = 0;  // sessions opened so far
 };
 
 }  // namespace mocapnet::server

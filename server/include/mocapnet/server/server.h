@@ -61,6 +61,10 @@ struct ServerOptions {
   size_t max_unread_zmq_bytes = 256 << 20;  // ZeroMQ replies sent and not yet read by their peers, all peers (one peer: an eighth)
   int max_connections_per_client = 16;      // HTTP connections one address holds open at once (a stream of depth 8 uses 9)
   bool trust_forwarded_for = false;         // behind a proxy: the client is X-Forwarded-For's first address
+  int max_event_streams = 16;               // GET /v1/sessions/{id}/events streams open at once, all clients; at
+                                            // most http_threads / 2 whatever this says (each holds an HTTP thread)
+  std::string viewer = "auto";              // GET /viewer: "on", "off", or "auto" (on when `http` is a loopback address)
+  std::string viewer_dir;                   // the built viewer's files (index.html, ...); mocapnet-server: beside the binary
   BatchingOptions batching;
   SessionLimits sessions;
   AccessOptions access;
