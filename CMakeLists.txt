@@ -70,6 +70,11 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(server)
+# The browser viewer (viewer/): bundled into build/bin/viewer, beside the
+# server that serves it, on every build (esbuild takes a fraction of a
+# second); without node_modules the script says so and skips it.
+add_custom_target(viewer ALL COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/build-viewer.sh
+                  ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/viewer VERBATIM)
 add_subdirectory(client)
 add_subdirectory(tests)
 if(MOCAPNET_BUILD_BENCHMARKS)
