@@ -14,6 +14,7 @@ target_link_libraries(mocapnet-server PRIVATE mocapnet_server mocapnet_args Thre
 if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
     src/batcher_test.cpp
+    src/events_test.cpp
     src/fault_test.cpp
     src/people_test.cpp
     src/hardening_test.cpp

@@ -10,6 +10,8 @@
 // slowing appends or other subscribers; a subscriber that stops reading
 // altogether is dropped by its writer (the HTTP front's bounded write).
 // The events' text is shared between subscribers, never copied per queue.
+// A subscriber holds at most 2 x capacity events: its queue and the batch
+// its writer took from it (Next takes the whole queue).
 //
 // Thread safety: every method may be called from any thread. Publish holds
 // the hub's mutex and each queue's mutex only to push shared pointers.

@@ -2,6 +2,7 @@
 
 #include <malloc.h>
 #include <netdb.h>
+#include <poll.h>
 #include <sys/socket.h>
 
 #include <algorithm>
@@ -110,6 +111,11 @@ class ReplayStream : public httplib::Stream {
   const int port_;
   size_t offset_ = 0;
 };
+
+// The socket of the connection this thread serves (ServeConnection): the
+// library hands a route's handler the request, not its socket, and an event
+// stream sets its socket's send buffer.
+thread_local int tls_connection_fd = -1;
 
 // Bodies at least this large are followed by malloc_trim: glibc keeps freed
 // memory of large requests otherwise (RSS 228 MB -> 1.7 GB over 54 rejected
@@ -252,6 +258,7 @@ void HttpFront::ServeConnection(int fd) {
   int port = 0;
   ReplayStream::SocketAddress(fd, true, &address, &port);
   Connection connection(fd, wire_, &stopping_, &service_->request_bytes());
+  tls_connection_fd = fd;
   auto refuse = [&](const WireError& e) {
     metrics_->CountRequest("http", "unmatched", e.status, 0);
     metrics_->CountError("http", "unmatched", e.code);
@@ -337,6 +344,11 @@ namespace {
 // The Server-Sent Events text of one batch: frames as "frame" events (id:
 // the frame number), frames this subscriber lost as one "skipped" event
 // before them, the session's end as "end".
+bool HungUp(int fd) {
+  pollfd p{fd, POLLRDHUP, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR));
+}
+
 std::string EventText(const EventSubscriber::Batch& batch) {
   std::string text;
   if (batch.skipped > 0) text += "event: skipped\ndata: {\"frames\":" + std::to_string(batch.skipped) + "}\n\n";
@@ -350,15 +362,24 @@ std::string EventText(const EventSubscriber::Batch& batch) {
 }  // namespace
 
 void HttpFront::SendStream(std::shared_ptr<EventStream> stream, httplib::Response& res) const {
+  // The kernel's buffer for a stream stays small and fixed (no autotuning up
+  // to megabytes): a client that lags loses frames from its queue instead.
+  const int fd = tls_connection_fd;
+  if (fd >= 0) {
+    const int bytes = kEventSocketBufferBytes;
+    ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes);
+  }
   res.status = 200;
   res.set_header("Cache-Control", "no-store");
   res.set_header("X-Accel-Buffering", "no");  // nginx: pass each event on as it comes
   auto last_write = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
-  res.set_chunked_content_provider("text/event-stream", [this, stream, last_write](size_t offset, httplib::DataSink& sink) {
+  res.set_chunked_content_provider("text/event-stream", [this, stream, last_write, fd](size_t offset, httplib::DataSink& sink) {
     if (stopping_) {
       sink.done();
       return true;
     }
+    // A client that hung up (a closed tab) frees its stream now, not at the next failed write.
+    if (fd >= 0 && HungUp(fd)) return false;
     std::string text;
     bool ended = false;
     if (offset == 0) {

@@ -108,5 +108,8 @@ class HttpFront {
 
 inline constexpr std::chrono::milliseconds kEventWaitSlice{200};
 inline constexpr std::chrono::seconds kEventKeepAlive{15};
+// An event stream's socket send buffer (SO_SNDBUF; the kernel doubles it):
+// about 50 frame events, beside the kEventQueueFrames of its queue.
+inline constexpr int kEventSocketBufferBytes = 32 << 10;
 
 }  // namespace mocapnet::server

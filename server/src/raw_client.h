@@ -42,8 +42,11 @@ struct RawReply {
 // so a test can be an attacker and a normal client at once.
 class Raw {
  public:
-  explicit Raw(int port, const char* from = "127.0.0.1") {
+  // `receive_buffer` > 0: the socket's SO_RCVBUF, set before connecting so
+  // that the window it offers stays that small (a reader that lags).
+  explicit Raw(int port, const char* from = "127.0.0.1", int receive_buffer = 0) {
     fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (receive_buffer > 0) ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
     sockaddr_in local{};
     local.sin_family = AF_INET;
     inet_pton(AF_INET, from, &local.sin_addr);
@@ -92,6 +95,16 @@ class Raw {
     buffer_.erase(0, length);
     return r;
   }
+  // Reads until `done(everything read so far)` holds, the server closes or
+  // `timeout` passes; returns everything read (and keeps it).
+  template <typename Done>
+  const std::string& ReadUntil(Done done, std::chrono::milliseconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (!done(buffer_) && Fill(deadline)) {
+    }
+    return buffer_;
+  }
+
   // Whether the server closed the connection within `timeout`.
   bool ClosedWithin(std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
