@@ -29,8 +29,10 @@ info:
     429 rate_limited, too_many_client_sessions (with Retry-After);
     503 too_many_sessions, shutting_down, server_busy (the server holds
     --max-request-bytes of requests), too_many_connections (the client's
-    address has --max-connections-per-client open) (with Retry-After);
-    500 internal. Framing errors, answered before routing and followed by
+    address has --max-connections-per-client open), too_many_streams
+    (--max-event-streams event streams are open) (with Retry-After),
+    viewer_not_built (GET /viewer on a server built without the viewer's
+    npm packages); 500 internal. Framing errors, answered before routing and followed by
     closing the connection: 400 invalid_request (malformed request line or
     header, Content-Length not a whole number, both Content-Length and
     Transfer-Encoding); 408 request_timeout (head and body not complete
@@ -87,6 +89,15 @@ info:
     but /healthz and /readyz then needs "Authorization: Bearer <key>" (the
     scheme in any case). A session belongs to the key that opened it: for
     every other key its routes answer 404 unknown_session.
+
+    Live events (GET /v1/sessions/{id}/events, Server-Sent Events): each
+    appended frame's row as it is estimated, for browsers (the viewer at
+    GET /viewer) and other followers. Each stream has its own queue of 120
+    events: a follower that does not keep up loses the oldest (a "skipped"
+    event says how many) and never slows appends or other followers; one
+    that stops reading is dropped after --read-timeout. A stream holds an
+    HTTP thread while open, so at most --max-event-streams (16, and at most
+    half of --threads) are open at once.
 
     Limits (mocapnet-server --help; defaults): body 8 MiB, 1024 frames per
     request, 64 open sessions, 18000 frames per session, sessions closed
@@ -198,6 +209,17 @@ paths:
         "400": {$ref: "#/components/responses/Error"}
         "413": {$ref: "#/components/responses/Error"}
   /v1/sessions:
+    get:
+      summary: The caller's open sessions.
+      description: |
+        Sessions belong to the client that opened them: with API keys its key, without them its address. Each
+        with its settings and the frames appended so far, oldest first.
+      responses:
+        "200":
+          description: the caller's open sessions
+          content:
+            application/json:
+              schema: {$ref: "schemas/sessions-list-reply.schema.json"}
     post:
       summary: Open a streaming session.
       requestBody:
@@ -278,6 +300,27 @@ paths:
               schema: {$ref: "schemas/people-reply.schema.json"}
         "404": {$ref: "#/components/responses/Error"}
         "410": {$ref: "#/components/responses/Error"}
+  /v1/sessions/{id}/events:
+    parameters:
+      - {name: id, in: path, required: true, schema: {type: string}}
+    get:
+      summary: Follow the session live (Server-Sent Events), each appended frame's row as it is estimated.
+      description: |
+        text/event-stream (schemas/session-events.schema.json): `event: session` (the session as it stands), then
+        `event: frame` per appended frame (`id:` the frame number; the data is the frame's entry of the append reply
+        plus "frame"), `event: skipped` when this stream's queue of 120 events overflowed (the oldest frames were
+        dropped; the number dropped), `event: end` when the session is closed or expires, and `: keep-alive`
+        comments after 15 s without frames. A follower that stops reading is dropped when a write waited
+        --read-timeout. The errors of the session's other routes come as JSON before the stream starts.
+      responses:
+        "200":
+          description: the event stream
+          content:
+            text/event-stream:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/Error"}
+        "410": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
   /v1/sessions/{id}:
     parameters:
       - {name: id, in: path, required: true, schema: {type: string}}
@@ -291,6 +334,35 @@ paths:
               schema: {$ref: "schemas/session-closed.schema.json"}
         "404": {$ref: "#/components/responses/Error"}
         "410": {$ref: "#/components/responses/Error"}
+  /viewer:
+    get:
+      summary: The browser viewer (viewer/), a page that follows live sessions and plays dropped files.
+      description: |
+        On with --viewer on, or by default (auto) when --http is a loopback address; the same access control as
+        every route. It loads nothing from other hosts (Content-Security-Policy: default-src 'self').
+      responses:
+        "200":
+          description: the page
+          content:
+            text/html:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
+  /viewer/{file}:
+    parameters:
+      - {name: file, in: path, required: true, schema: {type: string}}
+    get:
+      summary: The viewer's scripts and style (app.js, style.css), as built into the folder beside the server.
+      responses:
+        "200":
+          description: the file
+          content:
+            text/javascript:
+              schema: {type: string}
+            text/css:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/Error"}
+        "503": {$ref: "#/components/responses/Error"}
 components:
   responses:
     Error:

@@ -15,6 +15,7 @@ if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
     src/batcher_test.cpp
     src/events_test.cpp
+    src/viewer_files_test.cpp
     src/fault_test.cpp
     src/people_test.cpp
     src/hardening_test.cpp

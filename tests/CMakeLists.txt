@@ -37,3 +37,11 @@ if(MOCAPNET_BUILD_TESTS AND MOCAPNET_NGINX)
   add_test(NAME proxy_limits COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/proxy-limits-test.sh --bin $<TARGET_FILE_DIR:mocapnet-server>)
   set_tests_properties(proxy_limits PROPERTIES TIMEOUT 300)
 endif()
+
+# The browser viewer in Debian's chromium against the real server
+# (scripts/viewer-test.sh; skipped, and says why, without chromium, node or
+# viewer/node_modules).
+if(MOCAPNET_BUILD_TESTS)
+  add_test(NAME viewer_browser COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/viewer-test.sh --bin $<TARGET_FILE_DIR:mocapnet-server>)
+  set_tests_properties(viewer_browser PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+endif()

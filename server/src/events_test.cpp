@@ -9,6 +9,7 @@
 
 #include "events.h"
 #include "raw_client.h"
+#include "schema_check.h"
 #include "test_clients.h"
 
 namespace mocapnet::server {
@@ -119,6 +120,8 @@ TEST_F(EventsTest, AFollowerGetsEveryAppendedFramesRowInOrder) {
   EXPECT_EQ(events[0].type, "session");
   EXPECT_EQ(events[0].data["frames"], 2);
   EXPECT_EQ(events[0].data["session"], id);
+  testing::SchemaChecker schemas(MOCAPNET_SOURCE_DIR "/proto/schemas");
+  for (const Event& e : events) EXPECT_EQ(schemas.Check(e.data, "session-events.schema.json"), "") << e.data.dump();
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(events[1 + k].type, "frame");
     EXPECT_EQ(events[1 + k].data["frame"], 2 + k);
@@ -179,6 +182,8 @@ TEST_F(EventsTest, TheStreamEndsWhenTheSessionCloses) {
   const std::vector<Event> events = ParseEvents(Dechunk(got));
   ASSERT_FALSE(events.empty());
   EXPECT_EQ(events.back().type, "end");
+  testing::SchemaChecker schemas(MOCAPNET_SOURCE_DIR "/proto/schemas");
+  EXPECT_EQ(schemas.Check(events.back().data, "session-events.schema.json"), "");
 }
 
 TEST_F(EventsTest, AMissingSessionGetsTheJsonError) {

@@ -74,6 +74,7 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   const json append = {{"first_frame", 0}, {"coordinates", "pixels"}, {"frames", frames}};
   ExpectMatches(append, "append-request.schema.json");
   ExpectMatches(http.Post("/v1/sessions/" + id + "/frames", append).body, "append-reply.schema.json");
+  ExpectMatches(http.Get("/v1/sessions").body, "sessions-list-reply.schema.json");
   ExpectMatches(http.Delete("/v1/sessions/" + id).body, "session-closed.schema.json");
 
   // Several people: an "all" session, its people, and the one-shot conversion of every person.

@@ -4,8 +4,10 @@
 // MOCAPNET_SCREENSHOT=FILE also writes the live view to FILE (the README's picture).
 import { after, before, test } from 'node:test';
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+import { join } from 'node:path';
 import { chromium } from 'playwright-core';
-import { post, startServer, walkFrames } from './server.mjs';
+import { kRoot, post, startServer, walkFrames } from './server.mjs';
 
 const kWait = { timeout: 20000 };  // every wait for the page is bounded
 let server, browser, page;
@@ -101,6 +103,39 @@ test('a dropped folder of OpenPose files converts through /v1/bvh and plays', as
   await page.evaluate(() => window.mocapnetViewer.seek(25));
   const at25 = await joints();
   assert.notDeepEqual(at5, at25);
+  assert.deepEqual(problems, []);
+});
+
+// Drops one file of `text` named `name` on the page and waits for it to play.
+async function dropOne(name, text) {
+  await page.evaluate(([n, t]) => {
+    const transfer = new DataTransfer();
+    transfer.items.add(new File([t], n));
+    document.dispatchEvent(new DragEvent('drop', { dataTransfer: transfer, bubbles: true, cancelable: true }));
+  }, [name, text]);
+  await page.waitForFunction((n) => window.mocapnetViewer.state().status.startsWith(`${n}:`), name, kWait);
+  return state();
+}
+
+test("a dropped MocapNET CSV converts and plays; a dropped BVH plays as it is", async () => {
+  const csv = readFileSync(join(kRoot, 'proto/examples/mocapnet1.csv'), 'utf8');
+  const rows = csv.trim().split('\n').length - 1;
+  const fromCsv = await dropOne('mocapnet1.csv', csv);
+  assert.equal(fromCsv.mode, 'file', fromCsv.status);
+  assert.equal(fromCsv.frames, rows + 1);
+  // A BVH the server wrote: the page shows its frames as they are.
+  const bvh = await (await fetch(`${server.url}/v1/bvh`, {
+    method: 'POST', headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify({ width: 1920, height: 1080, frames: walkFrames().slice(0, 12) }),
+  })).text();
+  const fromBvh = await dropOne('walk.bvh', bvh);
+  assert.equal(fromBvh.mode, 'file', fromBvh.status);
+  assert.equal(fromBvh.frames, 13);
+  // Frame 1's root stands where the file's first motion line puts it.
+  await page.evaluate(() => window.mocapnetViewer.seek(1));
+  const root = (await joints())[0][0];
+  const line = bvh.split('\n')[bvh.split('\n').findIndex((l) => l.startsWith('Frame Time')) + 2].trim().split(/\s+/).map(Number);
+  assert.deepEqual(root.map((v) => v.toFixed(3)), line.slice(0, 3).map((v) => v.toFixed(3)));
   assert.deepEqual(problems, []);
 });
 
