@@ -30,6 +30,10 @@ function showPoses(skeleton, rows) {
 
 // --- live sessions ---------------------------------------------------------
 
+function sessionLabel(id, frames, s) {
+  return `${id.slice(0, 8)}… ${frames} frames, ${s.fps} fps, ${s.people}`;
+}
+
 async function refreshSessions() {
   const list = $('sessions');
   try {
@@ -37,7 +41,7 @@ async function refreshSessions() {
     list.replaceChildren(...sessions.map((s) => {
       const item = document.createElement('li');
       const button = document.createElement('button');
-      button.textContent = `${s.session.slice(0, 8)}… ${s.frames} frames, ${s.fps} fps, ${s.people}`;
+      button.textContent = sessionLabel(s.session, s.frames, s);
       button.dataset.session = s.session;
       button.onclick = () => follow(s.session);
       if (s.session === state.session) button.classList.add('current');
@@ -60,9 +64,17 @@ async function follow(id) {
   $('download').hidden = false;
   $('player').hidden = true;
   status(`following ${id.slice(0, 8)}…`);
+  let session = null;
   stopFollowing = followSession(id, {
-    onSession: (s) => status(`following ${id.slice(0, 8)}…: ${s.frames} frames so far, people ${s.people}`),
+    onSession: (s) => {
+      session = s;
+      status(`following ${id.slice(0, 8)}…: ${s.frames} frames so far, people ${s.people}`);
+    },
     onFrame: (f) => {
+      // The list's entry counts the frames as they come, not only at the next listing.
+      const entry = document.querySelector(`button[data-session="${id}"]`);
+      if (entry && session) entry.textContent = sessionLabel(id, f.frame + 1, session);
+      if (session) status(`following ${id.slice(0, 8)}…: ${f.frame + 1} frames so far, people ${session.people}`);
       // "main": one row (null while nobody is seen); "all": one per person.
       const rows = f.people ? f.people.map((p) => p.row) : [f.row];
       state.frame = f.frame;

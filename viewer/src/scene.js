@@ -3,6 +3,10 @@
 // idle page costs nothing.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+// Fat lines: WebGL draws plain lines one pixel wide whatever linewidth says.
+import { LineMaterial } from 'three/examples/jsm/lines/LineMaterial.js';
+import { LineSegments2 } from 'three/examples/jsm/lines/LineSegments2.js';
+import { LineSegmentsGeometry } from 'three/examples/jsm/lines/LineSegmentsGeometry.js';
 
 const kColors = [0x2e86de, 0xe67e22, 0x27ae60, 0x8e44ad, 0xc0392b, 0x16a085];
 
@@ -29,6 +33,7 @@ export class SkeletonView {
   resize(container) {
     const w = Math.max(1, container.clientWidth), h = Math.max(1, container.clientHeight);
     this.renderer.setSize(w, h);
+    for (const person of this.people ?? []) person.lines.material.resolution.set(w, h);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
     this.render();
@@ -54,18 +59,19 @@ export class SkeletonView {
 
   makePerson(k) {
     const color = kColors[k % kColors.length];
-    const lines = new THREE.LineSegments(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color }));
-    const points = new THREE.Points(new THREE.BufferGeometry(), new THREE.PointsMaterial({ color: 0x222222, size: 30 }));
+    const material = new LineMaterial({ color, linewidth: 4 });
+    material.resolution.set(this.renderer.domElement.width, this.renderer.domElement.height);
+    const lines = new LineSegments2(new LineSegmentsGeometry(), material);
+    const points = new THREE.Points(new THREE.BufferGeometry(), new THREE.PointsMaterial({ color: 0x222222, size: 25 }));
     this.scene.add(lines, points);
     return { lines, points };
   }
 
   update(person, pose) {
     const joints = new Float32Array(pose.positions.flat());
-    const bones = new Float32Array(pose.bones.flatMap(([a, b]) => [...pose.positions[a], ...pose.positions[b]]));
-    person.lines.geometry.setAttribute('position', new THREE.BufferAttribute(bones, 3));
+    const bones = pose.bones.flatMap(([a, b]) => [...pose.positions[a], ...pose.positions[b]]);
+    person.lines.geometry.setPositions(bones);
     person.points.geometry.setAttribute('position', new THREE.BufferAttribute(joints, 3));
-    person.lines.geometry.computeBoundingSphere();
     person.points.geometry.computeBoundingSphere();
   }
 
@@ -77,7 +83,8 @@ export class SkeletonView {
     const target = new THREE.Vector3(root[0], (low + high) / 2, root[2]);
     this.controls.target.copy(target);
     const size = Math.max(1000, high - low);
-    this.camera.position.set(target.x + size * 1.2, target.y + size * 0.6, target.z - size * 2.0);
+    // From in front of the performer and a little above, as the filming camera (at the origin, looking along +Z) saw them.
+    this.camera.position.set(target.x + size * 0.8, target.y + size * 0.35, target.z - size * 1.6);
     this.controls.update();
     this.framed = true;
   }
