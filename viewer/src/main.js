@@ -148,6 +148,11 @@ $('scrub').oninput = (e) => {
 };
 $('speed').onchange = (e) => (player.speed = Number(e.target.value));
 $('refresh').onclick = refreshSessions;
+$('follow-form').onsubmit = (e) => {
+  e.preventDefault();
+  const id = $('follow-id').value.trim();
+  if (id) follow(id);
+};
 $('open').onchange = (e) => openFiles([...e.target.files]);
 const drop = $('drop');
 for (const type of ['dragenter', 'dragover']) {

@@ -147,4 +147,8 @@ test('the events of a missing session get the JSON error', async () => {
   assert.equal(reply.status, 404);
   assert.match(reply.type, /application\/json/);
   assert.equal(reply.body.error.code, 'unknown_session');
+  // Followed by its id from the page, it says so (EventSource does not retry a 404).
+  await page.fill('#follow-id', '0123456789abcdef0123456789abcdef');
+  await page.click('#follow-form button');
+  await page.waitForFunction(() => window.mocapnetViewer.state().status === 'the session is gone', null, kWait);
 });
