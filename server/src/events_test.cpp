@@ -129,6 +129,33 @@ TEST_F(EventsTest, AFollowerGetsEveryAppendedFramesRowInOrder) {
   }
 }
 
+TEST_F(EventsTest, AnAllPeopleSessionsEventsGiveEveryPersonOfTheFrame) {
+  Http http(server_->http_port());
+  const testing::HttpReply opened = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"people", "all"}});
+  ASSERT_EQ(opened.status, 201);
+  const std::string id = opened.body["session"];
+  std::unique_ptr<Raw> follower = Follow(id);
+  json frames = json::array();
+  for (int f = 0; f < 6; ++f) {
+    json left = testing::PersonJson(walk_.people[f % 4]), right = testing::PersonJson(walk_.people[(f + 1) % 4]);
+    for (size_t i = 0; i < right["body"].size(); i += 3) right["body"][i] = right["body"][i].get<double>() + 600;
+    frames.push_back({{"people", {left, right}}});
+  }
+  const testing::HttpReply appended = http.Post("/v1/sessions/" + id + "/frames", {{"frames", frames}});
+  ASSERT_EQ(appended.status, 200);
+  const std::string& got = follower->ReadUntil(
+      [](const std::string& s) { return FrameNumbers(ParseEvents(Dechunk(s))).size() >= 6; }, std::chrono::seconds(10));
+  const std::vector<Event> events = ParseEvents(Dechunk(got));
+  ASSERT_EQ(events.size(), 7u);
+  testing::SchemaChecker schemas(MOCAPNET_SOURCE_DIR "/proto/schemas");
+  for (int f = 0; f < 6; ++f) {
+    const json& data = events[1 + f].data;
+    EXPECT_EQ(schemas.Check(data, "session-events.schema.json"), "") << data.dump().substr(0, 300);
+    EXPECT_EQ(data["people"], appended.body["frames"][f]["people"]) << "frame " << f;
+  }
+  EXPECT_EQ(events[6].data["people"].size(), 2u);
+}
+
 TEST_F(EventsTest, ASlowReaderSkipsFramesAndSlowsNeitherAppendsNorOtherFollowers) {
   Http http(server_->http_port());
   const std::string id = Open(http);
