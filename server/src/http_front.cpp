@@ -344,6 +344,7 @@ namespace {
 // The Server-Sent Events text of one batch: frames as "frame" events (id:
 // the frame number), frames this subscriber lost as one "skipped" event
 // before them, the session's end as "end".
+// Whether the client closed its end (a browser never half-closes a stream it reads).
 bool HungUp(int fd) {
   pollfd p{fd, POLLRDHUP, 0};
   return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR));
@@ -373,7 +374,7 @@ void HttpFront::SendStream(std::shared_ptr<EventStream> stream, httplib::Respons
   res.set_header("Cache-Control", "no-store");
   res.set_header("X-Accel-Buffering", "no");  // nginx: pass each event on as it comes
   auto last_write = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
-  res.set_chunked_content_provider("text/event-stream", [this, stream, last_write, fd](size_t offset, httplib::DataSink& sink) {
+  auto provider = [this, stream, last_write, fd](size_t offset, httplib::DataSink& sink) {
     if (stopping_) {
       sink.done();
       return true;
@@ -384,7 +385,8 @@ void HttpFront::SendStream(std::shared_ptr<EventStream> stream, httplib::Respons
     bool ended = false;
     if (offset == 0) {
       // retry: how long a browser's EventSource waits before reconnecting.
-      text = "retry: 2000\nevent: session\ndata: " + stream->hello().dump(-1, ' ', false, json::error_handler_t::replace) + "\n\n";
+      const std::string hello = stream->hello().dump(-1, ' ', false, json::error_handler_t::replace);
+      text = "retry: 2000\nevent: session\ndata: " + hello + "\n\n";
     } else {
       const EventSubscriber::Batch batch = stream->subscriber().Next(kEventWaitSlice);
       text = EventText(batch);
@@ -398,7 +400,8 @@ void HttpFront::SendStream(std::shared_ptr<EventStream> stream, httplib::Respons
     }
     if (ended) sink.done();
     return true;
-  });
+  };
+  res.set_chunked_content_provider("text/event-stream", provider);
 }
 
 bool ListeningServer::RaiseBacklog(int backlog) { return ::listen(svr_sock_, backlog) == 0; }
