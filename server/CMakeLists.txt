@@ -1,6 +1,7 @@
 # mocapnet-server: the service library (mocapnet_server), its binary and tests.
 include(sources.cmake)
-add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/http_wire.cpp src/server.cpp)
+add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/http_wire.cpp src/server.cpp
+            src/viewer_files.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)
@@ -13,6 +14,8 @@ target_link_libraries(mocapnet-server PRIVATE mocapnet_server mocapnet_args Thre
 if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
     src/batcher_test.cpp
+    src/events_test.cpp
+    src/viewer_files_test.cpp
     src/fault_test.cpp
     src/people_test.cpp
     src/hardening_test.cpp

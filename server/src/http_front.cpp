@@ -2,6 +2,7 @@
 
 #include <malloc.h>
 #include <netdb.h>
+#include <poll.h>
 #include <sys/socket.h>
 
 #include <algorithm>
@@ -111,6 +112,11 @@ class ReplayStream : public httplib::Stream {
   size_t offset_ = 0;
 };
 
+// The socket of the connection this thread serves (ServeConnection): the
+// library hands a route's handler the request, not its socket, and an event
+// stream sets its socket's send buffer.
+thread_local int tls_connection_fd = -1;
+
 // Bodies at least this large are followed by malloc_trim: glibc keeps freed
 // memory of large requests otherwise (RSS 228 MB -> 1.7 GB over 54 rejected
 // 8 MiB requests, issue 25), though every byte of it is free.
@@ -196,6 +202,13 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
           return service_->SessionBvh(req.matches[1], query, client);
         });
   Route("GET", R"(/v1/sessions/([^/]+)/people)", "/v1/sessions/{id}/people", with_id(&Service::SessionPeople, service_));
+  Route("GET", R"(/v1/sessions/([^/]+)/events)", "/v1/sessions/{id}/events", with_id(&Service::OpenEvents, service_));
+  Route("GET", "/v1/sessions", "/v1/sessions",
+        [this](const httplib::Request&, const std::string& client) { return service_->ListSessions(client); });
+  viewer_.Load(o.viewer, o.viewer_dir, o.http);
+  Route("GET", "/viewer/?", "/viewer", [this](const httplib::Request&, const std::string&) { return viewer_.Get(""); });
+  Route("GET", R"(/viewer/([A-Za-z0-9._/-]+))", "/viewer/{file}",
+        [this](const httplib::Request& req, const std::string&) { return viewer_.Get(req.matches[1]); });
   Route("DELETE", R"(/v1/sessions/([^/]+))", "/v1/sessions/{id}", with_id(&Service::CloseSession, service_));
 
   http_.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
@@ -245,6 +258,7 @@ void HttpFront::ServeConnection(int fd) {
   int port = 0;
   ReplayStream::SocketAddress(fd, true, &address, &port);
   Connection connection(fd, wire_, &stopping_, &service_->request_bytes());
+  tls_connection_fd = fd;
   auto refuse = [&](const WireError& e) {
     metrics_->CountRequest("http", "unmatched", e.status, 0);
     metrics_->CountError("http", "unmatched", e.code);
@@ -299,6 +313,7 @@ void HttpFront::Route(const char* method, const std::string& pattern, const std:
 }
 
 void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
+  if (reply.stream) return SendStream(reply.stream, res);
   res.status = reply.status;
   if (reply.retry_after_s > 0) res.set_header("Retry-After", std::to_string(reply.retry_after_s));
   if (reply.status == 401) res.set_header("WWW-Authenticate", "Bearer");
@@ -313,10 +328,80 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
       res.set_header("Content-Disposition",
                      "attachment; filename=\"" + reply.body["filename"].get<std::string>() + "\"");
     }
+    if (reply.content_type.starts_with("text/html")) {
+      // The viewer's page loads nothing from other hosts (it works offline); the browser holds it to that.
+      res.set_header("Content-Security-Policy",
+                     "default-src 'self'; img-src 'self' blob: data:; style-src 'self' 'unsafe-inline'");
+    }
     res.set_content(reply.file, reply.content_type.c_str());
     return;
   }
   res.set_content(reply.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n", kJson);
+}
+
+namespace {
+
+// The Server-Sent Events text of one batch: frames as "frame" events (id:
+// the frame number), frames this subscriber lost as one "skipped" event
+// before them, the session's end as "end".
+// Whether the client closed its end (a browser never half-closes a stream it reads).
+bool HungUp(int fd) {
+  pollfd p{fd, POLLRDHUP, 0};
+  return ::poll(&p, 1, 0) > 0 && (p.revents & (POLLRDHUP | POLLHUP | POLLERR));
+}
+
+std::string EventText(const EventSubscriber::Batch& batch) {
+  std::string text;
+  if (batch.skipped > 0) text += "event: skipped\ndata: {\"frames\":" + std::to_string(batch.skipped) + "}\n\n";
+  for (const SessionEvent& e : batch.events) {
+    text += "id: " + std::to_string(e.frame) + "\nevent: frame\ndata: " + *e.data + "\n\n";
+  }
+  if (batch.ended) text += "event: end\ndata: {\"reason\":\"the session was closed or expired\"}\n\n";
+  return text;
+}
+
+}  // namespace
+
+void HttpFront::SendStream(std::shared_ptr<EventStream> stream, httplib::Response& res) const {
+  // The kernel's buffer for a stream stays small and fixed (no autotuning up
+  // to megabytes): a client that lags loses frames from its queue instead.
+  const int fd = tls_connection_fd;
+  if (fd >= 0) {
+    const int bytes = kEventSocketBufferBytes;
+    ::setsockopt(fd, SOL_SOCKET, SO_SNDBUF, &bytes, sizeof bytes);
+  }
+  res.status = 200;
+  res.set_header("Cache-Control", "no-store");
+  res.set_header("X-Accel-Buffering", "no");  // nginx: pass each event on as it comes
+  auto last_write = std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+  auto provider = [this, stream, last_write, fd](size_t offset, httplib::DataSink& sink) {
+    if (stopping_) {
+      sink.done();
+      return true;
+    }
+    // A client that hung up (a closed tab) frees its stream now, not at the next failed write.
+    if (fd >= 0 && HungUp(fd)) return false;
+    std::string text;
+    bool ended = false;
+    if (offset == 0) {
+      // retry: how long a browser's EventSource waits before reconnecting.
+      const std::string hello = stream->hello().dump(-1, ' ', false, json::error_handler_t::replace);
+      text = "retry: 2000\nevent: session\ndata: " + hello + "\n\n";
+    } else {
+      const EventSubscriber::Batch batch = stream->subscriber().Next(kEventWaitSlice);
+      text = EventText(batch);
+      ended = batch.ended;
+      if (text.empty() && std::chrono::steady_clock::now() - *last_write >= kEventKeepAlive) text = ": keep-alive\n\n";
+    }
+    // An empty write would end the library's chunked loop: write only text.
+    if (!text.empty()) {
+      if (!sink.write(text.data(), text.size())) return false;
+      *last_write = std::chrono::steady_clock::now();
+    }
+    if (ended) sink.done();
+    return true;
+  };
+  res.set_chunked_content_provider("text/event-stream", provider);
 }
 
 bool ListeningServer::RaiseBacklog(int backlog) { return ::listen(svr_sock_, backlog) == 0; }
