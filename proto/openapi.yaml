@@ -87,8 +87,10 @@ info:
 
     Access control (optional, mocapnet-server --api-keys-file): every route
     but /healthz and /readyz then needs "Authorization: Bearer <key>" (the
-    scheme in any case). A session belongs to the key that opened it: for
-    every other key its routes answer 404 unknown_session.
+    scheme in any case), or, from a browser, "Authorization: Basic" with the
+    key as the password (any user name); a 401 challenges both. A session
+    belongs to the key that opened it: for every other key its routes
+    answer 404 unknown_session.
 
     Live events (GET /v1/sessions/{id}/events, Server-Sent Events): each
     appended frame's row as it is estimated, for browsers (the viewer at

@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <optional>
+#include <string_view>
 #include <thread>
 
 #include "mocapnet/keypoint_json.h"
@@ -20,17 +22,44 @@ const char* kJson = "application/json";
 const char* kSessionIdHeader = "X-Mocapnet-Session-Id";
 
 
-// The key of "Authorization: Bearer <key>", or "" (the scheme is
-// case-insensitive, RFC 9110 11.1).
-std::string BearerToken(const httplib::Request& req) {
-  const std::string value = req.get_header_value("Authorization");
-  const size_t space = value.find(' ');
-  if (space != 6 || !std::equal(value.begin(), value.begin() + 6, "bearer",
-                                [](char a, char b) { return std::tolower(static_cast<unsigned char>(a)) == b; })) {
-    return "";
+// Whether `value` starts with the authentication scheme `scheme` (lowercase)
+// and a space; schemes are case-insensitive (RFC 9110 11.1).
+bool HasScheme(const std::string& value, std::string_view scheme) {
+  return value.size() > scheme.size() && value[scheme.size()] == ' ' &&
+         std::equal(scheme.begin(), scheme.end(), value.begin(),
+                    [](char a, char b) { return a == std::tolower(static_cast<unsigned char>(b)); });
+}
+
+// RFC 4648 base64 (padding optional); nullopt for any other character.
+std::optional<std::string> DecodeBase64(std::string_view text) {
+  std::string out;
+  unsigned bits = 0;
+  int count = 0;
+  for (const char c : text) {
+    int v = c >= 'A' && c <= 'Z' ? c - 'A' : c >= 'a' && c <= 'z' ? c - 'a' + 26 : c >= '0' && c <= '9' ? c - '0' + 52
+          : c == '+' ? 62 : c == '/' ? 63 : c == '=' ? -2 : -1;
+    if (v == -1) return std::nullopt;
+    if (v == -2) break;
+    bits = (bits << 6) | static_cast<unsigned>(v);
+    if ((count += 6) >= 8) out.push_back(static_cast<char>((bits >> (count -= 8)) & 0xFF));
   }
-  const size_t key = value.find_first_not_of(' ', space);
-  return key == std::string::npos ? "" : value.substr(key);
+  return out;
+}
+
+// The key a request presents: "Authorization: Bearer <key>", or, from a
+// browser (which cannot send Bearer by itself: the viewer's page and its
+// event stream), "Authorization: Basic" of any user name and the key as
+// the password (RFC 7617). "" when neither.
+std::string PresentedKey(const httplib::Request& req) {
+  const std::string value = req.get_header_value("Authorization");
+  const bool bearer = HasScheme(value, "bearer");
+  if (!bearer && !HasScheme(value, "basic")) return "";
+  const size_t start = value.find_first_not_of(' ', value.find(' '));
+  const std::string credentials = start == std::string::npos ? "" : value.substr(start);
+  if (bearer) return credentials;
+  const std::optional<std::string> decoded = DecodeBase64(credentials);
+  const size_t colon = decoded ? decoded->find(':') : std::string::npos;
+  return colon == std::string::npos ? "" : decoded->substr(colon + 1);
 }
 
 // The first address of X-Forwarded-For (the original client, as a proxy
@@ -295,7 +324,7 @@ void HttpFront::Route(const char* method, const std::string& pattern, const std:
     const auto start = std::chrono::steady_clock::now();
     std::string client;
     std::optional<Reply> refused;
-    if (!probe) refused = service_->Admit(BearerToken(req), ClientAddress(req), &client);
+    if (!probe) refused = service_->Admit(PresentedKey(req), ClientAddress(req), &client);
     const Reply reply = refused ? *refused : op(req, client);
     Send(reply, res);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -316,7 +345,12 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
   if (reply.stream) return SendStream(reply.stream, res);
   res.status = reply.status;
   if (reply.retry_after_s > 0) res.set_header("Retry-After", std::to_string(reply.retry_after_s));
-  if (reply.status == 401) res.set_header("WWW-Authenticate", "Bearer");
+  // Basic too, so that a browser opening /viewer asks for the key (as the
+  // password); one challenge per header line, as browsers read them.
+  if (reply.status == 401) {
+    res.set_header("WWW-Authenticate", "Bearer realm=\"mocapnet\"");
+    res.set_header("WWW-Authenticate", "Basic realm=\"mocapnet\"");
+  }
   if (!reply.content_type.empty()) {
     if (reply.body.contains("temporal") && reply.body["temporal"].is_string()) {
       res.set_header("X-Mocapnet-Temporal", reply.body["temporal"].get<std::string>());

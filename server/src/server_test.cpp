@@ -623,6 +623,32 @@ TEST_F(ServerTest, DeeplyNestedFieldsAreRefusedWithoutRecursion) {
   EXPECT_EQ(http.Get("/healthz").status, 200);
 }
 
+// A browser cannot send a Bearer key by itself (the viewer's page and its
+// event stream): it answers the Basic challenge with the key as password.
+TEST(ServerAccess, ABrowserPresentsTheKeyAsTheBasicPassword) {
+  ServerOptions options = TestOptions();
+  const std::string key = "k3y-0123456789abcdef";
+  options.access.keys = key;
+  std::unique_ptr<Server> server = StartServer(options);
+  ASSERT_TRUE(server);
+  httplib::Client http("127.0.0.1", server->http_port());
+  http.set_read_timeout(20);
+  // The header as a browser writes it, with any user name (the scheme's case does not matter).
+  const auto basic = [](const std::string& encoded) { return httplib::Headers{{"Authorization", "Basic " + encoded}}; };
+  EXPECT_EQ(http.Get("/v1/models", basic("dmlld2VyOmszeS0wMTIzNDU2Nzg5YWJjZGVm"))->status, 200);  // viewer:key
+  EXPECT_EQ(http.Get("/v1/models", basic("OmszeS0wMTIzNDU2Nzg5YWJjZGVm"))->status, 200);  // :key
+  EXPECT_EQ(http.Get("/v1/models", {{"Authorization", "basic eDprM3ktMDEyMzQ1Njc4OWFiY2RlZg=="}})->status, 200);  // x:key
+  EXPECT_EQ(http.Get("/v1/models", basic("dmlld2VyOmszeS0wMTIzNDU2Nzg5YWJjZGVmeA=="))->status, 401);  // viewer:keyx
+  EXPECT_EQ(http.Get("/v1/models", basic("azN5LTAxMjM0NTY3ODlhYmNkZWY="))->status, 401);  // key, no colon: no password
+  EXPECT_EQ(http.Get("/v1/models", basic("%%%not-base64"))->status, 401);
+  http.set_basic_auth("someone", key);  // what cpp-httplib's own client sends
+  EXPECT_EQ(http.Get("/v1/models")->status, 200);
+  http.set_basic_auth("", "");
+  const auto r = http.Get("/v1/models");
+  EXPECT_EQ(r->status, 401);
+  EXPECT_EQ(r->get_header_value("WWW-Authenticate", 1), "Basic realm=\"mocapnet\"");
+}
+
 TEST(ServerAccess, KeysRatesAndPerClientSessionLimits) {
   ServerOptions options = TestOptions();
   const std::string key = "k3y-0123456789abcdef", other = "second-key-0123456789";
@@ -639,7 +665,8 @@ TEST(ServerAccess, KeysRatesAndPerClientSessionLimits) {
   EXPECT_EQ(http.Get("/readyz")->status, 200);
   auto r = http.Get("/v1/models");
   EXPECT_EQ(r->status, 401);
-  EXPECT_EQ(r->get_header_value("WWW-Authenticate"), "Bearer");
+  EXPECT_EQ(r->get_header_value("WWW-Authenticate", 0), "Bearer realm=\"mocapnet\"");
+  EXPECT_EQ(r->get_header_value("WWW-Authenticate", 1), "Basic realm=\"mocapnet\"");
   EXPECT_NE(r->body.find("an API key is required"), std::string::npos);
   r = http.Get("/v1/models", {{"Authorization", "Bearer " + key + "x"}});
   EXPECT_EQ(r->status, 401);
