@@ -26,7 +26,7 @@ include(${PROJECT_SOURCE_DIR}/server/sources.cmake)
 add_library(mocapnet_fuzz_server STATIC ${MOCAPNET_SERVICE_SOURCES})
 target_include_directories(mocapnet_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server/include ${server})
 target_compile_options(mocapnet_fuzz_server PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
-target_link_libraries(mocapnet_fuzz_server PUBLIC mocapnet_fuzz_core cppzmq)
+target_link_libraries(mocapnet_fuzz_server PUBLIC mocapnet_fuzz_core cppzmq PkgConfig::HIREDIS)
 
 set(MOCAPNET_FUZZ_TARGETS bvh openpose mmpose csv model service)
 foreach(name IN LISTS MOCAPNET_FUZZ_TARGETS)

@@ -15,6 +15,7 @@ build_packages=(
   nlohmann-json3-dev
   libcpp-httplib-dev
   libzmq3-dev cppzmq-dev
+  libhiredis-dev
   libceres-dev
 )
 test_packages=(
@@ -22,6 +23,7 @@ test_packages=(
   libbenchmark-dev
   assimp-testmodels
   curl wrk jq
+  redis-server
   clang libclang-rt-14-dev
 )
 # Not for CI: only the local scale-out test needs a real load balancer.

@@ -3,7 +3,7 @@ include(sources.cmake)
 add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/http_wire.cpp src/server.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
-                      PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)
+                      PRIVATE PkgConfig::HTTPLIB PkgConfig::HIREDIS cppzmq Threads::Threads)
 
 add_executable(mocapnet-server src/main.cpp)
 target_include_directories(mocapnet-server PRIVATE src)

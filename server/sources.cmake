@@ -6,6 +6,7 @@ set(MOCAPNET_SERVICE_SOURCES
   batcher.cpp
   log.cpp
   metrics.cpp
+  redis_store.cpp
   request.cpp
   service.cpp
   sessions.cpp

@@ -10,6 +10,7 @@
 #include "args.h"
 #include "log.h"
 #include "mocapnet/server/server.h"
+#include "redis_store.h"
 
 namespace {
 
@@ -42,6 +43,9 @@ void DeclareOptions(Args* args) {
       .Option("--max-session-frames", 1, std::to_string(d.sessions.max_frames), "frames one session may hold (a \"people\": \"all\" session: person-frames)")
       .Option("--session-idle", 1, std::to_string(d.sessions.idle_timeout.count()),
               "seconds without requests after which a session is closed")
+      .Option("--session-store", 1, d.session_store,
+              "where sessions live: memory (this process) or redis://HOST:PORT[/DB], a Redis shared by\n"
+              "                          every replica, so that any replica continues any session")
       .Option("--reorder-wait-ms", 1, std::to_string(d.reorder_wait.count()),
               "how long an append numbered with first_frame waits for earlier appends")
       .Option("--read-timeout", 1, std::to_string(d.http_read_timeout_s),
@@ -82,6 +86,7 @@ void DeclareOptions(Args* args) {
                           {"--max-sessions", "MOCAPNET_MAX_SESSIONS"},
                           {"--max-session-frames", "MOCAPNET_MAX_SESSION_FRAMES"},
                           {"--session-idle", "MOCAPNET_SESSION_IDLE"},
+                          {"--session-store", "MOCAPNET_SESSION_STORE"},
                           {"--reorder-wait-ms", "MOCAPNET_REORDER_WAIT_MS"},
                           {"--read-timeout", "MOCAPNET_READ_TIMEOUT"},
                           {"--max-request-bytes", "MOCAPNET_MAX_REQUEST_BYTES"},
@@ -143,6 +148,11 @@ Result<ServerOptions> ReadOptions(const Args& args) {
   o.access.keys_file = args.Get("--api-keys-file");
   o.access.keys = args.Get("--api-keys");
   o.trust_forwarded_for = args.Has("--trust-forwarded-for");
+  o.session_store = args.Get("--session-store");
+  if (o.session_store != "memory") {
+    Result<mocapnet::server::RedisAddress> store = mocapnet::server::ParseRedisUrl(o.session_store);
+    if (!store.ok()) return store.status();
+  }
   o.max_body_bytes = static_cast<size_t>(max_body);
   o.max_request_bytes = static_cast<size_t>(max_request_bytes);
   o.max_unread_zmq_bytes = static_cast<size_t>(max_unread_zmq);

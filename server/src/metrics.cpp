@@ -70,6 +70,12 @@ void Metrics::CountBatch(double lambda, int frames) {
   frames_[label] += frames;
 }
 
+void Metrics::ObserveStore(std::string_view op, double seconds, bool ok) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  store_.try_emplace(std::string(op), kDurationBounds).first->second.Observe(seconds);
+  if (!ok) ++store_errors_[std::string(op)];
+}
+
 std::string Metrics::Prometheus() const {
   std::string out;
   std::lock_guard<std::mutex> lock(mutex_);
@@ -102,6 +108,15 @@ std::string Metrics::Prometheus() const {
   out += "mocapnet_sessions_opened_total " + std::to_string(sessions_opened_.load()) + "\n";
   Header("mocapnet_sessions_expired_total", "counter", "Streaming sessions closed for being idle too long.", &out);
   out += "mocapnet_sessions_expired_total " + std::to_string(sessions_expired_.load()) + "\n";
+  Header("mocapnet_session_store_seconds", "histogram", "Round trips to the shared session store, by operation.", &out);
+  for (const auto& [op, h] : store_) h.Format("mocapnet_session_store_seconds", "op=\"" + op + "\"", &out);
+  Header("mocapnet_session_store_errors_total", "counter", "Session store operations that failed, by operation.", &out);
+  for (const auto& [op, n] : store_errors_) {
+    out += "mocapnet_session_store_errors_total{op=\"" + op + "\"} " + std::to_string(n) + "\n";
+  }
+  Header("mocapnet_session_replayed_frames_total", "counter",
+         "Frames replayed from the session store to bring a session's local state up to date.", &out);
+  out += "mocapnet_session_replayed_frames_total " + std::to_string(replayed_frames_.load()) + "\n";
   return out;
 }
 

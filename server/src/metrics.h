@@ -7,6 +7,9 @@
 //   mocapnet_frames_estimated_total{lambda}                counter
 //   mocapnet_sessions_open                                 gauge
 //   mocapnet_sessions_opened_total, _expired_total         counters
+//   mocapnet_session_store_seconds{op}                     histogram: Redis round trips (redis_store.h)
+//   mocapnet_session_store_errors_total{op}                counter: failed ones
+//   mocapnet_session_replayed_frames_total                 counter: frames replayed from the store
 // Routes are templates ("/v1/sessions/{id}/frames"), never raw paths, so the
 // number of series stays bounded whatever clients send.
 //
@@ -46,6 +49,9 @@ class Metrics {
   void CountSessionOpened() { ++sessions_opened_; }
   void CountSessionsExpired(int n) { sessions_expired_ += n; }
   void SetOpenSessions(int n) { sessions_open_ = n; }
+  // One operation of the shared session store (op: create, load, touch, ...).
+  void ObserveStore(std::string_view op, double seconds, bool ok);
+  void CountReplayed(int frames) { replayed_frames_ += frames; }
 
   std::string Prometheus() const;
 
@@ -57,7 +63,10 @@ class Metrics {
   std::map<RouteKey, Histogram> durations_;
   std::map<std::string, Histogram> batches_;  // by lambda
   std::map<std::string, unsigned long long> frames_;
-  std::atomic<long long> sessions_opened_{0}, sessions_expired_{0}, sessions_open_{0};
+  std::map<std::string, Histogram> store_;                      // by op
+  std::map<std::string, unsigned long long> store_errors_;     // by op
+  std::atomic<long long> sessions_opened_{0}, sessions_expired_{0}, sessions_open_{0},
+      replayed_frames_{0};
 };
 
 // "1.0": how lambdas appear in labels, paths and messages.

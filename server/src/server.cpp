@@ -8,6 +8,7 @@
 #include "http_front.h"
 #include "log.h"
 #include "metrics.h"
+#include "redis_store.h"
 #include "service.h"
 #include "zmq_front.h"
 
@@ -86,6 +87,12 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
   if (options.http.empty() && options.zmq.empty()) {
     return Status::InvalidArgument("neither HTTP nor ZeroMQ is enabled");
   }
+  if (options.session_store != "memory") {
+    // Only the address: an unreachable store is not fatal (503 and /readyz
+    // not ready until it answers).
+    Result<RedisAddress> store = ParseRedisUrl(options.session_store);
+    if (!store.ok()) return store.status();
+  }
   Result<AccessControl> access = AccessControl::Create(options.access);
   if (!access.ok()) return access.status();
   Result<std::vector<std::shared_ptr<const PoseModel>>> models = LoadModels(options.models_dir, log);
@@ -122,7 +129,8 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
             {"max_batch_frames", options.batching.max_batch_frames},
             {"max_wait_us", options.batching.max_wait_us},
             {"api_keys", !options.access.keys_file.empty() || !options.access.keys.empty()},
-            {"rate_limit", options.access.rate_per_second}});
+            {"rate_limit", options.access.rate_per_second},
+            {"session_store", options.session_store}});
   return server;
 }
 

@@ -66,6 +66,29 @@ Reply ShuttingDown() {
 
 Reply BadRequest(const std::string& code, const Status& status) { return ErrorReply(400, code, status.message()); }
 
+Reply StoreUnavailable(const Status& status) {
+  Reply r = ErrorReply(503, "session_store_unavailable", status.message());
+  r.retry_after_s = 1;
+  return r;
+}
+
+// The shared store of options.session_store, or null for "memory" (Server::Start checked the URL).
+std::unique_ptr<RedisSessionStore> MakeSharedStore(const ServerOptions& options, Metrics* metrics) {
+  if (options.session_store == "memory") return nullptr;
+  Result<RedisAddress> address = ParseRedisUrl(options.session_store);
+  if (!address.ok()) return nullptr;
+  const StoreLimits limits{options.sessions.idle_timeout, options.sessions.max_sessions,
+                           options.sessions.max_per_client};
+  return std::make_unique<RedisSessionStore>(*address, limits, metrics);
+}
+
+// How many times a shared-store request looks its session up again after
+// losing a race to another replica before it gives up (409 conflict).
+constexpr int kSharedAttempts = 4;
+// How often an append waiting for its turn asks the store whether another
+// replica appended the frames before it.
+constexpr std::chrono::milliseconds kTurnPoll{10};
+
 }  // namespace
 
 std::string Reply::error_code() const {
@@ -84,7 +107,9 @@ Reply ErrorReply(int status, const std::string& code, const std::string& message
 Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessControl access,
                  const ServerOptions& options, Metrics* metrics, Logger* log, std::optional<ChannelLimits> limits)
     : options_(options), metrics_(metrics), log_(log), access_(std::move(access)), limits_(std::move(limits)),
-      sessions_(options.sessions), request_bytes_(std::max(options.max_request_bytes, options.max_body_bytes)) {
+      shared_(MakeSharedStore(options, metrics)),
+      sessions_(options.sessions, shared_ ? SessionStore::Role::kCache : SessionStore::Role::kStore),
+      request_bytes_(std::max(options.max_request_bytes, options.max_body_bytes)) {
   for (auto& model : models) {
     const double lambda = model->lambda();
     auto batcher = std::make_unique<BatchingEstimator>(
@@ -137,6 +162,10 @@ Reply Service::Health() const { return JsonReply(200, {{"status", "alive"}}); }
 
 Reply Service::Ready() const {
   if (shutting_down_) return ShuttingDown();
+  if (shared_ && !shared_->Ping()) {
+    return StoreUnavailable(Status::IoError("the session store redis://" + shared_->address().host + ":" +
+                                            std::to_string(shared_->address().port) + " does not answer"));
+  }
   json lambdas = json::array();
   for (const auto& [lambda, engine] : engines_) lambdas.push_back(lambda);
   return JsonReply(200, {{"status", "ready"}, {"lambdas", lambdas}});
@@ -414,55 +443,94 @@ Reply Service::Convert(const json& request) {
   return r;
 }
 
-Reply Service::OpenSession(const json& request, const std::string& client) {
-  if (shutting_down_) return ShuttingDown();
+std::optional<Reply> Service::ReadSessionSettings(const json& request, SessionSettings* settings, Engine** engine,
+                                                  std::optional<TrackedMotion>* motion) {
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
-  SessionSettings settings;
-  Engine* engine = nullptr;
-  if (std::optional<Reply> refused = FindEngine(request, &engine, &settings.lambda)) return *refused;
+  if (std::optional<Reply> refused = FindEngine(request, engine, &settings->lambda)) return *refused;
   Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
   Result<double> fps = NumberField(request, "fps", 0.1, 10000, 30.0);
   Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
   for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status()}) {
     if (!s.ok()) return BadRequest("invalid_request", s);
   }
-  settings.width = *width;
-  settings.height = *height;
-  settings.fps = *fps;
-  settings.threshold = static_cast<float>(*threshold);
-  Result<Camera> camera = CameraField(request, settings.width, settings.height);
+  settings->width = *width;
+  settings->height = *height;
+  settings->fps = *fps;
+  settings->threshold = static_cast<float>(*threshold);
+  Result<Camera> camera = CameraField(request, settings->width, settings->height);
   if (!camera.ok()) return BadRequest("invalid_request", camera.status());
-  settings.camera = *camera;
+  settings->camera = *camera;
   Result<TemporalOptions> temporal = TemporalField(request, TemporalOptions{});
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
-  settings.temporal = *temporal;
-  if (std::optional<Reply> refused = FindRefiner(request, &settings.refine, &settings.refiner)) return *refused;
+  settings->temporal = *temporal;
+  if (std::optional<Reply> refused = FindRefiner(request, &settings->refine, &settings->refiner)) return *refused;
   Result<PeopleMode> people = PeopleField(request);
   if (!people.ok()) return BadRequest("invalid_request", people.status());
-  settings.people = *people;
-  Result<TrackedMotion> motion = TrackedMotion::Create(settings.people, settings.temporal, settings.fps,
-                                                       *engine->model, settings.refiner, settings.camera);
+  settings->people = *people;
+  Result<TrackedMotion> made = TrackedMotion::Create(settings->people, settings->temporal, settings->fps,
+                                                     *(*engine)->model, settings->refiner, settings->camera);
   Result<bool> floor = FloorField(request, kDefaultFloor);
   if (!floor.ok()) return BadRequest("invalid_request", floor.status());
-  settings.floor = *floor;
-  if (!motion.ok()) return BadRequest("invalid_request", motion.status());
-  motion->SetFloor(settings.floor);
+  settings->floor = *floor;
+  if (!made.ok()) return BadRequest("invalid_request", made.status());
+  made->SetFloor(settings->floor);
+  motion->emplace(std::move(*made));
+  return std::nullopt;
+}
+
+json Service::SettingsJson(const SessionSettings& settings) {
+  // Intrinsics, not the fov asked for: the camera exactly as it was derived.
+  return {{"lambda", settings.lambda},
+          {"width", settings.width},
+          {"height", settings.height},
+          {"fps", settings.fps},
+          {"threshold", settings.threshold},
+          {"camera", {{"fx", settings.camera.fx}, {"fy", settings.camera.fy}, {"cx", settings.camera.cx},
+                      {"cy", settings.camera.cy}}},
+          {"temporal", TemporalJson(settings.temporal)},
+          {"refine", RefineJson(settings.refine)},
+          {"people", PeopleModeName(settings.people)},
+          {"floor", settings.floor}};
+}
+
+Reply Service::OpenSession(const json& request, const std::string& client) {
+  if (shutting_down_) return ShuttingDown();
+  SessionSettings settings;
+  Engine* engine = nullptr;
+  std::optional<TrackedMotion> motion;
+  if (std::optional<Reply> refused = ReadSessionSettings(request, &settings, &engine, &motion)) return *refused;
   const auto proposed = request.find("session");
   if (proposed != request.end() && !proposed->is_string()) {
     return ErrorReply(400, "invalid_request", "\"session\" must be a string of 32 hex digits");
   }
-  Result<std::shared_ptr<Session>> session =
-      sessions_.Open(settings, std::move(*motion), proposed == request.end() ? "" : proposed->get<std::string>(), client);
-  if (!session.ok()) {
-    switch (session.status().code()) {
-      case Status::Code::kInvalidArgument: return BadRequest("invalid_request", session.status());
+  std::string id = proposed == request.end() ? "" : proposed->get<std::string>();
+  Status opened = Status::Ok();
+  if (shared_) {
+    if (!id.empty() && !IsSessionId(id)) {
+      return ErrorReply(400, "invalid_request", "session id '" + id.substr(0, 64) + "' is not 32 lowercase hex digits");
+    }
+    if (id.empty()) id = sessions_.NewId();
+    opened = shared_->Create(id, SettingsJson(settings).dump(), client);
+    // The record is the session; the cache only saves a replay, so a full
+    // cache (every session busy) is no refusal.
+    if (opened.ok()) (void)sessions_.Open(settings, std::move(*motion), id, client);
+  } else {
+    Result<std::shared_ptr<Session>> session = sessions_.Open(settings, std::move(*motion), id, client);
+    opened = session.status();
+    if (session.ok()) id = (*session)->id;
+  }
+  if (!opened.ok()) {
+    switch (opened.code()) {
+      case Status::Code::kInvalidArgument: return BadRequest("invalid_request", opened);
+      case Status::Code::kIoError:
+      case Status::Code::kCorrupt: return StoreUnavailable(opened);
       case Status::Code::kResourceExhausted: {
-        Reply r = ErrorReply(429, "too_many_client_sessions", session.status().message());
+        Reply r = ErrorReply(429, "too_many_client_sessions", opened.message());
         r.retry_after_s = 1;
         return r;
       }
       default: {
-        Reply r = ErrorReply(503, "too_many_sessions", session.status().message());
+        Reply r = ErrorReply(503, "too_many_sessions", opened.message());
         r.retry_after_s = 1;
         return r;
       }
@@ -471,10 +539,10 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   metrics_->CountSessionOpened();
   metrics_->SetOpenSessions(sessions_.open());
   log_->Log(LogLevel::kInfo, "session_opened",
-            {{"session", SessionLogName((*session)->id)}, {"lambda", LambdaLabel(settings.lambda)}, {"fps", settings.fps},
+            {{"session", SessionLogName(id)}, {"lambda", LambdaLabel(settings.lambda)}, {"fps", settings.fps},
              {"people", PeopleModeName(settings.people)}});
   return JsonReply(201,
-          {{"session", (*session)->id},
+          {{"session", id},
            {"lambda", settings.lambda},
            {"width", settings.width},
            {"height", settings.height},
@@ -507,9 +575,14 @@ Result<std::shared_ptr<Session>> Service::FindSession(const std::string& id, con
 
 Reply Service::AppendFrames(const std::string& id, const json& request, const std::string& client) {
   Reply error;
-  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
-  if (!found.ok()) return error;
-  Session& session = **found;
+  std::shared_ptr<Session> found;
+  if (shared_) {
+    found = FindShared(id, client, &error);
+  } else if (Result<std::shared_ptr<Session>> session = FindSession(id, client, &error); session.ok()) {
+    found = *session;
+  }
+  if (!found) return error;
+  const SessionSettings& settings = found->settings;
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
   std::vector<const json*> values;
   if (std::optional<Reply> refused = ReadFrameValues(request, &values)) return *refused;
@@ -519,28 +592,45 @@ Reply Service::AppendFrames(const std::string& id, const json& request, const st
   for (const Status& s : {first_frame.status(), format.status(), coordinates.status()}) {
     if (!s.ok()) return BadRequest("invalid_request", s);
   }
-  Result<DetectionFrames> frames =
-      ParseDetections(values, {*format, *coordinates, session.settings.camera, session.settings.threshold});
+  Result<DetectionFrames> frames = ParseDetections(values, {*format, *coordinates, settings.camera, settings.threshold});
   if (!frames.ok()) return BadRequest("invalid_keypoints", frames.status());
   double lambda = 0;
-  Result<Engine*> engine = EngineFor({{"lambda", session.settings.lambda}}, &lambda);
+  Result<Engine*> engine = EngineFor({{"lambda", settings.lambda}}, &lambda);
   if (!engine.ok()) return ErrorReply(500, "internal", engine.status().message());
-  return AppendLocked(session, **engine, *frames, *first_frame);
+  if (shared_) return AppendShared(id, client, **engine, *frames, *first_frame);
+  return AppendLocked(*found, **engine, *frames, *first_frame);
 }
 
-Reply Service::AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame) {
-  std::unique_lock<std::mutex> lock(session.mutex);
-  session.last_used = Clock::now();
-  if (first_frame >= 0 && first_frame > session.motion.frames()) {
-    const int had = session.motion.frames();
-    if (!session.WaitForTurn(lock, first_frame, options_.reorder_wait) && !session.closed) {
-      return ErrorReply(409, "out_of_order",
-                        "frames " + std::to_string(had) + ".." + std::to_string(first_frame - 1) +
-                            " did not arrive within " + std::to_string(options_.reorder_wait.count()) +
-                            " ms before this append of frame " + std::to_string(first_frame) + " onwards");
-    }
+namespace {
+
+Reply OutOfOrder(int had, int first_frame, std::chrono::milliseconds waited) {
+  return ErrorReply(409, "out_of_order",
+                    "frames " + std::to_string(had) + ".." + std::to_string(first_frame - 1) +
+                        " did not arrive within " + std::to_string(waited.count()) +
+                        " ms before this append of frame " + std::to_string(first_frame) + " onwards");
+}
+
+Reply SessionConflict(const std::string& id) {
+  Reply r = ErrorReply(409, "session_conflict",
+                       "session " + id + " was changed by other replicas " + std::to_string(kSharedAttempts) +
+                           " times while this request tried to use it; retry");
+  r.retry_after_s = 1;
+  return r;
+}
+
+// A frame's reply entry as the store records it: without what depends on how
+// the frames were split into appends (whether a track was confirmed yet).
+std::string RowRecord(json entry) {
+  if (entry.contains("people")) {
+    for (json& person : entry["people"]) person.erase("confirmed");
   }
-  if (session.closed) return ErrorReply(404, "unknown_session", "session " + session.id + " was closed");
+  return entry.dump();
+}
+
+}  // namespace
+
+std::optional<Reply> Service::CheckAppend(const Session& session, const DetectionFrames& frames,
+                                          int first_frame) const {
   if (first_frame >= 0 && first_frame != session.motion.frames()) {
     return ErrorReply(409, "already_appended",
                       "first_frame " + std::to_string(first_frame) + " was already appended; the next frame is " +
@@ -552,10 +642,20 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Detect
                           std::to_string(frames.frames()) + " more would pass the limit of " +
                           std::to_string(options_.sessions.max_frames));
   }
-  if (std::optional<Reply> refused =
-          CheckPersonFrames(session.motion, frames, options_.sessions.max_frames, "session")) {
-    return *refused;
+  return CheckPersonFrames(session.motion, frames, options_.sessions.max_frames, "session");
+}
+
+Reply Service::AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame) {
+  std::unique_lock<std::mutex> lock(session.mutex);
+  session.last_used = Clock::now();
+  if (first_frame >= 0 && first_frame > session.motion.frames()) {
+    const int had = session.motion.frames();
+    if (!session.WaitForTurn(lock, first_frame, options_.reorder_wait) && !session.closed) {
+      return OutOfOrder(had, first_frame, options_.reorder_wait);
+    }
   }
+  if (session.closed) return ErrorReply(404, "unknown_session", "session " + session.id + " was closed");
+  if (std::optional<Reply> refused = CheckAppend(session, frames, first_frame)) return *refused;
   const int first = session.motion.frames();
   const json out = AppendToMotion(engine, frames, &session.motion);
   session.last_used = Clock::now();
@@ -564,18 +664,220 @@ Reply Service::AppendLocked(Session& session, const Engine& engine, const Detect
                      {"total_frames", session.motion.frames()}});
 }
 
+std::shared_ptr<Session> Service::FindShared(const std::string& id, const std::string& client, Reply* error) {
+  const std::string owner = OwnerFilter(client);
+  if (Result<std::shared_ptr<Session>> cached = sessions_.Find(id, owner); cached.ok()) return *cached;
+  const std::string missing = "no session " + id.substr(0, 64) + " in the session store (never opened, closed, or idle for more than " +
+                              std::to_string(options_.sessions.idle_timeout.count()) + " s)";
+  if (!IsSessionId(id)) {
+    *error = ErrorReply(404, "unknown_session", missing);
+    return nullptr;
+  }
+  Result<std::optional<RedisSessionStore::Record>> record = shared_->Load(id);
+  if (!record.ok()) {
+    *error = StoreUnavailable(record.status());
+    return nullptr;
+  }
+  if (!*record || (!owner.empty() && (*record)->owner != owner)) {
+    *error = ErrorReply(404, "unknown_session", missing);
+    return nullptr;
+  }
+  const json stored = json::parse((*record)->settings, nullptr, false);
+  SessionSettings settings;
+  Engine* engine = nullptr;
+  std::optional<TrackedMotion> motion;
+  if (std::optional<Reply> refused = ReadSessionSettings(stored, &settings, &engine, &motion)) {
+    *error = ErrorReply(500, "internal", "session " + id + ": this replica cannot read its settings in the session store: " +
+                                             refused->body["error"].value("message", ""));
+    return nullptr;
+  }
+  Result<std::shared_ptr<Session>> opened = sessions_.Open(settings, std::move(*motion), id, (*record)->owner);
+  if (opened.ok()) {
+    metrics_->SetOpenSessions(sessions_.open());
+    return *opened;
+  }
+  // Another request cached it meanwhile; or every cached session is busy.
+  if (Result<std::shared_ptr<Session>> cached = sessions_.Find(id, owner); cached.ok()) return *cached;
+  *error = ErrorReply(503, "too_many_sessions", "this replica serves " + std::to_string(sessions_.open()) +
+                                                   " busy sessions, its limit; retry later");
+  error->retry_after_s = 1;
+  return nullptr;
+}
+
+void Service::DropCached(Session& session) {
+  sessions_.Drop(session);
+  session.closed = true;
+  session.NotifyAppended();
+  metrics_->SetOpenSessions(sessions_.open());
+}
+
+Service::Step Service::Sync(Session& session, std::optional<Reply>* error) {
+  Result<int> committed = shared_->Touch(session.id, session.owner);
+  if (!committed.ok()) {
+    *error = StoreUnavailable(committed.status());
+    return Step::kDone;
+  }
+  if (*committed < 0) {
+    DropCached(session);
+    *error = ErrorReply(404, "unknown_session",
+                        "session " + session.id + " is no longer in the session store: closed, idle for more than " +
+                            std::to_string(options_.sessions.idle_timeout.count()) + " s, or lost by the store");
+    return Step::kDone;
+  }
+  if (*committed < session.motion.frames()) {  // not the record this state was built from
+    DropCached(session);
+    return Step::kAgain;
+  }
+  double lambda = 0;
+  Result<Engine*> engine = EngineFor({{"lambda", session.settings.lambda}}, &lambda);
+  if (!engine.ok()) {
+    *error = ErrorReply(500, "internal", engine.status().message());
+    return Step::kDone;
+  }
+  // In pieces of a request's size, so a long takeover holds bounded memory.
+  const int chunk = std::max(1, options_.max_frames_per_request);
+  for (int from = session.motion.frames(); from < *committed; from = session.motion.frames()) {
+    const int to = std::min(*committed, from + chunk);
+    std::vector<std::string> inputs, rows;
+    if (Status got = shared_->Frames(session.id, from, to, &inputs, &rows); !got.ok()) {
+      if (got.code() == Status::Code::kNotFound) {
+        DropCached(session);
+        return Step::kAgain;  // deleted or replaced meanwhile
+      }
+      *error = StoreUnavailable(got);
+      return Step::kDone;
+    }
+    DetectionFrames frames;
+    for (int f = from; f < to; ++f) {
+      const std::string what = "session store: session " + session.id + " frame " + std::to_string(f);
+      if (Status decoded = DecodeFrameInput(inputs[f - from], what, &frames); !decoded.ok()) {
+        DropCached(session);
+        *error = ErrorReply(500, "internal", decoded.message());
+        return Step::kDone;
+      }
+    }
+    const json out = AppendToMotion(**engine, frames, &session.motion);
+    metrics_->CountReplayed(to - from);
+    for (int f = from; f < to; ++f) {
+      if (RowRecord(out[f - from]) == rows[f - from]) continue;
+      DropCached(session);
+      *error = ErrorReply(500, "internal",
+                          "session " + session.id + " frame " + std::to_string(f) +
+                              ": replayed here it gives another result than the replica that appended it "
+                              "(do all replicas load the same models?)");
+      return Step::kDone;
+    }
+  }
+  return Step::kDone;
+}
+
+std::shared_ptr<Session> Service::Acquire(const std::string& id, const std::string& client,
+                                          std::unique_lock<std::mutex>* lock, Reply* error) {
+  if (!shared_) {
+    Result<std::shared_ptr<Session>> found = FindSession(id, client, error);
+    if (!found.ok()) return nullptr;
+    *lock = std::unique_lock<std::mutex>((*found)->mutex);
+    return *found;
+  }
+  for (int attempt = 0; attempt < kSharedAttempts; ++attempt) {
+    std::shared_ptr<Session> session = FindShared(id, client, error);
+    if (!session) return nullptr;
+    *lock = std::unique_lock<std::mutex>(session->mutex);
+    if (session->closed) continue;  // dropped from the cache meanwhile: look again
+    std::optional<Reply> failed;
+    const Step step = Sync(*session, &failed);
+    if (failed) {
+      *error = *failed;
+      lock->unlock();
+      return nullptr;
+    }
+    if (step == Step::kDone) return session;
+  }
+  if (lock->owns_lock()) lock->unlock();
+  *error = SessionConflict(id);
+  return nullptr;
+}
+
+Service::Step Service::WaitForTurnShared(Session& session, std::unique_lock<std::mutex>& lock, int first_frame,
+                                         std::optional<Reply>* error) {
+  const auto deadline = Clock::now() + options_.reorder_wait;
+  const int had = session.motion.frames();
+  while (session.motion.frames() < first_frame) {
+    const auto now = Clock::now();
+    if (now >= deadline) {
+      *error = OutOfOrder(had, first_frame, options_.reorder_wait);
+      return Step::kDone;
+    }
+    // Woken by an append on this replica, or polling for one on another.
+    session.WaitForTurn(lock, first_frame,
+                        std::min<std::chrono::milliseconds>(
+                            kTurnPoll, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now) +
+                                           std::chrono::milliseconds(1)));
+    if (session.closed) return Step::kAgain;
+    const Step step = Sync(session, error);
+    if (*error || step == Step::kAgain) return step;
+  }
+  return Step::kDone;
+}
+
+Service::Step Service::CommitAppend(Session& session, const Engine& engine, const DetectionFrames& frames,
+                                    Reply* reply) {
+  const int first = session.motion.frames();
+  const json out = AppendToMotion(engine, frames, &session.motion);
+  std::vector<std::string> inputs, rows;
+  for (int f = 0; f < frames.frames(); ++f) {
+    inputs.push_back(EncodeFrameInput(frames, f));
+    rows.push_back(RowRecord(out[f]));
+  }
+  Result<RedisSessionStore::CommitOutcome> outcome = shared_->Commit(session.id, session.owner, first, inputs, rows);
+  // Not committed (or not known to be): the state here is ahead of the record.
+  if (!outcome.ok() || !outcome->committed) DropCached(session);
+  if (!outcome.ok()) {
+    *reply = StoreUnavailable(outcome.status());
+    return Step::kDone;
+  }
+  if (!outcome->committed && outcome->next_frame < 0) {
+    *reply = ErrorReply(404, "unknown_session", "session " + session.id + " was closed or expired meanwhile");
+    return Step::kDone;
+  }
+  if (!outcome->committed) return Step::kAgain;  // another replica appended first
+  session.last_used = Clock::now();
+  session.NotifyAppended();
+  *reply = JsonReply(200, {{"session", session.id}, {"first_frame", first}, {"frames", out},
+                           {"total_frames", session.motion.frames()}});
+  return Step::kDone;
+}
+
+Reply Service::AppendShared(const std::string& id, const std::string& client, const Engine& engine,
+                            const DetectionFrames& frames, int first_frame) {
+  for (int attempt = 0; attempt < kSharedAttempts; ++attempt) {
+    std::unique_lock<std::mutex> lock;
+    Reply error;
+    std::shared_ptr<Session> session = Acquire(id, client, &lock, &error);
+    if (!session) return error;
+    session->last_used = Clock::now();
+    std::optional<Reply> failed;
+    if (first_frame >= 0 && WaitForTurnShared(*session, lock, first_frame, &failed) == Step::kAgain) continue;
+    if (failed) return *failed;
+    if (std::optional<Reply> refused = CheckAppend(*session, frames, first_frame)) return *refused;
+    Reply reply;
+    if (CommitAppend(*session, engine, frames, &reply) == Step::kDone) return reply;
+  }
+  return SessionConflict(id);
+}
+
 Reply Service::SessionBvh(const std::string& id, const json& query, const std::string& client) {
-  Reply error;
-  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
-  if (!found.ok()) return error;
-  Session& session = **found;
   std::optional<int> person;
   if (const auto it = query.find("person"); query.is_object() && it != query.end()) {
     Result<int> asked = PersonIdValue(*it, "person");
     if (!asked.ok()) return BadRequest("invalid_request", asked.status());
     person = *asked;
   }
-  std::lock_guard<std::mutex> lock(session.mutex);
+  Reply error;
+  std::unique_lock<std::mutex> lock;
+  std::shared_ptr<Session> found = Acquire(id, client, &lock, &error);
+  if (!found) return error;
+  Session& session = *found;
   session.last_used = Clock::now();
   const bool all = session.settings.people == PeopleMode::kAll;
   if (person && !all) {
@@ -611,10 +913,10 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
 
 Reply Service::SessionPeople(const std::string& id, const std::string& client) {
   Reply error;
-  Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
-  if (!found.ok()) return error;
-  Session& session = **found;
-  std::lock_guard<std::mutex> lock(session.mutex);
+  std::unique_lock<std::mutex> lock;
+  std::shared_ptr<Session> found = Acquire(id, client, &lock, &error);
+  if (!found) return error;
+  Session& session = *found;
   session.last_used = Clock::now();
   const Tracker& tracker = session.motion.tracker();
   json people = json::array();
@@ -632,7 +934,24 @@ Reply Service::SessionPeople(const std::string& id, const std::string& client) {
                          {"people", people}});
 }
 
+Reply Service::CloseShared(const std::string& id, const std::string& client) {
+  const std::string missing = "no session " + id.substr(0, 64) + " in the session store";
+  if (!IsSessionId(id)) return ErrorReply(404, "unknown_session", missing);
+  Result<std::optional<RedisSessionStore::Record>> record = shared_->Load(id);
+  if (!record.ok()) return StoreUnavailable(record.status());
+  const std::string owner = OwnerFilter(client);
+  if (!*record || (!owner.empty() && (*record)->owner != owner)) return ErrorReply(404, "unknown_session", missing);
+  Result<bool> deleted = shared_->Delete(id, (*record)->owner);
+  if (!deleted.ok()) return StoreUnavailable(deleted.status());
+  if (!*deleted) return ErrorReply(404, "unknown_session", "session " + id + " was closed");
+  sessions_.Close(id);  // this replica's cache; the others find the record gone
+  metrics_->SetOpenSessions(sessions_.open());
+  log_->Log(LogLevel::kInfo, "session_closed", {{"session", SessionLogName(id)}, {"frames", (*record)->next_frame}});
+  return JsonReply(200, {{"session", id}, {"closed", true}, {"frames", (*record)->next_frame}});
+}
+
 Reply Service::CloseSession(const std::string& id, const std::string& client) {
+  if (shared_) return CloseShared(id, client);
   Reply error;
   Result<std::shared_ptr<Session>> found = FindSession(id, client, &error);
   if (!found.ok()) return error;
@@ -650,8 +969,9 @@ Reply Service::CloseSession(const std::string& id, const std::string& client) {
 void Service::ExpireIdleSessions() {
   const int expired = sessions_.ExpireIdle(Clock::now());
   if (expired == 0) return;
-  metrics_->CountSessionsExpired(expired);
   metrics_->SetOpenSessions(sessions_.open());
+  if (shared_) return;  // only gone from the cache: the store expires sessions (TTL)
+  metrics_->CountSessionsExpired(expired);
   log_->Log(LogLevel::kInfo, "sessions_expired", {{"count", expired}});
 }
 

@@ -6,9 +6,10 @@
 // is {"error": {"code": ..., "message": ...}} with an HTTP status:
 //   400 invalid_json, invalid_request, invalid_keypoints, unknown_lambda
 //   404 unknown_session, not_found        410 session_expired
-//   409 out_of_order, already_appended                       413 body_too_large, too_many_frames, session_full
+//   409 out_of_order, already_appended, session_conflict                      413 body_too_large, too_many_frames, session_full
 //   401 unauthorized                       429 rate_limited, too_many_client_sessions
-//   503 too_many_sessions, shutting_down, server_busy, too_many_connections   500 internal
+//   503 too_many_sessions, shutting_down, server_busy, too_many_connections,
+//       session_store_unavailable                                         500 internal
 // and, from the HTTP framing (http_wire.h): 408 request_timeout, 411
 // length_required, 414 uri_too_long, 417 expectation_failed, 431
 // headers_too_large, 501 not_implemented, 505 http_version_not_supported.
@@ -19,6 +20,15 @@
 // Motion rows are the canonical armature's 132 channels in the skeleton's
 // channel order, rounded to the BVH writer's 4 decimals, so a row equals
 // the same frame in the session's BVH file.
+//
+// Sessions live in memory (ServerOptions::session_store "memory"), or in a
+// shared store (redis://...; redis_store.h) that every replica reads and
+// writes: then the SessionStore here is a cache of the live state of
+// sessions, brought up to date with the store's record before each use by
+// replaying the frames other replicas committed (Sync), and an append is
+// acknowledged only once its frames are committed. A store that cannot be
+// reached gives 503 session_store_unavailable (Retry-After) and /readyz
+// 503; nothing is applied half.
 //
 // Thread safety: every operation may be called from any number of threads.
 #pragma once
@@ -39,6 +49,7 @@
 #include "request.h"
 #include "mocapnet/pose_model.h"
 #include "mocapnet/server/server.h"
+#include "redis_store.h"
 #include "sessions.h"
 
 namespace mocapnet::server {
@@ -140,6 +151,40 @@ class Service {
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
   Result<std::shared_ptr<Session>> FindSession(const std::string& id, const std::string& client, Reply* error);
   Reply AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame);
+  // The session's limits before an append of `frames` at `first_frame` (lock held); or the refusal.
+  std::optional<Reply> CheckAppend(const Session& session, const DetectionFrames& frames, int first_frame) const;
+
+  // The settings of an open request, or of a stored session (SettingsJson),
+  // validated, with the session's empty motion; or the refusal.
+  std::optional<Reply> ReadSessionSettings(const json& request, SessionSettings* settings, Engine** engine,
+                                           std::optional<TrackedMotion>* motion);
+  // What the shared store records of the settings: read back by ReadSessionSettings.
+  static json SettingsJson(const SessionSettings& settings);
+  std::string OwnerFilter(const std::string& client) const { return access_.keys_required() ? client : ""; }
+
+  // Shared store only. The cached session, or the store's record loaded into
+  // the cache (its motion empty until Sync); or the refusal.
+  std::shared_ptr<Session> FindShared(const std::string& id, const std::string& client, Reply* error);
+  // What Sync and the append commit may find: done, or the cached state was
+  // dropped (another replica won a race; look the session up again).
+  enum class Step { kDone, kAgain };
+  // Lock held: refreshes the TTL and replays the frames the store holds
+  // beyond the cached state. *error is set when it fails.
+  Step Sync(Session& session, std::optional<Reply>* error);
+  // Lock held: removes the session from the cache (its state is not the store's).
+  void DropCached(Session& session);
+  // The session, found (memory) or found and synced (shared store), with
+  // `lock` held on its mutex; or null and *error.
+  std::shared_ptr<Session> Acquire(const std::string& id, const std::string& client,
+                                   std::unique_lock<std::mutex>* lock, Reply* error);
+  Reply AppendShared(const std::string& id, const std::string& client, const Engine& engine,
+                     const DetectionFrames& frames, int first_frame);
+  // Lock held: waits (polling the store) until the session's next frame is first_frame.
+  Step WaitForTurnShared(Session& session, std::unique_lock<std::mutex>& lock, int first_frame,
+                         std::optional<Reply>* error);
+  // Lock held: appends and commits; kAgain if the commit lost a race.
+  Step CommitAppend(Session& session, const Engine& engine, const DetectionFrames& frames, Reply* reply);
+  Reply CloseShared(const std::string& id, const std::string& client);
 
   const ServerOptions options_;
   Metrics* const metrics_;
@@ -148,7 +193,8 @@ class Service {
   std::map<double, Engine> engines_;
   double default_lambda_ = 1.0;
   std::optional<ChannelLimits> limits_;
-  SessionStore sessions_;
+  std::unique_ptr<RedisSessionStore> shared_;  // null: sessions live in memory (sessions_)
+  SessionStore sessions_;                      // the sessions, or (shared_) the cache of their live state
   std::atomic<bool> shutting_down_{false};
   ByteBudget request_bytes_;
 };

@@ -9,9 +9,15 @@ bool Session::WaitForTurn(std::unique_lock<std::mutex>& lock, int first_frame, s
   return turn_.wait_for(lock, timeout, [&] { return closed || motion.frames() >= first_frame; }) && !closed;
 }
 
-SessionStore::SessionStore(SessionLimits limits) : limits_(limits), random_(std::random_device{}()) {}
+SessionStore::SessionStore(SessionLimits limits, Role role)
+    : limits_(limits), role_(role), random_(std::random_device{}()) {}
 
 std::string SessionStore::NewId() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return NewIdLocked();
+}
+
+std::string SessionStore::NewIdLocked() {
   char text[33];
   std::snprintf(text, sizeof text, "%016llx%016llx", static_cast<unsigned long long>(random_()),
                 static_cast<unsigned long long>(random_()));
@@ -28,19 +34,20 @@ Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& setti
     return Status::InvalidArgument("session id '" + proposed.substr(0, 64) + "' is not 32 lowercase hex digits");
   }
   std::lock_guard<std::mutex> lock(mutex_);
-  if (static_cast<int>(sessions_.size()) >= limits_.max_sessions) {
+  if (static_cast<int>(sessions_.size()) >= limits_.max_sessions && !(role_ == Role::kCache && EvictLeastRecent())) {
     return Status::Unavailable("too many open sessions (the limit is " + std::to_string(limits_.max_sessions) +
                                "); close one or retry later");
   }
-  if (const auto n = open_by_owner_.find(owner); n != open_by_owner_.end() && n->second >= limits_.max_per_client) {
+  if (const auto n = open_by_owner_.find(owner);
+      role_ == Role::kStore && n != open_by_owner_.end() && n->second >= limits_.max_per_client) {
     return Status::ResourceExhausted("client " + owner + " has " + std::to_string(n->second) +
                                      " sessions open, its limit; close one first");
   }
   if (!proposed.empty() && (sessions_.count(proposed) || expired_.count(proposed))) {
     return Status::InvalidArgument("session id " + proposed + " is already in use");
   }
-  std::string id = proposed.empty() ? NewId() : proposed;
-  while (sessions_.count(id) || expired_.count(id)) id = NewId();
+  std::string id = proposed.empty() ? NewIdLocked() : proposed;
+  while (sessions_.count(id) || expired_.count(id)) id = NewIdLocked();
   auto session = std::make_shared<Session>(id, settings, std::move(motion), owner);
   session->last_used = Clock::now();
   sessions_[id] = session;
@@ -65,6 +72,33 @@ Result<std::shared_ptr<Session>> SessionStore::Find(const std::string& id, const
                             " s without requests");
   }
   return Status::NotFound("no session " + id.substr(0, 64));
+}
+
+bool SessionStore::EvictLeastRecent() {
+  std::shared_ptr<Session> oldest;
+  for (const auto& [id, session] : sessions_) {
+    std::unique_lock<std::mutex> busy(session->mutex, std::try_to_lock);  // a busy session is not evicted
+    if (busy && (!oldest || session->last_used < oldest->last_used)) oldest = session;
+  }
+  if (!oldest) return false;
+  sessions_.erase(oldest->id);
+  Forget(*oldest);
+  // Marked closed outside mutex_ would race with a request finding it; under
+  // try_lock it is idle, so mark it now (a waiter sees it and looks again).
+  std::unique_lock<std::mutex> busy(oldest->mutex, std::try_to_lock);
+  if (busy) {
+    oldest->closed = true;
+    oldest->NotifyAppended();
+  }
+  return true;
+}
+
+void SessionStore::Drop(const Session& session) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = sessions_.find(session.id);
+  if (it == sessions_.end() || it->second.get() != &session) return;
+  Forget(session);
+  sessions_.erase(it);
 }
 
 void SessionStore::Forget(const Session& session) {
@@ -106,6 +140,7 @@ int SessionStore::ExpireIdle(Clock::time_point now) {
     for (const auto& session : idle) {
       sessions_.erase(session->id);
       Forget(*session);
+      if (role_ == Role::kCache) continue;  // it lives on in the shared store
       expired_[session->id] = session->owner;
       expired_order_.push_back(session->id);
       if (expired_order_.size() > kRememberedExpired) {

@@ -23,6 +23,15 @@
 // cannot use, or even confirm, an id it did not open. Ids are secrets (128
 // random bits): logs name a session by SessionLogName instead.
 //
+// As a cache (SessionStore::Role::kCache, with the shared store of
+// redis_store.h): the store's record is the session and this holds the
+// live state of the sessions this replica served lately. Then Open evicts
+// the least recently used idle session when full instead of refusing, owners
+// are not counted (the shared store counts them), and ExpireIdle and Drop
+// forget a session without remembering it as expired: it lives on in the
+// store. A Session marked `closed` is then only gone from this cache (a
+// request that finds it so looks it up again).
+//
 // Thread safety: SessionStore methods may be called from any thread; a
 // Session's mutable state is guarded by its own mutex.
 #pragma once
@@ -87,12 +96,15 @@ class Session {
 
 // How logs name a session: "s-" and 8 hex digits of a hash of its id.
 std::string SessionLogName(const std::string& id);
+// Whether `id` is 32 lowercase hex digits, the form of every session id.
+bool IsSessionId(const std::string& id);
 
 class SessionStore {
  public:
   static constexpr size_t kRememberedExpired = 4096;
+  enum class Role { kStore, kCache };
 
-  explicit SessionStore(SessionLimits limits);
+  explicit SessionStore(SessionLimits limits, Role role = Role::kStore);
 
   // A new session with a random 128-bit id, or with `id` when given (32
   // lowercase hex digits, not in use: a load balancer that routes by id
@@ -110,15 +122,22 @@ class SessionStore {
   bool Close(const std::string& id);
   // Closes sessions idle since before now - idle_timeout; returns how many.
   int ExpireIdle(Clock::time_point now);
+  // Removes `session` (if it is still the one under its id) without taking
+  // its mutex: the caller holds it and marks it closed.
+  void Drop(const Session& session);
+  // A random 128-bit id (32 lowercase hex digits).
+  std::string NewId();
 
   int open() const;
   const SessionLimits& limits() const { return limits_; }
 
  private:
-  std::string NewId();  // mutex_ held
+  std::string NewIdLocked();             // mutex_ held
   void Forget(const Session& session);  // mutex_ held: the owner's count
+  bool EvictLeastRecent();              // mutex_ held (kCache): an idle session, if any
 
   const SessionLimits limits_;
+  const Role role_;
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<Session>> sessions_;
   std::map<std::string, int> open_by_owner_;

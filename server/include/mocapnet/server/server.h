@@ -61,6 +61,9 @@ struct ServerOptions {
   size_t max_unread_zmq_bytes = 256 << 20;  // ZeroMQ replies sent and not yet read by their peers, all peers (one peer: an eighth)
   int max_connections_per_client = 16;      // HTTP connections one address holds open at once (a stream of depth 8 uses 9)
   bool trust_forwarded_for = false;         // behind a proxy: the client is X-Forwarded-For's first address
+  // Where sessions live: "memory" (this process), or "redis://HOST:PORT[/DB]",
+  // a Redis shared by every replica, so any replica continues any session.
+  std::string session_store = "memory";
   BatchingOptions batching;
   SessionLimits sessions;
   AccessOptions access;
