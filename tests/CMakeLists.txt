@@ -13,6 +13,16 @@ if(MOCAPNET_BUILD_TESTS)
                                                            MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(server_process_tests mocapnet-server)
   gtest_discover_tests(server_process_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+  # Sessions in the shared Redis store across replica processes (skipped
+  # without Debian's redis-server, a test package of scripts/install-deps.sh).
+  add_executable(session_store_tests session_store_test.cpp)
+  target_link_libraries(session_store_tests PRIVATE PkgConfig::HTTPLIB PkgConfig::HIREDIS cppzmq
+                        nlohmann_json::nlohmann_json GTest::gtest_main)
+  target_compile_definitions(session_store_tests PRIVATE MOCAPNET_SERVER_BIN="$<TARGET_FILE:mocapnet-server>"
+                                                          MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(session_store_tests mocapnet-server)
+  gtest_discover_tests(session_store_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endif()
 
 # The memory budget of server/README.md against the real binary while every
