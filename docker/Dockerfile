@@ -24,7 +24,7 @@ FROM debian:12-slim
 # and its packages are in docker/README.md). libc6 is in the base image.
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libcpp-httplib0.11 libzmq5 libstdc++6 libgcc-s1 \
+      libcpp-httplib0.11 libzmq5 libhiredis0.14 libstdc++6 libgcc-s1 \
       libceres3 libgoogle-glog0v6 \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system --gid 10001 mocapnet \

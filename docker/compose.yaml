@@ -1,6 +1,7 @@
 # mocapnet behind nginx: 3 server replicas (up to 4 with --scale server=4:
-# docker/nginx/servers-compose.conf lists them), sessions routed by id
-# (docker/nginx/routing.conf). From the repository root:
+# docker/nginx/servers-compose.conf lists them) sharing their sessions in
+# Redis (any replica continues any session), sessions routed by id for cache
+# locality (docker/nginx/routing.conf). From the repository root:
 #   docker compose -f docker/compose.yaml up --build
 # then the API is at http://127.0.0.1:8080 (see docker/README.md).
 name: mocapnet
@@ -19,14 +20,23 @@ services:
       # Every request comes through nginx (X-Forwarded-For): per-client limits
       # count the real clients, not nginx.
       MOCAPNET_TRUST_FORWARDED_FOR: "1"
-    deploy:
-      replicas: 3
-    # No published ports: HTTP goes through nginx. ZeroMQ is not proxied
-    # (nginx cannot route its messages by session); a ZeroMQ client runs in
-    # this network and connects to one replica's address, e.g.
-    #   docker compose exec server getent hosts server
-    expose: ["8080", "5555"]
-    stop_grace_period: 30s
+      # Sessions live in Redis, not in a replica (server/README.md, "Shared
+      # session store"); MOCAPNET_MAX_SESSIONS then counts all replicas' sessions.
+      MOCAPNET_SESSION_STORE: redis://redis:6379
+    depends_on:
+      redis:
+    # In memory only: losing Redis loses the sessions (clients get 404
+    # unknown_session; the replicas answer 503 session_store_unavailable and
+    # /readyz 503 while it is away, and recover by themselves). For sessions
+    # that outlive a Redis restart, give it a volume and --appendonly yes.
+    # 7.0, the line of Debian 12's redis-server that the tests run.
+    image: redis:7.0
+    command: ["redis-server", "--save", "", "--appendonly", "no", "--maxmemory", "1gb",
+              "--maxmemory-policy", "noeviction"]
+    expose: ["6379"]
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 5s
     restart: unless-stopped
 
   nginx:

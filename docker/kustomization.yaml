@@ -9,6 +9,7 @@ namespace: mocapnet
 resources:
   - k8s/namespace.yaml
   - k8s/configmap.yaml
+  - k8s/redis.yaml
   - k8s/statefulset.yaml
   - k8s/services.yaml
   - k8s/hpa.yaml

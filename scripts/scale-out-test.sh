@@ -12,8 +12,9 @@
 #   in order), and the load must spread over all replicas (each replica's own
 #   /metrics, read directly).
 # Phase 2: the same, slower, and one replica is killed (SIGKILL) mid-run:
-#   exactly the sessions that lived on it may fail, each reported by the
-#   client with the server's answer; every other session must complete.
+#   with Redis every session must complete; in memory exactly the sessions
+#   that lived on it may fail, each reported by the client with the server's
+#   answer, and every other session must complete.
 # Then, if build/bin/mocapnet-client is built, its session load test through
 # nginx, spread over the replicas.
 # Exit 0 only if all of that holds. Everything is bounded in time and every
@@ -26,15 +27,18 @@ if [[ -z "${MOCAPNET_SCALE_OUT_BOUNDED:-}" ]]; then
   MOCAPNET_SCALE_OUT_BOUNDED=1 exec timeout -k 10 600 bash "$0" "$@"
 fi
 
-replicas=3 sessions=12 frames=40
+replicas=3 sessions=12 frames=40 store=memory
+[[ -x /usr/bin/redis-server ]] && store=redis
 while (($#)); do
   case "$1" in
     --replicas) replicas="$2"; shift 2 ;;
     --sessions) sessions="$2"; shift 2 ;;
     --frames) frames="$2"; shift 2 ;;
-    *) echo "usage: $0 [--replicas N] [--sessions N] [--frames N]" >&2; exit 2 ;;
+    --session-store) store="$2"; shift 2 ;;
+    *) echo "usage: $0 [--replicas N] [--sessions N] [--frames N] [--session-store redis|memory]" >&2; exit 2 ;;
   esac
 done
+[[ $store == redis || $store == memory ]] || { echo "scale-out-test: --session-store is redis or memory" >&2; exit 2; }
 ((replicas >= 2)) || { echo "scale-out-test: --replicas must be at least 2" >&2; exit 2; }
 
 bin=build/bin
@@ -62,12 +66,29 @@ fail() { echo "scale-out-test: FAILED: $*" >&2; exit 1; }
 mapfile -t keypoint_files < <(ls "$work"/keypoints/*_keypoints.json)
 width=1920 height=1080  # synth's default camera
 
+# ---- the shared session store: Debian's redis-server, in memory only ----------
+session_store=memory
+if [[ $store == redis ]]; then
+  for _ in 1 2 3 4 5; do  # a random free port; another if a process took it
+    redis_port=$((20000 + RANDOM % 30000))
+    /usr/bin/redis-server --port "$redis_port" --bind 127.0.0.1 --save '' --appendonly no --loglevel warning \
+      >"$work/redis.log" 2>&1 &
+    redis_pid=$!
+    sleep 0.5
+    kill -0 "$redis_pid" 2>/dev/null && break
+  done
+  kill -0 "$redis_pid" 2>/dev/null || fail "redis-server did not start: $(tail -3 "$work/redis.log")"
+  pids+=("$redis_pid")
+  session_store="redis://127.0.0.1:$redis_port"
+  log "session store $session_store ($(/usr/bin/redis-server --version | cut -d' ' -f1-3))"
+fi
+
 # ---- replicas ----------------------------------------------------------------
 ports=() server_pids=()
 for ((r = 0; r < replicas; r++)); do
   # Port 0: the server picks a free port and logs it ("listening" event).
   "$bin/mocapnet-server" --http 127.0.0.1:0 --zmq off --log-json --models models --trust-forwarded-for \
-    >"$work/server-$r.log" 2>&1 &
+    --session-store "$session_store" >"$work/server-$r.log" 2>&1 &
   server_pids+=($!) && pids+=($!)
 done
 for ((r = 0; r < replicas; r++)); do
@@ -115,9 +136,21 @@ worker() {
   [[ "$code" == 201 ]] || { echo "open: HTTP $code $(cat "$f.open.json")" >"$f.lost"; return; }
   id=$(jq -r .session "$f.open.json")
   echo "$id" >"$f.id"
+  local attempt
   for ((k = 0; k < frames; k++)); do
-    code=$({ printf '{"first_frame":%d,"frame":' "$k"; cat "$(frame_file "$i" "$k")"; printf '}'; } |
-      call "$f.append.json" POST "/v1/sessions/$id/frames" --data-binary @-)
+    for attempt in 0 1 2 3 4 5 6 7 8 9; do
+      code=$({ printf '{"first_frame":%d,"frame":' "$k"; cat "$(frame_file "$i" "$k")"; printf '}'; } |
+        call "$f.append.json" POST "/v1/sessions/$id/frames" --data-binary @-)
+      # With the shared store a replica's death loses nothing but the reply
+      # in flight: send it again (numbered, so never applied twice).
+      [[ $store == redis && ($code == 502 || $code == 503) ]] || break
+      echo "frame $k: HTTP $code $(jq -c .error "$f.append.json" 2>/dev/null), retried" >>"$f.retries"
+      sleep 0.3
+    done
+    if ((attempt > 0)) && [[ "$code" == 409 ]] && [[ $(jq -r .error.code "$f.append.json") == already_appended ]]; then
+      echo "$((k + 1))" >"$f.progress"  # the lost reply's append had been applied
+      continue
+    fi
     if [[ "$code" != 200 ]]; then
       echo "session $id lost at frame $k: HTTP $code $(jq -c .error "$f.append.json" 2>/dev/null || head -c 200 "$f.append.json")" >"$f.lost"
       return
@@ -126,7 +159,11 @@ worker() {
     echo "$((k + 1))" >"$f.progress"
     [[ "$delay" == 0 ]] || sleep "$delay"
   done
-  code=$(call "$f.bvh" GET "/v1/sessions/$id/bvh")
+  for attempt in 0 1 2 3 4; do
+    code=$(call "$f.bvh" GET "/v1/sessions/$id/bvh")
+    [[ $store == redis && ($code == 502 || $code == 503) ]] || break
+    sleep 0.3
+  done
   [[ "$code" == 200 ]] || { echo "session $id lost at GET bvh: HTTP $code $(head -c 200 "$f.bvh")" >"$f.lost"; return; }
   # The reference: the same frames at once through the stateless route, with
   # the sessions' default (causal) filter.
@@ -168,7 +205,7 @@ replica_of() {
 }
 
 # table PHASE_DIR: per replica, requests, sessions opened and memory.
-declare -A before_requests before_sessions before_bvh
+declare -A before_requests before_sessions before_bvh before_replayed
 snapshot() {
   local r
   for ((r = 0; r < replicas; r++)); do
@@ -176,17 +213,22 @@ snapshot() {
     before_requests[$r]=$(metric "$r" mocapnet_requests_total)
     before_sessions[$r]=$(metric "$r" mocapnet_sessions_opened_total)
     before_bvh[$r]=$(metric "$r" mocapnet_requests_total 'route="/v1/bvh"')
+    before_replayed[$r]=$(metric "$r" mocapnet_session_replayed_frames_total)
   done
 }
-declare -A last_requests last_sessions last_bvh
+declare -A last_requests last_sessions last_bvh last_replayed
+# "replayed": frames a replica replayed from the shared store (sessions it
+# took over, or whose appends went elsewhere meanwhile).
 table() {
-  local r req ses bvh state
-  printf '  %-8s %-6s %-10s %-14s %-12s %-13s %s\n' replica port "requests" "sessions open." "POST /v1/bvh" "RSS/peak MiB" state
+  local r req ses bvh rep state
+  printf '  %-8s %-6s %-10s %-14s %-12s %-9s %-13s %s\n' replica port "requests" "sessions open." "POST /v1/bvh" replayed \
+    "RSS/peak MiB" state
   for ((r = 0; r < replicas; r++)); do
     if kill -0 "${server_pids[r]}" 2>/dev/null; then
       last_requests[$r]=$(metric "$r" mocapnet_requests_total)
       last_sessions[$r]=$(metric "$r" mocapnet_sessions_opened_total)
       last_bvh[$r]=$(metric "$r" mocapnet_requests_total 'route="/v1/bvh"')
+      last_replayed[$r]=$(metric "$r" mocapnet_session_replayed_frames_total)
       state=alive
     else
       state="killed (counts read just before)"
@@ -194,7 +236,8 @@ table() {
     req=$((${last_requests[$r]} - ${before_requests[$r]:-0}))
     ses=$((${last_sessions[$r]} - ${before_sessions[$r]:-0}))
     bvh=$((${last_bvh[$r]} - ${before_bvh[$r]:-0}))
-    printf '  %-8s %-6s %-10s %-14s %-12s %-13s %s\n' "$r" "${ports[r]}" "$req" "$ses" "$bvh" \
+    rep=$((${last_replayed[$r]} - ${before_replayed[$r]:-0}))
+    printf '  %-8s %-6s %-10s %-14s %-12s %-9s %-13s %s\n' "$r" "${ports[r]}" "$req" "$ses" "$bvh" "$rep" \
       "$(rss_mib "${server_pids[r]}")" "$state"
   done
 }
@@ -254,6 +297,12 @@ summarize() {  # summarize NAME [KILLED_REPLICA]: prints the result, returns 1 i
       ((${per_replica[$r]:-0} > 0)) || { log "$name: replica $r got no session"; wrong=1; }
       (($((${last_bvh[$r]} - ${before_bvh[$r]:-0})) > 0)) || log "$name: note: replica $r got no POST /v1/bvh"
     done
+  elif [[ $store == redis ]]; then
+    ((ok == sessions)) || { log "$name: with the shared store every session must complete"; wrong=1; }
+    local retried
+    retried=$(cat "$dir"/*.retries 2>/dev/null | wc -l)
+    log "$name: the killed replica held ${per_replica[$victim]:-0} sessions; all continued elsewhere" \
+      "($retried append(s) retried after a 502/503)"
   else
     ((lost == ${per_replica[$victim]:-0})) ||
       { log "$name: replica $victim held ${per_replica[$victim]:-0} sessions but $lost were lost"; wrong=1; }

@@ -20,5 +20,10 @@ data:
   # Every request comes through nginx, which sets X-Forwarded-For: per-client
   # limits (sessions per client, --rate-limit) then count the real clients.
   MOCAPNET_TRUST_FORWARDED_FOR: "1"
+  # Sessions live in Redis (redis.yaml), so any pod continues any session and
+  # a pod's death or a scale change loses none (server/README.md, "Shared
+  # session store"). MOCAPNET_MAX_SESSIONS and _PER_CLIENT then count the
+  # sessions of all pods together; a pod caches at most that many.
+  MOCAPNET_SESSION_STORE: redis://mocapnet-redis:6379
   # The forward-pass threads of a pod: match the CPU limit in statefulset.yaml.
   MOCAPNET_COMPUTE_THREADS: "2"

@@ -20,7 +20,7 @@ spec:
         app.kubernetes.io/name: mocapnet
     spec:
       # The server stops gracefully on SIGTERM within its HTTP read timeout;
-      # its open sessions are lost either way (they live in memory).
+      # its sessions live in Redis (configmap.yaml), so other pods continue them.
       terminationGracePeriodSeconds: 30
       securityContext:
         runAsNonRoot: true
