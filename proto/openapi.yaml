@@ -24,12 +24,16 @@ info:
     401 unauthorized (API keys configured and none or a wrong one given);
     404 unknown_session, not_found; 410 session_expired;
     409 out_of_order (earlier numbered frames never arrived),
-    already_appended (a numbered append repeated: harmless for a retry);
+    already_appended (a numbered append repeated: harmless for a retry),
+    session_conflict (shared session store: other replicas changed the
+    session on every attempt; with Retry-After);
     413 body_too_large, too_many_frames, session_full;
     429 rate_limited, too_many_client_sessions (with Retry-After);
     503 too_many_sessions, shutting_down, server_busy (the server holds
     --max-request-bytes of requests), too_many_connections (the client's
-    address has --max-connections-per-client open) (with Retry-After);
+    address has --max-connections-per-client open), session_store_unavailable
+    (--session-store redis://...: Redis does not answer; nothing of the
+    request was applied, and /readyz answers 503 meanwhile) (with Retry-After);
     500 internal. Framing errors, answered before routing and followed by
     closing the connection: 400 invalid_request (malformed request line or
     header, Content-Length not a whole number, both Content-Length and
@@ -118,7 +122,7 @@ paths:
                   status: {const: ready}
                   lambdas: {type: array, items: {type: number}}
         "503":
-          description: shutting down
+          description: shutting down (shutting_down), or the shared session store does not answer (session_store_unavailable)
           content:
             application/json:
               schema: {$ref: "schemas/error.schema.json"}
@@ -129,7 +133,9 @@ paths:
         mocapnet_requests_total{protocol,route,code}, mocapnet_request_errors_total{protocol,route,error},
         mocapnet_request_duration_seconds{protocol,route} (histogram), mocapnet_batch_frames{lambda}
         (histogram of frames per forward pass), mocapnet_frames_estimated_total{lambda},
-        mocapnet_sessions_open, mocapnet_sessions_opened_total, mocapnet_sessions_expired_total.
+        mocapnet_sessions_open, mocapnet_sessions_opened_total, mocapnet_sessions_expired_total;
+        with --session-store redis://...: mocapnet_session_store_seconds{op} (histogram of Redis round
+        trips), mocapnet_session_store_errors_total{op}, mocapnet_session_replayed_frames_total.
       responses:
         "200":
           description: metrics

@@ -11,7 +11,8 @@
 # 2. Takeover cost: a session of 1000 frames appended on replica A (10
 #    appends of 100), then its BVH fetched on replica B twice: the first
 #    fetch replays the 1000 frames from Redis, the second only formats the
-#    BVH; the difference is the replay. Median of 3 sessions.
+#    BVH; the difference is the replay. Median of 3 sessions. And the Redis
+#    memory one such session uses (MEMORY USAGE of its keys).
 # Prints a markdown table. Bounded in time; stops everything it started.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -105,6 +106,12 @@ for run in 1 2 3; do
     curl -sf --max-time 30 -o /dev/null -H 'Content-Type: application/json' --data-binary @"$work/part-$k.json" \
       "http://127.0.0.1:$a/v1/sessions/$id/frames"
   done
+  if ((run == 1)); then  # what one session of 1000 frames holds in Redis (redis-cli: redis-tools, redis-server's dependency)
+    bytes=0
+    for key in meta inputs rows; do
+      bytes=$((bytes + $(redis-cli -p "$redis_port" MEMORY USAGE "mocapnet:session:$id:$key" SAMPLES 0)))
+    done
+  fi
   first=$(time_get "http://127.0.0.1:$b/v1/sessions/$id/bvh")
   second=$(time_get "http://127.0.0.1:$b/v1/sessions/$id/bvh")
   replays+=("$(awk -v a="$first" -v b="$second" 'BEGIN {print a - b}')") formats+=("$second")
@@ -116,3 +123,4 @@ echo
 printf 'takeover of a 1000-frame session: replay %.0f ms (median of 3; the BVH itself %.0f ms); replica B replayed %s frames\n' \
   "$(awk -v s="$(median "${replays[@]}")" 'BEGIN {print s * 1000}')" \
   "$(awk -v s="$(median "${formats[@]}")" 'BEGIN {print s * 1000}')" "$replayed"
+printf 'Redis memory of that session: %d bytes (%.2f KiB per frame)\n' "$bytes" "$(awk -v b="$bytes" 'BEGIN {print b / 1000 / 1024}')"
