@@ -17,6 +17,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/people_test.cpp
     src/hardening_test.cpp
     src/proto_test.cpp
+    src/redis_store_test.cpp
     src/request_test.cpp
     src/sessions_test.cpp
     src/server_test.cpp

@@ -41,7 +41,8 @@ TEST(ServerProcess, HelpListsEveryOptionWithItsDefaultAndVariable) {
   for (const char* text : {"--models", "--http", "(default: 127.0.0.1:8080)", "[$MOCAPNET_HTTP]", "--zmq",
                            "(default: tcp://127.0.0.1:5555)", "--threads", "--max-batch", "--max-wait-us", "--batch",
                            "--max-sessions", "--session-idle", "[$MOCAPNET_SESSION_IDLE]", "--max-body", "--max-unread-zmq-bytes",
-                           "--log-json", "SIGTERM"}) {
+                           "--log-json", "SIGTERM", "--session-store", "(default: memory)",
+                           "[$MOCAPNET_SESSION_STORE]"}) {
     EXPECT_NE(help.output.find(text), std::string::npos) << text;
   }
 }
@@ -56,6 +57,10 @@ TEST(ServerProcess, BadOptionsAndVariablesAreRefusedWithTheirName) {
       << r.output;
   r = Command(kServer + " --batch maybe");
   EXPECT_EQ(r.exit_code, 2);
+  r = Command("MOCAPNET_SESSION_STORE=redis://cache " + kServer);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--session-store (from $MOCAPNET_SESSION_STORE): 'redis://cache' has no HOST:PORT"),
+            std::string::npos) << r.output;
   r = Command(kServer + " --models /nonexistent/models --http 127.0.0.1:0 --zmq off");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("models folder /nonexistent/models: no such directory"), std::string::npos) << r.output;

@@ -50,6 +50,9 @@ class Args {
   // Values that did not belong to any option (e.g. file names), if allowed.
   const std::vector<std::string>& positional() const { return positional_; }
   Args& AllowPositional(int max) { max_positional_ = max; return *this; }
+  // "--name", or "--name (from $VAR)" when the value came from the
+  // environment: how errors name an option, also those checked by the caller.
+  std::string Label(const std::string& name) const;
 
  private:
   struct Spec {
@@ -57,8 +60,6 @@ class Args {
     std::vector<std::string> defaults;
     std::string default_text, help, env;
   };
-  // "--name", or "--name (from $VAR)" when the value came from the environment.
-  std::string Label(const std::string& name) const;
   bool ReadEnvironment();
   std::string usage_, summary_;
   std::map<std::string, Spec> specs_;

@@ -150,7 +150,7 @@ Result<ServerOptions> ReadOptions(const Args& args) {
   o.trust_forwarded_for = args.Has("--trust-forwarded-for");
   o.session_store = args.Get("--session-store");
   if (o.session_store != "memory") {
-    Result<mocapnet::server::RedisAddress> store = mocapnet::server::ParseRedisUrl(o.session_store);
+    Result<mocapnet::server::RedisAddress> store = mocapnet::server::ParseRedisUrl(o.session_store, args.Label("--session-store"));
     if (!store.ok()) return store.status();
   }
   o.max_body_bytes = static_cast<size_t>(max_body);

@@ -98,10 +98,10 @@ constexpr size_t kPersonBytes = sizeof(int32_t) + sizeof(float) * (keypoints::kI
 
 }  // namespace
 
-Result<RedisAddress> ParseRedisUrl(const std::string& url) {
+Result<RedisAddress> ParseRedisUrl(const std::string& url, const std::string& option) {
   const std::string scheme = "redis://";
   auto bad = [&](const std::string& why) {
-    return Status::InvalidArgument("--session-store: '" + url.substr(0, 200) + "' " + why +
+    return Status::InvalidArgument(option + ": '" + url.substr(0, 200) + "' " + why +
                                    " (expected memory or redis://HOST:PORT[/DB])");
   };
   if (!url.starts_with(scheme)) return bad("is not memory and does not start with redis://");

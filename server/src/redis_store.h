@@ -59,8 +59,8 @@ struct RedisAddress {
   int db = 0;
 };
 
-// "redis://HOST:PORT" or "redis://HOST:PORT/DB"; errors name the option.
-Result<RedisAddress> ParseRedisUrl(const std::string& url);
+// "redis://HOST:PORT" or "redis://HOST:PORT/DB"; errors name `option`.
+Result<RedisAddress> ParseRedisUrl(const std::string& url, const std::string& option = "--session-store");
 
 // One frame's people (points and detector ids), bit for bit, in a compact
 // binary form (host byte order: the replicas run the same build).

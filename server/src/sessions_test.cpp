@@ -88,5 +88,39 @@ TEST(Session, AnAppendWaitsForItsTurnAndTimesOut) {
   earlier.join();
 }
 
+TEST(SessionStore, AsACacheEvictsTheLeastRecentlyUsedAndRemembersNoExpiry) {
+  SessionStore cache(SessionLimits{2, 1, 100, std::chrono::seconds(60)}, SessionStore::Role::kCache);
+  const std::string a(32, 'a'), b(32, 'b'), c(32, 'c');
+  ASSERT_TRUE(cache.Open(Settings(), Motion(), a, "one").ok());
+  ASSERT_TRUE(cache.Open(Settings(), Motion(), b, "one").ok());  // owners are the shared store's to count
+  (*cache.Find(b))->last_used = Clock::now() + std::chrono::seconds(1);
+  std::shared_ptr<Session> first = *cache.Find(a);
+  ASSERT_TRUE(cache.Open(Settings(), Motion(), c, "one").ok());  // full: a, the least recent, makes room
+  EXPECT_FALSE(cache.Find(a).ok());
+  EXPECT_TRUE(first->closed);  // a request holding it looks the session up again
+  EXPECT_TRUE(cache.Find(b).ok() && cache.Find(c).ok());
+  EXPECT_EQ(cache.ExpireIdle(Clock::now() + std::chrono::seconds(120)), 2);
+  EXPECT_FALSE(cache.Expired(b));  // it lives on in the shared store
+  EXPECT_EQ(cache.open(), 0);
+}
+
+TEST(SessionStore, AsACacheRefusesOnlyWhenEverySessionIsBusy) {
+  SessionStore cache(SessionLimits{1, 1, 100, std::chrono::seconds(60)}, SessionStore::Role::kCache);
+  std::shared_ptr<Session> busy = *cache.Open(Settings(), Motion(), std::string(32, 'a'));
+  std::lock_guard<std::mutex> lock(busy->mutex);
+  const Result<std::shared_ptr<Session>> refused = cache.Open(Settings(), Motion(), std::string(32, 'b'));
+  EXPECT_EQ(refused.status().code(), Status::Code::kUnavailable);
+}
+
+TEST(SessionStore, DropRemovesOnlyTheSessionItIsGiven) {
+  SessionStore cache(SessionLimits{2, 2, 100, std::chrono::seconds(60)}, SessionStore::Role::kCache);
+  const std::string id(32, 'a');
+  std::shared_ptr<Session> old = *cache.Open(Settings(), Motion(), id);
+  cache.Drop(*old);
+  std::shared_ptr<Session> reloaded = *cache.Open(Settings(), Motion(), id);
+  cache.Drop(*old);  // a late drop of the old state leaves the reloaded one
+  EXPECT_EQ(*cache.Find(id), reloaded);
+}
+
 }  // namespace
 }  // namespace mocapnet::server
