@@ -280,6 +280,38 @@ TEST_F(SharedSessionStore, TwoReplicasAppendingNumberedPartsAtOnceKeepEveryFrame
   EXPECT_EQ(Call(a.port(), "GET", "/v1/sessions/" + second + "/people").body["frames"], 10);
 }
 
+TEST_F(SharedSessionStore, SessionsOfEverySettingContinueOnAnotherReplicaByteForByte) {
+  Replica a(redis_->url()), b(redis_->url()), memory("memory");
+  for (Replica* r : {&a, &b, &memory}) r->WaitUntilListening();
+  // Offline smoothing and the floor need the whole sequence; "all" tracks
+  // every person; refinement carries each frame's fit to the next.
+  const json settings[] = {
+      {{"temporal", {{"filter", "offline"}}}, {"floor", true}},
+      {{"people", "all"}},
+      {{"refine", true}, {"camera", {{"fov", 50}}}},
+  };
+  for (json open : settings) {
+    SCOPED_TRACE(open.dump());
+    open.update(kOpen);
+    auto session_on = [&](int first_port, int second_port) {
+      const std::string id = Call(first_port, "POST", "/v1/sessions", open).body.value("session", "");
+      EXPECT_EQ(Call(first_port, "POST", "/v1/sessions/" + id + "/frames", Part(0, 50)).status, 200);
+      const Answer rest = Call(second_port, "POST", "/v1/sessions/" + id + "/frames", Part(50, 40));
+      EXPECT_EQ(rest.status, 200) << rest.text.substr(0, 300);
+      const json people = Call(second_port, "GET", "/v1/sessions/" + id + "/people").body;
+      std::string path = "/v1/sessions/" + id + "/bvh";
+      if (open.contains("people")) path += "?person=" + std::to_string(people["people"].at(0)["person"].get<int>());
+      json listed = people["people"];
+      return std::pair{Call(second_port, "GET", path).text, listed};
+    };
+    const auto [shared_bvh, shared_people] = session_on(a.port(), b.port());
+    const auto [memory_bvh, memory_people] = session_on(memory.port(), memory.port());
+    EXPECT_EQ(shared_bvh, memory_bvh);
+    EXPECT_EQ(shared_people, memory_people);
+    EXPECT_NE(shared_bvh.find("MOTION"), std::string::npos);
+  }
+}
+
 TEST_F(SharedSessionStore, AnOutageIsAnswered503AndTheServerRecoversWhenRedisReturnsEmpty) {
   Replica a(redis_->url());
   a.WaitUntilListening();
