@@ -13,6 +13,10 @@
 #    fetch replays the 1000 frames from Redis, the second only formats the
 #    BVH; the difference is the replay. Median of 3 sessions. And the Redis
 #    memory one such session uses (MEMORY USAGE of its keys).
+# 3. Routing by session id or not: 200 numbered one-frame appends of one
+#    session sent by curl all to replica A, or alternating between A and B
+#    (each append then first replays the one the other replica committed):
+#    the mean server time per append (the replicas' request histograms).
 # Prints a markdown table. Bounded in time; stops everything it started.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -119,8 +123,44 @@ for run in 1 2 3; do
 done
 median() { printf '%s\n' "$@" | sort -g | sed -n 2p; }
 replayed=$(curl -sf "http://127.0.0.1:$b/metrics" | awk '/^mocapnet_session_replayed_frames_total/ {print $2}')
+
+# ---- routing by id or not: one session's appends on one replica, or alternating
+# Server time per append (the replicas' own request histograms: the client's
+# process start-up, here ~90 ms a curl, is not the server's).
+# frames_route PORT: "sum count" of the append route's request durations.
+frames_route() {
+  curl -sf --max-time 5 "http://127.0.0.1:$1/metrics" | awk '
+    /^mocapnet_request_duration_seconds_(sum|count)\{protocol="http",route="\/v1\/sessions\/\{id\}\/frames"\}/ {
+      if ($1 ~ /_sum/) s = $2; else c = $2 }
+    END {print s + 0, c + 0}'
+}
+# stream PORT_EVEN PORT_ODD: mean server milliseconds of 200 numbered one-frame appends in turn.
+jq -c '.frames[0]' "$walk" >"$work/frame.json"
+stream() {
+  local id k port s0 c0 s1 c1 t0 u0 t1 u1
+  id=$(curl -sf --max-time 10 -H 'Content-Type: application/json' -d '{"width":1920,"height":1080}' \
+    "http://127.0.0.1:$1/v1/sessions" | jq -r .session)
+  read -r s0 c0 < <(frames_route "$1")
+  read -r t0 u0 < <(frames_route "$2")
+  for ((k = 0; k < 200; k++)); do
+    port=$1
+    ((k % 2)) && port=$2
+    { printf '{"first_frame":%d,"frame":' "$k"; cat "$work/frame.json"; printf '}'; } |
+      curl -sf --max-time 10 -o /dev/null -H 'Expect:' -H 'Content-Type: application/json' --data-binary @- \
+        "http://127.0.0.1:$port/v1/sessions/$id/frames"
+  done
+  read -r s1 c1 < <(frames_route "$1")
+  read -r t1 u1 < <(frames_route "$2")
+  if [[ $1 == "$2" ]]; then t1=$t0 u1=$u0; fi  # one replica: counted once
+  awk -v a="$s0" -v b="$s1" -v c="$t0" -v d="$t1" -v n="$c0" -v m="$c1" -v o="$u0" -v p="$u1" \
+    'BEGIN {print 1000 * ((b - a) + (d - c)) / ((m - n) + (p - o))}'
+}
+same=$(stream "$a" "$a")
+alternating=$(stream "$a" "$b")
 echo
 printf 'takeover of a 1000-frame session: replay %.0f ms (median of 3; the BVH itself %.0f ms); replica B replayed %s frames\n' \
   "$(awk -v s="$(median "${replays[@]}")" 'BEGIN {print s * 1000}')" \
   "$(awk -v s="$(median "${formats[@]}")" 'BEGIN {print s * 1000}')" "$replayed"
+printf 'one session, 200 numbered one-frame appends: all on one replica %.2f ms per append (server time), alternating between two %.2f ms\n' \
+  "$same" "$alternating"
 printf 'Redis memory of that session: %d bytes (%.2f KiB per frame)\n' "$bytes" "$(awk -v b="$bytes" 'BEGIN {print b / 1000 / 1024}')"
