@@ -88,6 +88,21 @@ class RedisProcess {
     return ok;
   }
   std::string url() const { return "redis://127.0.0.1:" + std::to_string(port_); }
+  // How many of `keys` exist now (EXISTS), or -1 if Redis does not answer.
+  long long Exists(const std::vector<std::string>& keys) const {
+    const timeval timeout{1, 0};
+    redisContext* c = redisConnectWithTimeout("127.0.0.1", port_, timeout);
+    long long n = -1;
+    if (c && !c->err) {
+      std::vector<const char*> argv = {"EXISTS"};
+      for (const std::string& k : keys) argv.push_back(k.c_str());
+      redisReply* r = static_cast<redisReply*>(redisCommandArgv(c, static_cast<int>(argv.size()), argv.data(), nullptr));
+      if (r && r->type == REDIS_REPLY_INTEGER) n = r->integer;
+      if (r) freeReplyObject(r);
+    }
+    if (c) redisFree(c);
+    return n;
+  }
 
  private:
   int port_;
@@ -116,9 +131,10 @@ std::string TestModels() {
 // A mocapnet-server process; `store` is "memory" or a redis:// URL.
 class Replica {
  public:
-  explicit Replica(const std::string& store)
+  explicit Replica(const std::string& store, const std::string& idle_seconds = "300")
       : process_({"--models", TestModels(), "--http", "127.0.0.1:0", "--zmq", "tcp://127.0.0.1:0", "--log-json",
-                  "--threads", "8", "--zmq-threads", "2", "--compute-threads", "1", "--session-store", store}) {}
+                  "--threads", "8", "--zmq-threads", "2", "--compute-threads", "1", "--session-store", store,
+                  "--session-idle", idle_seconds}) {}
   // Waits for it to listen (call once, after starting several at once).
   void WaitUntilListening() {
     const json listening = process_.WaitForEvent("listening", 60);
@@ -310,6 +326,29 @@ TEST_F(SharedSessionStore, SessionsOfEverySettingContinueOnAnotherReplicaByteFor
     EXPECT_EQ(shared_people, memory_people);
     EXPECT_NE(shared_bvh.find("MOTION"), std::string::npos);
   }
+}
+
+TEST_F(SharedSessionStore, AnIdleSessionExpiresInRedisAndDeleteRemovesEveryKey) {
+  Replica a(redis_->url(), "1");  // --session-idle 1: the TTL of every key
+  a.WaitUntilListening();
+  auto keys = [](const std::string& id) {
+    const std::string prefix = "mocapnet:session:" + id;
+    return std::vector<std::string>{prefix + ":meta", prefix + ":inputs", prefix + ":rows"};
+  };
+  const std::string idle = Call(a.port(), "POST", "/v1/sessions", kOpen).body.value("session", "");
+  ASSERT_EQ(Call(a.port(), "POST", "/v1/sessions/" + idle + "/frames", Part(0, 5)).status, 200);
+  EXPECT_EQ(redis_->Exists(keys(idle)), 3);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  EXPECT_EQ(redis_->Exists(keys(idle)), 0);  // Redis expired them
+  const Answer expired = Call(a.port(), "GET", "/v1/sessions/" + idle + "/bvh");
+  EXPECT_EQ(expired.status, 404) << expired.text;
+  EXPECT_EQ(expired.body["error"]["code"], "unknown_session");
+
+  const std::string closed = Call(a.port(), "POST", "/v1/sessions", kOpen).body.value("session", "");
+  ASSERT_EQ(Call(a.port(), "POST", "/v1/sessions/" + closed + "/frames", Part(0, 5)).status, 200);
+  EXPECT_EQ(Call(a.port(), "DELETE", "/v1/sessions/" + closed).status, 200);
+  EXPECT_EQ(redis_->Exists(keys(closed)), 0);
+  EXPECT_EQ(Call(a.port(), "DELETE", "/v1/sessions/" + closed).status, 404);
 }
 
 TEST_F(SharedSessionStore, AnOutageIsAnswered503AndTheServerRecoversWhenRedisReturnsEmpty) {

@@ -5,7 +5,7 @@
 # Every change of the pod count moves a share of the session ids to other pods
 # (consistent hashing keeps it to about 1/N). With the sessions in Redis
 # (configmap.yaml) none is lost: the new pod replays each moved session's
-# frames once (about 0.4 s per 1000 frames, server/README.md). With
+# frames once (0.3-0.45 s per 1000 frames, server/README.md). With
 # MOCAPNET_SESSION_STORE=memory those sessions would be lost; scale-down stays
 # slow for that case and to keep replays rare.
 apiVersion: autoscaling/v2
