@@ -32,6 +32,10 @@ struct BatchingOptions {
   int workers = 2;            // threads running forward passes, per lambda
 };
 
+// With a shared session store (ServerOptions::session_store redis://...),
+// max_sessions and max_per_client count every replica's sessions together
+// (a replica also caches at most max_sessions), and idle_timeout is the TTL
+// of the sessions' keys in Redis.
 struct SessionLimits {
   int max_sessions = 64;                     // open at once
   int max_per_client = 16;                   // open at once by one client (API key, or address without keys)
