@@ -309,9 +309,13 @@ TEST_F(SharedSessionStore, SessionsOfEverySettingContinueOnAnotherReplicaByteFor
   for (json open : settings) {
     SCOPED_TRACE(open.dump());
     open.update(kOpen);
-    auto session_on = [&](int first_port, int second_port) {
+    // Frames 0..49 in appends of `part` on one replica, 50..89 on the other
+    // (which replays 0..49 in one piece first, checking every row).
+    auto session_on = [&](int first_port, int second_port, int part) {
       const std::string id = Call(first_port, "POST", "/v1/sessions", open).body.value("session", "");
-      EXPECT_EQ(Call(first_port, "POST", "/v1/sessions/" + id + "/frames", Part(0, 50)).status, 200);
+      for (int first = 0; first < 50; first += part) {
+        EXPECT_EQ(Call(first_port, "POST", "/v1/sessions/" + id + "/frames", Part(first, part)).status, 200);
+      }
       const Answer rest = Call(second_port, "POST", "/v1/sessions/" + id + "/frames", Part(50, 40));
       EXPECT_EQ(rest.status, 200) << rest.text.substr(0, 300);
       const json people = Call(second_port, "GET", "/v1/sessions/" + id + "/people").body;
@@ -320,12 +324,15 @@ TEST_F(SharedSessionStore, SessionsOfEverySettingContinueOnAnotherReplicaByteFor
       json listed = people["people"];
       return std::pair{Call(second_port, "GET", path).text, listed};
     };
-    const auto [shared_bvh, shared_people] = session_on(a.port(), b.port());
-    const auto [memory_bvh, memory_people] = session_on(memory.port(), memory.port());
+    const auto [shared_bvh, shared_people] = session_on(a.port(), b.port(), 10);
+    const auto [memory_bvh, memory_people] = session_on(memory.port(), memory.port(), 50);
     EXPECT_EQ(shared_bvh, memory_bvh);
     EXPECT_EQ(shared_people, memory_people);
     EXPECT_NE(shared_bvh.find("MOTION"), std::string::npos);
   }
+  // B replayed A's 50 frames of each session (and checked their rows).
+  EXPECT_NE(Call(b.port(), "GET", "/metrics").text.find("mocapnet_session_replayed_frames_total 150\n"),
+            std::string::npos);
 }
 
 TEST_F(SharedSessionStore, AnIdleSessionExpiresInRedisAndDeleteRemovesEveryKey) {
