@@ -88,6 +88,28 @@ class RedisProcess {
     return ok;
   }
   std::string url() const { return "redis://127.0.0.1:" + std::to_string(port_); }
+  // Runs one command (each word an argument) and returns the reply as text
+  // (an integer's digits, a string, an error's message), or "" without Redis.
+  std::string Command(const std::vector<std::string>& words) const {
+    const timeval timeout{1, 0};
+    redisContext* c = redisConnectWithTimeout("127.0.0.1", port_, timeout);
+    std::string out;
+    if (c && !c->err) {
+      std::vector<const char*> argv;
+      std::vector<size_t> lengths;
+      for (const std::string& w : words) {
+        argv.push_back(w.data());
+        lengths.push_back(w.size());
+      }
+      redisReply* r =
+          static_cast<redisReply*>(redisCommandArgv(c, static_cast<int>(argv.size()), argv.data(), lengths.data()));
+      if (r && r->type == REDIS_REPLY_INTEGER) out = std::to_string(r->integer);
+      else if (r && r->str) out.assign(r->str, r->len);
+      if (r) freeReplyObject(r);
+    }
+    if (c) redisFree(c);
+    return out;
+  }
   // How many of `keys` exist now (EXISTS), or -1 if Redis does not answer.
   long long Exists(const std::vector<std::string>& keys) const {
     const timeval timeout{1, 0};
@@ -356,6 +378,31 @@ TEST_F(SharedSessionStore, AnIdleSessionExpiresInRedisAndDeleteRemovesEveryKey) 
   EXPECT_EQ(Call(a.port(), "DELETE", "/v1/sessions/" + closed).status, 200);
   EXPECT_EQ(redis_->Exists(keys(closed)), 0);
   EXPECT_EQ(Call(a.port(), "DELETE", "/v1/sessions/" + closed).status, 404);
+}
+
+TEST_F(SharedSessionStore, AStoredFrameThatDoesNotReplayToItsRowIsRefusedNotServed) {
+  Replica a(redis_->url());
+  a.WaitUntilListening();
+  const std::string id = Call(a.port(), "POST", "/v1/sessions", kOpen).body.value("session", "");
+  ASSERT_EQ(Call(a.port(), "POST", "/v1/sessions/" + id + "/frames", Part(0, 3)).status, 200);
+  const std::string prefix = "mocapnet:session:" + id;
+  // Another writer's frame 3: frame 0's input with a row it does not give
+  // (as a replica with other models would have stored).
+  const std::string input = redis_->Command({"LINDEX", prefix + ":inputs", "0"});
+  ASSERT_FALSE(input.empty());
+  redis_->Command({"RPUSH", prefix + ":inputs", input});
+  redis_->Command({"RPUSH", prefix + ":rows", R"({"result":"ok","row":[0]})"});
+  EXPECT_EQ(redis_->Command({"HINCRBY", prefix + ":meta", "next_frame", "1"}), "4");
+  const Answer refused = Call(a.port(), "GET", "/v1/sessions/" + id + "/bvh");
+  EXPECT_EQ(refused.status, 500) << refused.text.substr(0, 300);
+  EXPECT_NE(refused.text.find("frame 3: replayed here it gives another result"), std::string::npos) << refused.text;
+  // And an input that is not a frame of people.
+  redis_->Command({"LSET", prefix + ":inputs", "3", "not a frame"});
+  const Answer corrupt = Call(a.port(), "GET", "/v1/sessions/" + id + "/bvh");
+  EXPECT_EQ(corrupt.status, 500) << corrupt.text.substr(0, 300);
+  EXPECT_NE(corrupt.text.find("session " + id + " frame 3: 11 bytes are not a stored frame"), std::string::npos)
+      << corrupt.text;
+  EXPECT_EQ(Call(a.port(), "GET", "/healthz").status, 200);
 }
 
 TEST_F(SharedSessionStore, AnOutageIsAnswered503AndTheServerRecoversWhenRedisReturnsEmpty) {
