@@ -5,7 +5,8 @@
 # recover by themselves when it is back). For sessions that survive a Redis
 # restart, add a PersistentVolumeClaim and --appendonly yes; for a Redis that
 # survives a node, a replicated Redis (Sentinel) behind this same Service.
-# Memory: about 2 KiB per session frame (inputs and rows), so 16 sessions of
+# Memory: 1.90 KiB per session frame (inputs and rows; measured,
+# server/README.md "Shared session store"), so 16 sessions of
 # 5400 frames fit in 256 MiB; maxmemory refuses writes beyond it (the pods
 # then answer 503) rather than evicting sessions.
 apiVersion: apps/v1
