@@ -3,8 +3,9 @@
 # Losing it loses the sessions (clients get 404 unknown_session, the pods
 # answer 503 session_store_unavailable and /readyz 503 while it is away, and
 # recover by themselves when it is back). For sessions that survive a Redis
-# restart, add a PersistentVolumeClaim and --appendonly yes; for a Redis that
-# survives a node, a replicated Redis (Sentinel) behind this same Service.
+# restart, add a PersistentVolumeClaim and --appendonly yes. The server talks
+# to one address (no Sentinel or Cluster support): a Redis that survives its
+# node needs a proxy in front that follows the primary (not done here).
 # Memory: 1.90 KiB per session frame (inputs and rows; measured,
 # server/README.md "Shared session store"), so 16 sessions of
 # 5400 frames fit in 256 MiB; maxmemory refuses writes beyond it (the pods
