@@ -83,8 +83,9 @@ bool SessionStore::EvictLeastRecent() {
   if (!oldest) return false;
   sessions_.erase(oldest->id);
   Forget(*oldest);
-  // Marked closed outside mutex_ would race with a request finding it; under
-  // try_lock it is idle, so mark it now (a waiter sees it and looks again).
+  // Marked closed under its own mutex. If a request took it since the scan,
+  // that request finishes on the detached state (the shared store's record,
+  // not this cache, is the session) and the next one looks the session up again.
   std::unique_lock<std::mutex> busy(oldest->mutex, std::try_to_lock);
   if (busy) {
     oldest->closed = true;
