@@ -20,6 +20,7 @@ build_packages=(
   nlohmann-json3-dev
   libcpp-httplib-dev
   libzmq3-dev cppzmq-dev
+  libhiredis-dev
   libceres-dev
 )
 test_packages=(
@@ -27,6 +28,7 @@ test_packages=(
   libbenchmark-dev
   assimp-testmodels
   curl wrk jq
+  redis-server
   clang libclang-rt-14-dev
 )
 # The browser viewer: node bundles it (scripts/build-viewer.sh), chromium

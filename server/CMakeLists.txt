@@ -4,7 +4,7 @@ add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/h
             src/viewer_files.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
-                      PRIVATE PkgConfig::HTTPLIB cppzmq Threads::Threads)
+                      PRIVATE PkgConfig::HTTPLIB PkgConfig::HIREDIS cppzmq Threads::Threads)
 
 add_executable(mocapnet-server src/main.cpp)
 target_include_directories(mocapnet-server PRIVATE src)
@@ -20,6 +20,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/people_test.cpp
     src/hardening_test.cpp
     src/proto_test.cpp
+    src/redis_store_test.cpp
     src/request_test.cpp
     src/sessions_test.cpp
     src/server_test.cpp

@@ -7,6 +7,7 @@ set(MOCAPNET_SERVICE_SOURCES
   events.cpp
   log.cpp
   metrics.cpp
+  redis_store.cpp
   request.cpp
   service.cpp
   sessions.cpp

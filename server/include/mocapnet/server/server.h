@@ -32,6 +32,10 @@ struct BatchingOptions {
   int workers = 2;            // threads running forward passes, per lambda
 };
 
+// With a shared session store (ServerOptions::session_store redis://...),
+// max_sessions and max_per_client count every replica's sessions together
+// (a replica also caches at most max_sessions), and idle_timeout is the TTL
+// of the sessions' keys in Redis.
 struct SessionLimits {
   int max_sessions = 64;                     // open at once
   int max_per_client = 16;                   // open at once by one client (API key, or address without keys)
@@ -65,6 +69,9 @@ struct ServerOptions {
                                             // most http_threads / 2 whatever this says (each holds an HTTP thread)
   std::string viewer = "auto";              // GET /viewer: "on", "off", or "auto" (on when `http` is a loopback address)
   std::string viewer_dir;                   // the built viewer's files (index.html, ...); mocapnet-server: beside the binary
+  // Where sessions live: "memory" (this process), or "redis://HOST:PORT[/DB]",
+  // a Redis shared by every replica, so any replica continues any session.
+  std::string session_store = "memory";
   BatchingOptions batching;
   SessionLimits sessions;
   AccessOptions access;
