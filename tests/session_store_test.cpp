@@ -24,6 +24,7 @@
 
 #include <httplib.h>
 
+#include "loopback_port.h"
 #include "server_process.h"
 
 namespace {
@@ -34,19 +35,6 @@ using nlohmann::json;
 
 const std::string kRedis = "/usr/bin/redis-server";
 const std::string kSource = MOCAPNET_SOURCE_DIR;
-
-// A free loopback port (the kernel's choice, released for the child to bind).
-int FreePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t size = sizeof addr;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &size);
-  close(fd);
-  return ntohs(addr.sin_port);
-}
 
 // Debian's redis-server on `port`, in memory only; stopped by the destructor.
 class RedisProcess {
@@ -243,7 +231,7 @@ class SharedSessionStore : public ::testing::Test {
  protected:
   void SetUp() override {
     if (!fs::exists(kRedis)) GTEST_SKIP() << kRedis << " is not installed (Debian's redis-server)";
-    redis_ = std::make_unique<RedisProcess>(FreePort());
+    redis_ = std::make_unique<RedisProcess>(mocapnet::test_support::UnusedLoopbackPort());
   }
   std::unique_ptr<RedisProcess> redis_;
 };

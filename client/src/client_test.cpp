@@ -20,6 +20,7 @@
 #include "mocapnet/client/remote.h"
 #include "mocapnet/client/session.h"
 #include "mocapnet/server/server.h"
+#include "loopback_port.h"
 #include "run_command.h"
 #include "test_clients.h"  // last: it includes httplib.h, which must follow every Eigen header
 
@@ -42,18 +43,6 @@ std::string FileText(const std::string& path) {
   return text.ok() ? *text : "(missing " + path + ")";
 }
 
-// A loopback TCP port nobody listens on (bound, then released).
-int DeadPort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  close(fd);
-  return ntohs(a.sin_port);
-}
 
 std::unique_ptr<server::Server> StartServer() {
   server::ServerOptions o = server::testing::TestOptions();
@@ -434,7 +423,7 @@ TEST_F(ClientTest, TheLoadTestSendsTheLensItIsGiven) {
 }
 
 TEST_F(ClientTest, ADeadServerIsReportedInOneLine) {
-  const std::string port = std::to_string(DeadPort());
+  const std::string port = std::to_string(mocapnet::test_support::UnusedLoopbackPort());
   const std::string quick = " --connect-timeout-ms 200 --retries 1 --retry-backoff-ms 10";
   for (const std::string& url : {"http://127.0.0.1:" + port, "tcp://127.0.0.1:" + port}) {
     const std::string out = Path("never.bvh");
