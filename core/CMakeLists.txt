@@ -19,6 +19,7 @@ add_library(mocapnet_offline
   src/offline/ensemble_trainer.cpp
   src/offline/asf_amc.cpp
   src/offline/retarget.cpp
+  src/offline/reprojection.cpp
 )
 target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offline Threads::Threads
                       PRIVATE nlohmann_json::nlohmann_json)
@@ -72,6 +73,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/multi_person_test.cpp
     src/floor_test.cpp
     src/offline/scenes_test.cpp
+    src/offline/reprojection_test.cpp
   )
   target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

@@ -1,0 +1,103 @@
+#include "mocapnet/offline/reprojection.h"
+
+#include <Eigen/Geometry>
+#include <vector>
+
+#include "mocapnet/kinematics.h"
+
+namespace mocapnet {
+
+namespace {
+
+// A point closer than this to the camera plane has no usable projection (mm).
+constexpr double kMinDepthMm = 1.0;
+constexpr double kMinTorsoPixels = 1.0;
+
+int GroupOf(int p) {
+  using namespace keypoints;
+  switch (p) {
+    case kNeck: case kRShoulder: case kLShoulder: case kMidHip: case kRHip: case kLHip: return kReprojectTorso;
+    case kRElbow: case kLElbow: return kReprojectElbows;
+    case kRWrist: case kLWrist: return kReprojectHands;
+    case kRKnee: case kLKnee: return kReprojectKnees;
+    case kRAnkle: case kLAnkle: return kReprojectFeet;
+    default: return -1;
+  }
+}
+
+Eigen::Vector2d Pixel(const Keypoints2D& points, const Camera& camera, int p) {
+  return {points.u(p) * camera.fx + camera.cx, points.v(p) * camera.fy + camera.cy};
+}
+
+}  // namespace
+
+std::string_view ReprojectionGroupName(int group) {
+  static constexpr std::string_view kNames[] = {"torso", "elbows", "hands", "knees", "feet", "all"};
+  return group >= 0 && group < kReprojectionGroups ? kNames[group] : "?";
+}
+
+bool MeasureReprojection(const double* canonical_row, const Keypoints2D& points, const Camera& camera,
+                         Reprojection* out) {
+  using namespace keypoints;
+  if (!points.visible(kNeck) || !points.visible(kMidHip)) return false;
+  const double torso = (Pixel(points, camera, kNeck) - Pixel(points, camera, kMidHip)).norm();
+  if (!(torso > kMinTorsoPixels)) return false;
+  JointTransforms t;
+  ForwardKinematics(CanonicalArmature(), canonical_row, &t);
+  const auto world = ObservablePoints(t);
+  std::vector<int> visible;
+  for (int p = 0; p < kPointCount; ++p) {
+    if (points.visible(p)) visible.push_back(p);
+  }
+  if (visible.size() < 3) return false;
+  Eigen::Matrix2Xd projected(2, visible.size()), seen(2, visible.size());
+  for (size_t i = 0; i < visible.size(); ++i) {
+    const Eigen::Vector3d c = WorldToCamera(world[visible[i]]);
+    if (!(c.z() > kMinDepthMm)) return false;
+    projected.col(i) = camera.Project(c);
+    seen.col(i) = Pixel(points, camera, visible[i]);
+  }
+  // The similarity (2D, with scale) that maps the projection onto the keypoints.
+  const Eigen::Matrix3d fit = Eigen::umeyama(projected, seen, true);
+  const Eigen::Matrix2Xd fitted = (fit.topLeftCorner<2, 2>() * projected).colwise() + fit.topRightCorner<2, 1>();
+  Reprojection r;
+  for (size_t i = 0; i < visible.size(); ++i) {
+    const double raw = (projected.col(i) - seen.col(i)).norm() / torso;
+    const double after = (fitted.col(i) - seen.col(i)).norm() / torso;
+    for (int g : {GroupOf(visible[i]), static_cast<int>(kReprojectAll)}) {
+      if (g < 0) continue;
+      r.raw[g] += raw;
+      r.fitted[g] += after;
+      ++r.count[g];
+    }
+  }
+  for (int g = 0; g < kReprojectionGroups; ++g) {
+    if (r.count[g] == 0) continue;
+    r.raw[g] /= r.count[g];
+    r.fitted[g] /= r.count[g];
+  }
+  *out = r;
+  return true;
+}
+
+void ReprojectionMean::Add(const Reprojection& frame) {
+  ++frames_;
+  for (int g = 0; g < kReprojectionGroups; ++g) {
+    if (frame.count[g] == 0) continue;
+    sum_.raw[g] += frame.raw[g];
+    sum_.fitted[g] += frame.fitted[g];
+    ++sum_.count[g];
+  }
+}
+
+Reprojection ReprojectionMean::Mean() const {
+  Reprojection m = sum_;
+  for (int g = 0; g < kReprojectionGroups; ++g) {
+    if (m.count[g] == 0) continue;
+    m.raw[g] /= m.count[g];
+    m.fitted[g] /= m.count[g];
+  }
+  return m;
+}
+
+}  // namespace mocapnet
