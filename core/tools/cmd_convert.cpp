@@ -13,6 +13,7 @@
 #include "mocapnet/floor.h"
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/multi_person.h"
+#include "mocapnet/offline/reprojection.h"
 #include "mocapnet/refine.h"
 #include "mocapnet/sequence_motion.h"
 #include "mocapnet/temporal.h"
@@ -113,6 +114,40 @@ Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const
   return WriteFileAtomically(dir + "/tracks.json", doc.dump(2) + "\n");
 }
 
+// --reprojection: how far the main person's motion, in the camera's frame
+// (before the floor), projects from its keypoints; each input frame with a
+// person is row f + 1 of the motion (row 0 is the T-pose).
+Reprojection MeasureMotion(const SequenceMotion& sequence, const PersonFrames& person, const Camera& camera,
+                           int* frames) {
+  SequenceMotion camera_frame = sequence;
+  camera_frame.SetFloor(false);
+  const Motion motion = camera_frame.Finish();
+  ReprojectionMean mean;
+  for (size_t f = 0; f < person.source.size() && static_cast<int>(f) + 1 < motion.frame_count(); ++f) {
+    Reprojection r;
+    if (person.source[f] >= 0 && MeasureReprojection(motion.frames.row(f + 1).data(), person.points[person.source[f]], camera, &r)) {
+      mean.Add(r);
+    }
+  }
+  *frames = mean.frames();
+  return mean.Mean();
+}
+
+// The table --reprojection writes: per group, percent of the torso length.
+std::string FormatReprojection(const Reprojection& r, int frames, size_t total) {
+  std::string out = "# mocapnet convert --reprojection: mean distance of the projected skeleton from the keypoints,\n"
+                    "# percent of the keypoints' torso length (neck to midhip); raw, and after the best 2D similarity\n"
+                    "# frames measured: " + std::to_string(frames) + " of " + std::to_string(total) + "\n"
+                    "group raw_percent fitted_percent frames\n";
+  for (int g = 0; g < kReprojectionGroups; ++g) {
+    char line[96];
+    std::snprintf(line, sizeof line, "%s %.2f %.2f %d\n", std::string(ReprojectionGroupName(g)).c_str(),
+                  100 * r.raw[g], 100 * r.fitted[g], r.count[g]);
+    out += line;
+  }
+  return out;
+}
+
 }  // namespace
 
 int RunConvert(const std::vector<std::string>& argv) {
@@ -135,6 +170,9 @@ int RunConvert(const std::vector<std::string>& argv) {
       .Option("--floor", 1, kDefaultFloor ? "on" : "off",
               "on: learn the camera's pitch, roll and height from the motion, write it upright with the floor\n"
               "                          at Y = 0 and planted feet locked (mocapnet/floor.h); off: the camera's frame")
+      .Option("--reprojection", 1, "", "also write to this file how far the main person's motion (camera frame, before\n"
+              "                          the floor) projects from its keypoints, per joint group, in percent of the torso\n"
+              "                          length: raw and after a 2D similarity fit (mocapnet/offline/reprojection.h)")
       .Option("--quiet", 0, "", "no progress bar and no summary");
   AddCoordinatesOption(&args);
   AddCameraOptions(&args, true);
@@ -160,6 +198,9 @@ int RunConvert(const std::vector<std::string>& argv) {
     return Fail("convert", Status::InvalidArgument("--people must be main or all, got '" + people_mode + "'"));
   }
   const bool all = people_mode == "all";
+  if (all && args.Has("--reprojection")) {
+    return Fail("convert", Status::InvalidArgument("--reprojection measures the main person: it needs --people main"));
+  }
   Result<Coordinates> coordinates = ReadCoordinatesOption(args);
   for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status(), temporal.status(),
                           refine.status(), floor.status(), coordinates.status()}) {
@@ -211,6 +252,19 @@ int RunConvert(const std::vector<std::string>& argv) {
   if (Status s = all ? WritePeople(out, *tracked, finished) : WriteBvhFile(out, finished.front()); !s.ok()) {
     return Fail("convert", s);
   }
+  std::string reprojection_summary;
+  if (args.Has("--reprojection")) {
+    int measured = 0;
+    const Reprojection r = MeasureMotion(motions->front(), people.front(), *camera, &measured);
+    if (Status s = WriteFileAtomically(args.Get("--reprojection"), FormatReprojection(r, measured, people.front().source.size()));
+        !s.ok()) {
+      return Fail("convert", s);
+    }
+    char text[128];
+    std::snprintf(text, sizeof text, "; reprojection %.1f %% of the torso raw, %.1f %% after a 2D fit (%d frames)",
+                  100 * r.raw[kReprojectAll], 100 * r.fitted[kReprojectAll], measured);
+    reprojection_summary = text;
+  }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!args.Has("--quiet")) {
     for (size_t k = 0; k < motions->size(); ++k) {
@@ -221,13 +275,13 @@ int RunConvert(const std::vector<std::string>& argv) {
                   *floor ? DescribeFloor(floors[k]).c_str() : "floor: off (camera frame)");
     }
     std::printf("%s: %zu %s; coordinates %s%s, camera %s; lambda %.1f, %.2f s in all, estimator %.0f frames/s; "
-                "temporal: %s; %s; %s\n",
+                "temporal: %s; %s; %s%s\n",
                 out.c_str(), motions->size(), motions->size() == 1 ? "person" : "people",
                 std::string(CoordinatesName(input->coordinates)).c_str(),
                 *coordinates == Coordinates::kAuto ? " (auto)" : "", DescribeCamera(*camera).c_str(),
                 (*model)->lambda(), seconds, estimated_points / std::max(1e-9, estimate_seconds),
                 DescribeTemporalOptions(*temporal).c_str(), DescribeRefinement(*refine, refined).c_str(),
-                DescribeProportions(*proportions, fits).c_str());
+                DescribeProportions(*proportions, fits).c_str(), reprojection_summary.c_str());
   }
   return 0;
 }

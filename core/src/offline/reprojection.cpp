@@ -57,8 +57,13 @@ bool MeasureReprojection(const double* canonical_row, const Keypoints2D& points,
     projected.col(i) = camera.Project(c);
     seen.col(i) = Pixel(points, camera, visible[i]);
   }
-  // The similarity (2D, with scale) that maps the projection onto the keypoints.
-  const Eigen::Matrix3d fit = Eigen::umeyama(projected, seen, true);
+  // The similarity (2D, with scale) that maps the projection onto the
+  // keypoints, over the body points: the 16 points of a visible hand sit
+  // close together and would otherwise outweigh the body.
+  size_t body = 0;
+  while (body < visible.size() && visible[body] < kBodyPoints) ++body;
+  if (body < 3) return false;
+  const Eigen::Matrix3d fit = Eigen::umeyama(projected.leftCols(body), seen.leftCols(body), true);
   const Eigen::Matrix2Xd fitted = (fit.topLeftCorner<2, 2>() * projected).colwise() + fit.topRightCorner<2, 1>();
   Reprojection r;
   for (size_t i = 0; i < visible.size(); ++i) {

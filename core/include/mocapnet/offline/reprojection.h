@@ -10,7 +10,8 @@
 // with k_p the keypoint in pixels, T the keypoints' 2D distance from neck to
 // midhip, and (s, R, t) the 2D similarity (scale, rotation, translation)
 // that best maps the frame's projected points onto its keypoints in least
-// squares (Umeyama), over every visible point. "raw" includes the root's
+// squares (Umeyama), over the visible body points (0-24: a hand's 16
+// points sit close together and would outweigh the body). "raw" includes the root's
 // placement (its depth shows as scale, its position as shift); "fitted"
 // measures the pose alone.
 //
@@ -18,7 +19,7 @@
 // shoulders, midhip and hips; elbows; hands = wrists; knees; feet = ankles;
 // all = every visible point (head, toes and hand points included).
 // A frame is measured only when neck and midhip are visible and apart
-// (T > 1 px), at least 3 points are visible and every visible point of the
+// (T > 1 px), at least 3 body points are visible and every visible point of the
 // pose is in front of the camera.
 //
 // Thread safety: plain values and pure functions.
