@@ -309,6 +309,12 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
     if (reply.body.contains("floor") && reply.body["floor"].is_string()) {
       res.set_header("X-Mocapnet-Floor", reply.body["floor"].get<std::string>());
     }
+    if (reply.body.contains("proportions") && reply.body["proportions"].is_string()) {
+      // "auto: spine=1.020,..." once estimated, as convert's summary.
+      const std::string estimated = reply.body.value("proportions_estimated", std::string());
+      res.set_header("X-Mocapnet-Proportions",
+                     reply.body["proportions"].get<std::string>() + (estimated.empty() ? "" : ": " + estimated));
+    }
     if (reply.body.contains("filename")) {
       res.set_header("Content-Disposition",
                      "attachment; filename=\"" + reply.body["filename"].get<std::string>() + "\"");

@@ -155,6 +155,43 @@ Result<RefineOptions> RefineField(const json& request) {
   return options;
 }
 
+std::string ProportionsRequest::Describe() const {
+  if (estimate) return "auto";
+  return given.canonical() ? "off" : FormatBodyProportions(given);
+}
+
+Result<ProportionsRequest> ProportionsField(const json& request, bool refine_enabled) {
+  ProportionsRequest out;
+  const json* value = FindField(request, "proportions");
+  if (!value) return out;
+  if (value->is_string() && (*value == "off" || *value == "auto")) {
+    out.estimate = *value == "auto";
+  } else if (value->is_array()) {
+    if (value->size() != kProportionSegments) {
+      return Status::InvalidArgument("\"proportions\" has " + std::to_string(value->size()) + " factors, expected " +
+                                     std::to_string(kProportionSegments) + " (spine, neck, shoulder_width, upper_arm, "
+                                     "forearm, hip_width, thigh, shin)");
+    }
+    for (int k = 0; k < kProportionSegments; ++k) {
+      const json& f = (*value)[k];
+      if (!f.is_number()) {
+        return Status::InvalidArgument("\"proportions\" [" + std::to_string(k) + "] (" +
+                                       std::string(ProportionSegmentName(k)) + ") is " + DescribeJsonValue(f) +
+                                       ", expected a number");
+      }
+      out.given.factors[k] = f.get<double>();
+    }
+    if (Status s = ValidateBodyProportions(out.given); !s.ok()) return s;
+  } else {
+    return Status::InvalidArgument("\"proportions\" is " + DescribeJsonValue(*value) + ", expected \"off\", \"auto\" or an array of " +
+                                   std::to_string(kProportionSegments) + " factors");
+  }
+  if (!refine_enabled && out.Describe() != "off") {
+    return Status::InvalidArgument("\"proportions\" " + out.Describe() + " changes only the refinement: it needs \"refine\" on");
+  }
+  return out;
+}
+
 Result<bool> FloorField(const json& request, bool absent) {
   const json* floor = FindField(request, "floor");
   if (!floor) return absent;

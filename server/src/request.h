@@ -120,6 +120,23 @@ Result<RefineOptions> RefineField(const json& request);
 // The options as that object, every field set.
 json RefineJson(const RefineOptions& options);
 
+// The optional "proportions" field (mocapnet/proportions.h): the
+// performer's segment lengths for the refinement's kinematics (the BVH stays
+// on the canonical armature). "off" (the default: the armature's own),
+// "auto" (estimated from the request's frames, as `mocapnet convert
+// --proportions auto`; /v1/bvh only, see server/README.md), or an array of
+// the kProportionSegments factors in proportions.h's order (spine, neck,
+// shoulder_width, upper_arm, forearm, hip_width, thigh, shin), each in
+// [kMinProportion, kMaxProportion]. Anything but "off" needs the refinement
+// on (`refine_enabled`). Errors name the field and the value.
+struct ProportionsRequest {
+  bool estimate = false;  // "auto"
+  BodyProportions given;  // canonical unless a list was given
+  // "auto", "off" or the factors' text form (FormatBodyProportions), as convert's summary.
+  std::string Describe() const;
+};
+Result<ProportionsRequest> ProportionsField(const json& request, bool refine_enabled);
+
 // The optional "floor" field (mocapnet/floor.h) of /v1/bvh and session
 // opens: true / false (or "on" / "off"); absent: `absent`. Errors name the
 // field.

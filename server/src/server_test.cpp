@@ -171,6 +171,86 @@ TEST_F(ServerTest, RefinedEstimatesAreTheRefinersRowsAndRecordTheirSettings) {
   }
 }
 
+TEST_F(ServerTest, ProportionsAreAskedPerRequestRecordedAndAutoIsRefusedWhereNoSequenceIsKnown) {
+  Http http(server_->http_port());
+  const json frames = testing::FramesJson(*walk_, 0, 48);
+  const json factors = {1.0, 1.0, 1.0, 0.9, 0.9, 1.0, 1.1, 1.05};
+  auto bvh = [&](const json& proportions) {
+    json request = {{"width", 1920}, {"height", 1080}, {"frames", frames}, {"refine", true}};
+    if (!proportions.is_null()) request["proportions"] = proportions;
+    return http.Post("/v1/bvh", request);
+  };
+  const HttpReply off = bvh(nullptr), automatic = bvh("auto"), listed = bvh(factors);
+  for (const HttpReply* r : {&off, &automatic, &listed}) ASSERT_EQ(r->status, 200) << r->text.substr(0, 300);
+  EXPECT_EQ(off.header("X-Mocapnet-Proportions"), "off");  // the default
+  EXPECT_TRUE(off.text == bvh("off").text);
+  EXPECT_EQ(automatic.header("X-Mocapnet-Proportions").rfind("auto: spine=", 0), 0u)
+      << automatic.header("X-Mocapnet-Proportions");
+  EXPECT_EQ(listed.header("X-Mocapnet-Proportions"),
+            "spine=1.000,neck=1.000,shoulder_width=1.000,upper_arm=0.900,forearm=0.900,hip_width=1.000,thigh=1.100,"
+            "shin=1.050");
+  EXPECT_FALSE(automatic.text == off.text);  // refined through other lengths: other channels
+  EXPECT_FALSE(listed.text == off.text);
+
+  // A session with the factors refines as /v1/bvh does, however the frames are split.
+  const HttpReply opened = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", "offline"}}},
+                                                      {"refine", true}, {"proportions", factors}});
+  ASSERT_EQ(opened.status, 201) << opened.text;
+  EXPECT_EQ(opened.body["proportions"], listed.header("X-Mocapnet-Proportions"));
+  const std::string id = opened.body["session"];
+  ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin(), frames.begin() + 5)}}).status, 200);
+  ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin() + 5, frames.end())}}).status, 200);
+  const HttpReply session_bvh = http.Get("/v1/sessions/" + id + "/bvh");
+  EXPECT_TRUE(session_bvh.text == listed.text);
+  EXPECT_EQ(session_bvh.header("X-Mocapnet-Proportions"), listed.header("X-Mocapnet-Proportions"));
+  http.Delete("/v1/sessions/" + id);
+
+  // Single frames take the factors too: the refiner's rows through those lengths.
+  json estimate = EstimateRequest(*walk_, 0, 2);
+  estimate["refine"] = true;
+  estimate["proportions"] = factors;
+  const HttpReply estimated = http.Post("/v1/estimate", estimate);
+  ASSERT_EQ(estimated.status, 200) << estimated.text;
+  EXPECT_EQ(estimated.body["proportions"], listed.header("X-Mocapnet-Proportions"));
+  BodyProportions body;
+  for (int k = 0; k < kProportionSegments; ++k) body.factors[k] = factors[k].get<double>();
+  const auto refiner = *Refiner::Create(RefineOptions{}, *ReadChannelLimits(MOCAPNET_SOURCE_DIR "/models/channel-limits.json"), body);
+  const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-1.0"));
+  Estimator::Workspace ws;
+  const Keypoints2D points = *ToInternal(walk_->people[1], walk_->camera);
+  PoseEstimate e = estimator.EstimateOne(points, &ws);
+  refiner->Refine(points, walk_->camera, nullptr, &e);
+  const std::vector<double> row = estimated.body["frames"][1]["row"].get<std::vector<double>>();
+  for (int c = 0; c < canonical::kChannelCount; ++c) EXPECT_NEAR(row[c], e.channels[c], 0.5e-4 + 1e-9);
+
+  struct Refusal {
+    std::string path;
+    json proportions;
+    bool refine;
+    std::string message;
+  };
+  const std::vector<Refusal> refusals = {
+      {"/v1/estimate", "auto", true, "\"proportions\" \"auto\": the frames of /v1/estimate are independent"},
+      {"/v1/sessions", "auto", true, "\"proportions\" \"auto\": a session's live rows cannot wait"},
+      {"/v1/bvh", "auto", false, "\"proportions\" auto changes only the refinement: it needs \"refine\" on"},
+      {"/v1/bvh", json::array({1, 1}), true, "\"proportions\" has 2 factors, expected 8"},
+      {"/v1/bvh", json::array({2, 1, 1, 1, 1, 1, 1, 1}), true, "proportions.spine must be in [0.5, 1.5], got 2"},
+      {"/v1/bvh", json::array({1, "x", 1, 1, 1, 1, 1, 1}), true, "\"proportions\" [1] (neck) is \"x\", expected a number"},
+      {"/v1/bvh", "tall", true, "\"proportions\" is \"tall\", expected \"off\", \"auto\" or an array of 8 factors"},
+  };
+  for (const Refusal& r : refusals) {
+    json request = r.path == "/v1/estimate" ? EstimateRequest(*walk_, 0, 1)
+                                            : json{{"width", 1920}, {"height", 1080}, {"frames", json(frames.begin(), frames.begin() + 2)}};
+    if (r.path == "/v1/sessions") request.erase("frames");
+    request["refine"] = r.refine;
+    request["proportions"] = r.proportions;
+    const HttpReply e = http.Post(r.path, request);
+    EXPECT_EQ(e.status, 400) << r.path << " " << r.proportions.dump();
+    EXPECT_EQ(e.body["error"]["code"], "invalid_request");
+    EXPECT_NE(e.body["error"]["message"].get<std::string>().find(r.message), std::string::npos) << e.text;
+  }
+}
+
 TEST_F(ServerTest, TheFloorIsAskedPerRequestRecordedAndRefusedForSingleFrames) {
   Http http(server_->http_port());
   const json frames = testing::FramesJson(*walk_, 0, 64);

@@ -314,6 +314,23 @@ std::string JoinIds(const std::vector<int>& ids) {
   return out.empty() ? "none yet" : out;
 }
 
+// The "proportions" field (request.h) applied to `refiner`: a list refits
+// through those lengths; "auto" is left to the caller (out->estimate), or
+// refused with `no_auto` as the reason when the request cannot estimate.
+std::optional<Reply> ApplyProportions(const json& request, const RefineOptions& refine, const char* no_auto,
+                                      ProportionsRequest* out, std::shared_ptr<const Refiner>* refiner) {
+  Result<ProportionsRequest> asked = ProportionsField(request, refine.enabled);
+  if (!asked.ok()) return BadRequest("invalid_request", asked.status());
+  if (asked->estimate && no_auto) return ErrorReply(400, "invalid_request", std::string("\"proportions\" \"auto\": ") + no_auto);
+  *out = *asked;
+  if (*refiner && !asked->given.canonical()) {
+    Result<std::shared_ptr<const Refiner>> made = (*refiner)->WithProportions(asked->given);
+    if (!made.ok()) return BadRequest("invalid_request", made.status());
+    *refiner = *made;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 Reply Service::Estimate(const json& request) {
@@ -323,6 +340,12 @@ Reply Service::Estimate(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(request, &refine, &refiner)) return *refused;
+  ProportionsRequest proportions;
+  if (std::optional<Reply> refused = ApplyProportions(
+          request, refine, "the frames of /v1/estimate are independent and one frame cannot estimate them; give the "
+          "8 factors, or ask /v1/bvh", &proportions, &refiner)) {
+    return *refused;
+  }
   // Single frames have no sequence to learn a floor from: they stay in the camera frame.
   if (Result<bool> floor = FloorField(request, false); !floor.ok() || *floor) {
     return ErrorReply(400, "invalid_request",
@@ -351,6 +374,7 @@ Reply Service::Estimate(const json& request) {
   return JsonReply(200, {{"lambda", e.lambda},
                          {"frames", out},
                          {"refine", RefineJson(refine)},
+                         {"proportions", proportions.Describe()},
                          {"timing", {{"parse_ms", e.parse_ms},
                                      {"estimate_ms", estimate_ms},
                                      {"refine_ms", refine_ms},
@@ -369,6 +393,8 @@ Reply Service::Convert(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(fields, &refine, &refiner)) return *refused;
+  ProportionsRequest proportions;  // "auto": estimated from the whole request, as `mocapnet convert`
+  if (std::optional<Reply> refused = ApplyProportions(fields, refine, nullptr, &proportions, &refiner)) return *refused;
   Result<PeopleMode> people = PeopleField(fields);
   if (!people.ok()) return BadRequest("invalid_request", people.status());
   StatelessFrames e;
@@ -380,6 +406,7 @@ Reply Service::Convert(const json& request) {
   const int limit = std::max(options_.sessions.max_frames, options_.max_frames_per_request);
   if (std::optional<Reply> refused = CheckPersonFrames(*motion, e.frames, limit, "request")) return *refused;
   motion->SetFloor(*floor);
+  motion->SetEstimateProportions(proportions.estimate);
   AppendToMotion(*e.engine, e.frames, &*motion);
   if (*people == PeopleMode::kAll) {
     // Every person's BVH in order of first appearance: people[k] is
@@ -399,6 +426,7 @@ Reply Service::Convert(const json& request) {
                            {"people", list},
                            {"temporal", DescribeTemporalOptions(*temporal)},
                            {"refine", DescribeRefineOptions(refine)},
+                           {"proportions", proportions.Describe()},
                            {"floor", *floor ? "floor: per person" : "floor: off (camera frame)"}});
   }
   Reply r;
@@ -410,7 +438,11 @@ Reply Service::Convert(const json& request) {
             {"filename", "mocapnet.bvh"},
             {"temporal", DescribeTemporalOptions(*temporal)},
             {"refine", DescribeRefineOptions(refine)},
+            {"proportions", proportions.Describe()},
             {"floor", *floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
+  if (const std::optional<ProportionFit>& fit = motion->main_proportions(); fit && fit->estimated) {
+    r.body["proportions_estimated"] = FormatBodyProportions(fit->proportions);
+  }
   return r;
 }
 
@@ -437,6 +469,13 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
   settings.temporal = *temporal;
   if (std::optional<Reply> refused = FindRefiner(request, &settings.refine, &settings.refiner)) return *refused;
+  ProportionsRequest proportions;
+  if (std::optional<Reply> refused = ApplyProportions(
+          request, settings.refine, "a session's live rows cannot wait for the whole sequence; give the 8 factors, or "
+          "ask /v1/bvh with the whole sequence", &proportions, &settings.refiner)) {
+    return *refused;
+  }
+  settings.proportions = proportions.Describe();
   Result<PeopleMode> people = PeopleField(request);
   if (!people.ok()) return BadRequest("invalid_request", people.status());
   settings.people = *people;
@@ -488,6 +527,7 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"temporal_description", DescribeTemporalOptions(settings.temporal)},
            {"refine", RefineJson(settings.refine)},
            {"refine_description", DescribeRefineOptions(settings.refine)},
+           {"proportions", settings.proportions},
            {"people", PeopleModeName(settings.people)},
            {"floor", settings.floor}});
 }
@@ -604,6 +644,7 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
             {"filename", "mocapnet-" + session.id + suffix + ".bvh"},
             {"temporal", DescribeTemporalOptions(session.settings.temporal)},
             {"refine", DescribeRefineOptions(session.settings.refine)},
+            {"proportions", session.settings.proportions},
             {"floor", session.settings.floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
   if (all) r.body["person"] = *person;
   return r;

@@ -54,7 +54,8 @@ struct SessionSettings {
   Camera camera;  // the lens of the session's video (request.h, CameraField)
   TemporalOptions temporal;
   RefineOptions refine;
-  std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false
+  std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false; through `proportions`
+  std::string proportions = "off";         // "off" or the factors (ProportionsRequest::Describe, request.h)
   PeopleMode people = PeopleMode::kMain;
   bool floor = false;  // the motion upright on its floor (mocapnet/floor.h, SequenceMotion::SetFloor)
 };

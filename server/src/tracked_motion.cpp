@@ -122,7 +122,14 @@ std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& 
     Person& person = PersonFor(s.track);
     const size_t n = s.frames.points.size();
     const std::span<PoseEstimate> mine{estimates.data() + first[k], n};
-    if (refiner_) refiner_->RefineSequence({points.data() + first[k], n}, camera_, mine, &person.refined);
+    const std::span<const Keypoints2D> my_points{points.data() + first[k], n};
+    if (refiner_ && estimate_proportions_ && !person.fit && n > 0) {
+      // Estimated before this person's frames are refined, from the networks' estimates (as EstimateSequences).
+      person.fit = refiner_->EstimateProportions(my_points, camera_, mine);
+      Result<std::shared_ptr<const Refiner>> own = refiner_->WithProportions(person.fit->proportions);
+      if (own.ok()) person.own = *own;  // the fit keeps its factors within the valid range
+    }
+    if (refiner_) (person.own ? *person.own : *refiner_).RefineSequence(my_points, camera_, mine, &person.refined);
     size_t entry = 0;
     person.motion.Append(mine, s.frames.source,
                          [&](const PoseEstimate& frame, bool no_person,

@@ -79,6 +79,14 @@ class TrackedMotion {
   // Every person's motion stands on its floor (SequenceMotion::SetFloor),
   // those that start later too.
   void SetFloor(bool on);
+  // With a refiner: each person's segment lengths are estimated
+  // (Refiner::EstimateProportions) from the frames of the first Append that
+  // holds that person, and the person is refined through them from then on.
+  // With the whole sequence in one Append (/v1/bvh) that is what `mocapnet
+  // convert --proportions auto` does. Call before the first Append.
+  void SetEstimateProportions(bool on) { estimate_proportions_ = on; }
+  // The main person's fit (kMain), once estimated.
+  const std::optional<ProportionFit>& main_proportions() const { return people_.front()->fit; }
   PeopleMode mode() const { return mode_; }
   int frames() const { return tracker_.frames(); }
   int person_frames() const { return person_frames_; }
@@ -98,6 +106,8 @@ class TrackedMotion {
   struct Person {
     SequenceMotion motion;
     RefineSequenceState refined;
+    std::shared_ptr<const Refiner> own;  // the refiner through this person's estimated proportions
+    std::optional<ProportionFit> fit;    // set once estimated
   };
   // One person's share of an Append: its frames and which frames they are.
   struct Share {
@@ -124,6 +134,7 @@ class TrackedMotion {
   Tracker tracker_;
   std::vector<std::unique_ptr<Person>> people_;  // kMain: one; kAll: by track id (null: not started)
   bool floor_ = false;
+  bool estimate_proportions_ = false;
   std::vector<int> next_frame_;                  // kAll, by track id: the frame its motion holds next
   int person_frames_ = 0;
   int first_main_ = -1;
