@@ -171,7 +171,7 @@ TEST_F(ServerTest, RefinedEstimatesAreTheRefinersRowsAndRecordTheirSettings) {
   }
 }
 
-TEST_F(ServerTest, ProportionsAreAskedPerRequestRecordedAndAutoIsRefusedWhereNoSequenceIsKnown) {
+TEST_F(ServerTest, ProportionsAreAskedPerRequestRecordedAndAutoWaitsForTheWholeSequence) {
   Http http(server_->http_port());
   const json frames = testing::FramesJson(*walk_, 0, 48);
   const json factors = {1.0, 1.0, 1.0, 0.9, 0.9, 1.0, 1.1, 1.05};
@@ -205,6 +205,27 @@ TEST_F(ServerTest, ProportionsAreAskedPerRequestRecordedAndAutoIsRefusedWhereNoS
   EXPECT_EQ(session_bvh.header("X-Mocapnet-Proportions"), listed.header("X-Mocapnet-Proportions"));
   http.Delete("/v1/sessions/" + id);
 
+  // "auto" in a session: the complete BVH is refined through the lengths
+  // estimated from every frame, as /v1/bvh (and convert) does; the live rows
+  // are not, so they do not depend on where the frames were split.
+  const HttpReply auto_open = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", "offline"}}},
+                                                         {"refine", true}, {"proportions", "auto"}});
+  ASSERT_EQ(auto_open.status, 201) << auto_open.text;
+  EXPECT_EQ(auto_open.body["proportions"], "auto");
+  const std::string auto_id = auto_open.body["session"];
+  const HttpReply first = http.Post("/v1/sessions/" + auto_id + "/frames", {{"frames", json(frames.begin(), frames.begin() + 7)}});
+  ASSERT_EQ(http.Post("/v1/sessions/" + auto_id + "/frames", {{"frames", json(frames.begin() + 7, frames.end())}}).status, 200);
+  const HttpReply auto_bvh = http.Get("/v1/sessions/" + auto_id + "/bvh");
+  EXPECT_TRUE(auto_bvh.text == automatic.text);
+  EXPECT_EQ(auto_bvh.header("X-Mocapnet-Proportions"), automatic.header("X-Mocapnet-Proportions"));
+  http.Delete("/v1/sessions/" + auto_id);
+  const HttpReply plain_open = http.Post("/v1/sessions", {{"width", 1920}, {"height", 1080}, {"temporal", {{"filter", "offline"}}},
+                                                          {"refine", true}});
+  const std::string plain_id = plain_open.body["session"];
+  const HttpReply plain_first = http.Post("/v1/sessions/" + plain_id + "/frames", {{"frames", json(frames.begin(), frames.begin() + 7)}});
+  EXPECT_EQ(first.body["frames"], plain_first.body["frames"]);  // live rows: through the armature's lengths
+  http.Delete("/v1/sessions/" + plain_id);
+
   // Single frames take the factors too: the refiner's rows through those lengths.
   json estimate = EstimateRequest(*walk_, 0, 2);
   estimate["refine"] = true;
@@ -231,7 +252,6 @@ TEST_F(ServerTest, ProportionsAreAskedPerRequestRecordedAndAutoIsRefusedWhereNoS
   };
   const std::vector<Refusal> refusals = {
       {"/v1/estimate", "auto", true, "\"proportions\" \"auto\": the frames of /v1/estimate are independent"},
-      {"/v1/sessions", "auto", true, "\"proportions\" \"auto\": a session's live rows cannot wait"},
       {"/v1/bvh", "auto", false, "\"proportions\" auto changes only the refinement: it needs \"refine\" on"},
       {"/v1/bvh", json::array({1, 1}), true, "\"proportions\" has 2 factors, expected 8"},
       {"/v1/bvh", json::array({2, 1, 1, 1, 1, 1, 1, 1}), true, "proportions.spine must be in [0.5, 1.5], got 2"},

@@ -470,9 +470,8 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   settings.temporal = *temporal;
   if (std::optional<Reply> refused = FindRefiner(request, &settings.refine, &settings.refiner)) return *refused;
   ProportionsRequest proportions;
-  if (std::optional<Reply> refused = ApplyProportions(
-          request, settings.refine, "a session's live rows cannot wait for the whole sequence; give the 8 factors, or "
-          "ask /v1/bvh with the whole sequence", &proportions, &settings.refiner)) {
+  // "auto": the live rows through the armature's lengths, the complete BVH through the estimated ones.
+  if (std::optional<Reply> refused = ApplyProportions(request, settings.refine, nullptr, &proportions, &settings.refiner)) {
     return *refused;
   }
   settings.proportions = proportions.Describe();
@@ -486,6 +485,7 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
   settings.floor = *floor;
   if (!motion.ok()) return BadRequest("invalid_request", motion.status());
   motion->SetFloor(settings.floor);
+  motion->SetProportionsAtFinish(proportions.estimate);
   const auto proposed = request.find("session");
   if (proposed != request.end() && !proposed->is_string()) {
     return ErrorReply(400, "invalid_request", "\"session\" must be a string of 32 hex digits");
@@ -636,7 +636,8 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
   }
   Reply r;
   FloorEstimate estimate;
-  r.file = FormatBvh(motion->Finish(&estimate));
+  std::optional<ProportionFit> fit;
+  r.file = FormatBvh(session.motion.Finish(*motion, &estimate, &fit));
   r.content_type = kBvhContentType;
   const std::string suffix = all ? "-person-" + std::to_string(*person) : "";
   r.body = {{"session", session.id},
@@ -647,6 +648,7 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
             {"proportions", session.settings.proportions},
             {"floor", session.settings.floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
   if (all) r.body["person"] = *person;
+  if (fit && fit->estimated) r.body["proportions_estimated"] = FormatBodyProportions(fit->proportions);
   return r;
 }
 

@@ -123,6 +123,13 @@ std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& 
     const size_t n = s.frames.points.size();
     const std::span<PoseEstimate> mine{estimates.data() + first[k], n};
     const std::span<const Keypoints2D> my_points{points.data() + first[k], n};
+    if (proportions_at_finish_ && refiner_) {
+      const int offset = static_cast<int>(person.points.size());
+      person.points.insert(person.points.end(), my_points.begin(), my_points.end());
+      person.network.insert(person.network.end(), mine.begin(), mine.end());
+      person.headings.insert(person.headings.end(), headings.begin() + first[k], headings.begin() + first[k] + n);
+      for (int f : s.frames.source) person.source.push_back(f < 0 ? -1 : f + offset);
+    }
     if (refiner_ && estimate_proportions_ && !person.fit && n > 0) {
       // Estimated before this person's frames are refined, from the networks' estimates (as EstimateSequences).
       person.fit = refiner_->EstimateProportions(my_points, camera_, mine);
@@ -152,6 +159,29 @@ std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& 
   std::stable_sort(out.begin(), out.end(),
                    [](const Output& a, const Output& b) { return a.frame != b.frame ? a.frame < b.frame : a.person < b.person; });
   return out;
+}
+
+Motion TrackedMotion::Finish(const SequenceMotion& motion, FloorEstimate* floor,
+                            std::optional<ProportionFit>* fit) const {
+  const Person* owner = nullptr;
+  for (const auto& p : people_) {
+    if (p && &p->motion == &motion) owner = p.get();
+  }
+  if (!proportions_at_finish_ || !refiner_ || !owner) return motion.Finish(floor);
+  // The whole sequence as EstimateSequences sees it: proportions from the
+  // networks' estimates, then every frame refined in order through them.
+  const ProportionFit estimated = refiner_->EstimateProportions(owner->points, camera_, owner->network);
+  if (fit) *fit = estimated;
+  Result<std::shared_ptr<const Refiner>> own = refiner_->WithProportions(estimated.proportions);
+  std::vector<PoseEstimate> refined = owner->network;
+  RefineSequenceState state;
+  (own.ok() ? **own : *refiner_).RefineSequence(owner->points, camera_, refined, &state);
+  Result<SequenceMotion> replay = SequenceMotion::Create(temporal_, fps_, *model_);  // validated by Create
+  replay->SetFloor(motion.floor());
+  std::vector<int> classes(owner->headings.size());
+  replay->ChooseClasses(owner->headings, classes);  // the same hysteresis path, so the same held classes
+  replay->Append(refined, owner->source);
+  return replay->Finish(floor);
 }
 
 std::vector<int> TrackedMotion::confirmed() const {

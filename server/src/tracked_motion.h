@@ -85,6 +85,16 @@ class TrackedMotion {
   // With the whole sequence in one Append (/v1/bvh) that is what `mocapnet
   // convert --proportions auto` does. Call before the first Append.
   void SetEstimateProportions(bool on) { estimate_proportions_ = on; }
+  // Sessions ("proportions": "auto"): the live rows are refined through the
+  // refiner's own lengths; the complete BVH (Finish) is refined again
+  // through each person's lengths estimated from all its frames so far,
+  // which is what `mocapnet convert --proportions auto` does with the same
+  // frames. Keeps every person's points, network estimates and headings
+  // (about 2.3 KB per person-frame). Call before the first Append.
+  void SetProportionsAtFinish(bool on) { proportions_at_finish_ = on; }
+  // The complete BVH motion of `motion` (main() or person(id)) as above;
+  // `fit`, if set, gets the proportions estimated for it (when estimated).
+  Motion Finish(const SequenceMotion& motion, FloorEstimate* floor, std::optional<ProportionFit>* fit = nullptr) const;
   // The main person's fit (kMain), once estimated.
   const std::optional<ProportionFit>& main_proportions() const { return people_.front()->fit; }
   PeopleMode mode() const { return mode_; }
@@ -108,6 +118,11 @@ class TrackedMotion {
     RefineSequenceState refined;
     std::shared_ptr<const Refiner> own;  // the refiner through this person's estimated proportions
     std::optional<ProportionFit> fit;    // set once estimated
+    // SetProportionsAtFinish: every frame as appended, the networks' estimates unrefined.
+    std::vector<Keypoints2D> points;
+    std::vector<PoseEstimate> network;
+    std::vector<Estimator::Heading> headings;
+    std::vector<int> source;
   };
   // One person's share of an Append: its frames and which frames they are.
   struct Share {
@@ -135,6 +150,7 @@ class TrackedMotion {
   std::vector<std::unique_ptr<Person>> people_;  // kMain: one; kAll: by track id (null: not started)
   bool floor_ = false;
   bool estimate_proportions_ = false;
+  bool proportions_at_finish_ = false;
   std::vector<int> next_frame_;                  // kAll, by track id: the frame its motion holds next
   int person_frames_ = 0;
   int first_main_ = -1;
