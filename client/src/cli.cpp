@@ -101,6 +101,9 @@ void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& d) {
       .Option("--refine", 1, d.refine, "fit the networks' pose to the 2D keypoints on the server: on or off")
       .Option("--refine-iterations", 1, "", "with --refine on: iterations at most (default: the server's)")
       .Option("--floor", 1, d.floor, "the motion upright on its floor, planted feet locked (mocapnet/floor.h): on or off")
+      .Option("--proportions", 1, d.proportions, "with --refine on: the performer's segment lengths for the refinement\n"
+              "                          (the BVH stays on the canonical armature): off, auto (estimated by the server from\n"
+              "                          the whole sequence, for the complete BVH) or a list such as thigh=1.1,shin=1.05")
       .Option("-o", 1, "", "output BVH file (written atomically)")
       .Option("--quiet", 0, "", "no progress line and no summary");
 }
@@ -138,6 +141,22 @@ Result<SessionJob> ReadSessionJob(const tools::Args& args) {
                  {source->width, source->height, *fps, *lambda, std::nullopt, filter, source->camera, refine == "on", *iterations, floor == "on"},
                  std::move(*frames), *depth, args.Get("-o")};
   if (args.Has("--threshold")) job.session.threshold = source->threshold;
+  const std::string proportions = args.Get("--proportions");
+  if (proportions == "auto") {
+    job.session.estimate_proportions = true;
+  } else if (proportions != "off") {
+    Result<BodyProportions> given = ParseBodyProportions(proportions);
+    if (!given.ok()) return given.status().WithContext("--proportions");
+    job.session.proportions = *given;
+  }
+  if (refine != "on") {
+    // Only the refinement uses them: the default is quietly off, an explicit value is refused.
+    if (args.Has("--proportions") && proportions != "off") {
+      return Status::InvalidArgument("--proportions " + proportions.substr(0, 80) + " changes only the refinement: it needs --refine on");
+    }
+    job.session.estimate_proportions = false;
+    job.session.proportions.reset();
+  }
   return job;
 }
 

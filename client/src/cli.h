@@ -56,6 +56,7 @@ struct SessionJobDefaults {
   const char* filter;  // the temporal filter the session asks for (mocapnet/temporal.h)
   const char* refine;  // whether the session asks for refinement (mocapnet/refine.h): "on" or "off"
   const char* floor;   // whether the session's motion stands on its floor (mocapnet/floor.h): "on" or "off"
+  const char* proportions;  // the refinement's segment lengths (mocapnet/proportions.h): "off", "auto" or a list
 };
 // The server, input, --lambda, --fps, --depth, -o and --quiet options.
 void AddSessionJobOptions(tools::Args* args, const SessionJobDefaults& defaults);

@@ -116,13 +116,12 @@ class ClientTest : public ::testing::Test {
     const std::string out = Path(kp + "-local-" + lambda + "-" + fps + "-" + filter + "-" + refine + "-" + fov + ".bvh");
     // The floor as each client command asks by default: convert (offline) like mocapnet convert, on; stream (causal), off.
     const std::string floor = filter == "causal" ? "off" : "on";
-    // The server refines through the armature's lengths (its requests take no
-    // proportions estimate yet), so the local reference does too.
-    const std::string proportions = refine == "on" ? " --proportions off" : "";
+    // Each with its own default proportions: the client's convert asks the
+    // server for "auto" as mocapnet convert does; with refinement off there are none.
     if (!fs::exists(out)) {
       const CommandResult r = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path(kp) + " --size 1920 1080 --models " +
                                                     MOCAPNET_SOURCE_DIR "/models --lambda " + lambda + " --fps " + fps + " --filter " + filter +
-                                                    " --refine " + refine + proportions + " --fov " + fov + " --floor " + floor + " -o " + out);
+                                                    " --refine " + refine + " --fov " + fov + " --floor " + floor + " -o " + out);
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
     return FileText(out);
@@ -162,9 +161,24 @@ TEST_F(ClientTest, ConvertWithRefinementEqualsLocalRefinedConversion) {
                                  " --size 1920 1080 --lambda 2.0 --batch 7 --refine on --refine-iterations 3 -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const CommandResult l = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path("kp40") + " --size 1920 1080 --models " +
-                                                      MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 --proportions off -o " + local);
+                                                      MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 -o " + local);
   ASSERT_EQ(l.exit_code, 0) << l.output;
   EXPECT_TRUE(FileText(out) == FileText(local)) << "refined over HTTP differs from mocapnet convert --refine on";
+  // Given factors and off go through too, each as mocapnet convert with the same.
+  for (const std::string proportions : {"off", "thigh=1.1,upper_arm=0.92"}) {
+    const CommandResult given = Client("convert --server " + server_->zmq_endpoint() + " --from " + Path("kp40") +
+                                       " --size 1920 1080 --lambda 2.0 --batch 7 --refine on --refine-iterations 3 --proportions " +
+                                       proportions + " -o " + out);
+    ASSERT_EQ(given.exit_code, 0) << given.output;
+    const CommandResult same = RunBinary(MOCAPNET_BIN, "convert --quiet --from " + Path("kp40") + " --size 1920 1080 --models " +
+                                                           MOCAPNET_SOURCE_DIR "/models --lambda 2.0 --refine on --refine-iterations 3 --proportions " +
+                                                           proportions + " -o " + local);
+    ASSERT_EQ(same.exit_code, 0) << same.output;
+    EXPECT_TRUE(FileText(out) == FileText(local)) << "--proportions " << proportions << " over ZeroMQ differs from mocapnet convert";
+  }
+  EXPECT_NE(Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
+                   " --size 1920 1080 --proportions thigh=3 -o " + out).output.find("--proportions: proportions.thigh must be in [0.5, 1.5], got 3"),
+            std::string::npos);
   EXPECT_FALSE(FileText(out) == LocalBvh("kp40", "2.0", "30", "offline", "off")) << "the refinement changed nothing";
   EXPECT_NE(Client("convert --server " + HttpUrl(*server_) + " --from " + Path("kp40") +
                    " --size 1920 1080 --refine maybe -o " + out).exit_code, 0);

@@ -24,7 +24,7 @@ int RunConvert(const std::vector<std::string>& argv) {
                    "file, byte for byte, as 'mocapnet convert' writes locally with the server's model.\n"
                    "Frames go in numbered batches into one session, several batches in flight.");
   AddSessionJobOptions(&args, {"http://127.0.0.1:8080", "30", "frame rate of the output BVH", "4",
-                               "requests in flight at once", "offline", "on", "on"});  // as mocapnet convert
+                               "requests in flight at once", "offline", "on", "on", "auto"});  // as mocapnet convert
   args.Option("--batch", 1, "64", "frames per request");
   if (int code = ParseOrExit("convert", &args, argv); code >= 0) return code;
   const auto start = std::chrono::steady_clock::now();

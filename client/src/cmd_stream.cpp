@@ -61,7 +61,7 @@ int RunStream(const std::vector<std::string>& argv) {
                    "is lost, it writes the frames answered until then, assembled from the rows it received, and\n"
                    "exits with 3.");
   AddSessionJobOptions(&args, {"tcp://127.0.0.1:5555", "", "frames per second to send (also the BVH's frame rate)",
-                               "8", "appends in flight at once; later frames queue", "causal", "off", "off"});
+                               "8", "appends in flight at once; later frames queue", "causal", "off", "off", "off"});
   if (int code = ParseOrExit("stream", &args, argv); code >= 0) return code;
   Result<SessionJob> job = ReadSessionJob(args);
   if (!job.ok()) return Fail("stream", job.status());

@@ -76,6 +76,8 @@ Request OpenSessionRequest(const SessionSettings& s) {
   if (s.refine) {
     body["refine"] = {{"enabled", true}};
     if (s.refine_iterations > 0) body["refine"]["iterations"] = s.refine_iterations;
+    if (s.estimate_proportions) body["proportions"] = "auto";
+    if (s.proportions) body["proportions"] = s.proportions->factors;
   }
   if (s.floor) body["floor"] = true;
   return MakeRequest("session.open", body);

@@ -21,6 +21,7 @@
 #include "mocapnet/bvh.h"
 #include "mocapnet/client/connection.h"
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/proportions.h"
 
 namespace mocapnet::client {
 
@@ -50,6 +51,10 @@ struct SessionSettings {
   bool refine = false;              // fit the pose to the keypoints (mocapnet/refine.h); off is the server's default
   int refine_iterations = 0;        // with refine: at most this many iterations; 0 the server's default
   bool floor = false;               // the motion upright on its floor (mocapnet/floor.h); off is the server's default
+  // With refine: the segment lengths of the refinement's kinematics: "auto"
+  // (estimated by the server from the whole sequence), or the factors; none: off, the server's default.
+  bool estimate_proportions = false;
+  std::optional<BodyProportions> proportions;
 };
 
 // The request bodies.
