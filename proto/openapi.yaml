@@ -68,6 +68,22 @@ info:
     setting ("refine"), BVH replies as one line. A server whose models folder
     has no channel-limits.json refuses "refine" on (400 invalid_request).
 
+    Proportions (optional, "proportions" on /v1/estimate, /v1/bvh and
+    /v1/sessions, with "refine" on; schemas/proportions.schema.json): the
+    performer's segment lengths for the refinement's kinematics (the BVH
+    stays on the canonical armature; core/include/mocapnet/proportions.h).
+    "off" (when absent): the armature's own; an array of 8 factors in
+    [0.5, 1.5] (spine, neck, shoulder_width, upper_arm, forearm, hip_width,
+    thigh, shin); "auto": estimated from the whole sequence as `mocapnet
+    convert --proportions auto` (its default) does. /v1/bvh estimates them
+    from the request's frames; a session refines its appended (live) frames
+    through the armature's lengths and its BVH through the lengths estimated
+    from every frame so far, so the complete BVH equals /v1/bvh and convert
+    with the same frames; /v1/estimate refuses "auto" (its frames are
+    independent: one frame cannot estimate them). Replies record the setting
+    ("proportions"; BVH files in X-Mocapnet-Proportions, "auto: spine=1.020,
+    ..." with the factors found, ZeroMQ "proportions_estimated").
+
     Floor (optional, "floor": true / false or "on" / "off" on /v1/bvh and
     /v1/sessions; off when absent; core/include/mocapnet/floor.h): the BVH
     is written upright, the floor at Y = 0, the first frame's root above the
@@ -190,6 +206,7 @@ paths:
             Content-Disposition: {schema: {type: string}, description: attachment; filename="mocapnet.bvh"}
             X-Mocapnet-Temporal: {schema: {type: string}, description: the temporal settings as one line}
             X-Mocapnet-Floor: {schema: {type: string}, description: 'the floor found ("floor: pitch 14.8 deg, roll -0.3 deg, camera 1496 mm above it (812 contact foot-frames)") or "floor: off (camera frame)"'}
+            X-Mocapnet-Proportions: {schema: {type: string}, description: 'the refinement''s segment lengths: "off", the factors given ("spine=1.000,neck=1.000,...") or "auto: spine=1.020,..." with those estimated'}
           content:
             application/x-bvh:
               schema: {type: string}
@@ -259,6 +276,7 @@ paths:
             Content-Disposition: {schema: {type: string}, description: attachment; filename="mocapnet-<id>.bvh"}
             X-Mocapnet-Temporal: {schema: {type: string}, description: the temporal settings as one line}
             X-Mocapnet-Floor: {schema: {type: string}, description: the floor found over the whole session, or "floor: off (camera frame)"}
+            X-Mocapnet-Proportions: {schema: {type: string}, description: 'the session''s "proportions": "off", the factors, or "auto: spine=1.020,..." with those estimated from every frame'}
           content:
             application/x-bvh:
               schema: {type: string}

@@ -56,6 +56,14 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   refined["refine"] = {{"enabled", true}, {"iterations", 3}, {"loss", "cauchy"}};
   ExpectMatches(refined, "estimate-request.schema.json");
   ExpectMatches(http.Post("/v1/estimate", refined).body, "estimate-reply.schema.json");
+  refined["proportions"] = {1, 1, 1, 0.9, 0.9, 1, 1.1, 1.05};
+  ExpectMatches(refined, "estimate-request.schema.json");
+  ExpectMatches(http.Post("/v1/estimate", refined).body, "estimate-reply.schema.json");
+  for (const json& outside : {json("tall"), json::array({1, 1}), json::array({2, 1, 1, 1, 1, 1, 1, 1})}) {
+    refined["proportions"] = outside;  // what the server refuses, the schema does too
+    EXPECT_NE(schemas_.Check(refined, "estimate-request.schema.json"), "") << outside.dump();
+  }
+  refined.erase("proportions");
 
   // The example request of a MediaPipe user: normalized landmarks and a 70 degree lens.
   const json mediapipe = json::parse(ReadText(kProto + "/examples/mediapipe-request.json"));
@@ -65,7 +73,7 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   ExpectMatches(estimated.body, "estimate-reply.schema.json");
 
   const json open = {{"width", 1920}, {"height", 1080}, {"fps", 30}, {"camera", {{"fov", 75}}}, {"refine", "on"},
-                     {"floor", true}};
+                     {"proportions", "auto"}, {"floor", true}};
   ExpectMatches(open, "session-open-request.schema.json");
   const json opened = http.Post("/v1/sessions", open).body;
   ExpectMatches(opened, "session-opened.schema.json");
