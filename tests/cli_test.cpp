@@ -523,6 +523,42 @@ TEST_F(Cli, ConvertFitsThroughThePerformersProportionsAndKeepsTheCanonicalArmatu
   EXPECT_NE(out["thigh=1.1,upper_arm=0.92"].frames, out["off"].frames);
 }
 
+TEST_F(Cli, ConvertReportsHowFarItsMotionProjectsFromTheKeypoints) {
+  ASSERT_EQ(Mocapnet("synth --procedural 90 --count 30 --sequence --heading 150 -o " + Path("kp")).exit_code, 0);
+  // The "all" row of each report: raw and fitted percent of the torso.
+  auto report = [&](const std::string& refine) {
+    const std::string table = Path("reprojection-" + refine + ".txt");
+    const CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --lambda 2.0 --models " + models() +
+                                     " --refine " + refine + " -o " + Path("r.bvh") + " --reprojection " + table);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("% after a 2D fit (30 frames)"), std::string::npos) << r.output;
+    std::ifstream in(table);
+    std::string line, group;
+    std::vector<std::string> groups;
+    double raw = -1, fitted = -1, all_raw = -1, all_fitted = -1;
+    int frames = 0;
+    std::getline(in, line), std::getline(in, line), std::getline(in, line);
+    EXPECT_EQ(line, "# frames measured: 30 of 30");
+    std::getline(in, line);  // the column names
+    while (in >> group >> raw >> fitted >> frames) {
+      groups.push_back(group);
+      EXPECT_EQ(frames, 30) << group;
+      if (group == "all") all_raw = raw, all_fitted = fitted;
+    }
+    EXPECT_EQ(groups, (std::vector<std::string>{"torso", "elbows", "hands", "knees", "feet", "all"}));
+    return std::pair<double, double>(all_raw, all_fitted);
+  };
+  const auto [raw_off, fitted_off] = report("off");
+  const auto [raw_on, fitted_on] = report("on");
+  EXPECT_GT(raw_off, 0);
+  EXPECT_LT(raw_on, raw_off);  // the refinement fits the keypoints
+  EXPECT_LT(fitted_on, fitted_off);
+  const CommandResult all = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --models " + models() +
+                                     " --people all -o " + Path("people") + " --reprojection " + Path("x.txt"));
+  EXPECT_NE(all.exit_code, 0);
+  EXPECT_NE(all.output.find("--reprojection measures the main person: it needs --people main"), std::string::npos) << all.output;
+}
+
 TEST_F(Cli, EvalRendersOnlyWhatALayoutGives) {
   ASSERT_EQ(Mocapnet("synth --procedural 90 --count 30 -o " + Path("truth")).exit_code, 0);
   auto overall = [&](const std::string& layout) {

@@ -90,7 +90,7 @@ class TrackedMotion {
   // through each person's lengths estimated from all its frames so far,
   // which is what `mocapnet convert --proportions auto` does with the same
   // frames. Keeps every person's points, network estimates and headings
-  // (about 2.3 KB per person-frame). Call before the first Append.
+  // (about 2 KB per person-frame). Call before the first Append.
   void SetProportionsAtFinish(bool on) { proportions_at_finish_ = on; }
   // The complete BVH motion of `motion` (main() or person(id)) as above;
   // `fit`, if set, gets the proportions estimated for it (when estimated).
