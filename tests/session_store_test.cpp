@@ -310,11 +310,15 @@ TEST_F(SharedSessionStore, SessionsOfEverySettingContinueOnAnotherReplicaByteFor
   Replica a(redis_->url()), b(redis_->url()), memory("memory");
   for (Replica* r : {&a, &b, &memory}) r->WaitUntilListening();
   // Offline smoothing and the floor need the whole sequence; "all" tracks
-  // every person; refinement carries each frame's fit to the next.
+  // every person; refinement carries each frame's fit to the next;
+  // estimated proportions need every frame's keypoints.
   const json settings[] = {
       {{"temporal", {{"filter", "offline"}}}, {"floor", true}},
       {{"people", "all"}},
       {{"refine", true}, {"camera", {{"fov", 50}}}},
+      // The performer's segment lengths: estimated from every frame at the end, or given.
+      {{"refine", true}, {"proportions", "auto"}},
+      {{"refine", true}, {"proportions", {1.1, 1, 1, 1, 0.95, 1, 1.05, 1}}},
   };
   for (json open : settings) {
     SCOPED_TRACE(open.dump());
@@ -341,7 +345,7 @@ TEST_F(SharedSessionStore, SessionsOfEverySettingContinueOnAnotherReplicaByteFor
     EXPECT_NE(shared_bvh.find("MOTION"), std::string::npos);
   }
   // B replayed A's 50 frames of each session (and checked their rows).
-  EXPECT_NE(Call(b.port(), "GET", "/metrics").text.find("mocapnet_session_replayed_frames_total 150\n"),
+  EXPECT_NE(Call(b.port(), "GET", "/metrics").text.find("mocapnet_session_replayed_frames_total 250\n"),
             std::string::npos);
 }
 

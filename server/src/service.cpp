@@ -352,6 +352,23 @@ std::string JoinIds(const std::vector<int>& ids) {
   return out.empty() ? "none yet" : out;
 }
 
+// The "proportions" field (request.h) applied to `refiner`: a list refits
+// through those lengths; "auto" is left to the caller (out->estimate), or
+// refused with `no_auto` as the reason when the request cannot estimate.
+std::optional<Reply> ApplyProportions(const json& request, const RefineOptions& refine, const char* no_auto,
+                                      ProportionsRequest* out, std::shared_ptr<const Refiner>* refiner) {
+  Result<ProportionsRequest> asked = ProportionsField(request, refine.enabled);
+  if (!asked.ok()) return BadRequest("invalid_request", asked.status());
+  if (asked->estimate && no_auto) return ErrorReply(400, "invalid_request", std::string("\"proportions\" \"auto\": ") + no_auto);
+  *out = *asked;
+  if (*refiner && !asked->given.canonical()) {
+    Result<std::shared_ptr<const Refiner>> made = (*refiner)->WithProportions(asked->given);
+    if (!made.ok()) return BadRequest("invalid_request", made.status());
+    *refiner = *made;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 Reply Service::Estimate(const json& request) {
@@ -361,6 +378,12 @@ Reply Service::Estimate(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(request, &refine, &refiner)) return *refused;
+  ProportionsRequest proportions;
+  if (std::optional<Reply> refused = ApplyProportions(
+          request, refine, "the frames of /v1/estimate are independent and one frame cannot estimate them; give the "
+          "8 factors, or ask /v1/bvh", &proportions, &refiner)) {
+    return *refused;
+  }
   // Single frames have no sequence to learn a floor from: they stay in the camera frame.
   if (Result<bool> floor = FloorField(request, false); !floor.ok() || *floor) {
     return ErrorReply(400, "invalid_request",
@@ -389,6 +412,7 @@ Reply Service::Estimate(const json& request) {
   return JsonReply(200, {{"lambda", e.lambda},
                          {"frames", out},
                          {"refine", RefineJson(refine)},
+                         {"proportions", proportions.Describe()},
                          {"timing", {{"parse_ms", e.parse_ms},
                                      {"estimate_ms", estimate_ms},
                                      {"refine_ms", refine_ms},
@@ -407,6 +431,8 @@ Reply Service::Convert(const json& request) {
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
   if (std::optional<Reply> refused = FindRefiner(fields, &refine, &refiner)) return *refused;
+  ProportionsRequest proportions;  // "auto": estimated from the whole request, as `mocapnet convert`
+  if (std::optional<Reply> refused = ApplyProportions(fields, refine, nullptr, &proportions, &refiner)) return *refused;
   Result<PeopleMode> people = PeopleField(fields);
   if (!people.ok()) return BadRequest("invalid_request", people.status());
   StatelessFrames e;
@@ -418,6 +444,7 @@ Reply Service::Convert(const json& request) {
   const int limit = std::max(options_.sessions.max_frames, options_.max_frames_per_request);
   if (std::optional<Reply> refused = CheckPersonFrames(*motion, e.frames, limit, "request")) return *refused;
   motion->SetFloor(*floor);
+  motion->SetEstimateProportions(proportions.estimate);
   AppendToMotion(*e.engine, e.frames, &*motion);
   if (*people == PeopleMode::kAll) {
     // Every person's BVH in order of first appearance: people[k] is
@@ -437,6 +464,7 @@ Reply Service::Convert(const json& request) {
                            {"people", list},
                            {"temporal", DescribeTemporalOptions(*temporal)},
                            {"refine", DescribeRefineOptions(refine)},
+                           {"proportions", proportions.Describe()},
                            {"floor", *floor ? "floor: per person" : "floor: off (camera frame)"}});
   }
   Reply r;
@@ -448,7 +476,11 @@ Reply Service::Convert(const json& request) {
             {"filename", "mocapnet.bvh"},
             {"temporal", DescribeTemporalOptions(*temporal)},
             {"refine", DescribeRefineOptions(refine)},
+            {"proportions", proportions.Describe()},
             {"floor", *floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
+  if (const std::optional<ProportionFit>& fit = motion->main_proportions(); fit && fit->estimated) {
+    r.body["proportions_estimated"] = FormatBodyProportions(fit->proportions);
+  }
   return r;
 }
 
@@ -473,6 +505,11 @@ std::optional<Reply> Service::ReadSessionSettings(const json& request, SessionSe
   if (!temporal.ok()) return BadRequest("invalid_request", temporal.status());
   settings->temporal = *temporal;
   if (std::optional<Reply> refused = FindRefiner(request, &settings->refine, &settings->refiner)) return *refused;
+  // "auto": the live rows through the armature's lengths, the complete BVH through the estimated ones.
+  if (std::optional<Reply> refused =
+          ApplyProportions(request, settings->refine, nullptr, &settings->proportions, &settings->refiner)) {
+    return *refused;
+  }
   Result<PeopleMode> people = PeopleField(request);
   if (!people.ok()) return BadRequest("invalid_request", people.status());
   settings->people = *people;
@@ -483,6 +520,7 @@ std::optional<Reply> Service::ReadSessionSettings(const json& request, SessionSe
   settings->floor = *floor;
   if (!made.ok()) return BadRequest("invalid_request", made.status());
   made->SetFloor(settings->floor);
+  made->SetProportionsAtFinish(settings->proportions.estimate);
   motion->emplace(std::move(*made));
   return std::nullopt;
 }
@@ -498,6 +536,7 @@ json Service::SettingsJson(const SessionSettings& settings) {
                       {"cy", settings.camera.cy}}},
           {"temporal", TemporalJson(settings.temporal)},
           {"refine", RefineJson(settings.refine)},
+          {"proportions", ProportionsJson(settings.proportions)},
           {"people", PeopleModeName(settings.people)},
           {"floor", settings.floor}};
 }
@@ -565,6 +604,7 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
            {"temporal_description", DescribeTemporalOptions(settings.temporal)},
            {"refine", RefineJson(settings.refine)},
            {"refine_description", DescribeRefineOptions(settings.refine)},
+           {"proportions", settings.proportions.Describe()},
            {"people", PeopleModeName(settings.people)},
            {"floor", settings.floor}});
 }
@@ -923,7 +963,8 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
   }
   Reply r;
   FloorEstimate estimate;
-  r.file = FormatBvh(motion->Finish(&estimate));
+  std::optional<ProportionFit> fit;
+  r.file = FormatBvh(session.motion.Finish(*motion, &estimate, &fit));
   r.content_type = kBvhContentType;
   const std::string suffix = all ? "-person-" + std::to_string(*person) : "";
   r.body = {{"session", session.id},
@@ -931,8 +972,10 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
             {"filename", "mocapnet-" + session.id + suffix + ".bvh"},
             {"temporal", DescribeTemporalOptions(session.settings.temporal)},
             {"refine", DescribeRefineOptions(session.settings.refine)},
+            {"proportions", session.settings.proportions.Describe()},
             {"floor", session.settings.floor ? DescribeFloor(estimate) : "floor: off (camera frame)"}};
   if (all) r.body["person"] = *person;
+  if (fit && fit->estimated) r.body["proportions_estimated"] = FormatBodyProportions(fit->proportions);
   return r;
 }
 

@@ -54,6 +54,7 @@
 #include "mocapnet/refine.h"
 #include "mocapnet/server/server.h"
 #include "events.h"
+#include "request.h"
 #include "mocapnet/status.h"
 #include "tracked_motion.h"
 
@@ -69,7 +70,8 @@ struct SessionSettings {
   Camera camera;  // the lens of the session's video (request.h, CameraField)
   TemporalOptions temporal;
   RefineOptions refine;
-  std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false
+  std::shared_ptr<const Refiner> refiner;  // null when refine.enabled is false; through `proportions`
+  ProportionsRequest proportions;          // as asked (request.h); "auto" refines the complete BVH through the estimate
   PeopleMode people = PeopleMode::kMain;
   bool floor = false;  // the motion upright on its floor (mocapnet/floor.h, SequenceMotion::SetFloor)
 };
