@@ -73,6 +73,7 @@ if(MOCAPNET_BUILD_BENCHMARKS)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(proto)
 add_subdirectory(server)
 # The browser viewer (viewer/): bundled into build/bin/viewer, beside the
 # server that serves it, on every build (esbuild takes a fraction of a

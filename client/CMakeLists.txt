@@ -14,7 +14,7 @@ add_library(mocapnet_client
 )
 target_include_directories(mocapnet_client PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_client PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
-                      PRIVATE mocapnet_offline PkgConfig::HTTPLIB cppzmq Threads::Threads)
+                      PRIVATE mocapnet_offline mocapnet_proto PkgConfig::HTTPLIB cppzmq Threads::Threads)
 
 add_executable(mocapnet-client
   src/main.cpp

@@ -24,7 +24,8 @@ target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlo
 set(server ${PROJECT_SOURCE_DIR}/server/src)
 include(${PROJECT_SOURCE_DIR}/server/sources.cmake)
 add_library(mocapnet_fuzz_server STATIC ${MOCAPNET_SERVICE_SOURCES})
-target_include_directories(mocapnet_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server/include ${server})
+target_include_directories(mocapnet_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/server/include ${server}
+                           ${PROJECT_SOURCE_DIR}/proto/include)
 target_compile_options(mocapnet_fuzz_server PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
 target_link_libraries(mocapnet_fuzz_server PUBLIC mocapnet_fuzz_core cppzmq PkgConfig::HIREDIS)
 

@@ -4,7 +4,7 @@ add_library(mocapnet_server ${MOCAPNET_SERVICE_SOURCES} src/http_front.cpp src/h
             src/viewer_files.cpp)
 target_include_directories(mocapnet_server PUBLIC include PRIVATE src)
 target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlohmann_json
-                      PRIVATE PkgConfig::HTTPLIB PkgConfig::HIREDIS cppzmq Threads::Threads)
+                      PRIVATE mocapnet_proto PkgConfig::HTTPLIB PkgConfig::HIREDIS cppzmq Threads::Threads)
 
 add_executable(mocapnet-server src/main.cpp)
 target_include_directories(mocapnet-server PRIVATE src)
@@ -27,7 +27,7 @@ if(MOCAPNET_BUILD_TESTS)
   )
   target_include_directories(server_tests PRIVATE src)
   target_compile_definitions(server_tests PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  target_link_libraries(server_tests PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq
+  target_link_libraries(server_tests PRIVATE mocapnet_server mocapnet_offline mocapnet_proto PkgConfig::HTTPLIB cppzmq
                         GTest::gtest_main)
   gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 

@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdio>
@@ -42,9 +43,13 @@ TEST(ServerProcess, HelpListsEveryOptionWithItsDefaultAndVariable) {
                            "(default: tcp://127.0.0.1:5555)", "--threads", "--max-batch", "--max-wait-us", "--batch",
                            "--max-sessions", "--session-idle", "[$MOCAPNET_SESSION_IDLE]", "--max-body", "--max-unread-zmq-bytes",
                            "--log-json", "SIGTERM", "--session-store", "(default: memory)",
-                           "[$MOCAPNET_SESSION_STORE]"}) {
+                           "[$MOCAPNET_SESSION_STORE]", "(default: info) [$MOCAPNET_LOG_LEVEL]",
+                           "(default: on) [$MOCAPNET_BATCH]", "(default: 0) [$MOCAPNET_DRAIN_SECONDS]"}) {
     EXPECT_NE(help.output.find(text), std::string::npos) << text;
   }
+  // The compute threads' default is the server library's: one per core.
+  const std::string cores = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
+  EXPECT_NE(help.output.find("(default: " + cores + ") [$MOCAPNET_COMPUTE_THREADS]"), std::string::npos) << help.output;
 }
 
 TEST(ServerProcess, BadOptionsAndVariablesAreRefusedWithTheirName) {
@@ -57,6 +62,21 @@ TEST(ServerProcess, BadOptionsAndVariablesAreRefusedWithTheirName) {
       << r.output;
   r = Command(kServer + " --batch maybe");
   EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--batch: expected on or off, got 'maybe'"), std::string::npos) << r.output;
+  r = Command("MOCAPNET_VIEWER=sometimes " + kServer);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--viewer (from $MOCAPNET_VIEWER): expected on, off or auto, got 'sometimes'"),
+            std::string::npos) << r.output;
+  r = Command("MOCAPNET_LOG_LEVEL=loud " + kServer);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--log-level (from $MOCAPNET_LOG_LEVEL): unknown log level 'loud'"), std::string::npos)
+      << r.output;
+  r = Command(kServer + " --rate-limit -1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--rate-limit: -1 is outside [0, 1e+06]"), std::string::npos) << r.output;
+  r = Command(kServer + " --max-body 4096 --max-request-bytes 2048");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--max-request-bytes (2048) must be at least --max-body (4096)"), std::string::npos) << r.output;
   r = Command("MOCAPNET_SESSION_STORE=redis://cache " + kServer);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--session-store (from $MOCAPNET_SESSION_STORE): 'redis://cache' has no HOST:PORT"),

@@ -6,6 +6,11 @@
 
 #include <cstdio>
 
+#include "mocapnet/camera.h"
+#include "mocapnet/keypoints.h"
+#include "mocapnet/pose_model.h"
+#include "mocapnet/temporal.h"
+
 namespace mocapnet::client::cli {
 
 int Fail(const std::string& command, const Status& status, int code) {
@@ -65,15 +70,16 @@ void AddInputOptions(tools::Args* args, bool required) {
                std::string("OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV") +
                    (required ? "" : " (default: generated frames of a procedural walk)"))
       .Option("--size", 2, required ? "" : "1920 1080", "frame width and height in pixels of the video")
-      .Option("--threshold", 1, "0.1", "keypoint confidence below which a point counts as not visible");
+      .Option("--threshold", 1, tools::NumberText(keypoints::kDefaultConfidenceThreshold),
+              "keypoint confidence below which a point counts as not visible");
   tools::AddCoordinatesOption(args);
   tools::AddCameraOptions(args, true);
 }
 
 Result<FrameSource> ReadFrameSource(const tools::Args& args) {
   if (!args.Has("--size") && args.Get("--size").empty()) return Status::InvalidArgument("--size W H is required");
-  Result<int> width = args.Integer("--size", 1, 65536, 0), height = args.Integer("--size", 1, 65536, 1);
-  Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
+  Result<int> width = args.Integer("--size", 1, kMaxFrameSide, 0), height = args.Integer("--size", 1, kMaxFrameSide, 1);
+  Result<double> threshold = args.Number("--threshold", keypoints::kMinConfidenceThreshold, 1.0);
   Result<Coordinates> coordinates = tools::ReadCoordinatesOption(args);
   for (const Status& s : {width.status(), height.status(), threshold.status(), coordinates.status()}) {
     if (!s.ok()) return s;
@@ -85,7 +91,7 @@ Result<FrameSource> ReadFrameSource(const tools::Args& args) {
 
 Result<std::optional<double>> ReadLambda(const tools::Args& args) {
   if (!args.Has("--lambda")) return std::optional<double>();
-  Result<double> lambda = args.Number("--lambda", 0.01, 100);
+  Result<double> lambda = args.Number("--lambda", kMinLambda, kMaxLambda);
   if (!lambda.ok()) return lambda.status();
   return std::optional<double>(*lambda);
 }
@@ -117,7 +123,7 @@ Result<SessionJob> ReadSessionJob(const tools::Args& args) {
   Result<Endpoint> endpoint = ReadEndpoint(args);
   Result<ClientOptions> client = ReadClientOptions(args);
   Result<std::optional<double>> lambda = ReadLambda(args);
-  Result<double> fps = args.Number("--fps", 0.1, 10000);
+  Result<double> fps = args.Number("--fps", kMinFps, kMaxFps);
   Result<int> depth = args.Integer("--depth", 1, 256);
   for (const Status& s :
        {source.status(), endpoint.status(), client.status(), lambda.status(), fps.status(), depth.status()}) {

@@ -3,6 +3,7 @@
 #include <thread>
 
 #include "http_connection.h"
+#include "mocapnet/proto/operations.h"
 #include "zmq_connection.h"
 
 namespace mocapnet::client {
@@ -58,7 +59,8 @@ Request MakeRequest(std::string op, const nlohmann::json& body, std::string sess
   r.op = std::move(op);
   r.session = std::move(session);
   r.body = body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  r.numbered = r.op == "session.append" && body.contains("first_frame");
+  const proto::Operation* row = proto::FindOperation(r.op);
+  r.numbered = row && row->retry == proto::Retry::kWhenNumbered && body.contains("first_frame");
   return r;
 }
 
@@ -106,9 +108,9 @@ bool MayRetry(const Request& request, const Exchange& e) {
   if (e.delivered()) return e.reply.status == 503;  // refused before any work
   if (e.error == TransportError::kCannotConnect) return true;  // never reached the server (ZeroMQ: see Call)
   // Maybe applied: only what is harmless to repeat.
-  if (request.op == "session.open") return false;
-  if (request.op == "session.append") return request.numbered;
-  return true;
+  const proto::Operation* row = proto::FindOperation(request.op);
+  return !row  // an unknown op is applied nowhere
+         || row->retry == proto::Retry::kYes || (row->retry == proto::Retry::kWhenNumbered && request.numbered);
 }
 
 Result<std::unique_ptr<Connection>> Connection::Open(const Endpoint& endpoint, const ClientOptions& options) {

@@ -2,6 +2,8 @@
 
 #include <chrono>
 
+#include "mocapnet/proto/operations.h"
+
 #include <httplib.h>  // after every header that pulls in Eigen (resolv.h's _res macro)
 
 namespace mocapnet::client {
@@ -13,20 +15,11 @@ struct Route {
   std::string path;
 };
 
-// The HTTP route of an operation (proto/openapi.yaml).
+// The HTTP route of an operation (proto::kOperations).
 Result<Route> RouteOf(const Request& r) {
-  if (r.op == "health") return Route{"GET", "/healthz"};
-  if (r.op == "ready") return Route{"GET", "/readyz"};
-  if (r.op == "metrics") return Route{"GET", "/metrics"};
-  if (r.op == "models") return Route{"GET", "/v1/models"};
-  if (r.op == "skeleton") return Route{"GET", "/v1/skeleton"};
-  if (r.op == "estimate") return Route{"POST", "/v1/estimate"};
-  if (r.op == "session.open") return Route{"POST", "/v1/sessions"};
-  const std::string session = "/v1/sessions/" + r.session;
-  if (r.op == "session.append") return Route{"POST", session + "/frames"};
-  if (r.op == "session.bvh") return Route{"GET", session + "/bvh"};
-  if (r.op == "session.close") return Route{"DELETE", session};
-  return Status::InvalidArgument("unknown operation '" + r.op + "'");
+  const proto::Operation* op = proto::FindOperation(r.op);
+  if (!op || !op->method) return Status::InvalidArgument("unknown operation '" + r.op + "'");
+  return Route{op->method, proto::SessionPath(*op, r.session)};
 }
 
 void SetTimeout(httplib::Client& c, void (httplib::Client::*set)(time_t, time_t), std::chrono::milliseconds t) {

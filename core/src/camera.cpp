@@ -71,8 +71,8 @@ Result<Camera> Camera::WithIntrinsics(int width, int height, double fx, double f
 }
 
 Status Camera::Validate() const {
-  if (width <= 0 || height <= 0 || width > 65536 || height > 65536) {
-    return Status::InvalidArgument("frame size must be 1..65536 pixels on each side, got " +
+  if (width <= 0 || height <= 0 || width > kMaxFrameSide || height > kMaxFrameSide) {
+    return Status::InvalidArgument("frame size must be 1.." + std::to_string(kMaxFrameSide) + " pixels on each side, got " +
                                    std::to_string(width) + " x " + std::to_string(height));
   }
   for (double v : {fx, fy, cx, cy}) {

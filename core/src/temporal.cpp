@@ -191,7 +191,9 @@ void RowFilter::Next(double* channels, double dt) {
 
 Result<SequenceFilter> SequenceFilter::Create(const TemporalOptions& options, double fps, const PoseModel& model) {
   MOCAPNET_RETURN_IF_ERROR(ValidateTemporalOptions(options));
-  if (!(fps > 0 && fps <= 10000)) return Status::InvalidArgument("fps must be > 0 and <= 10000, got " + Number(fps));
+  if (!(fps > 0 && fps <= kMaxFps)) {
+    return Status::InvalidArgument("fps must be > 0 and <= " + Number(kMaxFps) + ", got " + Number(fps));
+  }
   if (model.classes().empty()) return Status::InvalidArgument("the model has no pose classes");
   return SequenceFilter(options, fps, model);
 }

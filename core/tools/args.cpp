@@ -7,6 +7,12 @@
 
 namespace mocapnet::tools {
 
+std::string NumberText(double v) {
+  std::ostringstream text;
+  text << v;
+  return text.str();
+}
+
 Args& Args::Option(const std::string& name, int arity, const std::string& defaults, const std::string& help) {
   Spec spec{arity, {}, defaults, help, ""};
   std::istringstream words(defaults);

@@ -17,6 +17,9 @@
 
 namespace mocapnet::tools {
 
+// A default as --help shows it, from a core constant: 30, 0.1, 1e-06.
+std::string NumberText(double v);
+
 class Args {
  public:
   Args(std::string usage, std::string summary) : usage_(std::move(usage)), summary_(std::move(summary)) {}

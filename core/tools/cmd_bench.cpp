@@ -93,7 +93,7 @@ int RunBench(const std::vector<std::string>& argv) {
     }
     std::sort(dirs.begin(), dirs.end());
   } else {
-    Result<double> lambda = args.Number("--lambda", 0.1, 10);
+    Result<double> lambda = args.Number("--lambda", kMinLambda, kMaxLambda);
     if (!lambda.ok()) return Fail("bench", lambda.status());
     dirs.push_back(ModelDir(models, *lambda));
   }

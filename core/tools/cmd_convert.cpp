@@ -161,8 +161,9 @@ int RunConvert(const std::vector<std::string>& argv) {
             "with --people all every tracked person gets its own BVH.");
   args.Option("--from", 1, "", "OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV")
       .Option("--size", 2, "", "frame width and height in pixels of the video the keypoints come from")
-      .Option("--fps", 1, "30", "frame rate of the output BVH")
-      .Option("--threshold", 1, "0.1", "keypoint confidence below which a point counts as not visible")
+      .Option("--fps", 1, NumberText(kDefaultFps), "frame rate of the output BVH")
+      .Option("--threshold", 1, NumberText(keypoints::kDefaultConfidenceThreshold),
+              "keypoint confidence below which a point counts as not visible")
       .Option("-o", 1, "", "output BVH file, or with --people all the output directory")
       .Option("--people", 1, "main", "main: one BVH of the main performer (the largest, most central person at\n"
               "                          the start, kept by the tracker); all: DIR/person-<k>.bvh per tracked\n"
@@ -184,9 +185,9 @@ int RunConvert(const std::vector<std::string>& argv) {
   if (!args.Has("--from") || !args.Has("--size") || !args.Has("-o")) {
     return Fail("convert", Status::InvalidArgument("--from, --size and -o are required"));
   }
-  Result<int> width = args.Integer("--size", 1, 65536, 0), height = args.Integer("--size", 1, 65536, 1);
-  Result<double> fps = args.Number("--fps", 0.1, 10000);
-  Result<double> threshold = args.Number("--threshold", 1e-6, 1.0);
+  Result<int> width = args.Integer("--size", 1, kMaxFrameSide, 0), height = args.Integer("--size", 1, kMaxFrameSide, 1);
+  Result<double> fps = args.Number("--fps", kMinFps, kMaxFps);
+  Result<double> threshold = args.Number("--threshold", keypoints::kMinConfidenceThreshold, 1.0);
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, kDefaultFilter);
   Result<RefineOptions> refine = ParseRefineOptions(args, kDefaultRefine);
   if (!refine.ok()) return Fail("convert", refine.status());

@@ -43,7 +43,7 @@ int RunKeypoints(const std::vector<std::string>& argv) {
   if (!args.Has("--from") || !args.Has("--size")) {
     return Fail("keypoints", Status::InvalidArgument("--from and --size are required"));
   }
-  Result<int> width = args.Integer("--size", 1, 65536, 0), height = args.Integer("--size", 1, 65536, 1);
+  Result<int> width = args.Integer("--size", 1, kMaxFrameSide, 0), height = args.Integer("--size", 1, kMaxFrameSide, 1);
   if (!width.ok()) return Fail("keypoints", width.status());
   if (!height.ok()) return Fail("keypoints", height.status());
   Result<Coordinates> coordinates = ReadCoordinatesOption(args);

@@ -165,7 +165,7 @@ int RunSynth(const std::vector<std::string>& argv) {
   if (int code = ParseOrExit("synth", &args, argv); code >= 0) return code;
   if (!args.Has("-o")) return Fail("synth", Status::InvalidArgument("-o DIR is required"));
   Result<int> count = args.Integer("--count", 1, 1000000);
-  Result<int> width = args.Integer("--size", 16, 65536, 0), height = args.Integer("--size", 16, 65536, 1);
+  Result<int> width = args.Integer("--size", 16, kMaxFrameSide, 0), height = args.Integer("--size", 16, kMaxFrameSide, 1);
   Result<int> seed = args.Integer("--seed", 0, 2147483647);
   Result<OrientationClass> orientation = ClassByName(args.Get("--class"));
   if (args.Has("--heading")) {

@@ -58,13 +58,13 @@ int RunTrackEval(const std::vector<std::string>& argv) {
       .Option("--people", 1, "2,3", "comma-separated performer counts")
       .Option("--layouts", 1, "apart,crossing", "comma-separated layouts: apart, crossing")
       .Option("--noise", 1, "0", "pixel noise sigma per 1920 px")
-      .Option("--fps", 1, "30", "frame rate")
+      .Option("--fps", 1, NumberText(kDefaultFps), "frame rate")
       .Option("--seed", 1, "1", "random seed (headings, noise, detector order)");
   AddModelOptions(&args);
   AddTemporalOptions(&args, FilterMode::kOffline);
   if (int code = ParseOrExit("track-eval", &args, argv); code >= 0) return code;
   Result<int> frames = args.Integer("--frames", 2, 100000), seed = args.Integer("--seed", 0, 2147483647);
-  Result<double> noise = args.Number("--noise", 0, 100), fps = args.Number("--fps", 0.1, 10000);
+  Result<double> noise = args.Number("--noise", 0, 100), fps = args.Number("--fps", kMinFps, kMaxFps);
   Result<std::vector<int>> counts = PeopleCounts(args.Get("--people"));
   Result<std::vector<SceneLayout>> layouts = Layouts(args.Get("--layouts"));
   Result<TemporalOptions> temporal = ParseTemporalOptions(args, FilterMode::kOffline);

@@ -12,7 +12,7 @@ namespace mocapnet::tools {
 namespace {
 
 Status ReadTrainingOptions(const Args& args, EnsembleTrainingOptions* o) {
-  Result<double> lambda = args.Number("--lambda", 0.25, 10);
+  Result<double> lambda = args.Number("--lambda", 0.25, kMaxLambda);  // below 0.25 the networks grow past training budgets
   Result<double> minutes = args.Number("--minutes", 0.01, 10000);
   Result<double> a_minutes = args.Number("--orientation-minutes", 0.01, 10000);
   Result<int> epochs = args.Integer("--epochs", 1, 100000);
@@ -84,7 +84,7 @@ int RunTrain(const std::vector<std::string>& argv) {
             "command again resumes where it stopped. With --data the validation motion is the split's\n"
             "validation part; with --bvh or --procedural it is the training motion itself.");
   AddMotionOptions(&args, "train");
-  args.Option("--lambda", 1, "1.0", "encoder size parameter (smaller = larger networks)")
+  args.Option("--lambda", 1, LambdaText(kDefaultLambda), "encoder size parameter (smaller = larger networks)")
       .Option("--out", 1, "", "model directory to write, e.g. models/lambda-1.0")
       .Option("--minutes", 1, "30", "time budget of each class ensemble, minutes")
       .Option("--orientation-minutes", 1, "10", "time budget of the orientation encoder, minutes")

@@ -12,20 +12,22 @@ std::string DefaultModelsDir() {
   return MOCAPNET_SOURCE_DIR "/models";
 }
 
-std::string ModelDir(const std::string& models, double lambda) {
-  char name[32];
-  std::snprintf(name, sizeof name, "lambda-%.1f", lambda);
-  return models + "/" + name;
+std::string LambdaText(double lambda) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f", lambda);
+  return text;
 }
+
+std::string ModelDir(const std::string& models, double lambda) { return models + "/lambda-" + LambdaText(lambda); }
 
 void AddModelOptions(Args* args) {
   args->Option("--models", 1, "", "folder of lambda-<L>/ model directories (default: $MOCAPNET_MODELS, ./models, "
                                   "or the source tree's models/)")
-      .Option("--lambda", 1, "1.0", "which model: 1.0 (larger, more accurate) or 2.0 (faster)");
+      .Option("--lambda", 1, LambdaText(kDefaultLambda), "which model: 1.0 (larger, more accurate) or 2.0 (faster)");
 }
 
 Result<std::shared_ptr<const PoseModel>> LoadModel(const Args& args) {
-  Result<double> lambda = args.Number("--lambda", 0.1, 10);
+  Result<double> lambda = args.Number("--lambda", kMinLambda, kMaxLambda);
   if (!lambda.ok()) return lambda.status();
   const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsDir();
   const std::string dir = ModelDir(models, *lambda);

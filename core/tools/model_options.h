@@ -12,6 +12,8 @@ namespace mocapnet::tools {
 
 // $MOCAPNET_MODELS, else ./models if it exists, else the source tree's models/.
 std::string DefaultModelsDir();
+// L with one decimal, as the model folders are named: "1.0".
+std::string LambdaText(double lambda);
 // "<models>/lambda-<L with one decimal>".
 std::string ModelDir(const std::string& models, double lambda);
 void AddModelOptions(Args* args);

@@ -335,8 +335,8 @@ TEST(HardeningAccess, ASessionBelongsToTheKeyThatOpenedIt) {
   char* log_text = nullptr;
   size_t log_size = 0;
   std::FILE* log_file = open_memstream(&log_text, &log_size);
-  Logger log(LogLevel::kInfo, true, log_file);
-  Result<std::unique_ptr<Server>> server = Server::Start(options, &log);
+  options.log = {"info", true, log_file};
+  Result<std::unique_ptr<Server>> server = Server::Start(options);
   ASSERT_TRUE(server.ok());
   httplib::Client http("127.0.0.1", (*server)->http_port());
   // The scheme is case-insensitive.

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "mocapnet/keypoint_json.h"
+#include "mocapnet/proto/operations.h"
 
 namespace mocapnet::server {
 
@@ -151,6 +152,19 @@ thread_local int tls_connection_fd = -1;
 // 8 MiB requests, issue 25), though every byte of it is free.
 constexpr size_t kTrimAfterBodyBytes = 1 << 20;
 
+// The library's regular expression of a route: {id} is one path segment,
+// {file} a viewer file below /viewer/; /viewer is served with a trailing
+// slash too (the page's relative links then resolve below it).
+std::string Pattern(const std::string& path) {
+  if (path == "/viewer") return "/viewer/?";
+  std::string pattern = path;
+  for (const auto& [name, expression] : {std::pair<std::string, std::string>{"{id}", "([^/]+)"},
+                                         {"{file}", "([A-Za-z0-9._/-]+)"}}) {
+    if (const size_t at = pattern.find(name); at != std::string::npos) pattern.replace(at, name.size(), expression);
+  }
+  return pattern;
+}
+
 }  // namespace
 
 bool ListeningServer::Process(httplib::Stream& stream, bool close_connection) {
@@ -200,45 +214,55 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   auto with_id = [](Reply (Service::*op)(const std::string&, const std::string&), Service* s) {
     return [op, s](const httplib::Request& req, const std::string& client) { return (s->*op)(req.matches[1], client); };
   };
-  Route("GET", "/healthz", "/healthz", [this](const httplib::Request&, const std::string&) { return service_->Health(); });
-  Route("GET", "/readyz", "/readyz", [this](const httplib::Request&, const std::string&) { return service_->Ready(); });
-  Route("GET", "/metrics", "/metrics", [this](const httplib::Request&, const std::string&) { return service_->MetricsText(); });
-  Route("GET", "/v1/models", "/v1/models", [this](const httplib::Request&, const std::string&) { return service_->Models(); });
-  Route("GET", "/v1/skeleton", "/v1/skeleton", [this](const httplib::Request&, const std::string&) { return service_->Skeleton(); });
-  Route("POST", "/v1/estimate", "/v1/estimate", with_body(&Service::Estimate, service_));
-  Route("POST", "/v1/bvh", "/v1/bvh", with_body(&Service::Convert, service_));
-  // A load balancer that routes sessions by id proposes the id in a header
-  // (docker/nginx.conf), so that the session is created where its id hashes.
-  Route("POST", "/v1/sessions", "/v1/sessions", [this, body_json](const httplib::Request& req, const std::string& client) {
-    json body;
-    if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
-    if (req.has_header(kSessionIdHeader) && body.is_object()) body["session"] = req.get_header_value(kSessionIdHeader);
-    return service_->OpenSession(body, client);
-  });
-  Route("POST", R"(/v1/sessions/([^/]+)/frames)", "/v1/sessions/{id}/frames",
-        [this, body_json](const httplib::Request& req, const std::string& client) {
-          json body;
-          if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
-          return service_->AppendFrames(req.matches[1], body, client);
-        });
-  Route("GET", R"(/v1/sessions/([^/]+)/bvh)", "/v1/sessions/{id}/bvh",
-        [this](const httplib::Request& req, const std::string& client) {
-          json query = json::object();
-          if (req.get_param_value_count("person") > 1) {
-            return ErrorReply(400, "invalid_request", "person is given more than once; give one person id");
-          }
-          if (req.has_param("person")) query["person"] = req.get_param_value("person");
-          return service_->SessionBvh(req.matches[1], query, client);
-        });
-  Route("GET", R"(/v1/sessions/([^/]+)/people)", "/v1/sessions/{id}/people", with_id(&Service::SessionPeople, service_));
-  Route("GET", R"(/v1/sessions/([^/]+)/events)", "/v1/sessions/{id}/events", with_id(&Service::OpenEvents, service_));
-  Route("GET", "/v1/sessions", "/v1/sessions",
-        [this](const httplib::Request&, const std::string& client) { return service_->ListSessions(client); });
+  auto without_body = [](Reply (Service::*op)() const, Service* s) {
+    return [op, s](const httplib::Request&, const std::string&) { return (s->*op)(); };
+  };
+  // Each operation's handler, by its name in proto::kOperations (which gives its method and path).
+  const std::map<std::string_view, Operation> handlers = {
+      {"health", without_body(&Service::Health, service_)},
+      {"ready", without_body(&Service::Ready, service_)},
+      {"metrics", without_body(&Service::MetricsText, service_)},
+      {"models", without_body(&Service::Models, service_)},
+      {"skeleton", without_body(&Service::Skeleton, service_)},
+      {"estimate", with_body(&Service::Estimate, service_)},
+      {"convert", with_body(&Service::Convert, service_)},
+      // A load balancer that routes sessions by id proposes the id in a header
+      // (docker/nginx.conf), so that the session is created where its id hashes.
+      {"session.open",
+       [this, body_json](const httplib::Request& req, const std::string& client) {
+         json body;
+         if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
+         if (req.has_header(kSessionIdHeader) && body.is_object()) body["session"] = req.get_header_value(kSessionIdHeader);
+         return service_->OpenSession(body, client);
+       }},
+      {"session.append",
+       [this, body_json](const httplib::Request& req, const std::string& client) {
+         json body;
+         if (std::optional<Reply> refused = body_json(req, &body)) return *refused;
+         return service_->AppendFrames(req.matches[1], body, client);
+       }},
+      {"session.bvh",
+       [this](const httplib::Request& req, const std::string& client) {
+         json query = json::object();
+         if (req.get_param_value_count("person") > 1) {
+           return ErrorReply(400, "invalid_request", "person is given more than once; give one person id");
+         }
+         if (req.has_param("person")) query["person"] = req.get_param_value("person");
+         return service_->SessionBvh(req.matches[1], query, client);
+       }},
+      {"session.people", with_id(&Service::SessionPeople, service_)},
+      {"session.close", with_id(&Service::CloseSession, service_)},
+      {"sessions.list",
+       [this](const httplib::Request&, const std::string& client) { return service_->ListSessions(client); }},
+      {"session.events", with_id(&Service::OpenEvents, service_)},
+      {"viewer", [this](const httplib::Request&, const std::string&) { return viewer_.Get(""); }},
+      {"viewer.file",
+       [this](const httplib::Request& req, const std::string&) { return viewer_.Get(req.matches[1]); }},
+  };
   viewer_.Load(o.viewer, o.viewer_dir, o.http);
-  Route("GET", "/viewer/?", "/viewer", [this](const httplib::Request&, const std::string&) { return viewer_.Get(""); });
-  Route("GET", R"(/viewer/([A-Za-z0-9._/-]+))", "/viewer/{file}",
-        [this](const httplib::Request& req, const std::string&) { return viewer_.Get(req.matches[1]); });
-  Route("DELETE", R"(/v1/sessions/([^/]+))", "/v1/sessions/{id}", with_id(&Service::CloseSession, service_));
+  for (const proto::Operation& op : proto::kOperations) {
+    if (op.method) Route(op, handlers.at(op.name));
+  }
 
   http_.set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return;  // a Service reply already
@@ -318,8 +342,9 @@ void HttpFront::ServeConnection(int fd) {
   CloseConnection(address);
 }
 
-void HttpFront::Route(const char* method, const std::string& pattern, const std::string& route, Operation op) {
-  const bool probe = route == "/healthz" || route == "/readyz";  // orchestrators probe without keys
+void HttpFront::Route(const proto::Operation& row, Operation op) {
+  const std::string route = row.path;
+  const bool probe = !row.needs_key;  // orchestrators probe without keys
   httplib::Server::Handler handler = [this, route, op, probe](const httplib::Request& req, httplib::Response& res) {
     const auto start = std::chrono::steady_clock::now();
     std::string client;
@@ -335,7 +360,7 @@ void HttpFront::Route(const char* method, const std::string& pattern, const std:
                 {{"method", req.method}, {"route", route}, {"status", reply.status}, {"ms", seconds * 1e3}});
     }
   };
-  const std::string m = method;
+  const std::string m = row.method, pattern = Pattern(row.path);
   if (m == "GET") http_.Get(pattern, handler);
   else if (m == "POST") http_.Post(pattern, handler);
   else http_.Delete(pattern, handler);

@@ -1,10 +1,9 @@
 // HttpFront: the HTTP/JSON face of the Service (cpp-httplib).
 //
-// Routes (proto/openapi.yaml): GET /healthz, /readyz, /metrics, /v1/models,
-// /v1/skeleton, /v1/sessions; POST /v1/estimate, /v1/sessions,
-// /v1/sessions/{id}/frames; GET and DELETE /v1/sessions/{id}/bvh and
-// /v1/sessions/{id}; GET /v1/sessions/{id}/events (Server-Sent Events);
-// GET /viewer and /viewer/{file} (viewer_files.h). Every error, the
+// Routes: every row of proto::kOperations with an HTTP method
+// (proto/include/mocapnet/proto/operations.h, documented in
+// proto/openapi.yaml), among them GET /v1/sessions/{id}/events (Server-Sent
+// Events) and GET /viewer and /viewer/{file} (viewer_files.h). Every error, the
 // library's own included (unknown route, body too large, malformed request
 // line), gets the Service's JSON error body.
 //
@@ -38,6 +37,7 @@
 
 #include "http_wire.h"
 #include "log.h"
+#include "mocapnet/proto/operations.h"
 #include "metrics.h"
 #include "service.h"
 #include "viewer_files.h"
@@ -82,7 +82,8 @@ class HttpFront {
  private:
   // An operation on a request from `client` (AccessControl's name).
   using Operation = std::function<Reply(const httplib::Request&, const std::string& client)>;
-  void Route(const char* method, const std::string& pattern, const std::string& route, Operation op);
+  // Serves `row` (its method and path; its path is also the metrics' route) with `op`.
+  void Route(const proto::Operation& row, Operation op);
   void Send(const Reply& reply, httplib::Response& res) const;
   // An event stream's reply: the chunked text/event-stream body.
   void SendStream(std::shared_ptr<EventStream> stream, httplib::Response& res) const;

@@ -3,9 +3,13 @@
 #include <pthread.h>
 #include <signal.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <thread>
+#include <sstream>
+#include <variant>
+#include <vector>
 
 #include "args.h"
 #include "log.h"
@@ -31,160 +35,216 @@ std::string DefaultModelsDir() {
   return MOCAPNET_SOURCE_DIR "/models";
 }
 
-void DeclareOptions(Args* args) {
-  const ServerOptions d;
-  const std::string cores = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
-  args->Option("--models", 1, DefaultModelsDir(), "folder of lambda-<L>/ model directories; every one is loaded")
-      .Option("--http", 1, d.http, "HTTP address HOST:PORT (port 0: any free port; 'off' disables HTTP)")
-      .Option("--zmq", 1, d.zmq, "ZeroMQ ROUTER endpoint (port 0: any free port; 'off' disables ZeroMQ)")
-      .Option("--threads", 1, std::to_string(d.http_threads), "HTTP connections served at once (worker threads)")
-      .Option("--zmq-threads", 1, std::to_string(d.zmq_threads), "ZeroMQ requests handled at once (worker threads)")
-      .Option("--batch", 1, "on", "dynamic batching of concurrent requests: on or off")
-      .Option("--max-batch", 1, std::to_string(d.batching.max_batch_frames), "frames per forward pass, at most")
-      .Option("--max-wait-us", 1, std::to_string(d.batching.max_wait_us),
-              "microseconds a batch waits for more requests after its oldest arrived")
-      .Option("--compute-threads", 1, cores, "threads running forward passes, per lambda")
-      .Option("--max-body", 1, std::to_string(d.max_body_bytes), "largest HTTP body or ZeroMQ message, bytes")
-      .Option("--max-frames-per-request", 1, std::to_string(d.max_frames_per_request), "frames in one request, at most")
-      .Option("--max-sessions", 1, std::to_string(d.sessions.max_sessions), "streaming sessions open at once")
-      .Option("--max-session-frames", 1, std::to_string(d.sessions.max_frames), "frames one session may hold (a \"people\": \"all\" session: person-frames)")
-      .Option("--session-idle", 1, std::to_string(d.sessions.idle_timeout.count()),
-              "seconds without requests after which a session is closed")
-      .Option("--session-store", 1, d.session_store,
-              "where sessions live: memory (this process) or redis://HOST:PORT[/DB], a Redis shared by\n"
-              "                          every replica, so that any replica continues any session")
-      .Option("--reorder-wait-ms", 1, std::to_string(d.reorder_wait.count()),
-              "how long an append numbered with first_frame waits for earlier appends")
-      .Option("--read-timeout", 1, std::to_string(d.http_read_timeout_s),
-              "seconds an HTTP request's head and body may take to arrive, from its first byte")
-      .Option("--max-request-bytes", 1, std::to_string(d.max_request_bytes),
-              "request bodies and queued ZeroMQ messages held at once, bytes (at least --max-body;\n"
-              "                          beyond it 503 server_busy)")
-      .Option("--max-unread-zmq-bytes", 1, std::to_string(d.max_unread_zmq_bytes),
-              "ZeroMQ replies sent and not yet read by their peers, bytes, all peers together (one peer:\n"
-              "                          an eighth); a peer past its share has its requests dropped")
-      .Option("--max-connections-per-client", 1, std::to_string(d.max_connections_per_client),
-              "HTTP connections one client address may hold open (not with --trust-forwarded-for)")
-      .Option("--max-sessions-per-client", 1, std::to_string(d.sessions.max_per_client),
-              "streaming sessions one client (API key, or address) may have open")
-      .Option("--api-keys-file", 1, "", "file of API keys, one per line; then every route but /healthz and /readyz\n"
-              "                          needs 'Authorization: Bearer <key>' (ZeroMQ: a \"key\" field)")
-      .Option("--api-keys", 1, "", "API keys separated by commas (prefer the file: the environment is less exposed\n"
-              "                          than a command line, a file with mode 0600 less than both)")
-      .Option("--rate-limit", 1, "0", "requests per second per client (0: no limit); beyond it 429 with Retry-After")
-      .Option("--rate-burst", 1, std::to_string(d.access.burst), "requests a client may send at once before the rate applies")
-      .Option("--trust-forwarded-for", 0, "", "behind a proxy (nginx, docker/): a client is the first address of\n"
-              "                          X-Forwarded-For, not the proxy (only when every request comes through it)")
-      .Option("--max-event-streams", 1, std::to_string(d.max_event_streams),
-              "GET /v1/sessions/{id}/events streams open at once, all clients, and at most half of\n"
-              "                          --threads (each holds an HTTP thread); beyond it 503 too_many_streams")
-      .Option("--viewer", 1, d.viewer, "the browser viewer at GET /viewer: on, off, or auto (on when --http is a\n"
-              "                          loopback address)")
-      .Option("--viewer-dir", 1, DefaultViewerDir(), "the built viewer's files (scripts/build.sh puts them beside the binary)")
-      .Option("--drain-seconds", 1, "0", "on SIGTERM, first answer /readyz with 503 and refuse new sessions for this\n"
-              "                          long, so a load balancer stops routing here, then stop")
-      .Option("--log-level", 1, "info", "debug, info, warn, error or off")
-      .Option("--log-json", 0, "", "log one JSON object per line instead of text");
-  const char* env[][2] = {{"--models", "MOCAPNET_MODELS"},
-                          {"--http", "MOCAPNET_HTTP"},
-                          {"--zmq", "MOCAPNET_ZMQ"},
-                          {"--threads", "MOCAPNET_THREADS"},
-                          {"--zmq-threads", "MOCAPNET_ZMQ_THREADS"},
-                          {"--batch", "MOCAPNET_BATCH"},
-                          {"--max-batch", "MOCAPNET_MAX_BATCH"},
-                          {"--max-wait-us", "MOCAPNET_MAX_WAIT_US"},
-                          {"--compute-threads", "MOCAPNET_COMPUTE_THREADS"},
-                          {"--max-body", "MOCAPNET_MAX_BODY"},
-                          {"--max-frames-per-request", "MOCAPNET_MAX_FRAMES_PER_REQUEST"},
-                          {"--max-sessions", "MOCAPNET_MAX_SESSIONS"},
-                          {"--max-session-frames", "MOCAPNET_MAX_SESSION_FRAMES"},
-                          {"--session-idle", "MOCAPNET_SESSION_IDLE"},
-                          {"--session-store", "MOCAPNET_SESSION_STORE"},
-                          {"--reorder-wait-ms", "MOCAPNET_REORDER_WAIT_MS"},
-                          {"--read-timeout", "MOCAPNET_READ_TIMEOUT"},
-                          {"--max-request-bytes", "MOCAPNET_MAX_REQUEST_BYTES"},
-                          {"--max-unread-zmq-bytes", "MOCAPNET_MAX_UNREAD_ZMQ_BYTES"},
-                          {"--max-connections-per-client", "MOCAPNET_MAX_CONNECTIONS_PER_CLIENT"},
-                          {"--max-sessions-per-client", "MOCAPNET_MAX_SESSIONS_PER_CLIENT"},
-                          {"--api-keys-file", "MOCAPNET_API_KEYS_FILE"},
-                          {"--api-keys", "MOCAPNET_API_KEYS"},
-                          {"--rate-limit", "MOCAPNET_RATE_LIMIT"},
-                          {"--rate-burst", "MOCAPNET_RATE_BURST"},
-                          {"--trust-forwarded-for", "MOCAPNET_TRUST_FORWARDED_FOR"},
-                          {"--max-event-streams", "MOCAPNET_MAX_EVENT_STREAMS"},
-                          {"--viewer", "MOCAPNET_VIEWER"},
-                          {"--viewer-dir", "MOCAPNET_VIEWER_DIR"},
-                          {"--drain-seconds", "MOCAPNET_DRAIN_SECONDS"},
-                          {"--log-level", "MOCAPNET_LOG_LEVEL"},
-                          {"--log-json", "MOCAPNET_LOG_JSON"}};
-  for (const auto& [option, variable] : env) args->FromEnv(option, variable);
+// What mocapnet-server is told: the Server's options and the process's own.
+struct Settings {
+  ServerOptions server;
+  int drain_seconds = 0;  // on SIGTERM: how long /readyz answers 503 before the server stops
+};
+
+// Every option's default: the fields' defaults, the folders found at run time.
+Settings Defaults() {
+  Settings s;
+  s.server.models_dir = DefaultModelsDir();
+  s.server.viewer_dir = DefaultViewerDir();
+  return s;
 }
 
-Result<ServerOptions> ReadOptions(const Args& args) {
-  ServerOptions o;
-  o.models_dir = args.Get("--models");
-  o.http = args.Get("--http") == "off" ? "" : args.Get("--http");
-  o.zmq = args.Get("--zmq") == "off" ? "" : args.Get("--zmq");
-  const std::string batch = args.Get("--batch");
-  if (batch != "on" && batch != "off") return Status::InvalidArgument("--batch: expected on or off, got '" + batch + "'");
-  o.batching.enabled = batch == "on";
-  struct IntegerOption {
-    const char* name;
-    long lo, hi;
-    int* out;
-  };
-  int max_body = 0, max_request_bytes = 0, max_unread_zmq = 0, idle = 0, reorder = 0;
-  const IntegerOption integers[] = {
-      {"--threads", 1, 1024, &o.http_threads},
-      {"--zmq-threads", 1, 1024, &o.zmq_threads},
-      {"--max-batch", 1, 4096, &o.batching.max_batch_frames},
-      {"--max-wait-us", 0, 1000000, &o.batching.max_wait_us},
-      {"--compute-threads", 1, 256, &o.batching.workers},
-      {"--max-body", 1024, 1 << 30, &max_body},
-      {"--max-request-bytes", 1024, 1 << 30, &max_request_bytes},
-      {"--max-unread-zmq-bytes", 8192, 1 << 30, &max_unread_zmq},
-      {"--max-connections-per-client", 1, 1000000, &o.max_connections_per_client},
-      {"--max-frames-per-request", 1, 1000000, &o.max_frames_per_request},
-      {"--max-sessions", 1, 1000000, &o.sessions.max_sessions},
-      {"--max-session-frames", 1, 10000000, &o.sessions.max_frames},
-      {"--session-idle", 1, 86400 * 7, &idle},
-      {"--reorder-wait-ms", 0, 600000, &reorder},
-      {"--read-timeout", 1, 3600, &o.http_read_timeout_s},
-      {"--max-sessions-per-client", 1, 1000000, &o.sessions.max_per_client},
-      {"--rate-burst", 1, 1000000, &o.access.burst},
-      {"--max-event-streams", 0, 1023, &o.max_event_streams},
-  };
-  for (const IntegerOption& i : integers) {
-    Result<int> v = args.Integer(i.name, i.lo, i.hi);
-    if (!v.ok()) return v.status();
-    *i.out = *v;
+// The field an option sets; its type says how the value is read.
+template <class T>
+using Field = T& (*)(Settings&);
+using AnyField = std::variant<Field<int>, Field<size_t>, Field<std::chrono::seconds>, Field<std::chrono::milliseconds>,
+                              Field<double>, Field<std::string>, Field<bool>>;
+#define FIELD(member) [](Settings& s) -> auto& { return s.member; }
+
+// One row per option, as redis declares its configuration: flag, environment
+// variable, bounds of a number, the words a text or an on/off switch takes
+// (nullptr: any text; a bool without words is a flag), the field it sets
+// (whose value in Defaults() is the option's default), help. --help,
+// the environment, parsing and the errors all come from these rows.
+struct OptionRow {
+  const char* flag;
+  const char* env;
+  double lo, hi;
+  const char* words;
+  AnyField field;
+  const char* help;
+};
+
+
+const OptionRow kOptions[] = {
+    {"--models", "MOCAPNET_MODELS", 0, 0, nullptr, FIELD(server.models_dir),
+     "folder of lambda-<L>/ model directories; every one is loaded"},
+    {"--http", "MOCAPNET_HTTP", 0, 0, nullptr, FIELD(server.http),
+     "HTTP address HOST:PORT (port 0: any free port; 'off' disables HTTP)"},
+    {"--zmq", "MOCAPNET_ZMQ", 0, 0, nullptr, FIELD(server.zmq),
+     "ZeroMQ ROUTER endpoint (port 0: any free port; 'off' disables ZeroMQ)"},
+    {"--threads", "MOCAPNET_THREADS", 1, 1024, nullptr, FIELD(server.http_threads),
+     "HTTP connections served at once (worker threads)"},
+    {"--zmq-threads", "MOCAPNET_ZMQ_THREADS", 1, 1024, nullptr, FIELD(server.zmq_threads),
+     "ZeroMQ requests handled at once (worker threads)"},
+    {"--batch", "MOCAPNET_BATCH", 0, 0, "on off", FIELD(server.batching.enabled),
+     "dynamic batching of concurrent requests: on or off"},
+    {"--max-batch", "MOCAPNET_MAX_BATCH", 1, 4096, nullptr, FIELD(server.batching.max_batch_frames),
+     "frames per forward pass, at most"},
+    {"--max-wait-us", "MOCAPNET_MAX_WAIT_US", 0, 1000000, nullptr, FIELD(server.batching.max_wait_us),
+     "microseconds a batch waits for more requests after its oldest arrived"},
+    {"--compute-threads", "MOCAPNET_COMPUTE_THREADS", 1, 256, nullptr, FIELD(server.batching.workers),
+     "threads running forward passes, per lambda"},
+    {"--max-body", "MOCAPNET_MAX_BODY", 1024, 1 << 30, nullptr, FIELD(server.max_body_bytes),
+     "largest HTTP body or ZeroMQ message, bytes"},
+    {"--max-frames-per-request", "MOCAPNET_MAX_FRAMES_PER_REQUEST", 1, 1000000, nullptr,
+     FIELD(server.max_frames_per_request), "frames in one request, at most"},
+    {"--max-sessions", "MOCAPNET_MAX_SESSIONS", 1, 1000000, nullptr, FIELD(server.sessions.max_sessions),
+     "streaming sessions open at once"},
+    {"--max-session-frames", "MOCAPNET_MAX_SESSION_FRAMES", 1, 10000000, nullptr, FIELD(server.sessions.max_frames),
+     "frames one session may hold (a \"people\": \"all\" session: person-frames)"},
+    {"--session-idle", "MOCAPNET_SESSION_IDLE", 1, 86400 * 7, nullptr, FIELD(server.sessions.idle_timeout),
+     "seconds without requests after which a session is closed"},
+    {"--session-store", "MOCAPNET_SESSION_STORE", 0, 0, nullptr, FIELD(server.session_store),
+     "where sessions live: memory (this process) or redis://HOST:PORT[/DB], a Redis shared by\n"
+     "                          every replica, so that any replica continues any session"},
+    {"--reorder-wait-ms", "MOCAPNET_REORDER_WAIT_MS", 0, 600000, nullptr, FIELD(server.reorder_wait),
+     "how long an append numbered with first_frame waits for earlier appends"},
+    {"--read-timeout", "MOCAPNET_READ_TIMEOUT", 1, 3600, nullptr, FIELD(server.http_read_timeout_s),
+     "seconds an HTTP request's head and body may take to arrive, from its first byte"},
+    {"--max-request-bytes", "MOCAPNET_MAX_REQUEST_BYTES", 1024, 1 << 30, nullptr, FIELD(server.max_request_bytes),
+     "request bodies and queued ZeroMQ messages held at once, bytes (at least --max-body;\n"
+     "                          beyond it 503 server_busy)"},
+    {"--max-unread-zmq-bytes", "MOCAPNET_MAX_UNREAD_ZMQ_BYTES", 8192, 1 << 30, nullptr,
+     FIELD(server.max_unread_zmq_bytes),
+     "ZeroMQ replies sent and not yet read by their peers, bytes, all peers together (one peer:\n"
+     "                          an eighth); a peer past its share has its requests dropped"},
+    {"--max-connections-per-client", "MOCAPNET_MAX_CONNECTIONS_PER_CLIENT", 1, 1000000, nullptr,
+     FIELD(server.max_connections_per_client),
+     "HTTP connections one client address may hold open (not with --trust-forwarded-for)"},
+    {"--max-sessions-per-client", "MOCAPNET_MAX_SESSIONS_PER_CLIENT", 1, 1000000, nullptr,
+     FIELD(server.sessions.max_per_client), "streaming sessions one client (API key, or address) may have open"},
+    {"--api-keys-file", "MOCAPNET_API_KEYS_FILE", 0, 0, nullptr, FIELD(server.access.keys_file),
+     "file of API keys, one per line; then every route but /healthz and /readyz\n"
+     "                          needs 'Authorization: Bearer <key>' (ZeroMQ: a \"key\" field)"},
+    {"--api-keys", "MOCAPNET_API_KEYS", 0, 0, nullptr, FIELD(server.access.keys),
+     "API keys separated by commas (prefer the file: the environment is less exposed\n"
+     "                          than a command line, a file with mode 0600 less than both)"},
+    {"--rate-limit", "MOCAPNET_RATE_LIMIT", 0, 1e6, nullptr, FIELD(server.access.rate_per_second),
+     "requests per second per client (0: no limit); beyond it 429 with Retry-After"},
+    {"--rate-burst", "MOCAPNET_RATE_BURST", 1, 1000000, nullptr, FIELD(server.access.burst),
+     "requests a client may send at once before the rate applies"},
+    {"--trust-forwarded-for", "MOCAPNET_TRUST_FORWARDED_FOR", 0, 0, nullptr, FIELD(server.trust_forwarded_for),
+     "behind a proxy (nginx, docker/): a client is the first address of\n"
+     "                          X-Forwarded-For, not the proxy (only when every request comes through it)"},
+    {"--max-event-streams", "MOCAPNET_MAX_EVENT_STREAMS", 0, 1023, nullptr, FIELD(server.max_event_streams),
+     "GET /v1/sessions/{id}/events streams open at once, all clients, and at most half of\n"
+     "                          --threads (each holds an HTTP thread); beyond it 503 too_many_streams"},
+    {"--viewer", "MOCAPNET_VIEWER", 0, 0, "on off auto", FIELD(server.viewer),
+     "the browser viewer at GET /viewer: on, off, or auto (on when --http is a\n"
+     "                          loopback address)"},
+    {"--viewer-dir", "MOCAPNET_VIEWER_DIR", 0, 0, nullptr, FIELD(server.viewer_dir),
+     "the built viewer's files (scripts/build.sh puts them beside the binary)"},
+    {"--drain-seconds", "MOCAPNET_DRAIN_SECONDS", 0, 3600, nullptr, FIELD(drain_seconds),
+     "on SIGTERM, first answer /readyz with 503 and refuse new sessions for this\n"
+     "                          long, so a load balancer stops routing here, then stop"},
+    {"--log-level", "MOCAPNET_LOG_LEVEL", 0, 0, nullptr, FIELD(server.log.level), "debug, info, warn, error or off"},
+    {"--log-json", "MOCAPNET_LOG_JSON", 0, 0, nullptr, FIELD(server.log.json),
+     "log one JSON object per line instead of text"},
+};
+#undef FIELD
+
+template <class... F>
+struct Overloaded : F... {
+  using F::operator()...;
+};
+
+std::vector<std::string> Words(const char* text) {
+  std::vector<std::string> out;
+  std::istringstream in(text ? text : "");
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
+}
+
+// "on or off", "on, off or auto".
+std::string Alternatives(const std::vector<std::string>& words) {
+  std::string out;
+  for (size_t i = 0; i < words.size(); ++i) out += (i == 0 ? "" : i + 1 == words.size() ? " or " : ", ") + words[i];
+  return out;
+}
+
+std::string DefaultText(const OptionRow& row, Settings defaults) {
+  return std::visit(Overloaded{[&](Field<bool> f) { return row.words ? std::string(f(defaults) ? "on" : "off") : ""; },
+                               [&](Field<std::string> f) { return f(defaults); },
+                               [&](Field<double> f) {
+                                 std::ostringstream text;
+                                 text << f(defaults);
+                                 return text.str();
+                               },
+                               [&](auto f) {
+                                 if constexpr (requires { f(defaults).count(); }) {
+                                   return std::to_string(f(defaults).count());
+                                 } else {
+                                   return std::to_string(f(defaults));
+                                 }
+                               }},
+                    row.field);
+}
+
+void DeclareOptions(Args* args) {
+  const Settings defaults = Defaults();
+  for (const OptionRow& row : kOptions) {
+    const int arity = std::holds_alternative<Field<bool>>(row.field) && !row.words ? 0 : 1;
+    args->Option(row.flag, arity, DefaultText(row, defaults), row.help).FromEnv(row.flag, row.env);
   }
-  Result<double> rate = args.Number("--rate-limit", 0, 1e6);
-  if (!rate.ok()) return rate.status();
-  o.access.rate_per_second = *rate;
-  o.access.keys_file = args.Get("--api-keys-file");
-  o.access.keys = args.Get("--api-keys");
-  o.trust_forwarded_for = args.Has("--trust-forwarded-for");
-  o.session_store = args.Get("--session-store");
+}
+
+// Sets the row's field from the command line or the environment; errors name the option and the value.
+Status ReadRow(const OptionRow& row, const Args& args, Settings* s) {
+  if (!args.Has(row.flag)) return Status::Ok();
+  const std::string text = args.Get(row.flag);
+  const std::vector<std::string> words = Words(row.words);
+  if (row.words && std::find(words.begin(), words.end(), text) == words.end()) {
+    return Status::InvalidArgument(args.Label(row.flag) + ": expected " + Alternatives(words) + ", got '" + text + "'");
+  }
+  auto integer = [&](auto set) -> Status {
+    Result<int> v = args.Integer(row.flag, static_cast<long>(row.lo), static_cast<long>(row.hi));
+    if (v.ok()) set(*v);
+    return v.status();
+  };
+  return std::visit(Overloaded{[&](Field<bool> f) {
+                                 f(*s) = !row.words || text == "on";
+                                 return Status::Ok();
+                               },
+                               [&](Field<std::string> f) {
+                                 f(*s) = text;
+                                 return Status::Ok();
+                               },
+                               [&](Field<double> f) {
+                                 Result<double> v = args.Number(row.flag, row.lo, row.hi);
+                                 if (v.ok()) f(*s) = *v;
+                                 return v.status();
+                               },
+                               [&](auto f) {
+                                 using T = std::remove_reference_t<decltype(f(*s))>;
+                                 return integer([&](int v) { f(*s) = T(v); });
+                               }},
+                    row.field);
+}
+
+Result<Settings> ReadOptions(const Args& args) {
+  Settings s = Defaults();
+  for (const OptionRow& row : kOptions) MOCAPNET_RETURN_IF_ERROR(ReadRow(row, args, &s));
+  ServerOptions& o = s.server;
+  if (o.http == "off") o.http = "";
+  if (o.zmq == "off") o.zmq = "";
   if (o.session_store != "memory") {
     Result<mocapnet::server::RedisAddress> store = mocapnet::server::ParseRedisUrl(o.session_store, args.Label("--session-store"));
     if (!store.ok()) return store.status();
   }
-  o.max_body_bytes = static_cast<size_t>(max_body);
-  o.max_request_bytes = static_cast<size_t>(max_request_bytes);
-  o.max_unread_zmq_bytes = static_cast<size_t>(max_unread_zmq);
   if (o.max_request_bytes < o.max_body_bytes) {
-    return Status::InvalidArgument("--max-request-bytes (" + std::to_string(max_request_bytes) +
-                                   ") must be at least --max-body (" + std::to_string(max_body) + ")");
+    return Status::InvalidArgument("--max-request-bytes (" + std::to_string(o.max_request_bytes) +
+                                   ") must be at least --max-body (" + std::to_string(o.max_body_bytes) + ")");
   }
-  o.viewer = args.Get("--viewer");
-  if (o.viewer != "on" && o.viewer != "off" && o.viewer != "auto") {
-    return Status::InvalidArgument("--viewer: expected on, off or auto, got '" + o.viewer + "'");
+  if (Result<mocapnet::server::LogLevel> level = mocapnet::server::ParseLogLevel(o.log.level); !level.ok()) {
+    return Status::InvalidArgument(args.Label("--log-level") + ": " + level.status().message());
   }
-  o.viewer_dir = args.Get("--viewer-dir");
-  o.sessions.idle_timeout = std::chrono::seconds(idle);
-  o.reorder_wait = std::chrono::milliseconds(reorder);
-  return o;
+  return s;
 }
 
 }  // namespace
@@ -198,20 +258,13 @@ int main(int argc, char** argv) {
   if (int code = args.ParseOrExit("mocapnet-server", std::vector<std::string>(argv + 1, argv + argc)); code >= 0) {
     return code;
   }
-  Result<ServerOptions> options = ReadOptions(args);
-  Result<mocapnet::server::LogLevel> level = mocapnet::server::ParseLogLevel(args.Get("--log-level"));
-  for (const Status& s : {options.status(), level.status()}) {
-    if (!s.ok()) {
-      std::fprintf(stderr, "mocapnet-server: %s\n", s.message().c_str());
-      return 2;
-    }
-  }
-  mocapnet::server::Logger log(*level, args.Has("--log-json"));
-  Result<int> drain = args.Integer("--drain-seconds", 0, 3600);
-  if (!drain.ok()) {
-    std::fprintf(stderr, "mocapnet-server: %s\n", drain.status().message().c_str());
+  Result<Settings> settings = ReadOptions(args);
+  if (!settings.ok()) {
+    std::fprintf(stderr, "mocapnet-server: %s\n", settings.status().message().c_str());
     return 2;
   }
+  const ServerOptions& options = settings->server;
+  mocapnet::server::Logger log(*mocapnet::server::ParseLogLevel(options.log.level), options.log.json, options.log.out);
 
   // Signals go to this thread only (sigwait below), never to a serving thread.
   sigset_t stop_signals;
@@ -221,7 +274,7 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);  // a client that hangs up mid-reply is not a reason to die
 
-  Result<std::unique_ptr<mocapnet::server::Server>> server = mocapnet::server::Server::Start(*options, &log);
+  Result<std::unique_ptr<mocapnet::server::Server>> server = mocapnet::server::Server::Start(options);
   if (!server.ok()) {
     log.Log(mocapnet::server::LogLevel::kError, "start_failed", {{"error", server.status().message()}});
     std::fprintf(stderr, "mocapnet-server: %s\n", server.status().message().c_str());
@@ -230,10 +283,10 @@ int main(int argc, char** argv) {
   int signal_number = 0;
   sigwait(&stop_signals, &signal_number);
   log.Log(mocapnet::server::LogLevel::kInfo, "signal", {{"signal", signal_number == SIGINT ? "SIGINT" : "SIGTERM"}});
-  if (*drain > 0) {
+  if (settings->drain_seconds > 0) {
     (*server)->Drain();
     // A second signal ends the drain at once.
-    timespec wait{*drain, 0};
+    timespec wait{settings->drain_seconds, 0};
     sigtimedwait(&stop_signals, nullptr, &wait);
   }
   (*server)->Stop();

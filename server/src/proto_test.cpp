@@ -1,13 +1,16 @@
 // The documented protocols (proto/) against the real server: replies of a
 // running server, and the requests the tests send, match the JSON Schemas;
-// openapi.yaml documents every route the server serves; zmq.md every op.
+// openapi.yaml, zmq.md and the ZeroMQ request schema document exactly the
+// rows of proto::kOperations, and the fronts serve every row.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <set>
 #include <sstream>
 
+#include "mocapnet/proto/operations.h"
 #include "request.h"
 #include "schema_check.h"
 #include "test_clients.h"
@@ -118,21 +121,35 @@ TEST_F(ProtoTest, HttpRepliesMatchTheirSchemas) {
   }
 }
 
+TEST_F(ProtoTest, TheHttpFrontServesEveryRowWithAnHttpRoute) {
+  Http http(server_->http_port());
+  for (const proto::Operation& op : proto::kOperations) {
+    if (!op.method || std::string(op.name) == "session.events") continue;  // an event stream stays open
+    std::string path = proto::SessionPath(op, "0");
+    if (const size_t at = path.find("{file}"); at != std::string::npos) path.replace(at, 6, "index.html");
+    const std::string method = op.method;
+    const testing::HttpReply reply = method == "GET"    ? http.Get(path)
+                                     : method == "POST" ? http.Post(path, json::object())
+                                                        : http.Delete(path);
+    EXPECT_NE(reply.status, 0) << method << " " << path;
+    EXPECT_EQ(reply.body.dump().find("no route"), std::string::npos) << method << " " << path << ": " << reply.body.dump();
+  }
+  EXPECT_NE(http.Get("/v1/nowhere").body.dump().find("no route"), std::string::npos);  // what the check looks for
+}
+
 TEST_F(ProtoTest, ZeroMqRepliesMatchTheirSchemas) {
   Dealer dealer(server_->zmq_endpoint());
-  const json schema_ops =
-      json::parse(ReadText(kProto + "/schemas/zmq-request.schema.json"))["properties"]["op"]["enum"];
-  ASSERT_FALSE(schema_ops.empty());
-  const std::string zmq_doc = ReadText(kProto + "/zmq.md");
-  for (const json& op : schema_ops) {  // every documented op is served and described
+  for (const proto::Operation& row : proto::kOperations) {  // every op of the table is served
+    if (!row.zmq) continue;
+    const json op = row.name;
     json request = {{"op", op}, {"id", op}, {"session", "0"}};
     ExpectMatches(request, "zmq-request.schema.json");
     const json reply = dealer.Call(request);
     ExpectMatches(reply, "zmq-reply.schema.json");
     EXPECT_EQ(reply["id"], op);
     EXPECT_EQ(reply.dump().find("unknown op"), std::string::npos) << op;
-    EXPECT_NE(zmq_doc.find("| `" + op.get<std::string>() + "` |"), std::string::npos) << op << " not in zmq.md";
   }
+  EXPECT_NE(dealer.Call({{"op", "nope"}}).dump().find("unknown op"), std::string::npos);  // what the check looks for
   json estimate = {{"op", "estimate"}, {"id", 7}, {"width", 1920}, {"height", 1080}, {"frames", testing::FramesJson(walk_, 0, 2)}};
   const json reply = dealer.Call(estimate);
   ExpectMatches(reply, "zmq-reply.schema.json");
@@ -162,22 +179,82 @@ TEST(ProtoDocuments, TheCheckerRefusesWhatTheSchemasExclude) {
   EXPECT_NE(schemas.Check({{"session", "XYZ"}}, "session-opened.schema.json").find("missing"), std::string::npos);
 }
 
-TEST(ProtoDocuments, OpenApiDocumentsEveryRouteAndItsSchemasExist) {
-  const std::string openapi = ReadText(kProto + "/openapi.yaml");
-  const std::string front = ReadText(MOCAPNET_SOURCE_DIR "/server/src/http_front.cpp");
-  const std::regex route(R"re(Route\("(GET|POST|DELETE)", [^,]+, "([^"]+)")re");
-  int routes = 0;
-  for (std::sregex_iterator it(front.begin(), front.end(), route), end; it != end; ++it, ++routes) {
-    const std::string path = (*it)[2], method = (*it)[1];
-    const size_t at = openapi.find("\n  " + path + ":\n");
-    ASSERT_NE(at, std::string::npos) << path << " is not in openapi.yaml";
-    std::string lower = method;
-    for (char& c : lower) c = static_cast<char>(std::tolower(c));
-    const size_t next_path = openapi.find("\n  /", at + 1);
-    EXPECT_NE(openapi.substr(at, next_path - at).find("\n    " + lower + ":"), std::string::npos)
-        << method << " " << path << " is not documented";
+// The (method, path) pairs openapi.yaml documents: "  /path:" lines, each
+// followed by its "    get:" (post, delete, ...) lines.
+std::set<std::pair<std::string, std::string>> DocumentedRoutes(const std::string& openapi) {
+  std::set<std::pair<std::string, std::string>> routes;
+  const std::regex path_line(R"re(^  (/[^:]*):\s*$)re"), method_line(R"re(^    (get|post|put|patch|delete):\s*$)re");
+  std::istringstream lines(openapi);
+  std::string path;
+  bool in_paths = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (!line.empty() && line[0] != ' ') in_paths = line == "paths:";
+    std::smatch m;
+    if (!in_paths) continue;
+    if (std::regex_match(line, m, path_line)) path = m[1];
+    if (std::regex_match(line, m, method_line) && !path.empty()) {
+      std::string method = m[1];
+      for (char& c : method) c = static_cast<char>(std::toupper(c));
+      routes.insert({method, path});
+    }
   }
-  EXPECT_GE(routes, 12);
+  return routes;
+}
+
+// The ops of zmq.md's operations table: its "| `op` | ..." rows.
+std::set<std::string> DocumentedZmqOps(const std::string& zmq_doc) {
+  std::set<std::string> ops;
+  const std::regex row(R"re(^\| `([^`]+)` \|)re");
+  std::istringstream lines(zmq_doc);
+  for (std::string line; std::getline(lines, line);) {
+    if (std::smatch m; std::regex_search(line, m, row)) ops.insert(m[1]);
+  }
+  return ops;
+}
+
+TEST(ProtoDocuments, OpenApiDocumentsExactlyTheOperationTablesRoutes) {
+  const std::set<std::pair<std::string, std::string>> documented =
+      DocumentedRoutes(ReadText(kProto + "/openapi.yaml"));
+  std::set<std::pair<std::string, std::string>> table;
+  for (const proto::Operation& op : proto::kOperations) {
+    if (op.method) table.insert({op.method, op.path});
+  }
+  for (const auto& [method, path] : table) {
+    EXPECT_TRUE(documented.count({method, path})) << method << " " << path << " is not documented in openapi.yaml";
+  }
+  for (const auto& [method, path] : documented) {
+    EXPECT_TRUE(table.count({method, path})) << method << " " << path << " in openapi.yaml has no row in proto::kOperations";
+  }
+  EXPECT_GE(documented.size(), 16u);
+}
+
+TEST(ProtoDocuments, ZmqMdAndTheRequestSchemaNameExactlyTheOperationTablesOps) {
+  std::set<std::string> table;
+  for (const proto::Operation& op : proto::kOperations) {
+    if (op.zmq) table.insert(op.name);
+  }
+  const std::set<std::string> documented = DocumentedZmqOps(ReadText(kProto + "/zmq.md"));
+  std::set<std::string> schema;
+  for (const json& op : json::parse(ReadText(kProto + "/schemas/zmq-request.schema.json"))["properties"]["op"]["enum"]) {
+    schema.insert(op.get<std::string>());
+  }
+  EXPECT_EQ(documented, table) << "zmq.md's operations table vs the rows with zmq set";
+  EXPECT_EQ(schema, table) << "zmq-request.schema.json's op enum vs the rows with zmq set";
+  EXPECT_GE(table.size(), 12u);
+}
+
+TEST(ProtoDocuments, TheDocumentReadersSeeWhatARowLacks) {
+  // What the two checks above compare: a route or op the table lacks shows as one more entry.
+  const std::string openapi = "paths:\n  /v1/x:\n    get:\n      summary: x\n    delete:\n  /v1/y/{id}:\n    post:\n"
+                              "components:\n  /not/a/path:\n    get:\n";
+  const std::set<std::pair<std::string, std::string>> routes = {{"GET", "/v1/x"}, {"DELETE", "/v1/x"}, {"POST", "/v1/y/{id}"}};
+  EXPECT_EQ(DocumentedRoutes(openapi), routes);
+  EXPECT_EQ(DocumentedZmqOps("| op | HTTP |\n|---|---|\n| `health` | GET /healthz |\n| `a.b` | x |\ntext `c` |\n"),
+            (std::set<std::string>{"health", "a.b"}));
+}
+
+TEST(ProtoDocuments, OpenApiSchemasExist) {
+  const std::string openapi = ReadText(kProto + "/openapi.yaml");
   const std::regex ref(R"re(\$ref: "(schemas/[^"]+)")re");
   for (std::sregex_iterator it(openapi.begin(), openapi.end(), ref), end; it != end; ++it) {
     const std::string file = kProto + "/" + std::string((*it)[1]);

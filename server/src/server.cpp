@@ -63,7 +63,7 @@ Result<std::optional<ChannelLimits>> LoadLimits(const std::string& dir, Logger* 
 }  // namespace
 
 struct Server::Impl {
-  Logger* log = nullptr;
+  std::unique_ptr<Logger> log;
   Metrics metrics;
   std::unique_ptr<Service> service;
   std::unique_ptr<HttpFront> http;
@@ -83,10 +83,16 @@ struct Server::Impl {
   }
 };
 
-Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logger* log) {
+int DefaultComputeThreads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+
+Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   if (options.http.empty() && options.zmq.empty()) {
     return Status::InvalidArgument("neither HTTP nor ZeroMQ is enabled");
   }
+  Result<LogLevel> level = ParseLogLevel(options.log.level);
+  if (!level.ok()) return level.status();
+  auto owned_log = std::make_unique<Logger>(*level, options.log.json, options.log.out);
+  Logger* log = owned_log.get();
   if (options.session_store != "memory") {
     // Only the address: an unreachable store is not fatal (503 and /readyz
     // not ready until it answers).
@@ -103,7 +109,7 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
   std::unique_ptr<Server> server(new Server());
   server->impl_ = std::make_unique<Impl>();
   Impl& s = *server->impl_;
-  s.log = log;
+  s.log = std::move(owned_log);
   s.service =
       std::make_unique<Service>(std::move(*models), std::move(*access), options, &s.metrics, log, std::move(*limits));
   if (!options.http.empty()) {

@@ -126,7 +126,7 @@ Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessCon
     engines_[lambda] = Engine{std::move(model), std::move(batcher)};
   }
   // lambda 1.0 (the paper's choice and the more accurate model) when loaded.
-  default_lambda_ = engines_.count(1.0) ? 1.0 : engines_.begin()->first;
+  default_lambda_ = engines_.count(kDefaultLambda) ? kDefaultLambda : engines_.begin()->first;
 }
 
 std::optional<Reply> Service::Admit(const std::string& key, const std::string& address, std::string* client) {
@@ -221,7 +221,7 @@ Reply Service::Skeleton() const {
 }
 
 Result<Service::Engine*> Service::EngineFor(const json& request, double* lambda) {
-  Result<double> asked = NumberField(request, "lambda", 0.01, 100, default_lambda_);
+  Result<double> asked = NumberField(request, "lambda", kMinLambda, kMaxLambda, default_lambda_);
   if (!asked.ok()) return asked.status();
   for (auto& [l, engine] : engines_) {
     if (std::fabs(l - *asked) < 1e-6) {
@@ -260,8 +260,10 @@ std::optional<Reply> Service::ReadStateless(const json& request, StatelessFrames
   const auto start = Clock::now();
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
   if (std::optional<Reply> refused = FindEngine(request, &out->engine, &out->lambda)) return refused;
-  Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
-  Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
+  Result<int> width = IntegerField(request, "width", 1, kMaxFrameSide),
+              height = IntegerField(request, "height", 1, kMaxFrameSide);
+  Result<double> threshold = NumberField(request, "threshold", keypoints::kMinConfidenceThreshold, 1.0,
+                                               keypoints::kDefaultConfidenceThreshold);
   Result<std::optional<KeypointFormat>> format = FormatField(request);
   Result<Coordinates> coordinates = CoordinatesField(request);
   for (const Status& s : {width.status(), height.status(), threshold.status(), format.status(), coordinates.status()}) {
@@ -421,7 +423,7 @@ Reply Service::Estimate(const json& request) {
 
 Reply Service::Convert(const json& request) {
   const json& fields = request.is_object() ? request : json::object();
-  Result<double> fps = NumberField(fields, "fps", 0.1, 10000, 30.0);
+  Result<double> fps = NumberField(fields, "fps", kMinFps, kMaxFps, kDefaultFps);
   if (!fps.ok()) return BadRequest("invalid_request", fps.status());
   // The whole sequence is known: smoothed as `mocapnet convert` does by default.
   TemporalOptions defaults;
@@ -488,9 +490,11 @@ std::optional<Reply> Service::ReadSessionSettings(const json& request, SessionSe
                                                   std::optional<TrackedMotion>* motion) {
   if (!request.is_object()) return ErrorReply(400, "invalid_request", "the request must be a JSON object");
   if (std::optional<Reply> refused = FindEngine(request, engine, &settings->lambda)) return *refused;
-  Result<int> width = IntegerField(request, "width", 1, 65536), height = IntegerField(request, "height", 1, 65536);
-  Result<double> fps = NumberField(request, "fps", 0.1, 10000, 30.0);
-  Result<double> threshold = NumberField(request, "threshold", 1e-6, 1.0, keypoints::kDefaultConfidenceThreshold);
+  Result<int> width = IntegerField(request, "width", 1, kMaxFrameSide),
+              height = IntegerField(request, "height", 1, kMaxFrameSide);
+  Result<double> fps = NumberField(request, "fps", kMinFps, kMaxFps, kDefaultFps);
+  Result<double> threshold = NumberField(request, "threshold", keypoints::kMinConfidenceThreshold, 1.0,
+                                               keypoints::kDefaultConfidenceThreshold);
   for (const Status& s : {width.status(), height.status(), fps.status(), threshold.status()}) {
     if (!s.ok()) return BadRequest("invalid_request", s);
   }

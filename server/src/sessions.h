@@ -51,6 +51,7 @@
 #include <vector>
 
 #include "mocapnet/camera.h"
+#include "mocapnet/keypoints.h"
 #include "mocapnet/refine.h"
 #include "mocapnet/server/server.h"
 #include "events.h"
@@ -66,7 +67,7 @@ struct SessionSettings {
   double lambda = 1.0;
   int width = 0, height = 0;
   double fps = 30;
-  float threshold = 0.1f;
+  float threshold = keypoints::kDefaultConfidenceThreshold;
   Camera camera;  // the lens of the session's video (request.h, CameraField)
   TemporalOptions temporal;
   RefineOptions refine;

@@ -22,11 +22,6 @@ namespace mocapnet::server::testing {
 
 using nlohmann::json;
 
-inline Logger& QuietLog() {
-  static Logger log(LogLevel::kWarn, false);
-  return log;
-}
-
 inline ServerOptions TestOptions() {
   ServerOptions o;
   o.models_dir = MOCAPNET_SOURCE_DIR "/models";
@@ -35,11 +30,12 @@ inline ServerOptions TestOptions() {
   o.http_threads = 16;
   o.zmq_threads = 4;
   o.batching.workers = 2;
+  o.log.level = "warn";
   return o;
 }
 
 inline std::unique_ptr<Server> StartServer(const ServerOptions& options) {
-  Result<std::unique_ptr<Server>> server = Server::Start(options, &QuietLog());
+  Result<std::unique_ptr<Server>> server = Server::Start(options);
   EXPECT_TRUE(server.ok()) << server.status().message();
   return server.ok() ? std::move(*server) : nullptr;
 }

@@ -6,6 +6,7 @@
 #include <zmq_addon.hpp>
 
 #include "mocapnet/keypoint_json.h"
+#include "mocapnet/proto/operations.h"
 
 namespace mocapnet::server {
 
@@ -22,17 +23,6 @@ std::string ErrorMessage(const json& id, const Reply& r) {
   return Dump(body);
 }
 
-constexpr const char* kOps[] = {"health",         "ready",       "metrics",     "models",
-                                "skeleton",       "estimate",    "convert",     "session.open",
-                                "session.append", "session.bvh", "session.people", "session.close"};
-
-bool IsKnownOp(const std::string& op) {
-  for (const char* known : kOps) {
-    if (op == known) return true;
-  }
-  return false;
-}
-
 // Dispatches one parsed request to the Service.
 Reply Dispatch(Service* service, const std::string& op, const json& request, const std::string& client) {
   auto session_id = [&]() -> std::string {
@@ -47,7 +37,8 @@ Reply Dispatch(Service* service, const std::string& op, const json& request, con
   if (op == "estimate") return service->Estimate(request);
   if (op == "convert") return service->Convert(request);
   if (op == "session.open") return service->OpenSession(request, client);
-  if (op.starts_with("session.")) {
+  const proto::Operation* row = proto::FindZmqOperation(op);
+  if (row && row->needs_session) {
     const std::string id = session_id();
     if (id.empty()) return ErrorReply(400, "invalid_request", "\"" + op + "\" needs a \"session\" string");
     if (op == "session.append") return service->AppendFrames(id, request, client);
@@ -56,9 +47,7 @@ Reply Dispatch(Service* service, const std::string& op, const json& request, con
     if (op == "session.close") return service->CloseSession(id, client);
   }
   return ErrorReply(400, "invalid_request",
-                    "unknown op \"" + op.substr(0, 64) +
-                        "\" (health, ready, metrics, models, skeleton, estimate, convert, session.open, session.append, "
-                        "session.bvh, session.people, session.close)");
+                    "unknown op \"" + op.substr(0, 64) + "\" (" + proto::ZmqOperationList() + ")");
 }
 
 }  // namespace
@@ -161,9 +150,10 @@ std::string ZmqFront::Handle(const std::string& payload, const std::string& addr
       return ErrorReply(400, "invalid_request", "missing \"op\" string (e.g. \"estimate\")");
     }
     const std::string name = op->get<std::string>();
-    if (IsKnownOp(name)) *route = name;  // unknown names never become metric labels
+    const proto::Operation* row = proto::FindZmqOperation(name);
+    if (row) *route = name;  // unknown names never become metric labels
     std::string client;
-    if (name != "health" && name != "ready") {
+    if (!row || row->needs_key) {
       const auto key = request.find("key");
       const std::string presented = key != request.end() && key->is_string() ? key->get<std::string>() : "";
       if (std::optional<Reply> refused = service_->Admit(presented, address, &client)) return *refused;

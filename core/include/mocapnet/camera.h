@@ -14,6 +14,9 @@
 
 namespace mocapnet {
 
+// The largest frame side, pixels, a camera (and so a command line or a request) accepts.
+inline constexpr int kMaxFrameSide = 65536;
+
 struct Camera {
   int width = 1920;   // pixels
   int height = 1080;  // pixels
@@ -44,7 +47,7 @@ struct Camera {
   static Result<Camera> WithFocal(int width, int height, double focal);
   static Result<Camera> WithIntrinsics(int width, int height, double fx, double fy, double cx, double cy);
 
-  // Sizes positive and at most 65536, focal lengths positive, all finite.
+  // Sizes positive and at most kMaxFrameSide, focal lengths positive, all finite.
   Status Validate() const;
 
   // Pixel position of a point in camera coordinates (z > 0).

@@ -82,6 +82,8 @@ inline constexpr int kPointCount = kBodyPoints + 2 * kHandPoints;  // 57
 inline constexpr int kInputSize = 3 * kPointCount;                 // 171
 inline constexpr int kOpenPoseHandPoints = 21;
 inline constexpr float kDefaultConfidenceThreshold = 0.1f;
+// The smallest threshold the command lines and requests accept (0 would count OpenPose's (0, 0, 0) as seen).
+inline constexpr double kMinConfidenceThreshold = 1e-6;
 
 // Body point indices (BODY25 order).
 enum Body : int {

@@ -51,6 +51,9 @@ int PositionHiddenWidth(double lambda);
 MlpBankShape AngleBankShape(int encoders, double lambda);
 MlpBankShape PositionBankShape(double lambda);
 inline constexpr double kOrientationLambda = 0.8;  // the paper's class A
+// The lambdas a command line or a request may ask for, and the one used
+// when none is asked for (the paper's choice, the more accurate model).
+inline constexpr double kMinLambda = 0.1, kMaxLambda = 10, kDefaultLambda = 1.0;
 
 // Per-input standardization: x' = (x - mean) * inv_std.
 struct InputScaler {

@@ -60,6 +60,10 @@
 
 namespace mocapnet {
 
+// Frame rates, frames per second: the range a command line or a request
+// accepts (a filter takes any rate > 0 up to kMaxFps), and the default.
+inline constexpr double kMinFps = 0.1, kMaxFps = 10000, kDefaultFps = 30;
+
 enum class FilterMode {
   kOff,      // per-frame output, missing frames held
   kCausal,   // One Euro, no look-ahead (live)

@@ -2,9 +2,9 @@
 // or ZeroMQ, with the same operations and replies on both.
 //
 // A Request names an operation by its ZeroMQ name ("estimate",
-// "session.open", "session.append", "session.bvh", "session.close",
-// "health", "ready", "models", "skeleton", "metrics") and carries the JSON
-// body the HTTP route takes; over HTTP it goes to that operation's route
+// "session.open", "session.append", ...: the rows of proto::kOperations,
+// proto/include/mocapnet/proto/operations.h) and carries the JSON body the
+// HTTP route takes; over HTTP it goes to that operation's route
 // (POST /v1/estimate, POST /v1/sessions/{id}/frames, ...) on one keep-alive
 // connection, over ZeroMQ as one message {"op", "id", "session", ...body}
 // on one DEALER socket.
@@ -15,8 +15,9 @@
 //   * it surely was not applied: no connection could be made, or the server
 //     answered 503 (busy, too many sessions, shutting down); or
 //   * it may have been applied (timeout, connection lost mid-request) and
-//     repeating it is harmless: every operation but session.open and
-//     un-numbered session.append. A numbered append ("first_frame") that was
+//     repeating it is harmless: the operation's proto::Retry, i.e. every
+//     operation but session.open and un-numbered session.append. A numbered
+//     append ("first_frame") that was
 //     applied before the retry gets 409 already_appended and is never
 //     applied twice; Exchange::retried_duplicate says so.
 // Any other error reply is returned at once. Over ZeroMQ a server that is

@@ -16,6 +16,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -23,13 +24,14 @@
 
 namespace mocapnet::server {
 
-class Logger;
+// One per core of the machine (std::thread::hardware_concurrency), at least 1.
+int DefaultComputeThreads();
 
 struct BatchingOptions {
   bool enabled = true;
   int max_batch_frames = 64;  // frames per forward pass, at most (a larger request runs alone)
   int max_wait_us = 200;      // how long a batch waits for more requests after its oldest arrived
-  int workers = 2;            // threads running forward passes, per lambda
+  int workers = DefaultComputeThreads();  // threads running forward passes, per lambda
 };
 
 // With a shared session store (ServerOptions::session_store redis://...),
@@ -49,6 +51,13 @@ struct AccessOptions {
   std::string keys;            // keys separated by commas or spaces
   double rate_per_second = 0;  // requests per second per client; 0: no limit
   int burst = 20;              // requests a client may send at once before the rate applies
+};
+
+// The server's log: one line per event (info: a handful per session, debug: per request).
+struct LogOptions {
+  std::string level = "info";  // debug, info, warn, error or off
+  bool json = false;           // one JSON object per line instead of text
+  std::FILE* out = stderr;     // where the lines go (not closed by the server)
 };
 
 struct ServerOptions {
@@ -75,6 +84,7 @@ struct ServerOptions {
   BatchingOptions batching;
   SessionLimits sessions;
   AccessOptions access;
+  LogOptions log;
 };
 
 class Service;
@@ -84,9 +94,10 @@ class ZmqFront;
 
 class Server {
  public:
-  // Loads the models, binds the sockets and starts serving. Errors: no
-  // model found, a model that fails to load, an address that cannot be bound.
-  static Result<std::unique_ptr<Server>> Start(const ServerOptions& options, Logger* log);
+  // Loads the models, binds the sockets and starts serving. Errors: an
+  // unknown log level, no model found, a model that fails to load, an
+  // address that cannot be bound.
+  static Result<std::unique_ptr<Server>> Start(const ServerOptions& options);
   ~Server();
 
   // Graceful stop: refuse new connections and messages, finish every request
