@@ -30,7 +30,7 @@ if(MOCAPNET_BUILD_TESTS)
   target_include_directories(client_tests PRIVATE src ${PROJECT_SOURCE_DIR}/server/src ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(client_tests PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              MOCAPNET_BIN="$<TARGET_FILE:mocapnet>" MOCAPNET_CLIENT_BIN="$<TARGET_FILE:mocapnet-client>")
-  target_link_libraries(client_tests PRIVATE mocapnet_client mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq
+  target_link_libraries(client_tests PRIVATE mocapnet_client mocapnet_server mocapnet_offline mocapnet_proto PkgConfig::HTTPLIB cppzmq
                         GTest::gtest_main)
   add_dependencies(client_tests mocapnet mocapnet-client)
   gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -19,6 +19,7 @@
 #include "mocapnet/client/loadtest.h"
 #include "mocapnet/client/remote.h"
 #include "mocapnet/client/session.h"
+#include "mocapnet/proto/operations.h"
 #include "mocapnet/server/server.h"
 #include "loopback_port.h"
 #include "run_command.h"
@@ -548,6 +549,25 @@ TEST_F(ClientTest, RetriesRepeatOnlyWhatIsHarmlessAndNumberedAppendsApplyOnce) {
   ASSERT_TRUE(bvh.ok()) << bvh.status().message();
   EXPECT_EQ(MotionLines(*bvh).size(), 4u);
   EXPECT_TRUE(CloseSession(**plain, *session).ok());
+}
+
+TEST_F(ClientTest, EveryOperationTheClientNamesReachesItsRouteOverHttp) {
+  std::unique_ptr<Connection> http = std::move(Connection::Open(EndpointOf(HttpUrl(*server_)), {})).value();
+  for (const proto::Operation& op : proto::kOperations) {
+    if (!op.zmq) continue;  // a client names operations by their ZeroMQ op
+    const Exchange e = http->Call(MakeRequest(op.name, nlohmann::json::object(), op.needs_session ? "0" : ""));
+    ASSERT_TRUE(e.delivered()) << op.name << ": " << e.error_text;
+    EXPECT_EQ(e.reply.error_message().find("unknown operation"), std::string::npos) << op.name;
+    EXPECT_EQ(e.reply.error_message().find("no route"), std::string::npos) << op.name << ": " << e.reply.error_message();
+  }
+  // The one-shot conversion over HTTP: the BVH itself.
+  const std::vector<SentFrame> frames = Frames("kp40");
+  Request convert = EstimateRequest(1920, 1080, std::nullopt, frames);
+  convert.op = "convert";
+  const Exchange converted = http->Call(convert);
+  ASSERT_TRUE(converted.delivered()) << converted.error_text;
+  EXPECT_EQ(converted.reply.status, 200) << converted.reply.error_message();
+  EXPECT_TRUE(converted.reply.text.starts_with("HIERARCHY")) << converted.reply.text.substr(0, 100);
 }
 
 TEST(Endpoint, UrlsNameTheProtocolHostAndPort) {

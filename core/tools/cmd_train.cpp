@@ -5,6 +5,7 @@
 #include <ctime>
 
 #include "commands.h"
+#include "model_options.h"
 #include "mocapnet/offline/ensemble_trainer.h"
 
 namespace mocapnet::tools {

@@ -235,9 +235,8 @@ TEST(ProtoDocuments, ZmqMdAndTheRequestSchemaNameExactlyTheOperationTablesOps) {
   }
   const std::set<std::string> documented = DocumentedZmqOps(ReadText(kProto + "/zmq.md"));
   std::set<std::string> schema;
-  for (const json& op : json::parse(ReadText(kProto + "/schemas/zmq-request.schema.json"))["properties"]["op"]["enum"]) {
-    schema.insert(op.get<std::string>());
-  }
+  const json request_schema = json::parse(ReadText(kProto + "/schemas/zmq-request.schema.json"));
+  for (const json& op : request_schema["properties"]["op"]["enum"]) schema.insert(op.get<std::string>());
   EXPECT_EQ(documented, table) << "zmq.md's operations table vs the rows with zmq set";
   EXPECT_EQ(schema, table) << "zmq-request.schema.json's op enum vs the rows with zmq set";
   EXPECT_GE(table.size(), 12u);
