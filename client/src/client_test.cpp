@@ -88,6 +88,10 @@ class ClientTest : public ::testing::Test {
                                                         " --sequence --noisy -o " + Path(name));
       ASSERT_EQ(synth.exit_code, 0) << synth.output;
     }
+    // Three performers apart, as a detector without identities sees them (offline/scenes.h).
+    const CommandResult scene = RunBinary(MOCAPNET_BIN, "synth --procedural 120 --count 40 --scene apart --people 3 -o " +
+                                                        Path("scene40"));
+    ASSERT_EQ(scene.exit_code, 0) << scene.output;
   }
   static void TearDownTestSuite() {
     delete server_;
@@ -141,6 +145,23 @@ TEST_F(ClientTest, ConvertOverBothProtocolsEqualsLocalConversionByteForByte) {
       EXPECT_TRUE(FileText(out) == local) << url << " lambda " << lambda << " differs from mocapnet convert";
       fs::remove(out);
     }
+  }
+}
+
+TEST_F(ClientTest, ConvertOfSeveralPeopleFollowsTheMainPerformerAsLocalConversionDoes) {
+  // Every person of every frame goes to the server, which tracks them as
+  // `mocapnet convert` does: choosing the most confident person frame by
+  // frame instead would switch between these performers.
+  const std::vector<SentFrame> frames = Frames("scene40");
+  ASSERT_EQ(frames.size(), 40u);
+  EXPECT_EQ(frames[0].size(), 3u) << "each frame sends all its people";
+  const std::string local = LocalBvh("scene40", "1.0", "30", "offline", "off");
+  for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
+    const std::string out = Path("scene-remote.bvh");
+    const CommandResult r = Client("convert --server " + url + " --from " + Path("scene40") +
+                                   " --size 1920 1080 --refine off --batch 7 --quiet -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_TRUE(FileText(out) == local) << url << ": the remote main performer differs from mocapnet convert's";
   }
 }
 

@@ -1,5 +1,7 @@
 #include "mocapnet/client/session.h"
 
+#include "mocapnet/multi_person.h"
+
 #include "mocapnet/offline/dataset.h"
 #include "mocapnet/offline/procedural.h"
 #include "mocapnet/sequence.h"
@@ -12,20 +14,12 @@ Result<std::vector<SentFrame>> ReadFramesToSend(const FrameSource& source) {
   Result<KeypointInput> input = ReadKeypoints(source.path, {source.width, source.height, source.coordinates});
   if (!input.ok()) return input.status();
   if (input->frames.empty()) return Status::InvalidArgument(source.path + ": no frames");
+  // Checked as `mocapnet convert` maps them; the server maps them again.
+  Result<PeopleFrames> checked = MapPeopleJob{input->frames, source.camera, source.threshold, source.path, {}}.Run();
+  if (!checked.ok()) return checked.status();
   std::vector<SentFrame> out;
   out.reserve(input->frames.size());
-  for (KeypointFrame& f : input->frames) {
-    const int main = SelectMainPerson(f);
-    if (main < 0) {
-      out.emplace_back(std::nullopt);
-      continue;
-    }
-    Result<Keypoints2D> checked = ToInternal(f.people[main], source.camera, source.threshold,
-                                             source.path + " frame " + std::to_string(f.frame_number) + " person " +
-                                                 std::to_string(main));
-    if (!checked.ok()) return checked.status();
-    out.emplace_back(std::move(f.people[main]));
-  }
+  for (KeypointFrame& f : input->frames) out.push_back(std::move(f.people));
   return out;
 }
 
@@ -39,22 +33,33 @@ std::vector<SentFrame> GeneratedWalkFrames(int count, int width, int height) {
   std::vector<SentFrame> out;
   Sample sample;
   for (std::int64_t i = 0; static_cast<int>(out.size()) < count && i < 100LL * count; ++i) {
-    if (generator.Generate(0, i, &sample)) out.emplace_back(ToBody25(sample.keypoints, options.camera));
+    if (generator.Generate(0, i, &sample)) out.push_back({ToBody25(sample.keypoints, options.camera)});
   }
   return out;
 }
 
+namespace {
+
+json PersonJson(const DetectedPerson& p) {
+  json person = {{"body", p.body}};
+  if (!p.left_hand.empty()) person["left_hand"] = p.left_hand;
+  if (!p.right_hand.empty()) person["right_hand"] = p.right_hand;
+  if (p.detector_id >= 0) person["person_id"] = p.detector_id;
+  return person;
+}
+
+}  // namespace
+
 json FramesJson(std::span<const SentFrame> frames) {
   json out = json::array();
   for (const SentFrame& f : frames) {
-    if (!f) {
-      out.push_back({{"people", json::array()}});
+    if (f.size() == 1 && f.front().detector_id < 0) {
+      out.push_back(PersonJson(f.front()));  // the short form of a single person
       continue;
     }
-    json person = {{"body", f->body}};
-    if (!f->left_hand.empty()) person["left_hand"] = f->left_hand;
-    if (!f->right_hand.empty()) person["right_hand"] = f->right_hand;
-    out.push_back(std::move(person));
+    json people = json::array();
+    for (const DetectedPerson& p : f) people.push_back(PersonJson(p));
+    out.push_back({{"people", std::move(people)}});
   }
   return out;
 }

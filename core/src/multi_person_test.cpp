@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <random>
 
+#include "mocapnet/armature.h"
 #include "test_models.h"
 
 namespace mocapnet {
@@ -122,6 +123,175 @@ TEST(EstimateSequences, GivesEveryPersonTheMotionOfConvertingThemAlone) {
     ASSERT_EQ(a.frame_count(), 301);
     EXPECT_EQ(a.frames, b.frames) << "person " << k;
   }
+}
+
+// Frames [from, to) of a person's input, its points renumbered from 0.
+PersonFrames Slice(const PersonFrames& all, size_t from, size_t to) {
+  PersonFrames out;
+  for (size_t f = from; f < to; ++f) {
+    const int s = all.source[f];
+    out.source.push_back(s < 0 ? -1 : static_cast<int>(out.points.size()));
+    if (s >= 0) out.points.push_back(all.points[s]);
+  }
+  return out;
+}
+
+// Body rotations free within +-150 degrees, the rest fixed: a refiner for the small model.
+std::shared_ptr<const Refiner> BodyRefiner() {
+  ChannelLimits limits;
+  const Armature& a = CanonicalArmature();
+  for (const char* name : {"hip", "abdomen", "chest", "neck", "rShldr", "rForeArm", "lShldr", "lForeArm", "rThigh",
+                           "rShin", "lThigh", "lShin"}) {
+    const int j = a.FindJoint(name);
+    for (int k = a.first_channel[j]; k < a.first_channel[j] + a.channel_counts[j]; ++k) {
+      if (IsRotation(a.channel_types[k])) limits.lower[k] = -150, limits.upper[k] = 150;
+    }
+  }
+  RefineOptions options;
+  options.enabled = true;
+  return *Refiner::Create(options, limits);
+}
+
+TEST(MapPeopleJob, MapsEveryPersonAndNamesABadOneByItsFrameAndIndex) {
+  TwoPeople scene = MakeTwoPeople(6, true);
+  Result<PeopleFrames> people = MapPeopleJob{scene.frames, kCamera, 0.1f, "clip", {}}.Run();
+  ASSERT_TRUE(people.ok()) << people.status().message();
+  ASSERT_EQ(people->frames(), 6);
+  EXPECT_EQ(people->frame_numbers[5], 105);
+  EXPECT_EQ(people->points[2].size(), scene.frames[2].people.size());
+  EXPECT_EQ(people->detector_ids[2][1], scene.frames[2].people[1].detector_id);
+  scene.frames[4].people[0].body[3] = std::nanf("");
+  Result<PeopleFrames> bad = MapPeopleJob{scene.frames, kCamera, 0.1f, "clip", {}}.Run();
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("clip frame 104 person 0"), std::string::npos) << bad.status().message();
+  const auto name = [](size_t frame, size_t person) { return "frames[" + std::to_string(frame) + "] #" + std::to_string(person); };
+  bad = MapPeopleJob{scene.frames, kCamera, 0.1f, "clip", name}.Run();
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("frames[4] #0"), std::string::npos) << bad.status().message();
+}
+
+TEST(MapPeopleJob, RefusesABadCameraOrThresholdBeforeAnyFrame) {
+  const std::vector<KeypointFrame> none(3);  // frames without people: nothing else would look at the camera
+  Camera broken = kCamera;
+  broken.fx = 0;
+  Result<PeopleFrames> r = MapPeopleJob{none, broken, 0.1f, "clip", {}}.Run();
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("clip: camera"), std::string::npos) << r.status().message();
+  r = MapPeopleJob{none, kCamera, 0.0f, "clip", {}}.Run();
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("clip: confidence threshold"), std::string::npos) << r.status().message();
+  EXPECT_TRUE(MapPeopleJob({none, kCamera, 1.0f, "clip", {}}).Run().ok());
+}
+
+TEST(AppendSequencesJob, FramesAppendedInPiecesGiveTheMotionOfOneAppend) {
+  const TwoPeople scene = MakeTwoPeople(60, false);
+  Result<TrackedSequence> tracked = TrackSequence(scene.frames, kCamera, 0.1f, TrackerOptions{}, "scene");
+  ASSERT_TRUE(tracked.ok());
+  const std::vector<PersonFrames> both = {TrackFrames(*tracked, 0), TrackFrames(*tracked, 1)};
+  const Estimator estimator(testing_models::SmallModel());
+  const std::shared_ptr<const Refiner> refiner = BodyRefiner();
+  TemporalOptions options;
+  options.filter = FilterMode::kCausal;
+  auto fresh = [&] {
+    std::vector<PersonSequence> out;
+    for (int k = 0; k < 2; ++k) out.push_back(*PersonSequence::Create(options, 30, estimator.model()));
+    return out;
+  };
+  auto run = [&](std::vector<PersonSequence>& people, std::span<const PersonFrames> frames,
+                 std::vector<std::vector<double>>* rows) {
+    LocalSequenceEstimator local(estimator);
+    std::vector<PersonSequence*> each = {&people[0], &people[1]};
+    AppendSequencesJob job;
+    job.estimator = &local;
+    job.frames = frames;
+    job.people = each;
+    job.refiner = refiner.get();
+    job.camera = kCamera;
+    job.on_frame = [&](size_t k, size_t, const PoseEstimate&, bool, const std::array<double, canonical::kChannelCount>* pose) {
+      rows[k].push_back(pose ? std::vector<double>(pose->begin(), pose->end()) : std::vector<double>());
+    };
+    return job.Run();
+  };
+  std::vector<PersonSequence> whole = fresh(), pieces = fresh();
+  std::vector<std::vector<double>> whole_rows[2], piece_rows[2];
+  ASSERT_TRUE(run(whole, both, whole_rows).ok());
+  const size_t cuts[] = {0, 7, 20, 21, 40};
+  for (size_t c = 0; c < std::size(cuts); ++c) {
+    std::vector<PersonFrames> chunk;
+    for (const PersonFrames& p : both) chunk.push_back(Slice(p, std::min(cuts[c], p.source.size()),
+                                                            c + 1 < std::size(cuts) ? std::min(cuts[c + 1], p.source.size()) : p.source.size()));
+    const Status s = run(pieces, chunk, piece_rows);
+    ASSERT_TRUE(s.ok()) << s.message();
+  }
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(piece_rows[k], whole_rows[k]) << "person " << k << ": the live rows";
+    EXPECT_EQ(pieces[k].motion.Finish().frames, whole[k].motion.Finish().frames) << "person " << k;
+  }
+  EXPECT_NE(whole[0].motion.Finish().frames, whole[1].motion.Finish().frames) << "two people, two motions";
+}
+
+TEST(AppendSequencesJob, EstimatesEachPersonsProportionsOnceFromItsFirstFrames) {
+  const PersonFrames walk = MainPersonFrames(*TrackSequence(MakeTwoPeople(30, true).frames, kCamera, 0.1f, TrackerOptions{}, "s"));
+  const Estimator estimator(testing_models::SmallModel());
+  const std::shared_ptr<const Refiner> refiner = BodyRefiner();
+  LocalSequenceEstimator local(estimator);
+  PersonSequence person = *PersonSequence::Create(TemporalOptions{}, 30, estimator.model());
+  PersonSequence* const each = &person;
+  const PersonFrames first = Slice(walk, 0, 20), rest = Slice(walk, 20, 30);
+  AppendSequencesJob job;
+  job.estimator = &local;
+  job.frames = {&first, 1};
+  job.people = {&each, 1};
+  job.refiner = refiner.get();
+  job.camera = kCamera;
+  job.estimate_proportions = true;
+  ASSERT_TRUE(job.Run().ok());
+  ASSERT_TRUE(person.fit.has_value());
+  EXPECT_EQ(person.fit->frames, 20) << "every frame of the first append";
+  ASSERT_TRUE(person.own);
+  const std::shared_ptr<const Refiner> own = person.own;
+  job.frames = {&rest, 1};
+  ASSERT_TRUE(job.Run().ok());
+  EXPECT_EQ(person.own, own) << "kept for the later frames";
+  EXPECT_EQ(person.fit->frames, 20);
+  EXPECT_EQ(person.motion.frames(), 30);
+}
+
+TEST(AppendSequencesJob, RefusesInputsThatBreakItsContract) {
+  const Estimator estimator(testing_models::SmallModel());
+  LocalSequenceEstimator local(estimator);
+  PersonSequence person = *PersonSequence::Create(TemporalOptions{}, 30, estimator.model());
+  PersonSequence* twice[] = {&person, &person};
+  const std::vector<Keypoints2D> walk = testing_models::WalkKeypoints(2);
+  const PersonFrames good{walk, {0, -1, 1}};
+  const PersonFrames pair[] = {good, good};
+  auto refused = [&](AppendSequencesJob job, const std::string& says) {
+    const Status s = job.Run();
+    EXPECT_FALSE(s.ok()) << says;
+    EXPECT_NE(s.message().find(says), std::string::npos) << s.message();
+  };
+  PersonSequence* one = &person;
+  AppendSequencesJob job;
+  job.frames = {&good, 1};
+  job.people = {&one, 1};
+  refused(job, "no estimator");
+  job.estimator = &local;
+  job.estimate_proportions = true;
+  refused(job, "needs a refiner");
+  job.estimate_proportions = false;
+  job.people = twice;
+  job.frames = pair;
+  refused(job, "person 1 has the sequence of an earlier person");
+  const PersonFrames skips{walk, {1, 0}}, unshown{walk, {0, -1}};
+  job.people = {&one, 1};
+  job.frames = {&skips, 1};
+  refused(job, "person 0 frame 0 shows point 1, expected -1 or 0");
+  job.frames = {&unshown, 1};
+  refused(job, "person 0 has 2 points, 1 of them shown");
+  EXPECT_EQ(person.motion.frames(), 0) << "nothing appended by a refused job";
+  job.frames = {&good, 1};
+  EXPECT_TRUE(job.Run().ok());
+  EXPECT_EQ(person.motion.frames(), 3);
 }
 
 }  // namespace

@@ -319,22 +319,20 @@ Result<DetectionFrames> ParseDetections(const std::vector<const json*>& frames, 
   }
   const bool normalized = ResolveCoordinates(reading.coordinates, found) == Coordinates::kNormalized;
   DetectionFrames out;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    std::vector<Keypoints2D> points;
-    std::vector<int> ids;
-    for (size_t k = 0; k < people[i].people.size(); ++k) {
-      DetectedPerson& person = people[i].people[k];
+  for (size_t i = 0; i < people.size(); ++i) {
+    KeypointFrame& frame = people[i];
+    frame.frame_number = static_cast<int>(i);  // the request's own numbering
+    for (DetectedPerson& person : frame.people) {
       if (normalized) NormalizedToPixels(reading.camera.width, reading.camera.height, &person);
-      const std::string where = FrameWhere(i, frames.size()) + (several[i] ? " person " + std::to_string(k) : "");
-      Result<Keypoints2D> p = ToInternal(person, reading.camera, reading.threshold, where);
-      if (!p.ok()) return p.status();
-      points.push_back(*p);
-      ids.push_back(person.detector_id);
     }
-    out.selected.push_back(SelectMainPerson(people[i]));
-    out.points.push_back(std::move(points));
-    out.detector_ids.push_back(std::move(ids));
+    out.selected.push_back(SelectMainPerson(frame));
   }
+  const auto name = [&](size_t frame, size_t person) {
+    return FrameWhere(frame, frames.size()) + (several[frame] ? " person " + std::to_string(person) : "");
+  };
+  Result<PeopleFrames> mapped = MapPeopleJob{people, reading.camera, reading.threshold, "request", name}.Run();
+  if (!mapped.ok()) return mapped.status();
+  static_cast<PeopleFrames&>(out) = std::move(*mapped);
   return out;
 }
 

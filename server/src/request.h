@@ -38,6 +38,7 @@
 #include "mocapnet/camera.h"
 #include "mocapnet/keypoint_json.h"
 #include "mocapnet/keypoints.h"
+#include "mocapnet/multi_person.h"
 #include "mocapnet/status.h"
 #include "mocapnet/refine.h"
 #include "mocapnet/temporal.h"
@@ -78,12 +79,10 @@ struct FrameReading {
 Result<ParsedFrames> ParseFrames(const std::vector<const json*>& frames, const FrameReading& reading);
 
 // Every person of every frame, internal format, in the order given
+// (mocapnet/multi_person.h, MapPeopleJob), and each frame's stateless choice
 // (ParseFrames is SelectedPeople(ParseDetections(...))).
-struct DetectionFrames {
-  std::vector<std::vector<Keypoints2D>> points;  // [frame][detection]
-  std::vector<std::vector<int>> detector_ids;    // [frame][detection], -1: none
-  std::vector<int> selected;                     // [frame]: SelectMainPerson's detection, or -1
-  int frames() const { return static_cast<int>(points.size()); }
+struct DetectionFrames : PeopleFrames {
+  std::vector<int> selected;  // [frame]: SelectMainPerson's detection, or -1
 };
 // Errors name the frame and, for frames of several people, the person
 // ("frames[3] person 1 body point 7 (lwrist) x is NaN").

@@ -1,14 +1,58 @@
 #include "tracked_motion.h"
 
 #include <algorithm>
+#include <cassert>
 #include <map>
 
 namespace mocapnet::server {
 
+namespace {
+
+// The sequence path's networks: the server's batcher.
+class Batched final : public SequenceEstimator {
+ public:
+  explicit Batched(BatchingEstimator& batcher) : batcher_(batcher) {}
+  const PoseModel& model() const override { return batcher_.estimator().model(); }
+  void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) override {
+    batcher_.EstimateHeadings(frames, out);
+  }
+  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes) override {
+    batcher_.Estimate(frames, out, classes);
+  }
+
+ private:
+  BatchingEstimator& batcher_;
+};
+
+// The networks' results recorded as a person's frames were appended,
+// replayed: the same frames give the same headings, and with the classes
+// the same hysteresis chooses again, the same estimates.
+class Replayed final : public SequenceEstimator {
+ public:
+  Replayed(const PoseModel& model, std::span<const Estimator::Heading> headings, std::span<const PoseEstimate> network)
+      : model_(model), headings_(headings), network_(network) {}
+  const PoseModel& model() const override { return model_; }
+  void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) override {
+    (void)frames;
+    std::copy(headings_.begin(), headings_.begin() + out.size(), out.begin());
+  }
+  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes) override {
+    (void)frames, (void)classes;
+    std::copy(network_.begin(), network_.begin() + out.size(), out.begin());
+  }
+
+ private:
+  const PoseModel& model_;
+  std::span<const Estimator::Heading> headings_;
+  std::span<const PoseEstimate> network_;
+};
+
+}  // namespace
+
 Result<TrackedMotion> TrackedMotion::Create(PeopleMode mode, const TemporalOptions& temporal, double fps,
                                             const PoseModel& model, std::shared_ptr<const Refiner> refiner,
                                             const Camera& camera) {
-  Result<SequenceMotion> check = SequenceMotion::Create(temporal, fps, model);
+  Result<PersonSequence> check = PersonSequence::Create(temporal, fps, model);
   if (!check.ok()) return check.status();
   return TrackedMotion(mode, temporal, fps, model, std::move(refiner), camera);
 }
@@ -25,9 +69,9 @@ TrackedMotion::Person& TrackedMotion::PersonFor(int track) {
   if (people_.size() <= slot) people_.resize(slot + 1);
   if (!people_[slot]) {
     // The options were validated by Create, so this cannot fail.
-    Result<SequenceMotion> motion = SequenceMotion::Create(temporal_, fps_, *model_);
-    people_[slot] = std::make_unique<Person>(Person{std::move(*motion), {}});
-    people_[slot]->motion.SetFloor(floor_);
+    Result<PersonSequence> sequence = PersonSequence::Create(temporal_, fps_, *model_);
+    people_[slot] = std::make_unique<Person>(Person{std::move(*sequence), {}, {}, {}, {}});
+    people_[slot]->sequence.motion.SetFloor(floor_);
   }
   return *people_[slot];
 }
@@ -35,7 +79,7 @@ TrackedMotion::Person& TrackedMotion::PersonFor(int track) {
 void TrackedMotion::SetFloor(bool on) {
   floor_ = on;
   for (const std::unique_ptr<Person>& p : people_) {
-    if (p) p->motion.SetFloor(on);
+    if (p) p->sequence.motion.SetFloor(on);
   }
 }
 
@@ -100,58 +144,51 @@ int TrackedMotion::PersonFramesAdded(const DetectionFrames& frames) const {
 std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& frames, BatchingEstimator& batcher) {
   int started = 0;
   std::vector<Share> shares = Plan(mode_, &tracker_, &next_frame_, frames, &started, &first_main_);
-  // Every person's points in one list: one forward pass serves everyone.
-  std::vector<Keypoints2D> points;
-  std::vector<size_t> first;
-  for (const Share& s : shares) {
-    first.push_back(points.size());
-    points.insert(points.end(), s.frames.points.begin(), s.frames.points.end());
+  std::vector<PersonFrames> inputs;
+  std::vector<PersonSequence*> sequences;
+  std::vector<Person*> owners;
+  for (Share& s : shares) {
+    inputs.push_back(std::move(s.frames));
+    owners.push_back(&PersonFor(s.track));
+    sequences.push_back(&owners.back()->sequence);
   }
-  std::vector<Estimator::Heading> headings(points.size());
-  batcher.EstimateHeadings(points, headings);
-  std::vector<int> classes(points.size());
-  for (size_t k = 0; k < shares.size(); ++k) {
-    const size_t n = shares[k].frames.points.size();
-    PersonFor(shares[k].track).motion.ChooseClasses({headings.data() + first[k], n}, {classes.data() + first[k], n});
-  }
-  std::vector<PoseEstimate> estimates(points.size());
-  batcher.Estimate(points, estimates, classes);
   std::vector<Output> out;
-  for (size_t k = 0; k < shares.size(); ++k) {
-    const Share& s = shares[k];
-    Person& person = PersonFor(s.track);
-    const size_t n = s.frames.points.size();
-    const std::span<PoseEstimate> mine{estimates.data() + first[k], n};
-    const std::span<const Keypoints2D> my_points{points.data() + first[k], n};
-    if (proportions_at_finish_ && refiner_) {
+  Batched networks(batcher);
+  AppendSequencesJob job;
+  job.estimator = &networks;
+  job.frames = inputs;
+  job.people = sequences;
+  job.refiner = refiner_.get();
+  job.camera = camera_;
+  job.estimate_proportions = refiner_ && estimate_proportions_;
+  if (proportions_at_finish_ && refiner_) {
+    job.on_estimated = [&](size_t k, std::span<const Estimator::Heading> headings, std::span<const PoseEstimate> network) {
+      Person& person = *owners[k];
       const int offset = static_cast<int>(person.points.size());
-      person.points.insert(person.points.end(), my_points.begin(), my_points.end());
-      person.network.insert(person.network.end(), mine.begin(), mine.end());
-      person.headings.insert(person.headings.end(), headings.begin() + first[k], headings.begin() + first[k] + n);
-      for (int f : s.frames.source) person.source.push_back(f < 0 ? -1 : f + offset);
-    }
-    if (refiner_ && estimate_proportions_ && !person.fit && n > 0) {
-      // Estimated before this person's frames are refined, from the networks' estimates (as EstimateSequences).
-      person.fit = refiner_->EstimateProportions(my_points, camera_, mine);
-      Result<std::shared_ptr<const Refiner>> own = refiner_->WithProportions(person.fit->proportions);
-      if (own.ok()) person.own = *own;  // the fit keeps its factors within the valid range
-    }
-    if (refiner_) (person.own ? *person.own : *refiner_).RefineSequence(my_points, camera_, mine, &person.refined);
-    size_t entry = 0;
-    person.motion.Append(mine, s.frames.source,
-                         [&](const PoseEstimate& frame, bool no_person,
-                             const std::array<double, canonical::kChannelCount>* row) {
-                           const size_t e = entry++;
-                           if (!s.shown[e]) return;
-                           Output o;
-                           o.frame = s.frame_of[e];
-                           o.person = s.track;
-                           o.no_person = no_person;
-                           o.estimate = frame;
-                           if (row) o.row = *row;
-                           out.push_back(std::move(o));
-                         });
-    if (mode_ == PeopleMode::kAll) person_frames_ += static_cast<int>(s.frames.source.size());
+      person.points.insert(person.points.end(), inputs[k].points.begin(), inputs[k].points.end());
+      person.network.insert(person.network.end(), network.begin(), network.end());
+      person.headings.insert(person.headings.end(), headings.begin(), headings.end());
+      for (int f : inputs[k].source) person.source.push_back(f < 0 ? -1 : f + offset);
+    };
+  }
+  job.on_frame = [&](size_t k, size_t entry, const PoseEstimate& frame, bool no_person,
+                     const std::array<double, canonical::kChannelCount>* row) {
+    const Share& s = shares[k];
+    if (!s.shown[entry]) return;
+    Output o;
+    o.frame = s.frame_of[entry];
+    o.person = s.track;
+    o.no_person = no_person;
+    o.estimate = frame;
+    if (row) o.row = *row;
+    out.push_back(std::move(o));
+  };
+  // Valid by construction (Plan's shares, one sequence per track), so this cannot fail.
+  const Status appended = job.Run();
+  assert(appended.ok());
+  (void)appended;
+  for (const PersonFrames& p : inputs) {
+    if (mode_ == PeopleMode::kAll) person_frames_ += static_cast<int>(p.source.size());
   }
   if (mode_ == PeopleMode::kMain) person_frames_ += frames.frames();
   person_frames_ += mode_ == PeopleMode::kAll ? started : 0;
@@ -165,23 +202,29 @@ Motion TrackedMotion::Finish(const SequenceMotion& motion, FloorEstimate* floor,
                             std::optional<ProportionFit>* fit) const {
   const Person* owner = nullptr;
   for (const auto& p : people_) {
-    if (p && &p->motion == &motion) owner = p.get();
+    if (p && &p->sequence.motion == &motion) owner = p.get();
   }
   if (!proportions_at_finish_ || !refiner_ || !owner) return motion.Finish(floor);
-  // The whole sequence as EstimateSequences sees it: proportions from the
-  // networks' estimates, then every frame refined in order through them.
-  const ProportionFit estimated = refiner_->EstimateProportions(owner->points, camera_, owner->network);
-  if (fit) *fit = estimated;
-  Result<std::shared_ptr<const Refiner>> own = refiner_->WithProportions(estimated.proportions);
-  std::vector<PoseEstimate> refined = owner->network;
-  RefineSequenceState state;
-  (own.ok() ? **own : *refiner_).RefineSequence(owner->points, camera_, refined, &state);
-  Result<SequenceMotion> replay = SequenceMotion::Create(temporal_, fps_, *model_);  // validated by Create
-  replay->SetFloor(motion.floor());
-  std::vector<int> classes(owner->headings.size());
-  replay->ChooseClasses(owner->headings, classes);  // the same hysteresis path, so the same held classes
-  replay->Append(refined, owner->source);
-  return replay->Finish(floor);
+  // The whole sequence again through the sequence path, as EstimateSequences
+  // sees it: proportions from the networks' estimates, then every frame
+  // refined in order through them, filtered and appended.
+  Result<PersonSequence> replay = PersonSequence::Create(temporal_, fps_, *model_);  // validated by Create
+  replay->motion.SetFloor(motion.floor());
+  Replayed networks(*model_, owner->headings, owner->network);
+  const PersonFrames frames{owner->points, owner->source};
+  PersonSequence* const sequence = &*replay;
+  AppendSequencesJob job;
+  job.estimator = &networks;
+  job.frames = {&frames, 1};
+  job.people = {&sequence, 1};
+  job.refiner = refiner_.get();
+  job.camera = camera_;
+  job.estimate_proportions = true;
+  const Status replayed = job.Run();  // the frames as recorded: valid
+  assert(replayed.ok());
+  (void)replayed;
+  if (fit && replay->fit) *fit = *replay->fit;
+  return replay->motion.Finish(floor);
 }
 
 std::vector<int> TrackedMotion::confirmed() const {
@@ -198,7 +241,7 @@ const SequenceMotion* TrackedMotion::person(int id) const {
       !tracker_.confirmed(id)) {
     return nullptr;
   }
-  return &people_[id]->motion;
+  return &people_[id]->sequence.motion;
 }
 
 }  // namespace mocapnet::server

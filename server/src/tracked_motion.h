@@ -19,11 +19,12 @@
 //
 // The frames of a track's gap are appended to its motion (as frames without
 // a person) only when the track is matched again, so a motion ends at its
-// track's last match, as TrackFrames does. Each Append estimates every
-// detection it outputs, of every person, in one batched pass
-// (BatchingEstimator) while each person keeps its own SequenceMotion and
-// refinement state, so a person's motion equals EstimateSequences' however
-// the frames are split.
+// track's last match, as TrackFrames does. Each Append is one
+// AppendSequencesJob (mocapnet/multi_person.h, the sequence path of
+// `mocapnet convert`) over the shares of its frames, every detection of
+// every person estimated in one batched pass (BatchingEstimator), each
+// person continuing its own PersonSequence, so a person's motion equals
+// EstimateSequences' however the frames are split.
 //
 // Person-frames (`person_frames()`): the frames every motion holds, plus one
 // per track started (its tracker and filter state); the session limit bounds
@@ -96,7 +97,7 @@ class TrackedMotion {
   // `fit`, if set, gets the proportions estimated for it (when estimated).
   Motion Finish(const SequenceMotion& motion, FloorEstimate* floor, std::optional<ProportionFit>* fit = nullptr) const;
   // The main person's fit (kMain), once estimated.
-  const std::optional<ProportionFit>& main_proportions() const { return people_.front()->fit; }
+  const std::optional<ProportionFit>& main_proportions() const { return people_.front()->sequence.fit; }
   PeopleMode mode() const { return mode_; }
   int frames() const { return tracker_.frames(); }
   int person_frames() const { return person_frames_; }
@@ -106,7 +107,7 @@ class TrackedMotion {
   int first_main() const { return first_main_; }
 
   // kMain: the motion.
-  const SequenceMotion& main() const { return people_.front()->motion; }
+  const SequenceMotion& main() const { return people_.front()->sequence.motion; }
   // kAll: the confirmed track ids, by first appearance.
   std::vector<int> confirmed() const;
   // kAll: a confirmed track's motion, or nullptr.
@@ -114,10 +115,7 @@ class TrackedMotion {
 
  private:
   struct Person {
-    SequenceMotion motion;
-    RefineSequenceState refined;
-    std::shared_ptr<const Refiner> own;  // the refiner through this person's estimated proportions
-    std::optional<ProportionFit> fit;    // set once estimated
+    PersonSequence sequence;
     // SetProportionsAtFinish: every frame as appended, the networks' estimates unrefined.
     std::vector<Keypoints2D> points;
     std::vector<PoseEstimate> network;

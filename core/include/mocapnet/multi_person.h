@@ -1,24 +1,37 @@
 // Several people in one sequence: detector frames -> tracks (tracking.h) ->
 // one complete motion per person, and the single-person sequence that
-// follows the main performer.
+// follows the main performer. The one sequence path of `mocapnet convert`,
+// the server (one-shot conversions and streaming sessions) and so of the
+// client, in two jobs with explicit inputs (each validates them first):
 //
-//   tracked = TrackSequence(frames, camera, threshold, tracker_options, where)
-//   MainPersonFrames(tracked)          // one entry per frame: the default output
-//   TrackFrames(tracked, id)           // the frames of one track, first to last
-//   EstimateSequences(estimator, temporal, fps, {frames...}, progress, refinement)
+//   MapPeopleJob{frames, camera, threshold, source}.Run()   // a document's people -> PeopleFrames
+//   TrackSequence(people, tracker_options)                  // -> tracks, the main performer
+//   MainPersonFrames(tracked) / TrackFrames(tracked, id)    // -> one PersonFrames per output
+//   AppendSequencesJob{estimator, frames, people, ...}.Run()  // estimate, refine, filter, append
 //
-// EstimateSequences runs the estimator over every person's frames together
-// (shared batches: one forward pass per network for all people of up to
-// kSequenceBatch frames), while each person keeps its own SequenceMotion
-// (hysteresis, filter, hold), so a person's motion is the same as if its
-// frames were converted alone. With a refiner (refine.h), each person's
-// estimates are refined in order (Refiner::RefineSequence, one state per
-// person) before the filter.
+// AppendSequencesJob continues each person's PersonSequence with its next
+// frames, any number at a time: one call with the whole sequence gives the
+// same motion as calls with its frames split anywhere, so a session fed
+// frame by frame writes what `mocapnet convert` writes. It runs the
+// estimator over every person's frames together (shared batches: one
+// forward pass per network for all people), while each person keeps its
+// own SequenceMotion (hysteresis, filter, hold) and refinement state, so a
+// person's motion is the same as if its frames were converted alone. With
+// a refiner (refine.h), each person's estimates are refined in order
+// (Refiner::RefineSequence) before the filter; with estimate_proportions,
+// a person's segment lengths are first estimated from the first frames
+// appended for it (Refiner::EstimateProportions on the networks'
+// estimates) and it is refined through them from then on.
 //
-// Thread safety: pure functions.
+// EstimateSequences is the whole-sequence form: fresh sequences, one job.
+//
+// Thread safety: the free functions and jobs are pure apart from the
+// sequences and estimator they are given (one thread at a time each).
 #pragma once
 
 #include <functional>
+#include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -33,6 +46,33 @@ namespace mocapnet {
 
 inline constexpr int kSequenceBatch = 256;
 
+// Every person of every frame of a document, internal format
+// (keypoints.h), in the document's order.
+struct PeopleFrames {
+  std::vector<int> frame_numbers;                // [frame]: as read (file names, CSV frameNumber); may be empty
+  std::vector<std::vector<Keypoints2D>> points;  // [frame][detection]
+  std::vector<std::vector<int>> detector_ids;    // [frame][detection]: the detector's identity, -1 none
+  int frames() const { return static_cast<int>(points.size()); }
+};
+
+// A document's people (pixels, as the readers of keypoint_io.h give them)
+// to internal frames (ToInternal). Validate() checks the camera (frame size
+// and lens) and the threshold ((0, 1]), naming `source`; Run() validates,
+// then maps every detection, its errors naming the detection: by `name`
+// if set (frame index, person index in the frame), else
+// "<source> frame <frame_number> person <k>". Nothing is dropped: a frame
+// without people stays a frame without people.
+struct MapPeopleJob {
+  std::span<const KeypointFrame> frames;
+  Camera camera;
+  float confidence_threshold = keypoints::kDefaultConfidenceThreshold;
+  std::string source;
+  std::function<std::string(size_t frame, size_t person)> name;
+
+  Status Validate() const;
+  Result<PeopleFrames> Run() const;
+};
+
 struct TrackedSequence {
   std::vector<int> frame_numbers;                // per frame, as read (file names, CSV frameNumber)
   std::vector<std::vector<Keypoints2D>> points;  // [frame][detection], internal format
@@ -42,8 +82,9 @@ struct TrackedSequence {
   std::vector<int> people;                       // the confirmed track ids, by first appearance: person k
 };
 
-// Maps every detection (ToInternal; errors name `where`, the frame number
-// and the person's index in its frame) and tracks the frames in order.
+// Tracks the frames in order (tracking.h); errors: invalid options.
+Result<TrackedSequence> TrackSequence(PeopleFrames people, const TrackerOptions& options);
+// MapPeopleJob{frames, camera, confidence_threshold, where}, then the above.
 Result<TrackedSequence> TrackSequence(const std::vector<KeypointFrame>& frames, const Camera& camera,
                                       float confidence_threshold, const TrackerOptions& options,
                                       const std::string& where);
@@ -61,18 +102,87 @@ PersonFrames MainPersonFrames(const TrackedSequence& tracked);
 // track was not matched (a bridged gap).
 PersonFrames TrackFrames(const TrackedSequence& tracked, int track);
 
-// One SequenceMotion per person, every frame appended (Finish() gives the
-// BVH motion, assembler() the counts). `progress`, if set, is called after
-// each batch with the frames estimated so far and the total.
+// What runs the networks for AppendSequencesJob: the Estimator on the
+// calling thread (LocalSequenceEstimator), the server's batcher, or a
+// replay of recorded results. The estimator's results do not depend on how
+// frames are batched (estimator.h), so every implementation gives the same
+// numbers. A job calls EstimateHeadings once, then Estimate once, each over
+// every person's frames of the job concatenated in order.
+class SequenceEstimator {
+ public:
+  virtual ~SequenceEstimator() = default;
+  virtual const PoseModel& model() const = 0;
+  // out.size() == frames.size(): Estimator::EstimateHeadings.
+  virtual void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) = 0;
+  // out.size() == frames.size(), classes as Estimator::Estimate.
+  virtual void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
+                        std::span<const int> classes) = 0;
+};
+
+// The Estimator in batches of kSequenceBatch frames on the calling thread.
+// `progress`, if set, is called after each Estimate batch with the frames
+// estimated so far and the total of that call.
 using EstimateProgress = std::function<void(int done, int total)>;
-// The refinement of every person's estimates: `refiner` null for none;
-// `camera` the one the points were mapped with; `stats`, if set, gets one
-// entry per estimated frame, person after person. With
-// `estimate_proportions`, each person's segment lengths are first estimated
-// from its own frames (Refiner::EstimateProportions on the networks'
-// estimates) and its frames refined through them; `proportions`, if set,
-// gets one fit per person (the refiner's own proportions, not estimated,
-// without).
+class LocalSequenceEstimator final : public SequenceEstimator {
+ public:
+  explicit LocalSequenceEstimator(const Estimator& estimator, EstimateProgress progress = {})
+      : estimator_(estimator), progress_(std::move(progress)) {}
+  const PoseModel& model() const override { return estimator_.model(); }
+  void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) override;
+  void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes) override;
+
+ private:
+  const Estimator& estimator_;
+  EstimateProgress progress_;
+  Estimator::Workspace ws_;
+};
+
+// One person's sequence so far: what its next frames continue.
+struct PersonSequence {
+  // Validates the options and fps (SequenceMotion::Create); the model must outlive it.
+  static Result<PersonSequence> Create(const TemporalOptions& options, double fps, const PoseModel& model);
+
+  SequenceMotion motion;
+  RefineSequenceState refined;         // the refinement's previous frame
+  std::shared_ptr<const Refiner> own;  // the refiner through this person's estimated proportions
+  std::optional<ProportionFit> fit;    // set once estimated (estimate_proportions)
+};
+
+// Appends frames[k] to people[k] for every k. Inputs, checked by Validate():
+// an estimator; as many distinct, non-null sequences as PersonFrames, each
+// of whose source entries is -1 (no person) or the next of its points (each
+// point once, in order, as MainPersonFrames and TrackFrames give them);
+// estimate_proportions only with a refiner. Outputs, all optional: `stats`
+// gets one entry per point, person after person (with a refiner);
+// on_estimated gets each person's headings and network estimates before
+// refinement (what a later replay of the same frames needs); on_frame gets
+// every appended frame as SequenceMotion::Append reports it, person after
+// person, `entry` indexing frames[person].source.
+struct AppendSequencesJob {
+  SequenceEstimator* estimator = nullptr;
+  std::span<const PersonFrames> frames;
+  std::span<PersonSequence* const> people;
+  const Refiner* refiner = nullptr;  // null: no refinement
+  Camera camera;                     // the one the points were mapped with (the refinement's)
+  bool estimate_proportions = false;
+
+  std::vector<RefineStats>* stats = nullptr;
+  std::function<void(size_t person, std::span<const Estimator::Heading> headings,
+                     std::span<const PoseEstimate> network)> on_estimated;
+  std::function<void(size_t person, size_t entry, const PoseEstimate& frame, bool no_person,
+                     const std::array<double, canonical::kChannelCount>* pose)> on_frame;
+
+  Status Validate() const;
+  Status Run() const;
+};
+
+// One SequenceMotion per person, every frame appended (Finish() gives the
+// BVH motion, assembler() the counts): fresh PersonSequences and one
+// AppendSequencesJob. `refinement`: `refiner` null for none; `camera` the
+// one the points were mapped with; `stats`, if set, gets one entry per
+// estimated frame, person after person; with `estimate_proportions`,
+// `proportions`, if set, gets one fit per person (the refiner's own
+// proportions, not estimated, without).
 struct SequenceRefinement {
   const Refiner* refiner = nullptr;
   Camera camera;

@@ -1,12 +1,14 @@
 // Remote streaming sessions: the frames a client sends, the requests of
 // the session operations and the rows the server answers.
 //
-// A SentFrame is what one input frame becomes on the wire: the main person
-// of the frame (SelectMainPerson, as `mocapnet convert` picks it) in pixels,
-// or no person. ReadFramesToSend reads a keypoint file or folder with the
-// project's readers and checks every frame the way `mocapnet convert` does
-// (ToInternal), so bad input fails before anything is sent and with the
-// same message.
+// A SentFrame is what one input frame becomes on the wire: every person
+// of the frame in pixels (none: no person), with the detector's identity,
+// so the server tracks them and picks the main performer exactly as
+// `mocapnet convert` does with the same file. ReadFramesToSend reads a
+// keypoint file or folder with the project's readers and maps every person
+// through the sequence path's MapPeopleJob (mocapnet/multi_person.h), as
+// `mocapnet convert` does, so bad input fails before anything is sent and
+// with the same message.
 //
 // Thread safety: pure functions and plain values.
 #pragma once
@@ -25,7 +27,7 @@
 
 namespace mocapnet::client {
 
-using SentFrame = std::optional<DetectedPerson>;  // nullopt: no person in the frame
+using SentFrame = std::vector<DetectedPerson>;  // the frame's people; empty: no person in the frame
 
 struct FrameSource {
   std::string path;  // OpenPose JSON file or folder, MMPose predictions JSON, or MocapNET CSV
@@ -57,7 +59,8 @@ struct SessionSettings {
   std::optional<BodyProportions> proportions;
 };
 
-// The request bodies.
+// The request bodies. A frame of one person without a detector identity
+// is sent as {"body": ...}, any other as {"people": [...]} (proto/openapi.yaml).
 nlohmann::json FramesJson(std::span<const SentFrame> frames);
 // A request's "camera": {fx, fy, cx, cy} in pixels.
 nlohmann::json CameraJson(const Camera& camera);
