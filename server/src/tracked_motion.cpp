@@ -33,12 +33,12 @@ class Replayed final : public SequenceEstimator {
       : model_(model), headings_(headings), network_(network) {}
   const PoseModel& model() const override { return model_; }
   void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) override {
-    (void)frames;
-    std::copy(headings_.begin(), headings_.begin() + out.size(), out.begin());
+    (void)frames;  // the recorded ones, one heading each
+    std::copy_n(headings_.begin(), std::min(out.size(), headings_.size()), out.begin());
   }
   void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes) override {
-    (void)frames, (void)classes;
-    std::copy(network_.begin(), network_.begin() + out.size(), out.begin());
+    (void)frames, (void)classes;  // estimated with the classes the replay chooses again
+    std::copy_n(network_.begin(), std::min(out.size(), network_.size()), out.begin());
   }
 
  private:
