@@ -70,7 +70,7 @@ TrackedMotion::Person& TrackedMotion::PersonFor(int track) {
   if (!people_[slot]) {
     // The options were validated by Create, so this cannot fail.
     Result<PersonSequence> sequence = PersonSequence::Create(temporal_, fps_, *model_);
-    people_[slot] = std::make_unique<Person>(Person{std::move(*sequence), {}, {}, {}, {}});
+    people_[slot] = std::make_unique<Person>(Person{std::move(*sequence), {}, {}, {}});
     people_[slot]->sequence.motion.SetFloor(floor_);
   }
   return *people_[slot];
@@ -164,11 +164,12 @@ std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& 
   if (proportions_at_finish_ && refiner_) {
     job.on_estimated = [&](size_t k, std::span<const Estimator::Heading> headings, std::span<const PoseEstimate> network) {
       Person& person = *owners[k];
-      const int offset = static_cast<int>(person.points.size());
-      person.points.insert(person.points.end(), inputs[k].points.begin(), inputs[k].points.end());
+      PersonFrames& recorded = person.recorded;
+      const int offset = static_cast<int>(recorded.points.size());
+      recorded.points.insert(recorded.points.end(), inputs[k].points.begin(), inputs[k].points.end());
+      for (int f : inputs[k].source) recorded.source.push_back(f < 0 ? -1 : f + offset);
       person.network.insert(person.network.end(), network.begin(), network.end());
       person.headings.insert(person.headings.end(), headings.begin(), headings.end());
-      for (int f : inputs[k].source) person.source.push_back(f < 0 ? -1 : f + offset);
     };
   }
   job.on_frame = [&](size_t k, size_t entry, const PoseEstimate& frame, bool no_person,
@@ -211,11 +212,10 @@ Motion TrackedMotion::Finish(const SequenceMotion& motion, FloorEstimate* floor,
   Result<PersonSequence> replay = PersonSequence::Create(temporal_, fps_, *model_);  // validated by Create
   replay->motion.SetFloor(motion.floor());
   Replayed networks(*model_, owner->headings, owner->network);
-  const PersonFrames frames{owner->points, owner->source};
   PersonSequence* const sequence = &*replay;
   AppendSequencesJob job;
   job.estimator = &networks;
-  job.frames = {&frames, 1};
+  job.frames = {&owner->recorded, 1};
   job.people = {&sequence, 1};
   job.refiner = refiner_.get();
   job.camera = camera_;

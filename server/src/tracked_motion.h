@@ -117,10 +117,9 @@ class TrackedMotion {
   struct Person {
     PersonSequence sequence;
     // SetProportionsAtFinish: every frame as appended, the networks' estimates unrefined.
-    std::vector<Keypoints2D> points;
+    PersonFrames recorded;
     std::vector<PoseEstimate> network;
     std::vector<Estimator::Heading> headings;
-    std::vector<int> source;
   };
   // One person's share of an Append: its frames and which frames they are.
   struct Share {
