@@ -10,6 +10,12 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Clang checks the thread-safety annotations (mocapnet/thread_annotations.h)
+# of every build it compiles; scripts/tsan.sh makes their warnings errors.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  add_compile_options(-Wthread-safety)
+endif()
+
 # The fuzz build (fuzz/, scripts/fuzz.sh) is a separate clang configuration:
 # libFuzzer targets with AddressSanitizer and UndefinedBehaviorSanitizer,
 # -O1 -g instead of the flags below, and nothing else of the project.

@@ -69,6 +69,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/refine_test.cpp
     src/proportions_test.cpp
     src/assignment_test.cpp
+    src/thread_annotations_test.cpp
     src/tracking_test.cpp
     src/multi_person_test.cpp
     src/floor_test.cpp

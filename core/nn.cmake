@@ -40,6 +40,7 @@ target_compile_options(mocapnet_nn_offline PRIVATE -ffp-contract=off)
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(nn_tests
+    ${MOCAPNET_CORE_DIR}/src/status_test.cpp
     ${MOCAPNET_CORE_DIR}/src/tensor_file_test.cpp
     ${MOCAPNET_CORE_DIR}/src/mlp_bank_test.cpp
     ${MOCAPNET_CORE_DIR}/src/offline/mlp_trainer_test.cpp

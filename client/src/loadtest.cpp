@@ -100,12 +100,12 @@ class Worker {
         ++out->errors[e.Kind()];
       }
     }
-    if (o_.sessions) (void)CloseSession(*connection_, session_);
+    if (o_.sessions) CloseSession(*connection_, session_).IgnoreError();  // best effort: else it expires
   }
 
  private:
   Status Reopen() {
-    if (!session_.empty()) (void)CloseSession(*connection_, session_);
+    if (!session_.empty()) CloseSession(*connection_, session_).IgnoreError();  // best effort: else it expires
     SessionSettings s{o_.width, o_.height, 30.0, o_.lambda, std::nullopt};
     s.camera = o_.camera;
     Result<Reply> r = connection_->CallOk(OpenSessionRequest(s), "opening a session");

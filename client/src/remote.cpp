@@ -75,7 +75,7 @@ Result<std::string> ConvertRemotely(const Endpoint& endpoint, const ClientOption
   }
   pipeline->reset();  // the appends in flight finish first
   Result<std::string> bvh = failure.ok() ? FetchSessionBvh(*session->connection, session->id) : Result<std::string>(failure);
-  (void)CloseSession(*session->connection, session->id);  // else it expires on the server
+  CloseSession(*session->connection, session->id).IgnoreError();  // best effort: else it expires on the server
   return bvh;
 }
 
@@ -175,7 +175,7 @@ Result<StreamOutcome> StreamRemotely(const Endpoint& endpoint, const ClientOptio
   if (bvh.ok()) {
     out.bvh = std::move(*bvh);
     out.kept = BvhFrames(out.bvh);
-    (void)CloseSession(*session->connection, session->id);
+    CloseSession(*session->connection, session->id).IgnoreError();  // best effort: else it expires on the server
     return out;
   }
   if (out.failure.ok()) out.failure = bvh.status();

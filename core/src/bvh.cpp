@@ -308,9 +308,8 @@ Result<std::string> ReadWholeFile(const std::string& path) {
 
 Result<Motion> ReadBvhFile(const std::string& path) {
   if (std::filesystem::is_directory(path)) return Status::InvalidArgument(path + ": is a directory, not a BVH file");
-  Result<std::string> text = ReadWholeFile(path);
-  if (!text.ok()) return text.status();
-  return ParseBvh(*text, path);
+  MOCAPNET_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(path));
+  return ParseBvh(text, path);
 }
 
 std::string FormatBvhHierarchy(const Armature& armature) {

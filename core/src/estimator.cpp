@@ -16,6 +16,16 @@ void Grow(std::vector<float>* v, size_t n) {
   if (v->size() < n) v->resize(n);
 }
 
+// The estimator's MlpBank::Forward calls cannot fail: PoseModel::Load checked
+// every bank's shape against the sizes used here (nsdm::kInputSize,
+// keypoints::kInputSize, the channels), and the buffers are grown to them
+// first. A failure is a bug, so it stops the process naming the call.
+void CheckForward(const Status& status, const char* bank) {
+  if (status.ok()) return;
+  std::fprintf(stderr, "Estimator: the %s bank's Forward failed: %s\n", bank, status.ToString().c_str());
+  std::abort();
+}
+
 }  // namespace
 
 Estimator::Estimator(std::shared_ptr<const PoseModel> model) : model_(std::move(model)) {}
@@ -59,7 +69,9 @@ int Estimator::RunOrientation(std::span<const Keypoints2D> frames, Workspace* ws
   }
   if (usable == 0) return 0;
   Grow(&ws->out_heading, 2 * static_cast<size_t>(usable));
-  model_->orientation().heading.Forward({ws->scaled.data(), d, usable}, {ws->out_heading.data(), 2, usable}, &ws->bank);
+  CheckForward(model_->orientation().heading.Forward({ws->scaled.data(), d, usable}, {ws->out_heading.data(), 2, usable},
+                                                    &ws->bank),
+               "orientation");
   for (int i = 0; i < n; ++i) {
     const int row = ws->routed[i];
     if (row < 0) continue;
@@ -124,8 +136,10 @@ void Estimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEsti
       std::copy_n(ws->scaled.data() + static_cast<size_t>(j) * d + nsdm::kFeatureSize, keypoints::kInputSize,
                   ws->raw_part.data() + static_cast<size_t>(j) * keypoints::kInputSize);
     }
-    pc.angles.Forward({ws->scaled.data(), d, m}, {ws->out_angles.data(), 2 * e, m}, &ws->bank);
-    pc.position.Forward({ws->raw_part.data(), keypoints::kInputSize, m}, {ws->out_position.data(), 3, m}, &ws->bank);
+    CheckForward(pc.angles.Forward({ws->scaled.data(), d, m}, {ws->out_angles.data(), 2 * e, m}, &ws->bank), "angles");
+    CheckForward(pc.position.Forward({ws->raw_part.data(), keypoints::kInputSize, m}, {ws->out_position.data(), 3, m},
+                                     &ws->bank),
+                 "position");
     for (int i = 0; i < n; ++i) {
       if (class_of[i] != static_cast<int>(k)) continue;
       const int j = order[i];

@@ -340,18 +340,16 @@ Status SetRefineOption(std::string_view field, std::string_view value, RefineOpt
     return Status::Ok();
   }
   if (field == kIterationsField) {
-    Result<double> v = ParseNumber(field, value);
-    if (!v.ok()) return v.status();
-    MOCAPNET_RETURN_IF_ERROR(CheckIterations(*v));
-    options->iterations = static_cast<int>(*v);
+    MOCAPNET_ASSIGN_OR_RETURN(const double v, ParseNumber(field, value));
+    MOCAPNET_RETURN_IF_ERROR(CheckIterations(v));
+    options->iterations = static_cast<int>(v);
     return Status::Ok();
   }
   for (const NumberField& f : kNumberFields) {
     if (f.name != field) continue;
-    Result<double> v = ParseNumber(field, value);
-    if (!v.ok()) return v.status();
-    MOCAPNET_RETURN_IF_ERROR(CheckNumber(f, *v));
-    options->*f.member = *v;
+    MOCAPNET_ASSIGN_OR_RETURN(const double v, ParseNumber(field, value));
+    MOCAPNET_RETURN_IF_ERROR(CheckNumber(f, v));
+    options->*f.member = v;
     return Status::Ok();
   }
   return Status::InvalidArgument("unknown refine option '" + std::string(field) + "'");

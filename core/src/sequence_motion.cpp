@@ -14,9 +14,8 @@ PoseEstimate Nobody() {
 }  // namespace
 
 Result<SequenceMotion> SequenceMotion::Create(const TemporalOptions& options, double fps, const PoseModel& model) {
-  Result<SequenceFilter> filter = SequenceFilter::Create(options, fps, model);
-  if (!filter.ok()) return filter.status();
-  return SequenceMotion(std::move(*filter), fps);
+  MOCAPNET_ASSIGN_OR_RETURN(SequenceFilter filter, SequenceFilter::Create(options, fps, model));
+  return SequenceMotion(std::move(filter), fps);
 }
 
 SequenceMotion::SequenceMotion(SequenceFilter filter, double fps)

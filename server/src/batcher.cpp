@@ -11,10 +11,10 @@ BatchingEstimator::BatchingEstimator(std::shared_ptr<const PoseModel> model, Bat
 
 BatchingEstimator::~BatchingEstimator() {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     stopping_ = true;
   }
-  work_ready_.notify_all();
+  work_ready_.SignalAll();
   for (std::thread& t : workers_) t.join();
 }
 
@@ -29,11 +29,11 @@ void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<
     return;
   }
   Request request{frames, out, classes, std::chrono::steady_clock::now()};
-  std::unique_lock<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   queue_.push_back(&request);
   queued_frames_ += static_cast<int>(frames.size());
-  work_ready_.notify_all();
-  work_done_.wait(lock, [&] { return request.done; });
+  work_ready_.SignalAll();
+  while (!request.done) work_done_.Wait(&mutex_);
 }
 
 void BatchingEstimator::EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) {
@@ -43,7 +43,7 @@ void BatchingEstimator::EstimateHeadings(std::span<const Keypoints2D> frames, st
 }
 
 std::unique_ptr<Estimator::Workspace> BatchingEstimator::TakeWorkspace() {
-  std::lock_guard<std::mutex> lock(pool_mutex_);
+  MutexLock lock(&pool_mutex_);
   if (pool_.empty()) return std::make_unique<Estimator::Workspace>();
   std::unique_ptr<Estimator::Workspace> ws = std::move(pool_.back());
   pool_.pop_back();
@@ -51,17 +51,17 @@ std::unique_ptr<Estimator::Workspace> BatchingEstimator::TakeWorkspace() {
 }
 
 void BatchingEstimator::ReturnWorkspace(std::unique_ptr<Estimator::Workspace> ws) {
-  std::lock_guard<std::mutex> lock(pool_mutex_);
+  MutexLock lock(&pool_mutex_);
   pool_.push_back(std::move(ws));
 }
 
-std::vector<BatchingEstimator::Request*> BatchingEstimator::TakeBatch(std::unique_lock<std::mutex>& lock) {
+std::vector<BatchingEstimator::Request*> BatchingEstimator::TakeBatch() {
   // Wait for more frames while the batch is not full and the oldest request
   // has waited less than max_wait_us.
   const auto deadline = queue_.front()->arrived + std::chrono::microseconds(options_.max_wait_us);
   while (!stopping_ && !queue_.empty() && queued_frames_ < options_.max_batch_frames &&
          std::chrono::steady_clock::now() < deadline) {
-    work_ready_.wait_until(lock, deadline);
+    work_ready_.WaitUntil(&mutex_, deadline);
   }
   std::vector<Request*> batch;
   int frames = 0;
@@ -101,17 +101,17 @@ void BatchingEstimator::RunBatch(const std::vector<Request*>& batch, BatchBuffer
 
 void BatchingEstimator::WorkerLoop() {
   BatchBuffers buffers;
-  std::unique_lock<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   while (true) {
-    work_ready_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+    while (!stopping_ && queue_.empty()) work_ready_.Wait(&mutex_);
     if (queue_.empty()) return;  // stopping, and nothing left to do
-    std::vector<Request*> batch = TakeBatch(lock);
+    std::vector<Request*> batch = TakeBatch();
     if (batch.empty()) continue;  // another worker took them while this one waited
-    lock.unlock();
+    lock.Unlock();
     RunBatch(batch, &buffers);
-    lock.lock();
+    lock.Lock();
     for (Request* r : batch) r->done = true;
-    work_done_.notify_all();
+    work_done_.SignalAll();
   }
 }
 

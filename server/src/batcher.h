@@ -19,17 +19,16 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <span>
 #include <thread>
 #include <vector>
 
 #include "mocapnet/estimator.h"
 #include "mocapnet/server/server.h"
+#include "mocapnet/thread_annotations.h"
 
 namespace mocapnet::server {
 
@@ -58,12 +57,12 @@ class BatchingEstimator {
     std::span<PoseEstimate> out;
     std::span<const int> classes;
     std::chrono::steady_clock::time_point arrived;
-    bool done = false;
+    bool done = false;  // guarded by mutex_
   };
 
   void WorkerLoop();
-  // Takes the requests of the next batch off the queue (lock held).
-  std::vector<Request*> TakeBatch(std::unique_lock<std::mutex>& lock);
+  // Takes the requests of the next batch off the queue.
+  std::vector<Request*> TakeBatch() REQUIRES(mutex_);
   // Buffers a worker reuses from batch to batch.
   struct BatchBuffers {
     Estimator::Workspace ws;
@@ -79,15 +78,15 @@ class BatchingEstimator {
   const BatchingOptions options_;
   const std::function<void(int)> on_batch_;
 
-  std::mutex mutex_;
-  std::condition_variable work_ready_, work_done_;
-  std::deque<Request*> queue_;
-  int queued_frames_ = 0;
-  bool stopping_ = false;
+  Mutex mutex_;
+  CondVar work_ready_, work_done_;
+  std::deque<Request*> queue_ GUARDED_BY(mutex_);
+  int queued_frames_ GUARDED_BY(mutex_) = 0;
+  bool stopping_ GUARDED_BY(mutex_) = false;
   std::vector<std::thread> workers_;
 
-  std::mutex pool_mutex_;  // workspaces of the unbatched path
-  std::vector<std::unique_ptr<Estimator::Workspace>> pool_;
+  Mutex pool_mutex_;  // workspaces of the unbatched path
+  std::vector<std::unique_ptr<Estimator::Workspace>> pool_ GUARDED_BY(pool_mutex_);
 };
 
 }  // namespace mocapnet::server

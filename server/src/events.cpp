@@ -5,8 +5,11 @@
 namespace mocapnet::server {
 
 EventSubscriber::Batch EventSubscriber::Next(std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(mutex_);
-  ready_.wait_for(lock, timeout, [&] { return !queue_.empty() || ended_ || skipped_ > 0; });
+  MutexLock lock(&mutex_);
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (queue_.empty() && !ended_ && skipped_ == 0) {
+    if (!ready_.WaitUntil(&mutex_, deadline)) break;
+  }
   Batch batch;
   batch.events.assign(queue_.begin(), queue_.end());
   queue_.clear();
@@ -18,27 +21,27 @@ EventSubscriber::Batch EventSubscriber::Next(std::chrono::milliseconds timeout) 
 
 void EventSubscriber::Push(const SessionEvent& event) {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     if (queue_.size() >= capacity_) {
       queue_.pop_front();
       ++skipped_;
     }
     queue_.push_back(event);
   }
-  ready_.notify_all();
+  ready_.SignalAll();
 }
 
 void EventSubscriber::End() {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     ended_ = true;
   }
-  ready_.notify_all();
+  ready_.SignalAll();
 }
 
 std::shared_ptr<EventSubscriber> SessionEvents::Subscribe() {
   auto subscriber = std::make_shared<EventSubscriber>(capacity_);
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   if (ended_) {
     subscriber->End();
   } else {
@@ -48,26 +51,26 @@ std::shared_ptr<EventSubscriber> SessionEvents::Subscribe() {
 }
 
 void SessionEvents::Unsubscribe(const EventSubscriber* subscriber) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   std::erase_if(subscribers_, [&](const auto& s) { return s.get() == subscriber; });
 }
 
 void SessionEvents::Publish(const std::vector<SessionEvent>& events) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   for (const auto& subscriber : subscribers_) {
     for (const SessionEvent& event : events) subscriber->Push(event);
   }
 }
 
 void SessionEvents::End() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   ended_ = true;
   for (const auto& subscriber : subscribers_) subscriber->End();
   subscribers_.clear();
 }
 
 int SessionEvents::subscribers() const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   return static_cast<int>(subscribers_.size());
 }
 

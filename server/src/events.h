@@ -18,12 +18,12 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <deque>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <vector>
+
+#include "mocapnet/thread_annotations.h"
 
 namespace mocapnet::server {
 
@@ -59,11 +59,11 @@ class EventSubscriber {
   void End();
 
   const size_t capacity_;
-  std::mutex mutex_;
-  std::condition_variable ready_;
-  std::deque<SessionEvent> queue_;  // guarded by mutex_
-  int skipped_ = 0;                 // guarded by mutex_
-  bool ended_ = false;              // guarded by mutex_
+  Mutex mutex_;
+  CondVar ready_;
+  std::deque<SessionEvent> queue_ GUARDED_BY(mutex_);
+  int skipped_ GUARDED_BY(mutex_) = 0;
+  bool ended_ GUARDED_BY(mutex_) = false;
 };
 
 class SessionEvents {
@@ -83,9 +83,9 @@ class SessionEvents {
 
  private:
   const size_t capacity_;
-  mutable std::mutex mutex_;
-  std::vector<std::shared_ptr<EventSubscriber>> subscribers_;  // guarded by mutex_
-  bool ended_ = false;                                         // guarded by mutex_
+  mutable Mutex mutex_;
+  std::vector<std::shared_ptr<EventSubscriber>> subscribers_ GUARDED_BY(mutex_);
+  bool ended_ GUARDED_BY(mutex_) = false;
 };
 
 }  // namespace mocapnet::server

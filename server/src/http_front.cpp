@@ -269,7 +269,7 @@ std::string HttpFront::ClientAddress(const httplib::Request& req) const {
 
 bool HttpFront::OpenConnection(const std::string& address) {
   if (service_->options().trust_forwarded_for) return true;  // every connection is the proxy's
-  std::lock_guard<std::mutex> lock(connections_mutex_);
+  MutexLock lock(&connections_mutex_);
   int& open = connections_[address];
   if (open >= service_->options().max_connections_per_client) return false;
   ++open;
@@ -278,7 +278,7 @@ bool HttpFront::OpenConnection(const std::string& address) {
 
 void HttpFront::CloseConnection(const std::string& address) {
   if (service_->options().trust_forwarded_for) return;
-  std::lock_guard<std::mutex> lock(connections_mutex_);
+  MutexLock lock(&connections_mutex_);
   if (const auto it = connections_.find(address); it != connections_.end() && --it->second <= 0) connections_.erase(it);
 }
 

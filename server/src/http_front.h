@@ -33,12 +33,12 @@
 #include <atomic>
 #include <functional>
 #include <map>
-#include <mutex>
 #include <string>
 
 #include "http_wire.h"
 #include "log.h"
 #include "metrics.h"
+#include "mocapnet/thread_annotations.h"
 #include "service.h"
 #include "viewer_files.h"
 
@@ -101,8 +101,8 @@ class HttpFront {
   int port_ = 0;
   WireLimits wire_;
   std::atomic<bool> stopping_{false};
-  std::mutex connections_mutex_;
-  std::map<std::string, int> connections_;  // open per client address
+  Mutex connections_mutex_;
+  std::map<std::string, int> connections_ GUARDED_BY(connections_mutex_);  // open per client address
   ViewerFiles viewer_;
 };
 

@@ -185,7 +185,7 @@ RedisSessionStore::~RedisSessionStore() = default;
 
 std::unique_ptr<RedisSessionStore::Connection> RedisSessionStore::Acquire(bool* reused) {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     if (!idle_.empty()) {
       std::unique_ptr<Connection> c = std::move(idle_.back());
       idle_.pop_back();
@@ -201,13 +201,13 @@ std::unique_ptr<RedisSessionStore::Connection> RedisSessionStore::Acquire(bool* 
 }
 
 void RedisSessionStore::Release(std::unique_ptr<Connection> connection) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   idle_.push_back(std::move(connection));
 }
 
 void RedisSessionStore::DropIdle() {
   std::vector<std::unique_ptr<Connection>> dead;
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   dead.swap(idle_);
 }
 

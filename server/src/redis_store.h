@@ -39,13 +39,13 @@
 
 #include <chrono>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "metrics.h"
 #include "mocapnet/status.h"
+#include "mocapnet/thread_annotations.h"
 #include "request.h"
 
 struct redisContext;
@@ -129,8 +129,8 @@ class RedisSessionStore {
   const RedisAddress address_;
   const StoreLimits limits_;
   Metrics* const metrics_;
-  std::mutex mutex_;
-  std::vector<std::unique_ptr<Connection>> idle_;  // guarded by mutex_
+  Mutex mutex_;
+  std::vector<std::unique_ptr<Connection>> idle_ GUARDED_BY(mutex_);
 };
 
 }  // namespace mocapnet::server

@@ -695,11 +695,11 @@ std::optional<Reply> Service::CheckAppend(const Session& session, const Detectio
 }
 
 Reply Service::AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame) {
-  std::unique_lock<std::mutex> lock(session.mutex);
+  MutexLock lock(&session.mutex);
   session.last_used = Clock::now();
   if (first_frame >= 0 && first_frame > session.motion.frames()) {
     const int had = session.motion.frames();
-    if (!session.WaitForTurn(lock, first_frame, options_.reorder_wait) && !session.closed) {
+    if (!session.WaitForTurn(first_frame, options_.reorder_wait) && !session.closed) {
       return OutOfOrder(had, first_frame, options_.reorder_wait);
     }
   }
@@ -836,17 +836,18 @@ Service::Step Service::Sync(Session& session, std::optional<Reply>* error) {
 }
 
 std::shared_ptr<Session> Service::Acquire(const std::string& id, const std::string& client,
-                                          std::unique_lock<std::mutex>* lock, Reply* error) {
+                                          std::unique_lock<Mutex>* lock, Reply* error) {
   if (!shared_) {
     Result<std::shared_ptr<Session>> found = FindSession(id, client, error);
     if (!found.ok()) return nullptr;
-    *lock = std::unique_lock<std::mutex>((*found)->mutex);
+    *lock = std::unique_lock<Mutex>((*found)->mutex);
     return *found;
   }
   for (int attempt = 0; attempt < kSharedAttempts; ++attempt) {
     std::shared_ptr<Session> session = FindShared(id, client, error);
     if (!session) return nullptr;
-    *lock = std::unique_lock<std::mutex>(session->mutex);
+    *lock = std::unique_lock<Mutex>(session->mutex);
+    session->mutex.AssertHeld();
     if (session->closed) continue;  // dropped from the cache meanwhile: look again
     std::optional<Reply> failed;
     const Step step = Sync(*session, &failed);
@@ -862,8 +863,7 @@ std::shared_ptr<Session> Service::Acquire(const std::string& id, const std::stri
   return nullptr;
 }
 
-Service::Step Service::WaitForTurnShared(Session& session, std::unique_lock<std::mutex>& lock, int first_frame,
-                                         std::optional<Reply>* error) {
+Service::Step Service::WaitForTurnShared(Session& session, int first_frame, std::optional<Reply>* error) {
   const auto deadline = Clock::now() + options_.reorder_wait;
   const int had = session.motion.frames();
   while (session.motion.frames() < first_frame) {
@@ -873,7 +873,7 @@ Service::Step Service::WaitForTurnShared(Session& session, std::unique_lock<std:
       return Step::kDone;
     }
     // Woken by an append on this replica, or polling for one on another.
-    session.WaitForTurn(lock, first_frame,
+    session.WaitForTurn(first_frame,
                         std::min<std::chrono::milliseconds>(
                             kTurnPoll, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now) +
                                            std::chrono::milliseconds(1)));
@@ -916,13 +916,14 @@ Service::Step Service::CommitAppend(Session& session, const Engine& engine, cons
 Reply Service::AppendShared(const std::string& id, const std::string& client, const Engine& engine,
                             const DetectionFrames& frames, int first_frame) {
   for (int attempt = 0; attempt < kSharedAttempts; ++attempt) {
-    std::unique_lock<std::mutex> lock;
+    std::unique_lock<Mutex> lock;
     Reply error;
     std::shared_ptr<Session> session = Acquire(id, client, &lock, &error);
     if (!session) return error;
+    session->mutex.AssertHeld();
     session->last_used = Clock::now();
     std::optional<Reply> failed;
-    if (first_frame >= 0 && WaitForTurnShared(*session, lock, first_frame, &failed) == Step::kAgain) continue;
+    if (first_frame >= 0 && WaitForTurnShared(*session, first_frame, &failed) == Step::kAgain) continue;
     if (failed) return *failed;
     if (std::optional<Reply> refused = CheckAppend(*session, frames, first_frame)) return *refused;
     Reply reply;
@@ -939,10 +940,11 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
     person = *asked;
   }
   Reply error;
-  std::unique_lock<std::mutex> lock;
+  std::unique_lock<Mutex> lock;
   std::shared_ptr<Session> found = Acquire(id, client, &lock, &error);
   if (!found) return error;
   Session& session = *found;
+  session.mutex.AssertHeld();
   session.last_used = Clock::now();
   const bool all = session.settings.people == PeopleMode::kAll;
   if (person && !all) {
@@ -981,10 +983,11 @@ Reply Service::SessionBvh(const std::string& id, const json& query, const std::s
 
 Reply Service::SessionPeople(const std::string& id, const std::string& client) {
   Reply error;
-  std::unique_lock<std::mutex> lock;
+  std::unique_lock<Mutex> lock;
   std::shared_ptr<Session> found = Acquire(id, client, &lock, &error);
   if (!found) return error;
   Session& session = *found;
+  session.mutex.AssertHeld();
   session.last_used = Clock::now();
   const Tracker& tracker = session.motion.tracker();
   json people = json::array();
@@ -1025,7 +1028,7 @@ Reply Service::CloseSession(const std::string& id, const std::string& client) {
   if (!found.ok()) return error;
   int frames = 0;
   {
-    std::lock_guard<std::mutex> lock((*found)->mutex);
+    MutexLock lock(&(*found)->mutex);
     frames = (*found)->motion.frames();
   }
   if (!sessions_.Close(id)) return ErrorReply(404, "unknown_session", "session " + id + " was closed");
@@ -1053,7 +1056,7 @@ json SessionSummary(const Session& session, int frames) {
 Reply Service::ListSessions(const std::string& client) {
   json list = json::array();
   for (const std::shared_ptr<Session>& session : sessions_.List(client)) {
-    std::lock_guard<std::mutex> lock(session->mutex);
+    MutexLock lock(&session->mutex);
     if (!session->closed) list.push_back(SessionSummary(*session, session->motion.frames()));
   }
   return JsonReply(200, {{"sessions", list}});
@@ -1063,7 +1066,7 @@ Reply Service::OpenEvents(const std::string& id, const std::string& client) {
   Reply error;
   // Subscribed under the session's lock (Acquire's): no frame falls between
   // the count in the first event and the first frame event.
-  std::unique_lock<std::mutex> lock;
+  std::unique_lock<Mutex> lock;
   const std::shared_ptr<Session> found = Acquire(id, client, &lock, &error);
   if (!found) return error;
   // Taken before the stream exists; the stream gives it back when destroyed.
@@ -1077,6 +1080,7 @@ Reply Service::OpenEvents(const std::string& id, const std::string& client) {
     return r;
   }
   Session& session = *found;
+  session.mutex.AssertHeld();
   session.last_used = Clock::now();
   Reply r;
   r.stream = std::make_shared<EventStream>(found, &open_streams_, SessionSummary(session, session.motion.frames()));

@@ -182,12 +182,14 @@ class Service {
   // The request's frames, unparsed; or the refusal (missing, too many).
   std::optional<Reply> ReadFrameValues(const json& request, std::vector<const json*>* values) const;
   Result<std::shared_ptr<Session>> FindSession(const std::string& id, const std::string& client, Reply* error);
-  Reply AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame);
+  Reply AppendLocked(Session& session, const Engine& engine, const DetectionFrames& frames, int first_frame)
+      EXCLUDES(session.mutex);
   // The appended frames' results (AppendToMotion's) to the session's event
   // subscribers, one event per frame numbered from `first`; session.mutex held.
-  static void PublishFrames(Session& session, int first, const json& frames);
+  static void PublishFrames(Session& session, int first, const json& frames) REQUIRES(session.mutex);
   // The session's limits before an append of `frames` at `first_frame` (lock held); or the refusal.
-  std::optional<Reply> CheckAppend(const Session& session, const DetectionFrames& frames, int first_frame) const;
+  std::optional<Reply> CheckAppend(const Session& session, const DetectionFrames& frames, int first_frame) const
+      REQUIRES(session.mutex);
 
   // The settings of an open request, or of a stored session (SettingsJson),
   // validated, with the session's empty motion; or the refusal.
@@ -205,20 +207,20 @@ class Service {
   enum class Step { kDone, kAgain };
   // Lock held: refreshes the TTL and replays the frames the store holds
   // beyond the cached state. *error is set when it fails.
-  Step Sync(Session& session, std::optional<Reply>* error);
+  Step Sync(Session& session, std::optional<Reply>* error) REQUIRES(session.mutex);
   // Lock held: removes the session from the cache (its state is not the store's).
-  void DropCached(Session& session);
+  void DropCached(Session& session) REQUIRES(session.mutex);
   // The session, found (memory) or found and synced (shared store), with
-  // `lock` held on its mutex; or null and *error.
+  // `lock` held on its mutex (the caller tells the analysis: mutex.AssertHeld()); or null and *error.
   std::shared_ptr<Session> Acquire(const std::string& id, const std::string& client,
-                                   std::unique_lock<std::mutex>* lock, Reply* error);
+                                   std::unique_lock<Mutex>* lock, Reply* error);
   Reply AppendShared(const std::string& id, const std::string& client, const Engine& engine,
                      const DetectionFrames& frames, int first_frame);
   // Lock held: waits (polling the store) until the session's next frame is first_frame.
-  Step WaitForTurnShared(Session& session, std::unique_lock<std::mutex>& lock, int first_frame,
-                         std::optional<Reply>* error);
+  Step WaitForTurnShared(Session& session, int first_frame, std::optional<Reply>* error) REQUIRES(session.mutex);
   // Lock held: appends and commits; kAgain if the commit lost a race.
-  Step CommitAppend(Session& session, const Engine& engine, const DetectionFrames& frames, Reply* reply);
+  Step CommitAppend(Session& session, const Engine& engine, const DetectionFrames& frames, Reply* reply)
+      REQUIRES(session.mutex);
   Reply CloseShared(const std::string& id, const std::string& client);
 
   const ServerOptions options_;

@@ -6,15 +6,19 @@
 
 namespace mocapnet::server {
 
-bool Session::WaitForTurn(std::unique_lock<std::mutex>& lock, int first_frame, std::chrono::milliseconds timeout) {
-  return turn_.wait_for(lock, timeout, [&] { return closed || motion.frames() >= first_frame; }) && !closed;
+bool Session::WaitForTurn(int first_frame, std::chrono::milliseconds timeout) {
+  const Clock::time_point deadline = Clock::now() + timeout;
+  while (!closed && motion.frames() < first_frame) {
+    if (!turn_.WaitUntil(&mutex, deadline)) break;
+  }
+  return !closed && motion.frames() >= first_frame;
 }
 
 SessionStore::SessionStore(SessionLimits limits, Role role)
     : limits_(limits), role_(role), random_(std::random_device{}()) {}
 
 std::string SessionStore::NewId() {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   return NewIdLocked();
 }
 
@@ -34,7 +38,7 @@ Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& setti
   if (!proposed.empty() && !IsSessionId(proposed)) {
     return Status::InvalidArgument("session id '" + proposed.substr(0, 64) + "' is not 32 lowercase hex digits");
   }
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   if (static_cast<int>(sessions_.size()) >= limits_.max_sessions && !(role_ == Role::kCache && EvictLeastRecent())) {
     return Status::Unavailable("too many open sessions (the limit is " + std::to_string(limits_.max_sessions) +
                                "); close one or retry later");
@@ -49,8 +53,7 @@ Result<std::shared_ptr<Session>> SessionStore::Open(const SessionSettings& setti
   }
   std::string id = proposed.empty() ? NewIdLocked() : proposed;
   while (sessions_.count(id) || expired_.count(id)) id = NewIdLocked();
-  auto session = std::make_shared<Session>(id, settings, std::move(motion), owner);
-  session->last_used = Clock::now();
+  auto session = std::make_shared<Session>(id, settings, std::move(motion), owner);  // last used now
   session->opened = ++opened_;
   sessions_[id] = session;
   ++open_by_owner_[owner];
@@ -66,7 +69,7 @@ std::string SessionLogName(const std::string& id) {
 }
 
 Result<std::shared_ptr<Session>> SessionStore::Find(const std::string& id, const std::string& owner) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   const auto it = sessions_.find(id);
   if (it != sessions_.end() && (owner.empty() || it->second->owner == owner)) return it->second;
   if (const auto e = expired_.find(id); e != expired_.end() && (owner.empty() || e->second == owner)) {
@@ -78,9 +81,14 @@ Result<std::shared_ptr<Session>> SessionStore::Find(const std::string& id, const
 
 bool SessionStore::EvictLeastRecent() {
   std::shared_ptr<Session> oldest;
+  Clock::time_point oldest_used;  // read under oldest's lock: requests write it under theirs
   for (const auto& [id, session] : sessions_) {
-    std::unique_lock<std::mutex> busy(session->mutex, std::try_to_lock);  // a busy session is not evicted
-    if (busy && (!oldest || session->last_used < oldest->last_used)) oldest = session;
+    if (!session->mutex.TryLock()) continue;  // a busy session is not evicted
+    if (!oldest || session->last_used < oldest_used) {
+      oldest = session;
+      oldest_used = session->last_used;
+    }
+    session->mutex.Unlock();
   }
   if (!oldest) return false;
   sessions_.erase(oldest->id);
@@ -88,16 +96,16 @@ bool SessionStore::EvictLeastRecent() {
   // Marked closed under its own mutex. If a request took it since the scan,
   // that request finishes on the detached state (the shared store's record,
   // not this cache, is the session) and the next one looks the session up again.
-  std::unique_lock<std::mutex> busy(oldest->mutex, std::try_to_lock);
-  if (busy) {
+  if (oldest->mutex.TryLock()) {
     oldest->closed = true;
     oldest->NotifyAppended();
+    oldest->mutex.Unlock();
   }
   return true;
 }
 
 void SessionStore::Drop(const Session& session) {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   const auto it = sessions_.find(session.id);
   if (it == sessions_.end() || it->second.get() != &session) return;
   Forget(session);
@@ -110,7 +118,7 @@ void SessionStore::Forget(const Session& session) {
 }
 
 bool SessionStore::Expired(const std::string& id, const std::string& owner) const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   const auto e = expired_.find(id);
   return e != expired_.end() && (owner.empty() || e->second == owner);
 }
@@ -118,14 +126,14 @@ bool SessionStore::Expired(const std::string& id, const std::string& owner) cons
 bool SessionStore::Close(const std::string& id) {
   std::shared_ptr<Session> session;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     const auto it = sessions_.find(id);
     if (it == sessions_.end()) return false;
     session = it->second;
     sessions_.erase(it);
     Forget(*session);
   }
-  std::lock_guard<std::mutex> lock(session->mutex);
+  MutexLock lock(&session->mutex);
   session->closed = true;
   session->NotifyAppended();
   session->events.End();
@@ -135,11 +143,12 @@ bool SessionStore::Close(const std::string& id) {
 int SessionStore::ExpireIdle(Clock::time_point now) {
   std::vector<std::shared_ptr<Session>> idle;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     for (const auto& [id, session] : sessions_) {
-      // A session busy with a request is not idle; try_lock skips it.
-      std::unique_lock<std::mutex> busy(session->mutex, std::try_to_lock);
-      if (busy && now - session->last_used > limits_.idle_timeout) idle.push_back(session);
+      // A session busy with a request is not idle; TryLock skips it.
+      if (!session->mutex.TryLock()) continue;
+      if (now - session->last_used > limits_.idle_timeout) idle.push_back(session);
+      session->mutex.Unlock();
     }
     for (const auto& session : idle) {
       sessions_.erase(session->id);
@@ -154,7 +163,7 @@ int SessionStore::ExpireIdle(Clock::time_point now) {
     }
   }
   for (const auto& session : idle) {
-    std::lock_guard<std::mutex> lock(session->mutex);
+    MutexLock lock(&session->mutex);
     session->closed = true;
     session->NotifyAppended();
     session->events.End();
@@ -165,7 +174,7 @@ int SessionStore::ExpireIdle(Clock::time_point now) {
 std::vector<std::shared_ptr<Session>> SessionStore::List(const std::string& owner) const {
   std::vector<std::shared_ptr<Session>> out;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     for (const auto& [id, session] : sessions_) {
       if (session->owner == owner) out.push_back(session);
     }
@@ -176,7 +185,7 @@ std::vector<std::shared_ptr<Session>> SessionStore::List(const std::string& owne
 }
 
 int SessionStore::open() const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   return static_cast<int>(sessions_.size());
 }
 

@@ -40,12 +40,10 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <random>
 #include <string>
 #include <vector>
@@ -56,6 +54,7 @@
 #include "events.h"
 #include "request.h"
 #include "mocapnet/status.h"
+#include "mocapnet/thread_annotations.h"
 #include "tracked_motion.h"
 
 namespace mocapnet::server {
@@ -87,21 +86,21 @@ class Session {
   const SessionSettings settings;
   uint64_t opened = 0;  // the store's count of sessions opened when this one was (set by Open)
 
-  // Waits (lock held on `mutex`) until the session's next frame is
-  // `first_frame`, up to `timeout`. Returns false on timeout or when the
-  // session was closed meanwhile.
-  bool WaitForTurn(std::unique_lock<std::mutex>& lock, int first_frame, std::chrono::milliseconds timeout);
+  // Waits (`mutex` held) until the session's next frame is `first_frame`,
+  // up to `timeout`. Returns false on timeout or when the session was
+  // closed meanwhile.
+  bool WaitForTurn(int first_frame, std::chrono::milliseconds timeout) REQUIRES(mutex);
   // Wakes appends waiting for their turn (call after an append, lock held or not).
-  void NotifyAppended() { turn_.notify_all(); }
+  void NotifyAppended() { turn_.SignalAll(); }
 
-  std::mutex mutex;
+  Mutex mutex;
   SessionEvents events{kEventQueueFrames};  // its own lock; published to with `mutex` held
-  TrackedMotion motion;           // guarded by mutex
-  Clock::time_point last_used{};  // guarded by mutex
-  bool closed = false;            // guarded by mutex
+  TrackedMotion motion GUARDED_BY(mutex);
+  Clock::time_point last_used GUARDED_BY(mutex) = Clock::now();
+  bool closed GUARDED_BY(mutex) = false;
 
  private:
-  std::condition_variable turn_;
+  CondVar turn_;
 };
 
 // How logs name a session: "s-" and 8 hex digits of a hash of its id.
@@ -144,19 +143,19 @@ class SessionStore {
   const SessionLimits& limits() const { return limits_; }
 
  private:
-  std::string NewIdLocked();             // mutex_ held
-  void Forget(const Session& session);  // mutex_ held: the owner's count
-  bool EvictLeastRecent();              // mutex_ held (kCache): an idle session, if any
+  std::string NewIdLocked() REQUIRES(mutex_);
+  void Forget(const Session& session) REQUIRES(mutex_);  // the owner's count
+  bool EvictLeastRecent() REQUIRES(mutex_);              // (kCache) an idle session, if any
 
   const SessionLimits limits_;
   const Role role_;
-  mutable std::mutex mutex_;
-  std::map<std::string, std::shared_ptr<Session>> sessions_;
-  std::map<std::string, int> open_by_owner_;
-  std::deque<std::string> expired_order_;
-  std::map<std::string, std::string> expired_;  // id -> owner
-  std::mt19937_64 random_;
-  uint64_t opened_ = 0;  // sessions opened so far
+  mutable Mutex mutex_;
+  std::map<std::string, std::shared_ptr<Session>> sessions_ GUARDED_BY(mutex_);
+  std::map<std::string, int> open_by_owner_ GUARDED_BY(mutex_);
+  std::deque<std::string> expired_order_ GUARDED_BY(mutex_);
+  std::map<std::string, std::string> expired_ GUARDED_BY(mutex_);  // id -> owner
+  std::mt19937_64 random_ GUARDED_BY(mutex_);
+  uint64_t opened_ GUARDED_BY(mutex_) = 0;  // sessions opened so far
 };
 
 }  // namespace mocapnet::server

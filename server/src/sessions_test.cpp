@@ -53,7 +53,7 @@ TEST(SessionStore, ExpiresIdleSessionsAndRemembersThem) {
   std::shared_ptr<Session> busy = *store.Open(Settings(), Motion());
   const Clock::time_point later = Clock::now() + std::chrono::seconds(11);
   {
-    std::lock_guard<std::mutex> lock(busy->mutex);  // a request is working on it
+    MutexLock lock(&busy->mutex);  // a request is working on it
     EXPECT_EQ(store.ExpireIdle(later), 1);
   }
   EXPECT_EQ(store.open(), 1);
@@ -70,7 +70,7 @@ TEST(Session, AnAppendWaitsForItsTurnAndTimesOut) {
   Session session("s", Settings(), Motion());
   std::thread earlier([&] {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    std::lock_guard<std::mutex> lock(session.mutex);
+    MutexLock lock(&session.mutex);
     BatchingEstimator batcher(SharedModel(), BatchingOptions{}, [](int) {});
     DetectionFrames no_person;  // one frame, nobody in it
     no_person.points.emplace_back();
@@ -80,10 +80,10 @@ TEST(Session, AnAppendWaitsForItsTurnAndTimesOut) {
     session.NotifyAppended();
   });
   {
-    std::unique_lock<std::mutex> lock(session.mutex);
-    EXPECT_TRUE(session.WaitForTurn(lock, 1, std::chrono::milliseconds(5000)));
+    MutexLock lock(&session.mutex);
+    EXPECT_TRUE(session.WaitForTurn(1, std::chrono::milliseconds(5000)));
     EXPECT_EQ(session.motion.frames(), 1);
-    EXPECT_FALSE(session.WaitForTurn(lock, 5, std::chrono::milliseconds(20)));
+    EXPECT_FALSE(session.WaitForTurn(5, std::chrono::milliseconds(20)));
   }
   earlier.join();
 }
@@ -93,11 +93,18 @@ TEST(SessionStore, AsACacheEvictsTheLeastRecentlyUsedAndRemembersNoExpiry) {
   const std::string a(32, 'a'), b(32, 'b'), c(32, 'c');
   ASSERT_TRUE(cache.Open(Settings(), Motion(), a, "one").ok());
   ASSERT_TRUE(cache.Open(Settings(), Motion(), b, "one").ok());  // owners are the shared store's to count
-  (*cache.Find(b))->last_used = Clock::now() + std::chrono::seconds(1);
+  {
+    std::shared_ptr<Session> recent = *cache.Find(b);
+    MutexLock lock(&recent->mutex);
+    recent->last_used = Clock::now() + std::chrono::seconds(1);
+  }
   std::shared_ptr<Session> first = *cache.Find(a);
   ASSERT_TRUE(cache.Open(Settings(), Motion(), c, "one").ok());  // full: a, the least recent, makes room
   EXPECT_FALSE(cache.Find(a).ok());
-  EXPECT_TRUE(first->closed);  // a request holding it looks the session up again
+  {
+    MutexLock lock(&first->mutex);
+    EXPECT_TRUE(first->closed);  // a request holding it looks the session up again
+  }
   EXPECT_TRUE(cache.Find(b).ok() && cache.Find(c).ok());
   EXPECT_EQ(cache.ExpireIdle(Clock::now() + std::chrono::seconds(120)), 2);
   EXPECT_FALSE(cache.Expired(b));  // it lives on in the shared store
@@ -107,7 +114,7 @@ TEST(SessionStore, AsACacheEvictsTheLeastRecentlyUsedAndRemembersNoExpiry) {
 TEST(SessionStore, AsACacheRefusesOnlyWhenEverySessionIsBusy) {
   SessionStore cache(SessionLimits{1, 1, 100, std::chrono::seconds(60)}, SessionStore::Role::kCache);
   std::shared_ptr<Session> busy = *cache.Open(Settings(), Motion(), std::string(32, 'a'));
-  std::lock_guard<std::mutex> lock(busy->mutex);
+  MutexLock lock(&busy->mutex);
   const Result<std::shared_ptr<Session>> refused = cache.Open(Settings(), Motion(), std::string(32, 'b'));
   EXPECT_EQ(refused.status().code(), Status::Code::kUnavailable);
 }

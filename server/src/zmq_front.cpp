@@ -70,7 +70,7 @@ struct ZmqFront::UnreadReplies::Held {
 };
 
 bool ZmqFront::UnreadReplies::Admits(const std::string& peer) const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   const auto it = by_peer_.find(peer);
   return total_ < max_total_ && (it == by_peer_.end() || it->second < max_per_peer_);
 }
@@ -78,7 +78,7 @@ bool ZmqFront::UnreadReplies::Admits(const std::string& peer) const {
 zmq::message_t ZmqFront::UnreadReplies::Message(const std::string& peer, std::string reply) {
   auto* held = new Held{this, peer, std::move(reply)};
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     by_peer_[peer] += held->reply.size();
     total_ += held->reply.size();
   }
@@ -88,7 +88,7 @@ zmq::message_t ZmqFront::UnreadReplies::Message(const std::string& peer, std::st
 void ZmqFront::UnreadReplies::Free(void*, void* hint) {
   std::unique_ptr<Held> held(static_cast<Held*>(hint));
   UnreadReplies& ledger = *held->ledger;
-  std::lock_guard<std::mutex> lock(ledger.mutex_);
+  MutexLock lock(&ledger.mutex_);
   ledger.total_ -= held->reply.size();
   if (const auto it = ledger.by_peer_.find(held->peer); it != ledger.by_peer_.end() &&
                                                         (it->second -= held->reply.size()) == 0) {
@@ -97,7 +97,7 @@ void ZmqFront::UnreadReplies::Free(void*, void* hint) {
 }
 
 size_t ZmqFront::UnreadReplies::total() const {
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   return total_;
 }
 
@@ -116,10 +116,10 @@ ZmqFront::ZmqFront(Service* service, Metrics* metrics, Logger* log)
 
 ZmqFront::~ZmqFront() {
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     workers_stop_ = true;
   }
-  work_ready_.notify_all();
+  work_ready_.SignalAll();
   for (std::thread& t : workers_) t.join();
 }
 
@@ -188,11 +188,8 @@ void ZmqFront::WorkerLoop(int index) {
     Job job;
     std::deque<Job>::iterator next;
     {
-      std::unique_lock<std::mutex> lock(mutex_);
-      work_ready_.wait(lock, [&] {
-        next = NextJob();
-        return workers_stop_ || next != jobs_.end();
-      });
+      MutexLock lock(&mutex_);
+      for (next = NextJob(); !workers_stop_ && next == jobs_.end(); next = NextJob()) work_ready_.Wait(&mutex_);
       if (jobs_.empty()) return;
       if (next == jobs_.end()) next = jobs_.begin();  // stopping: the rest, in order
       job = std::move(*next);
@@ -207,12 +204,12 @@ void ZmqFront::WorkerLoop(int index) {
       const std::string& peer;
       ~Done() {
         {
-          std::lock_guard<std::mutex> lock(front->mutex_);
+          MutexLock lock(&front->mutex_);
           if (const auto it = front->working_by_peer_.find(peer); it != front->working_by_peer_.end() && --it->second == 0) {
             front->working_by_peer_.erase(it);
           }
         }
-        front->work_ready_.notify_all();
+        front->work_ready_.SignalAll();
       }
     } done{this, peer};
     if (!unread_.Admits(peer)) {
@@ -237,10 +234,11 @@ void ZmqFront::WorkerLoop(int index) {
 
 std::deque<ZmqFront::Job>::iterator ZmqFront::NextJob() {
   const int per_peer = std::max(1, service_->options().zmq_threads - 1);
-  return std::find_if(jobs_.begin(), jobs_.end(), [&](const Job& job) {
-    const auto it = working_by_peer_.find(job.envelope[0].to_string());
-    return it == working_by_peer_.end() || it->second < per_peer;
-  });
+  for (auto job = jobs_.begin(); job != jobs_.end(); ++job) {  // a loop, not a lambda: the analysis sees mutex_ held
+    const auto it = working_by_peer_.find(job->envelope[0].to_string());
+    if (it == working_by_peer_.end() || it->second < per_peer) return job;
+  }
+  return jobs_.end();
 }
 
 void ZmqFront::SendReply(std::vector<zmq::message_t>& envelope, const std::string& reply) {
@@ -270,7 +268,7 @@ void ZmqFront::Accept(std::vector<zmq::message_t> parts) {
     CountUnread();
     return;
   }
-  std::lock_guard<std::mutex> lock(mutex_);
+  MutexLock lock(&mutex_);
   ByteBudget::Reservation reservation = service_->request_bytes().Open();
   if (jobs_.size() >= kMaxQueuedRequests || !reservation.Grow(parts.back().size())) {
     metrics_->CountRequest("zmq", "invalid", 503, 0);
@@ -284,7 +282,7 @@ void ZmqFront::Accept(std::vector<zmq::message_t> parts) {
   const char* peer = parts.back().gets("Peer-Address");
   jobs_.push_back(Job{std::move(envelope), parts.back().to_string(), peer ? peer : "zmq", std::move(reservation)});
   ++in_flight_;
-  work_ready_.notify_one();
+  work_ready_.Signal();
 }
 
 void ZmqFront::CountUnread() {
@@ -296,7 +294,7 @@ void ZmqFront::RefuseWaiting() {
   const std::string refusal = ErrorMessage(nullptr, ErrorReply(503, "shutting_down", "the server is shutting down"));
   std::deque<Job> queued;
   {
-    std::lock_guard<std::mutex> lock(mutex_);
+    MutexLock lock(&mutex_);
     queued.swap(jobs_);
   }
   for (Job& job : queued) {

@@ -31,10 +31,8 @@
 #pragma once
 
 #include <atomic>
-#include <condition_variable>
 #include <deque>
 #include <map>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -43,6 +41,7 @@
 #include "budget.h"
 #include "log.h"
 #include "metrics.h"
+#include "mocapnet/thread_annotations.h"
 #include "service.h"
 
 namespace mocapnet::server {
@@ -88,14 +87,14 @@ class ZmqFront {
     struct Held;
     static void Free(void* data, void* hint);
     const size_t max_total_, max_per_peer_;
-    mutable std::mutex mutex_;
-    std::map<std::string, size_t> by_peer_;
-    size_t total_ = 0;
+    mutable Mutex mutex_;
+    std::map<std::string, size_t> by_peer_ GUARDED_BY(mutex_);
+    size_t total_ GUARDED_BY(mutex_) = 0;
   };
 
   void WorkerLoop(int index);
-  // The first queued job whose peer may have another worker (mutex_ held), or jobs_.end().
-  std::deque<Job>::iterator NextJob();
+  // The first queued job whose peer may have another worker, or jobs_.end().
+  std::deque<Job>::iterator NextJob() REQUIRES(mutex_);
   void Accept(std::vector<zmq::message_t> parts);
   void SendReply(std::vector<zmq::message_t>& envelope, const std::string& reply);
   // On stop: answers every request already received but not read yet with
@@ -112,11 +111,11 @@ class ZmqFront {
   zmq::socket_t front_, replies_;
   std::string endpoint_, replies_endpoint_;
 
-  std::mutex mutex_;
-  std::condition_variable work_ready_;
-  std::deque<Job> jobs_;
-  bool workers_stop_ = false;
-  std::map<std::string, int> working_by_peer_;  // jobs being worked on, by peer identity (mutex_)
+  Mutex mutex_;
+  CondVar work_ready_;
+  std::deque<Job> jobs_ GUARDED_BY(mutex_);
+  bool workers_stop_ GUARDED_BY(mutex_) = false;
+  std::map<std::string, int> working_by_peer_ GUARDED_BY(mutex_);  // jobs being worked on, by peer identity
   int in_flight_ = 0;  // accepted, reply not sent yet (I/O thread only)
   std::atomic<bool> stopping_{false};
   std::vector<std::thread> workers_;

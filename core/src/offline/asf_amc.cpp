@@ -582,9 +582,8 @@ Result<AsfSkeleton> ParseAsf(std::string_view text, const std::string& source) {
 }
 
 Result<AsfSkeleton> ReadAsfFile(const std::string& path) {
-  Result<std::string> text = ReadWholeFile(path);
-  if (!text.ok()) return text.status();
-  return ParseAsf(*text, path);
+  MOCAPNET_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(path));
+  return ParseAsf(text, path);
 }
 
 double MillimetresPerAsfUnit(const AsfSkeleton& skeleton) { return 25.4 / skeleton.length; }
@@ -611,11 +610,9 @@ Result<Motion> ParseAmc(std::string_view text, const std::string& source, const 
 }
 
 Result<Motion> ReadAmcFile(const std::string& amc_path, const std::string& asf_path) {
-  Result<AsfSkeleton> skeleton = ReadAsfFile(asf_path);
-  if (!skeleton.ok()) return skeleton.status();
-  Result<std::string> text = ReadWholeFile(amc_path);
-  if (!text.ok()) return text.status();
-  return ParseAmc(*text, amc_path, *skeleton);
+  MOCAPNET_ASSIGN_OR_RETURN(const AsfSkeleton skeleton, ReadAsfFile(asf_path));
+  MOCAPNET_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(amc_path));
+  return ParseAmc(text, amc_path, skeleton);
 }
 
 Result<std::string> FindAsfFor(const std::string& amc_path) {

@@ -415,9 +415,7 @@ Result<CanonicalClip> ReadCanonicalClip(const std::string& path, const std::stri
   if (amc) {
     std::string asf = asf_path;
     if (asf.empty()) {
-      Result<std::string> found = FindAsfFor(path);
-      if (!found.ok()) return found.status();
-      asf = *found;
+      MOCAPNET_ASSIGN_OR_RETURN(asf, FindAsfFor(path));
     }
     motion = ReadAmcFile(path, asf);
   } else {
@@ -438,9 +436,7 @@ Result<CanonicalClip> ReadCanonicalClip(const std::string& path, const std::stri
     }
     return clip;
   }
-  Result<Motion> retargeted = RetargetToCanonical(*motion, path);
-  if (!retargeted.ok()) return retargeted.status();
-  clip.motion = std::move(*retargeted);
+  MOCAPNET_ASSIGN_OR_RETURN(clip.motion, RetargetToCanonical(*motion, path));
   return clip;
 }
 
