@@ -121,11 +121,9 @@ void BM_BankForward(benchmark::State& state) {
   MlpBank::Workspace ws;
   ws.Reserve(bank, n);
   for (auto _ : state) {
-    if (n == 1) {
-      (void)bank.ForwardFrame(x, y, &ws);
-    } else {
-      (void)bank.Forward({x.data(), s.input_size(), n}, {y.data(), s.total_output_size(), n}, &ws);
-    }
+    const Status done = n == 1 ? bank.ForwardFrame(x, y, &ws)
+                               : bank.Forward({x.data(), s.input_size(), n}, {y.data(), s.total_output_size(), n}, &ws);
+    if (!done.ok()) return state.SkipWithError(done.ToString().c_str());
     benchmark::DoNotOptimize(y.data());
     benchmark::ClobberMemory();
   }
@@ -253,8 +251,9 @@ void BM_TrainBatch(benchmark::State& state) {
   const std::vector<float> y = RandomInput(shape.total_output_size(), batch);
   std::vector<float> loss;
   for (auto _ : state) {
-    (void)t->TrainBatch({x.data(), shape.input_size(), batch},
-                        {y.data(), shape.total_output_size(), batch}, &loss);
+    const Status trained = t->TrainBatch({x.data(), shape.input_size(), batch},
+                                         {y.data(), shape.total_output_size(), batch}, &loss);
+    if (!trained.ok()) return state.SkipWithError(trained.ToString().c_str());
     benchmark::DoNotOptimize(loss.data());
   }
   state.SetItemsProcessed(state.iterations() * batch);

@@ -18,7 +18,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Result<KeypointInput> input = ParseMocapNetCsv(text, "fuzz input", {1920, 1080, coordinates[data[0] % 3]});
   if (!input.ok()) return 0;
   for (const KeypointFrame& frame : input->frames) {
-    for (const DetectedPerson& person : frame.people) (void)ToInternal(person, camera);
+    for (const DetectedPerson& person : frame.people) ToInternal(person, camera).IgnoreError();  // refusals are fine
   }
   return 0;
 }

@@ -16,7 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Result<KeypointInput> input = ParseKeypointJson(text, "fuzz input", {1920, 1080});
   if (!input.ok()) return 0;
   for (const KeypointFrame& frame : input->frames) {
-    for (const DetectedPerson& person : frame.people) (void)ToInternal(person, camera);
+    for (const DetectedPerson& person : frame.people) ToInternal(person, camera).IgnoreError();  // refusals are fine
     (void)SelectMainPerson(frame);
   }
   return 0;

@@ -62,6 +62,13 @@ void FixChecksums(std::string* f) {
   StoreCrc(f, header, Crc32c(f->data(), header));
 }
 
+// A refused input must say what is wrong (every reader error names it).
+void CheckRefusal(const Status& status) {
+  if (status.ok() || !status.message().empty()) return;
+  std::fprintf(stderr, "refused without a message: %s\n", status.ToString().c_str());
+  std::abort();
+}
+
 void Write(const std::string& name, std::string_view bytes) {
   if (!WriteFileAtomically(directory + "/" + name, bytes).ok()) {
     std::fprintf(stderr, "cannot write %s/%s\n", directory.c_str(), name.c_str());
@@ -103,7 +110,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string rest(reinterpret_cast<const char*>(data) + 1, size - 1);
   if (mode == 0) {
     Write("manifest.json", rest);
-    (void)PoseModel::Load(directory);
+    CheckRefusal(PoseModel::Load(directory).status());
   } else if (mode == 1) {
     FixChecksums(&rest);
     nlohmann::json m = manifest;
@@ -112,17 +119,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     m["classes"][0]["crc32c"] = Crc32c(rest.data(), rest.size());
     Write("fuzzed.mnt", rest);
     Write("manifest.json", m.dump());
-    (void)PoseModel::Load(directory);
+    CheckRefusal(PoseModel::Load(directory).status());
   } else {
     Result<TensorFile> f = TensorFile::Parse(rest, "fuzz input");
     if (!f.ok()) return 0;
     for (const TensorInfo& t : f->tensors()) {
       switch (t.dtype) {
-        case DType::kFloat32: (void)f->Float32(t.name, t.dims); break;
-        case DType::kInt32: (void)f->Int32(t.name, t.dims); break;
-        case DType::kInt64: (void)f->Int64(t.name, t.dims); break;
+        case DType::kFloat32: CheckRefusal(f->Float32(t.name, t.dims).status()); break;
+        case DType::kInt32: CheckRefusal(f->Int32(t.name, t.dims).status()); break;
+        case DType::kInt64: CheckRefusal(f->Int64(t.name, t.dims).status()); break;
         case DType::kFloat16:
-          if (t.dims.size() == 1) (void)f->Float16(t.name, {t.dims[0]});
+          if (t.dims.size() == 1) CheckRefusal(f->Float16(t.name, {t.dims[0]}).status());
           break;
       }
     }

@@ -14,7 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   Result<KeypointFrame> frame = ParseOpenPoseJson(text, "fuzz input");
   if (!frame.ok()) return 0;
-  for (const DetectedPerson& person : frame->people) (void)ToInternal(person, camera);
+  for (const DetectedPerson& person : frame->people) ToInternal(person, camera).IgnoreError();  // refusals are fine
   (void)SelectMainPerson(*frame);
   return 0;
 }

@@ -369,7 +369,7 @@ TEST(MlpBankTest, ConcurrentForwardOnSharedBank) {
     threads.emplace_back([&, t] {
       MlpBank::Workspace ws;
       for (int rep = 0; rep < 20; ++rep) {
-        (void)bank.Forward({x.data(), 40, n}, {got[t].data(), 16, n}, &ws);
+        EXPECT_TRUE(bank.Forward({x.data(), 40, n}, {got[t].data(), 16, n}, &ws).ok());
       }
     });
   }
@@ -379,11 +379,11 @@ TEST(MlpBankTest, ConcurrentForwardOnSharedBank) {
   std::vector<float> split(expected.size(), 0.0f);
   std::thread a([&] {
     MlpBank::Workspace ws;
-    (void)bank.Forward({x.data(), 40, n}, {split.data(), 16, n}, &ws, {0, 3});
+    EXPECT_TRUE(bank.Forward({x.data(), 40, n}, {split.data(), 16, n}, &ws, {0, 3}).ok());
   });
   std::thread b([&] {
     MlpBank::Workspace ws;
-    (void)bank.Forward({x.data(), 40, n}, {split.data(), 16, n}, &ws, {3, 5});
+    EXPECT_TRUE(bank.Forward({x.data(), 40, n}, {split.data(), 16, n}, &ws, {3, 5}).ok());
   });
   a.join();
   b.join();

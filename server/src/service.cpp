@@ -561,7 +561,7 @@ Reply Service::OpenSession(const json& request, const std::string& client) {
     opened = shared_->Create(id, SettingsJson(settings).dump(), client);
     // The record is the session; the cache only saves a replay, so a full
     // cache (every session busy) is no refusal.
-    if (opened.ok()) (void)sessions_.Open(settings, std::move(*motion), id, client);
+    if (opened.ok()) sessions_.Open(settings, std::move(*motion), id, client).IgnoreError();
   } else {
     Result<std::shared_ptr<Session>> session = sessions_.Open(settings, std::move(*motion), id, client);
     opened = session.status();
