@@ -7,7 +7,7 @@
 # The build also turns the thread-safety analysis into errors
 # (-Werror=thread-safety; thread_annotations.h). Fails on any error or race
 # report, also one from a child process (each report is a file in
-# build-tsan/tsan-reports/). README.md, "Testing", has its running time.
+# build-tsan/tsan-reports/). README.md, "Reliability" (Threads).
 #   bash scripts/tsan.sh [GTEST_FILTER]
 set -euo pipefail
 cd "$(dirname "$0")/.."
