@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <optional>
 
@@ -184,8 +185,13 @@ void ScheduleLearningRate(const EnsembleTrainingOptions& o, GroupTraining* t, st
   const float next = std::max(floor, static_cast<float>(t->learning_rate * o.lr_plateau_factor));
   if (next >= t->learning_rate) return;
   t->learning_rate = next;
-  t->angles.set_learning_rate(next);
-  if (t->position) t->position->set_learning_rate(next);
+  // Cannot be refused (next >= floor > 0, finite): a failure is a bug.
+  Status set = t->angles.set_learning_rate(next);
+  if (set.ok() && t->position) set = t->position->set_learning_rate(next);
+  if (!set.ok()) {
+    std::fprintf(stderr, "ScheduleLearningRate: %s\n", set.ToString().c_str());
+    std::abort();
+  }
   char text[64];
   std::snprintf(text, sizeof text, ", learning rate now %.3g", next);
   *note = text;
