@@ -8,6 +8,7 @@
 #   mocapnet_nn          runtime: mlp_bank, tensor_file   (the server links this)
 #   mocapnet_nn_offline  trainer (tools only)
 #   nn_tests             GoogleTest, if MOCAPNET_BUILD_TESTS
+#   nn_portable_tests    the bank tests on mlp_bank.cpp built for plain x86-64
 #   mlp_bank_bench       Google Benchmark, if MOCAPNET_BUILD_BENCHMARKS
 #
 # mocapnet_nn and mocapnet_nn_offline are compiled with -ffp-contract=off:
@@ -46,6 +47,22 @@ if(MOCAPNET_BUILD_TESTS)
   )
   target_link_libraries(nn_tests PRIVATE mocapnet_nn_offline mocapnet_nn GTest::gtest_main)
   gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+  # The portable fallback: the same inference code built for plain x86-64
+  # (no AVX2, FMA or AVX-512: the scalar kernels) and the same bank tests, so
+  # the scalar path, like the SIMD one, must match the documented arithmetic
+  # of every weight kind bit for bit (and hence the SIMD path).
+  add_library(mocapnet_nn_portable STATIC
+    ${MOCAPNET_CORE_DIR}/src/mlp_bank.cpp
+    ${MOCAPNET_CORE_DIR}/src/tensor_file.cpp
+  )
+  target_include_directories(mocapnet_nn_portable PUBLIC ${MOCAPNET_CORE_DIR}/include)
+  target_link_libraries(mocapnet_nn_portable PUBLIC mocapnet_status Threads::Threads)
+  target_compile_options(mocapnet_nn_portable PRIVATE -ffp-contract=off -march=x86-64)
+  add_executable(nn_portable_tests ${MOCAPNET_CORE_DIR}/src/mlp_bank_test.cpp)
+  target_compile_options(nn_portable_tests PRIVATE -march=x86-64)
+  target_link_libraries(nn_portable_tests PRIVATE mocapnet_nn_portable GTest::gtest_main)
+  gtest_discover_tests(nn_portable_tests TEST_PREFIX portable. DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
 
 if(MOCAPNET_BUILD_BENCHMARKS)

@@ -1,5 +1,6 @@
-// MlpBank implementation: packed 16-row weight panels and a register-blocked
-// float32 FMA kernel with a fused bias + SELU epilogue.
+// MlpBank implementation: packed 16-row weight panels (float32, bfloat16 or
+// int8) and a register-blocked float32 FMA kernel with a fused bias (+ row
+// scale) + SELU epilogue.
 //
 // This file must be compiled with IEEE float semantics and without FMA
 // contraction (-ffp-contract=off, set by nn.cmake): every multiply-add that
@@ -13,6 +14,7 @@
 #include <cstring>
 #include <limits>
 #include <new>
+#include <type_traits>
 #include <utility>
 
 #if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__))
@@ -81,6 +83,14 @@ struct Simd {
   static V Set1(float x) { return _mm512_set1_ps(x); }
   static void Store(float* p, V v) { _mm512_storeu_ps(p, v); }
   static V Fma(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
+  // 16 bfloat16 / int8 weights widened to float32 (exact).
+  static V Load(const uint16_t* p) {
+    const __m256i h = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+    return _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(h), 16));
+  }
+  static V Load(const int8_t* p) {
+    return _mm512_cvtepi32_ps(_mm512_cvtepi8_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))));
+  }
   static V Selu(V x) {
     const V xc = _mm512_max_ps(x, Set1(kNegClamp));
     const V t = Fma(xc, Set1(kLog2e), Set1(kRoundMagic));
@@ -117,6 +127,13 @@ struct Simd {
   static V Set1(float x) { return _mm256_set1_ps(x); }
   static void Store(float* p, V v) { _mm256_storeu_ps(p, v); }
   static V Fma(V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); }
+  static V Load(const uint16_t* p) {
+    const __m128i h = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+    return _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_cvtepu16_epi32(h), 16));
+  }
+  static V Load(const int8_t* p) {
+    return _mm256_cvtepi32_ps(_mm256_cvtepi8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+  }
   static V Selu(V x) {
     const V xc = _mm256_max_ps(x, Set1(kNegClamp));
     const V t = Fma(xc, Set1(kLog2e), Set1(kRoundMagic));
@@ -152,6 +169,8 @@ struct Simd {
   static V Set1(float x) { return x; }
   static void Store(float* p, V v) { *p = v; }
   static V Fma(V a, V b, V c) { return std::fma(a, b, c); }
+  static V Load(const uint16_t* p) { return std::bit_cast<float>(static_cast<uint32_t>(*p) << 16); }
+  static V Load(const int8_t* p) { return static_cast<float>(*p); }
   static V Selu(V x) { return SeluScalar(x); }
 };
 constexpr int kMP = 1;
@@ -168,22 +187,33 @@ constexpr size_t kGroupBytes = 256 * 1024;
 
 int RoundUp(int v, int m) { return (v + m - 1) / m * m; }
 
+// The weight element of each kind: float, bfloat16 bits, int8.
+template <WeightKind> struct WeightOf;
+template <> struct WeightOf<WeightKind::kFloat32> { using T = float; };
+template <> struct WeightOf<WeightKind::kBFloat16> { using T = uint16_t; };
+template <> struct WeightOf<WeightKind::kInt8> { using T = int8_t; };
+
 // out[j*ldo + r] = act(bias[r] + sum_k w[r][k] * x[j*ldx + k]) for r in
-// [0, MP*kPanel), j in [0, NC). `w` points at MP consecutive panels, each K
-// x kPanel (k-major), `panel_stride` floats apart.
-using KernelFn = void (*)(const float* w, size_t panel_stride, int K, const float* bias,
+// [0, MP*kPanel), j in [0, NC) (int8: act(fma(sum_k q[r][k] * x[..], s[r],
+// bias[r])), the sum from 0). `w` points at MP consecutive panels, each K x
+// kPanel (k-major), `panel_stride` elements apart; `scale` is read for int8
+// only.
+template <typename T>
+using KernelFn = void (*)(const T* w, size_t panel_stride, int K, const float* bias, const float* scale,
                           const float* x, size_t ldx, float* out, size_t ldo);
 
-template <int MP, int NC, bool kSelu>
-void Kernel(const float* __restrict w, size_t panel_stride, int K, const float* __restrict bias,
-            const float* __restrict x, size_t ldx, float* __restrict out, size_t ldo) {
+template <typename T, int MP, int NC, bool kSelu>
+void Kernel(const T* __restrict w, size_t panel_stride, int K, const float* __restrict bias,
+            const float* __restrict scale, const float* __restrict x, size_t ldx, float* __restrict out,
+            size_t ldo) {
   using V = Simd::V;
   constexpr int R = MP * kPV;
   constexpr int W = Simd::kWidth;
+  constexpr bool kScaled = std::is_same_v<T, int8_t>;
   V acc[R][NC];
 #pragma GCC unroll 32
   for (int r = 0; r < R; ++r) {
-    const V b = Simd::Load(bias + r * W);
+    const V b = kScaled ? Simd::Set1(0.0f) : Simd::Load(bias + r * W);
 #pragma GCC unroll 8
     for (int j = 0; j < NC; ++j) acc[r][j] = b;
   }
@@ -211,49 +241,56 @@ void Kernel(const float* __restrict w, size_t panel_stride, int K, const float* 
 #pragma GCC unroll 32
     for (int r = 0; r < R; ++r) {
       const int p = r / kPV, v = r % kPV;
-      Simd::Store(out + j * ldo + p * kPanel + v * W, kSelu ? Simd::Selu(acc[r][j]) : acc[r][j]);
+      V a = acc[r][j];
+      if constexpr (kScaled) a = Simd::Fma(a, Simd::Load(scale + r * W), Simd::Load(bias + r * W));
+      Simd::Store(out + j * ldo + p * kPanel + v * W, kSelu ? Simd::Selu(a) : a);
     }
   }
 }
 
-// Kernel table [selu][mp][nc].
+// Kernel table [selu][mp][nc] of one weight element type.
+template <typename T>
 struct KernelTable {
-  KernelFn fn[2][kMaxMP + 1][kNC + 1] = {};
+  KernelFn<T> fn[2][kMaxMP + 1][kNC + 1] = {};
 };
 
-template <int MP, int NC>
-constexpr void FillOne(KernelTable& t) {
-  t.fn[0][MP][NC] = &Kernel<MP, NC, false>;
-  t.fn[1][MP][NC] = &Kernel<MP, NC, true>;
+template <typename T, int MP, int NC>
+constexpr void FillOne(KernelTable<T>& t) {
+  t.fn[0][MP][NC] = &Kernel<T, MP, NC, false>;
+  t.fn[1][MP][NC] = &Kernel<T, MP, NC, true>;
 }
 // Multi-column kernels up to kMP panels; single-column ones up to kMP1.
-template <int MP, int... NCs>
-constexpr void FillMP(KernelTable& t, std::integer_sequence<int, NCs...>) {
+template <typename T, int MP, int... NCs>
+constexpr void FillMP(KernelTable<T>& t, std::integer_sequence<int, NCs...>) {
   if constexpr (MP <= kMP) {
-    (FillOne<MP, NCs + 1>(t), ...);
+    (FillOne<T, MP, NCs + 1>(t), ...);
   } else {
-    FillOne<MP, 1>(t);
+    FillOne<T, MP, 1>(t);
   }
 }
-template <int... MPs>
-constexpr KernelTable MakeTable(std::integer_sequence<int, MPs...>) {
-  KernelTable t;
-  (FillMP<MPs + 1>(t, std::make_integer_sequence<int, kNC>()), ...);
+template <typename T, int... MPs>
+constexpr KernelTable<T> MakeTable(std::integer_sequence<int, MPs...>) {
+  KernelTable<T> t;
+  (FillMP<T, MPs + 1>(t, std::make_integer_sequence<int, kNC>()), ...);
   return t;
 }
-constexpr KernelTable kKernels = MakeTable(std::make_integer_sequence<int, kMaxMP>());
+template <typename T>
+constexpr KernelTable<T> kKernels = MakeTable<T>(std::make_integer_sequence<int, kMaxMP>());
 
 // One layer over packed panels:
-//   out[j*ldo + r] = act(bias[r] + W[r, :] . x[j*ldx + :]),  r < panels*16.
-void PanelGemm(const float* w, int panels, int K, const float* bias, const float* x, size_t ldx,
-               int n, float* out, size_t ldo, bool selu) {
+//   out[j*ldo + r] = act(bias[r] + W[r, :] . x[j*ldx + :]),  r < panels*16
+// (int8: with the row scales, see Kernel).
+template <typename T>
+void PanelGemm(const T* w, int panels, int K, const float* bias, const float* scale, const float* x,
+               size_t ldx, int n, float* out, size_t ldo, bool selu) {
   if (n <= 0 || panels <= 0) return;
   const size_t panel_stride = static_cast<size_t>(K) * kPanel;
+  const KernelTable<T>& kernels = kKernels<T>;
   if (n == 1) {
     for (int p0 = 0; p0 < panels; p0 += kMP1) {
       const int mp = std::min(kMP1, panels - p0);
-      kKernels.fn[selu][mp][1](w + p0 * panel_stride, panel_stride, K, bias + p0 * kPanel, x, ldx,
-                               out + p0 * kPanel, ldo);
+      kernels.fn[selu][mp][1](w + p0 * panel_stride, panel_stride, K, bias + p0 * kPanel,
+                              scale + p0 * kPanel, x, ldx, out + p0 * kPanel, ldo);
     }
     return;
   }
@@ -264,13 +301,14 @@ void PanelGemm(const float* w, int panels, int K, const float* bias, const float
   // column tile streams past it.
   for (int p0 = 0; p0 < panels; p0 += kMP) {
     const int mp = std::min(kMP, panels - p0);
-    const float* wp = w + p0 * panel_stride;
+    const T* wp = w + p0 * panel_stride;
     const float* bp = bias + p0 * kPanel;
+    const float* sp = scale + p0 * kPanel;
     int j0 = 0;
     for (int t = 0; t < tiles; ++t) {
       const int nc = base + (t < extra ? 1 : 0);
-      kKernels.fn[selu][mp][nc](wp, panel_stride, K, bp, x + j0 * ldx, ldx,
-                                out + j0 * ldo + p0 * kPanel, ldo);
+      kernels.fn[selu][mp][nc](wp, panel_stride, K, bp, sp, x + j0 * ldx, ldx,
+                               out + j0 * ldo + p0 * kPanel, ldo);
       j0 += nc;
     }
   }
@@ -291,7 +329,29 @@ std::string LayerBiasName(std::string_view prefix, int l) {
   return std::string(prefix) + "layer" + std::to_string(l) + ".bias";
 }
 
+size_t WeightBytes(WeightKind kind) {
+  return kind == WeightKind::kFloat32 ? 4 : kind == WeightKind::kBFloat16 ? 2 : 1;
+}
+
 }  // namespace
+
+// ------------------------------------------------------------ weight kinds
+
+std::string_view WeightKindName(WeightKind kind) {
+  switch (kind) {
+    case WeightKind::kFloat32: return "fp32";
+    case WeightKind::kBFloat16: return "bf16";
+    case WeightKind::kInt8: return "int8";
+  }
+  return "?";
+}
+
+Result<WeightKind> ParseWeightKind(std::string_view name, std::string_view what) {
+  for (WeightKind k : kWeightKinds) {
+    if (name == WeightKindName(k)) return k;
+  }
+  return Status::InvalidArgument(std::string(what) + ": expected fp32, bf16 or int8, got '" + std::string(name) + "'");
+}
 
 // ------------------------------------------------------------ SELU public
 
@@ -423,23 +483,31 @@ Status MlpBankParameters::Validate() const {
 // rows0 = E*h1 rows, padded to rows0_pad (multiple of 16) and stored as
 // rows0_pad/16 panels of K0 x 16 (k-major). Layer l >= 1 is stored per
 // encoder: out_pad(l) = roundup(out_l, 16) rows, out_pad/16 panels of in_l x
-// 16, encoder blocks back to back. Biases are padded the same way; padding
-// rows are zero.
+// 16, encoder blocks back to back. The weights (elements of the bank's kind)
+// live in `weights`; biases and row scales (1 unless int8), padded the same
+// way, in `values`. Padding rows are zero.
 struct MlpBank::Packed {
   struct Layer {
     int in = 0, out = 0, out_pad = 0;
-    size_t w_offset = 0;      // floats into data
-    size_t b_offset = 0;
-    size_t w_encoder_stride = 0;  // floats between encoders (layers >= 1)
-    size_t b_encoder_stride = 0;
+    size_t w_offset = 0;          // weight elements into weights
+    size_t b_offset = 0;          // floats into values
+    size_t s_offset = 0;          // floats into values
+    size_t w_encoder_stride = 0;  // weight elements between encoders (layers >= 1)
+    size_t b_encoder_stride = 0;  // floats between encoders, biases and scales
   };
+  WeightKind kind = WeightKind::kFloat32;
   std::vector<Layer> layers;
   int rows0 = 0, rows0_pad = 0;  // layer-0 stacked rows
   int group = 1;                 // encoders per layer-0 group in Forward
   int group_rows = 0;            // rows of the layer-0 group buffer
   int scratch_rows = 0;          // max out_pad over layers >= 1
-  std::unique_ptr<float[], MlpBank::Workspace::Deleter> data;
-  size_t size = 0;
+  std::unique_ptr<float[], MlpBank::Workspace::Deleter> weights;  // raw storage of the kind's elements
+  std::unique_ptr<float[], MlpBank::Workspace::Deleter> values;
+  size_t weight_elements = 0, value_count = 0;
+
+  template <typename T>
+  const T* Weights(size_t offset) const { return reinterpret_cast<const T*>(weights.get()) + offset; }
+  const float* Values(size_t offset) const { return values.get() + offset; }
 };
 
 void MlpBank::Workspace::Deleter::operator()(float* p) const { AlignedFree(p); }
@@ -450,33 +518,119 @@ MlpBank::MlpBank(MlpBank&&) noexcept = default;
 MlpBank& MlpBank::operator=(MlpBank&&) noexcept = default;
 MlpBank::~MlpBank() = default;
 
-Result<MlpBank> MlpBank::Create(const MlpBankParameters& params) {
+WeightKind MlpBank::weight_kind() const { return packed_->kind; }
+
+size_t MlpBank::PackedBytes() const {
+  return packed_->weight_elements * WeightBytes(packed_->kind) + packed_->value_count * sizeof(float);
+}
+
+namespace {
+
+// float32 -> bfloat16 bits, round to nearest, ties to even (finite inputs).
+uint16_t ToBFloat16(float w) {
+  const uint32_t u = std::bit_cast<uint32_t>(w);
+  return static_cast<uint16_t>((u + 0x7FFFu + ((u >> 16) & 1u)) >> 16);
+}
+
+// The documented int8 row scale (mlp_bank.h, NUMBERS).
+float Int8Scale(const float* row, int K) {
+  float m = 0.0f;
+  for (int k = 0; k < K; ++k) m = std::max(m, std::abs(row[k]));
+  const float s = m / 127.0f;
+  return s > 0.0f ? s : 1.0f;
+}
+int8_t ToInt8(float w, float s) {
+  return static_cast<int8_t>(std::clamp(std::nearbyint(w / s), -127.0f, 127.0f));
+}
+
+// Packs a row-major (rows x K) matrix into panels of the kind's elements at
+// `dst`, its per-row scales into `scales` (1 unless int8). Returns the
+// first row whose weights do not fit the kind (bf16 overflow), or -1.
+template <typename T>
+int PackPanels(const float* src, int rows, int K, T* dst, float* scales) {
+  for (int r = 0; r < rows; ++r) {
+    const int p = r / kPanel, pr = r % kPanel;
+    T* panel = dst + static_cast<size_t>(p) * K * kPanel;
+    const float* row = src + static_cast<size_t>(r) * K;
+    float s = 1.0f;
+    if constexpr (std::is_same_v<T, int8_t>) s = Int8Scale(row, K);
+    scales[r] = s;
+    for (int k = 0; k < K; ++k) {
+      T& out = panel[static_cast<size_t>(k) * kPanel + pr];
+      if constexpr (std::is_same_v<T, float>) {
+        out = row[k];
+      } else if constexpr (std::is_same_v<T, uint16_t>) {
+        out = ToBFloat16(row[k]);
+        if (!std::isfinite(std::bit_cast<float>(static_cast<uint32_t>(out) << 16))) return r;
+      } else {
+        out = ToInt8(row[k], s);
+      }
+    }
+  }
+  return -1;
+}
+
+// The weights of a packed matrix as float32 (int8: q * s), row-major.
+template <typename T>
+void UnpackPanels(const T* panels, const float* scales, int rows, int K, float* dst) {
+  for (int r = 0; r < rows; ++r) {
+    const T* panel = panels + static_cast<size_t>(r / kPanel) * K * kPanel;
+    float* row = dst + static_cast<size_t>(r) * K;
+    for (int k = 0; k < K; ++k) {
+      const T v = panel[static_cast<size_t>(k) * kPanel + r % kPanel];
+      if constexpr (std::is_same_v<T, float>) {
+        row[k] = v;
+      } else if constexpr (std::is_same_v<T, uint16_t>) {
+        row[k] = std::bit_cast<float>(static_cast<uint32_t>(v) << 16);
+      } else {
+        row[k] = static_cast<float>(v) * scales[r];
+      }
+    }
+  }
+}
+
+}  // namespace
+
+template <typename T>
+struct MlpBank::Kind {
+  static Status Pack(const MlpBankParameters& params, Packed* pk);
+  static void Unpack(const Packed& pk, MlpBankParameters* p);
+  static void Forward(const MlpBank& bank, ConstMatrixView input, MatrixView output, Workspace* ws,
+                      EncoderRange range);
+};
+
+Result<MlpBank> MlpBank::Create(const MlpBankParameters& params, WeightKind kind) {
   MOCAPNET_RETURN_IF_ERROR(params.Validate());
   const MlpBankShape& s = params.shape;
   const int E = s.num_encoders, L = s.num_layers();
   auto pk = std::make_unique<Packed>();
+  pk->kind = kind;
   pk->rows0 = E * s.widths[1];
   pk->rows0_pad = RoundUp(pk->rows0, kPanel);
-  size_t total = 0;
+  // Offsets: weight blocks start on 64-byte boundaries in every kind.
+  const size_t wmul = kAlign / WeightBytes(kind);
+  size_t wtotal = 0, vtotal = 0;
   for (int l = 0; l < L; ++l) {
     Packed::Layer ly;
     ly.in = s.widths[l];
     ly.out = s.widths[l + 1];
     ly.out_pad = RoundUp(ly.out, kPanel);
-    ly.w_offset = total;
+    ly.w_offset = wtotal;
+    ly.b_offset = vtotal;
     if (l == 0) {
-      total += static_cast<size_t>(pk->rows0_pad) * ly.in;
-      ly.b_offset = total;
-      total += pk->rows0_pad;
+      wtotal += static_cast<size_t>(pk->rows0_pad) * ly.in;
+      vtotal += pk->rows0_pad;
     } else {
       ly.w_encoder_stride = static_cast<size_t>(ly.out_pad) * ly.in;
       ly.b_encoder_stride = ly.out_pad;
-      total += ly.w_encoder_stride * E;
-      ly.b_offset = total;
-      total += ly.b_encoder_stride * E;
+      wtotal += ly.w_encoder_stride * E;
+      vtotal += ly.b_encoder_stride * E;
       pk->scratch_rows = std::max(pk->scratch_rows, ly.out_pad);
     }
-    total = (total + 15) / 16 * 16;  // keep every block 64-byte aligned
+    ly.s_offset = vtotal;
+    vtotal += vtotal - ly.b_offset;  // the scales, laid out as the biases
+    wtotal = (wtotal + wmul - 1) / wmul * wmul;
+    vtotal = (vtotal + 15) / 16 * 16;
     pk->layers.push_back(ly);
   }
   if (L == 1) pk->scratch_rows = 0;
@@ -484,62 +638,71 @@ Result<MlpBank> MlpBank::Create(const MlpBankParameters& params) {
   const size_t per_encoder = static_cast<size_t>(s.widths[1]) * kMaxFramesPerChunk * sizeof(float);
   pk->group = static_cast<int>(std::clamp<size_t>(kGroupBytes / per_encoder, 1, E));
   pk->group_rows = (std::min(pk->group * s.widths[1], pk->rows0) + kPanel - 1) / kPanel * kPanel + kPanel;
-  pk->size = total;
-  pk->data.reset(AlignedAlloc(total));
-  float* d = pk->data.get();
-  std::memset(d, 0, total * sizeof(float));
+  pk->weight_elements = wtotal;
+  pk->value_count = vtotal;
+  const size_t wfloats = (wtotal * WeightBytes(kind) + sizeof(float) - 1) / sizeof(float);
+  pk->weights.reset(AlignedAlloc(wfloats));
+  std::memset(pk->weights.get(), 0, wfloats * sizeof(float));
+  pk->values.reset(AlignedAlloc(vtotal));
+  std::memset(pk->values.get(), 0, vtotal * sizeof(float));
+  Status packed = kind == WeightKind::kFloat32    ? Kind<float>::Pack(params, pk.get())
+                  : kind == WeightKind::kBFloat16 ? Kind<uint16_t>::Pack(params, pk.get())
+                                                  : Kind<int8_t>::Pack(params, pk.get());
+  MOCAPNET_RETURN_IF_ERROR(packed);
+  return MlpBank(s, std::move(pk));
+}
 
-  // Pack a row-major (rows x K) matrix into panels at `dst`.
-  auto pack = [](const float* src, int rows, int K, float* dst) {
-    for (int r = 0; r < rows; ++r) {
-      const int p = r / kPanel, pr = r % kPanel;
-      float* panel = dst + static_cast<size_t>(p) * K * kPanel;
-      const float* row = src + static_cast<size_t>(r) * K;
-      for (int k = 0; k < K; ++k) panel[static_cast<size_t>(k) * kPanel + pr] = row[k];
-    }
-  };
-  for (int l = 0; l < L; ++l) {
+template <typename T>
+Status MlpBank::Kind<T>::Pack(const MlpBankParameters& params, Packed* pk) {
+  const int E = params.shape.num_encoders;
+  T* w = reinterpret_cast<T*>(pk->weights.get());
+  float* v = pk->values.get();
+  for (int l = 0; l < params.shape.num_layers(); ++l) {
     const Packed::Layer& ly = pk->layers[l];
-    if (l == 0) {
-      pack(params.weights[0].data(), pk->rows0, ly.in, d + ly.w_offset);
-      std::memcpy(d + ly.b_offset, params.biases[0].data(), pk->rows0 * sizeof(float));
-    } else {
-      for (int e = 0; e < E; ++e) {
-        pack(params.weights[l].data() + static_cast<size_t>(e) * ly.out * ly.in, ly.out, ly.in,
-             d + ly.w_offset + e * ly.w_encoder_stride);
-        std::memcpy(d + ly.b_offset + e * ly.b_encoder_stride,
-                    params.biases[l].data() + static_cast<size_t>(e) * ly.out,
-                    ly.out * sizeof(float));
+    const int encoders = l == 0 ? 1 : E;
+    const int rows = l == 0 ? pk->rows0 : ly.out;
+    for (int e = 0; e < encoders; ++e) {
+      const size_t src = static_cast<size_t>(e) * rows;
+      const int bad = PackPanels<T>(params.weights[l].data() + src * ly.in, rows, ly.in,
+                                    w + ly.w_offset + e * ly.w_encoder_stride,
+                                    v + ly.s_offset + e * ly.b_encoder_stride);
+      if (bad >= 0) {
+        const int row = l == 0 ? bad % ly.out : bad, enc = l == 0 ? bad / ly.out : e;
+        return Status::InvalidArgument("MLP bank parameters: layer " + std::to_string(l) + " (encoder " +
+                                       std::to_string(enc) + ", row " + std::to_string(row) +
+                                       ") has a weight beyond the bfloat16 range");
       }
+      std::memcpy(v + ly.b_offset + e * ly.b_encoder_stride, params.biases[l].data() + src,
+                  rows * sizeof(float));
     }
   }
-  return MlpBank(s, std::move(pk));
+  return Status::Ok();
+}
+
+template <typename T>
+void MlpBank::Kind<T>::Unpack(const Packed& pk, MlpBankParameters* p) {
+  const int E = p->shape.num_encoders;
+  for (int l = 0; l < p->shape.num_layers(); ++l) {
+    const Packed::Layer& ly = pk.layers[l];
+    const int encoders = l == 0 ? 1 : E;
+    const int rows = l == 0 ? pk.rows0 : ly.out;
+    for (int e = 0; e < encoders; ++e) {
+      const size_t dst = static_cast<size_t>(e) * rows;
+      UnpackPanels<T>(pk.Weights<T>(ly.w_offset + e * ly.w_encoder_stride),
+                      pk.Values(ly.s_offset + e * ly.b_encoder_stride), rows, ly.in,
+                      p->weights[l].data() + dst * ly.in);
+      std::memcpy(p->biases[l].data() + dst, pk.Values(ly.b_offset + e * ly.b_encoder_stride),
+                  rows * sizeof(float));
+    }
+  }
 }
 
 MlpBankParameters MlpBank::ExportParameters() const {
   MlpBankParameters p = MlpBankParameters::Zeros(shape_);
-  const int E = shape_.num_encoders;
-  const float* d = packed_->data.get();
-  auto unpack = [](const float* panels, int rows, int K, float* dst) {
-    for (int r = 0; r < rows; ++r) {
-      const float* panel = panels + static_cast<size_t>(r / kPanel) * K * kPanel;
-      float* row = dst + static_cast<size_t>(r) * K;
-      for (int k = 0; k < K; ++k) row[k] = panel[static_cast<size_t>(k) * kPanel + r % kPanel];
-    }
-  };
-  for (int l = 0; l < shape_.num_layers(); ++l) {
-    const Packed::Layer& ly = packed_->layers[l];
-    if (l == 0) {
-      unpack(d + ly.w_offset, packed_->rows0, ly.in, p.weights[0].data());
-      std::memcpy(p.biases[0].data(), d + ly.b_offset, packed_->rows0 * sizeof(float));
-    } else {
-      for (int e = 0; e < E; ++e) {
-        unpack(d + ly.w_offset + e * ly.w_encoder_stride, ly.out, ly.in,
-               p.weights[l].data() + static_cast<size_t>(e) * ly.out * ly.in);
-        std::memcpy(p.biases[l].data() + static_cast<size_t>(e) * ly.out,
-                    d + ly.b_offset + e * ly.b_encoder_stride, ly.out * sizeof(float));
-      }
-    }
+  switch (packed_->kind) {
+    case WeightKind::kFloat32: Kind<float>::Unpack(*packed_, &p); break;
+    case WeightKind::kBFloat16: Kind<uint16_t>::Unpack(*packed_, &p); break;
+    case WeightKind::kInt8: Kind<int8_t>::Unpack(*packed_, &p); break;
   }
   return p;
 }
@@ -702,8 +865,8 @@ Status MlpBank::ForwardFrame(std::span<const float> input, std::span<float> outp
 
 Status MlpBank::Forward(ConstMatrixView input, MatrixView output, Workspace* ws,
                         EncoderRange range) const {
-  const int E = shape_.num_encoders, L = shape_.num_layers();
-  const int d_in = shape_.input_size(), d_out = shape_.output_size();
+  const int E = shape_.num_encoders;
+  const int d_in = shape_.input_size();
   const int out_rows = shape_.total_output_size();
   if (ws == nullptr) return Status::InvalidArgument("MlpBank::Forward: null workspace");
   if (input.rows != d_in || output.rows != out_rows || input.cols != output.cols ||
@@ -719,14 +882,29 @@ Status MlpBank::Forward(ConstMatrixView input, MatrixView output, Workspace* ws,
                                    ", +" + std::to_string(range.count) + ") outside [0, " +
                                    std::to_string(E) + ")");
   }
-  const int N = input.cols;
-  if (N == 0 || range.count == 0) return Status::Ok();
+  if (input.cols == 0 || range.count == 0) return Status::Ok();
   if (input.data == nullptr || output.data == nullptr) {
     return Status::InvalidArgument("MlpBank::Forward: null input or output data");
   }
 
-  const Packed& pk = *packed_;
-  const float* d = pk.data.get();
+  switch (packed_->kind) {
+    case WeightKind::kFloat32: Kind<float>::Forward(*this, input, output, ws, range); break;
+    case WeightKind::kBFloat16: Kind<uint16_t>::Forward(*this, input, output, ws, range); break;
+    case WeightKind::kInt8: Kind<int8_t>::Forward(*this, input, output, ws, range); break;
+  }
+  return Status::Ok();
+}
+
+// Forward of validated, non-empty arguments.
+template <typename T>
+void MlpBank::Kind<T>::Forward(const MlpBank& bank, ConstMatrixView input, MatrixView output, Workspace* ws,
+                               EncoderRange range) {
+  const MlpBankShape& shape = bank.shape_;
+  const int L = shape.num_layers();
+  const int d_in = shape.input_size(), d_out = shape.output_size();
+  const int out_rows = shape.total_output_size();
+  const int N = input.cols;
+  const Packed& pk = *bank.packed_;
   const int chunk = std::min(N, kMaxFramesPerChunk);
   float* buf = ws->Ensure(WorkspaceFloats(pk.group_rows, pk.scratch_rows, chunk));
   float* l0 = buf;
@@ -749,17 +927,18 @@ Status MlpBank::Forward(ConstMatrixView input, MatrixView output, Workspace* ws,
       const int g1 = std::min(g0 + pk.group, range.first + range.count);
       const int p_begin = g0 * h1 / kPanel, p_end = (g1 * h1 + kPanel - 1) / kPanel;
       const size_t ld0 = static_cast<size_t>(p_end - p_begin) * kPanel;
-      PanelGemm(d + first.w_offset + p_begin * panel0, p_end - p_begin, first.in,
-                d + first.b_offset + p_begin * kPanel, x, d_in, nc, l0, ld0,
-                /*selu=*/L > 1);
+      PanelGemm(pk.Weights<T>(first.w_offset + p_begin * panel0), p_end - p_begin, first.in,
+                pk.Values(first.b_offset + p_begin * kPanel), pk.Values(first.s_offset + p_begin * kPanel),
+                x, d_in, nc, l0, ld0, /*selu=*/L > 1);
       for (int e = g0; e < g1; ++e) {
         const float* in = l0 + (static_cast<size_t>(e) * h1 - static_cast<size_t>(p_begin) * kPanel);
         size_t ldi = ld0;
         for (int l = 1; l < L; ++l) {
           const Packed::Layer& ly = pk.layers[l];
           float* out = (l % 2 == 1) ? s0 : s1;
-          PanelGemm(d + ly.w_offset + e * ly.w_encoder_stride, ly.out_pad / kPanel, ly.in,
-                    d + ly.b_offset + e * ly.b_encoder_stride, in, ldi, nc, out, lds,
+          PanelGemm(pk.Weights<T>(ly.w_offset + e * ly.w_encoder_stride), ly.out_pad / kPanel, ly.in,
+                    pk.Values(ly.b_offset + e * ly.b_encoder_stride),
+                    pk.Values(ly.s_offset + e * ly.b_encoder_stride), in, ldi, nc, out, lds,
                     /*selu=*/l < L - 1);
           in = out;
           ldi = lds;
@@ -771,7 +950,6 @@ Status MlpBank::Forward(ConstMatrixView input, MatrixView output, Workspace* ws,
       }
     }
   }
-  return Status::Ok();
 }
 
 }  // namespace mocapnet

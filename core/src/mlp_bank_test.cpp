@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <bit>
 #include <cmath>
@@ -14,6 +15,7 @@
 #include <new>
 #include <random>
 #include <thread>
+#include <utility>
 
 // ---------------------------------------------------------------------------
 // The replacement functions below pair malloc/aligned_alloc with free, which
@@ -83,10 +85,30 @@ std::vector<float> RandomInput(int rows, int cols, uint32_t seed) {
   return x;
 }
 
-// The documented arithmetic, written out naively in float:
-//   acc = bias; for k: acc = fma(w[k], x[k], acc); act(acc).
+// The nearest bfloat16 to w (ties to the even one), found by comparing the
+// two candidates in double: independent of the library's bit trick.
+float NearestBFloat16(float w) {
+  const uint32_t lo = std::bit_cast<uint32_t>(w) & 0xFFFF0000u;
+  const float a = std::bit_cast<float>(lo), b = std::bit_cast<float>(lo + 0x10000u);
+  const double da = std::abs(double(w) - a), db = std::abs(double(b) - w);
+  if (da != db) return da < db ? a : b;
+  return (lo >> 16) % 2 == 0 ? a : b;
+}
+
+// The documented int8 row (mlp_bank.h, NUMBERS): scale and levels.
+float Int8RowScale(const float* row, int in) {
+  float m = 0.0f;
+  for (int k = 0; k < in; ++k) m = std::max(m, std::abs(row[k]));
+  return m > 0.0f && m / 127.0f > 0.0f ? m / 127.0f : 1.0f;
+}
+float Int8Level(float w, float s) { return std::clamp(std::nearbyint(w / s), -127.0f, 127.0f); }
+
+// The documented arithmetic of each weight kind, written out naively in
+// float (this is the portable code the SIMD kernels must match bit for bit):
+//   fp32, bf16: acc = bias; for k: acc = fma(w[k], x[k], acc); act(acc)
+//   int8:       acc = 0;    for k: acc = fma(q[k], x[k], acc); act(fma(acc, s, bias))
 std::vector<float> DocumentedForward(const MlpBankParameters& p, const std::vector<float>& x,
-                                     int n) {
+                                     int n, WeightKind kind = WeightKind::kFloat32) {
   const MlpBankShape& s = p.shape;
   const int E = s.num_encoders, L = s.num_layers();
   std::vector<float> y(static_cast<size_t>(s.total_output_size()) * n);
@@ -98,8 +120,19 @@ std::vector<float> DocumentedForward(const MlpBankParameters& p, const std::vect
         const int in = s.widths[l], out = s.widths[l + 1];
         std::vector<float> z(out);
         for (int o = 0; o < out; ++o) {
-          float acc = p.biases[l][static_cast<size_t>(e) * out + o];
-          for (int k = 0; k < in; ++k) acc = std::fma(p.weights[l][p.WeightIndex(l, e, o, k)], a[k], acc);
+          const float bias = p.biases[l][static_cast<size_t>(e) * out + o];
+          const float* w = &p.weights[l][p.WeightIndex(l, e, o, 0)];
+          float acc = bias;
+          if (kind == WeightKind::kFloat32) {
+            for (int k = 0; k < in; ++k) acc = std::fma(w[k], a[k], acc);
+          } else if (kind == WeightKind::kBFloat16) {
+            for (int k = 0; k < in; ++k) acc = std::fma(NearestBFloat16(w[k]), a[k], acc);
+          } else {
+            const float scale = Int8RowScale(w, in);
+            acc = 0.0f;
+            for (int k = 0; k < in; ++k) acc = std::fma(Int8Level(w[k], scale), a[k], acc);
+            acc = std::fma(acc, scale, bias);
+          }
           z[o] = (l < L - 1) ? Selu(acc) : acc;
         }
         a = std::move(z);
@@ -274,9 +307,93 @@ TEST(MlpBankTest, ForwardMatchesDoublePrecisionReference) {
   }
 }
 
+TEST(MlpBankTest, EveryWeightKindMatchesItsDocumentedArithmeticBitwise) {
+  // The library's kernels (AVX-512 here; nn_portable_tests runs this test on
+  // the scalar fallback) against the naive scalar loop: the same bits.
+  for (WeightKind kind : kWeightKinds) {
+    for (const MlpBankShape& shape : TestShapes()) {
+      const MlpBankParameters p = RandomParams(shape, 1);
+      Result<MlpBank> bank = MlpBank::Create(p, kind);
+      ASSERT_TRUE(bank.ok()) << bank.status().ToString();
+      EXPECT_EQ(bank->weight_kind(), kind);
+      for (int n : {1, 2, 7, 13}) {
+        const std::vector<float> x = RandomInput(shape.input_size(), n, 100 + n);
+        EXPECT_TRUE(BitwiseEqual(RunBank(*bank, x, n), DocumentedForward(p, x, n, kind)))
+            << WeightKindName(kind) << " " << shape.ToString() << " N=" << n;
+      }
+    }
+  }
+}
+
+TEST(MlpBankTest, LighterWeightsStayCloseToFloat32) {
+  // A paper-shaped encoder (749 -> 220 -> 220 -> 220 -> 2) with trained-like
+  // weight scales: bf16 rounds each weight by at most 2^-9 relative, int8 by
+  // half a step of max|row| / 127; through four layers the outputs must stay
+  // within a few percent of the output scale (a wrong scale, row or rounding
+  // shows as errors of the outputs' own size).
+  const MlpBankShape shape = Shape(4, {749, 220, 220, 220, 2});
+  const MlpBankParameters p = RandomParams(shape, 21);
+  const int n = 16;
+  const std::vector<float> x = RandomInput(shape.input_size(), n, 22);
+  const std::vector<float> ref = RunBank(*MlpBank::Create(p), x, n);
+  double scale = 0;
+  for (float v : ref) scale = std::max(scale, std::abs(double(v)));
+  ASSERT_GT(scale, 0.1);
+  for (auto [kind, bound] : {std::pair{WeightKind::kBFloat16, 0.01}, std::pair{WeightKind::kInt8, 0.03}}) {
+    const std::vector<float> y = RunBank(*MlpBank::Create(p, kind), x, n);
+    double worst = 0;
+    for (size_t i = 0; i < y.size(); ++i) worst = std::max(worst, std::abs(double(y[i]) - ref[i]));
+    EXPECT_LT(worst, bound * scale) << WeightKindName(kind);
+    EXPECT_GT(worst, 0.0) << WeightKindName(kind) << " computed as fp32";
+  }
+}
+
+TEST(MlpBankTest, ExportedLighterWeightsAreTheOnesComputedWith) {
+  const MlpBankShape shape = Shape(3, {37, 23, 17, 3});
+  const MlpBankParameters p = RandomParams(shape, 23);
+  const MlpBankParameters b = MlpBank::Create(p, WeightKind::kBFloat16)->ExportParameters();
+  const MlpBankParameters q = MlpBank::Create(p, WeightKind::kInt8)->ExportParameters();
+  for (int l = 0; l < shape.num_layers(); ++l) {
+    const int in = shape.widths[l];
+    for (size_t i = 0; i < p.weights[l].size(); ++i) {
+      ASSERT_EQ(b.weights[l][i], NearestBFloat16(p.weights[l][i])) << l << " " << i;
+      const float s = Int8RowScale(&p.weights[l][i / in * in], in);
+      ASSERT_EQ(q.weights[l][i], Int8Level(p.weights[l][i], s) * s) << l << " " << i;
+    }
+    EXPECT_TRUE(BitwiseEqual(b.biases[l], p.biases[l]));
+    EXPECT_TRUE(BitwiseEqual(q.biases[l], p.biases[l]));
+  }
+}
+
+TEST(MlpBankTest, WeightKindsAreNamedAndUnknownNamesRefused) {
+  for (WeightKind kind : kWeightKinds) {
+    Result<WeightKind> parsed = ParseWeightKind(WeightKindName(kind), "--weights");
+    ASSERT_TRUE(parsed.ok());
+    EXPECT_EQ(*parsed, kind);
+  }
+  for (const char* bad : {"fp16", "", "INT8", "int8 "}) {
+    Result<WeightKind> r = ParseWeightKind(bad, "--weights");
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_EQ(r.status().code(), Status::Code::kInvalidArgument);
+    EXPECT_NE(r.status().message().find("--weights"), std::string::npos) << r.status().ToString();
+    EXPECT_NE(r.status().message().find("'" + std::string(bad) + "'"), std::string::npos) << r.status().ToString();
+  }
+}
+
+TEST(MlpBankTest, Bfloat16OverflowIsRefused) {
+  MlpBankParameters p = RandomParams(Shape(2, {4, 3, 2}), 24);
+  p.weights[1][p.WeightIndex(1, 1, 0, 2)] = std::numeric_limits<float>::max();
+  EXPECT_TRUE(MlpBank::Create(p, WeightKind::kFloat32).ok());
+  EXPECT_TRUE(MlpBank::Create(p, WeightKind::kInt8).ok());
+  Result<MlpBank> r = MlpBank::Create(p, WeightKind::kBFloat16);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("layer 1 (encoder 1, row 0)"), std::string::npos) << r.status().ToString();
+}
+
 TEST(MlpBankTest, BatchEqualsSingleFrameBitwise) {
+  for (WeightKind kind : kWeightKinds)
   for (const MlpBankShape& shape : TestShapes()) {
-    Result<MlpBank> bank = MlpBank::Create(RandomParams(shape, 3));
+    Result<MlpBank> bank = MlpBank::Create(RandomParams(shape, 3), kind);
     ASSERT_TRUE(bank.ok());
     const int in = shape.input_size(), out = shape.total_output_size();
     for (int n : {2, 3, 5, 6, 7, 12, 64, 129, 300}) {
@@ -289,15 +406,16 @@ TEST(MlpBankTest, BatchEqualsSingleFrameBitwise) {
                                        one, &ws)
                         .ok());
         ASSERT_EQ(std::memcmp(one.data(), y.data() + static_cast<size_t>(j) * out, out * sizeof(float)), 0)
-            << shape.ToString() << " N=" << n << " frame " << j;
+            << WeightKindName(kind) << " " << shape.ToString() << " N=" << n << " frame " << j;
       }
     }
   }
 }
 
 TEST(MlpBankTest, EncoderRangeMatchesFullForwardAndWritesOnlyItsRows) {
+  for (WeightKind kind : kWeightKinds)
   for (const MlpBankShape& shape : TestShapes()) {
-    Result<MlpBank> bank = MlpBank::Create(RandomParams(shape, 4));
+    Result<MlpBank> bank = MlpBank::Create(RandomParams(shape, 4), kind);
     ASSERT_TRUE(bank.ok());
     const int n = 10, E = shape.num_encoders, d = shape.output_size();
     const int rows = shape.total_output_size();

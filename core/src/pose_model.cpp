@@ -66,7 +66,8 @@ Status AppendBank(const MlpBank& bank, const std::string& prefix, TensorFileWrit
   return Status::Ok();
 }
 
-Result<MlpBank> ReadBank(const TensorFile& f, const std::string& prefix, const MlpBankShape& expected) {
+Result<MlpBank> ReadBank(const TensorFile& f, const std::string& prefix, const MlpBankShape& expected,
+                         WeightKind weights) {
   Result<std::span<const int32_t>> widths = f.Int32(prefix + "widths");
   if (!widths.ok()) return widths.status();
   Result<std::span<const int32_t>> encoders = f.Int32(prefix + "encoders", {1});
@@ -86,7 +87,7 @@ Result<MlpBank> ReadBank(const TensorFile& f, const std::string& prefix, const M
     p.weights[l] = std::move(*wl);
     p.biases[l] = std::move(*bl);
   }
-  Result<MlpBank> bank = MlpBank::Create(p);
+  Result<MlpBank> bank = MlpBank::Create(p, weights);
   if (!bank.ok()) return bank.status().WithContext(f.Context() + ": bank '" + prefix + "'");
   return bank;
 }
@@ -177,7 +178,7 @@ Status SaveClass(const PoseClass& c, const std::string& path) {
   return w.WriteFile(path);
 }
 
-Result<PoseClass> LoadClass(const std::string& directory, const json& entry, double lambda) {
+Result<PoseClass> LoadClass(const std::string& directory, const json& entry, double lambda, WeightKind weights) {
   const std::string where = directory + "/manifest.json class";
   if (!entry.contains("name") || !entry["name"].is_string() || !entry.contains("ry_center") ||
       !entry["ry_center"].is_number() || !entry.contains("ry_half_width") || !entry["ry_half_width"].is_number()) {
@@ -204,9 +205,9 @@ Result<PoseClass> LoadClass(const std::string& directory, const json& entry, dou
     seen[ch] = true;
     channels.push_back(ch);
   }
-  Result<MlpBank> angles = ReadBank(*f, "angles/", AngleBankShape(static_cast<int>(channels.size()), lambda));
+  Result<MlpBank> angles = ReadBank(*f, "angles/", AngleBankShape(static_cast<int>(channels.size()), lambda), weights);
   if (!angles.ok()) return angles.status();
-  Result<MlpBank> position = ReadBank(*f, "position/", PositionBankShape(lambda));
+  Result<MlpBank> position = ReadBank(*f, "position/", PositionBankShape(lambda), weights);
   if (!position.ok()) return position.status();
   Result<std::span<const float>> pm = f->Float32("position.mean", {3});
   if (!pm.ok()) return pm.status();
@@ -313,7 +314,7 @@ Status PoseModel::Save(const std::string& directory) const {
   return WriteFileAtomically(directory + "/manifest.json", manifest.dump(2) + "\n");
 }
 
-Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& directory) {
+Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& directory, WeightKind weights) {
   const std::string manifest_path = directory + "/manifest.json";
   Result<std::string> text = ReadWholeFile(manifest_path);
   if (!text.ok()) return text.status();
@@ -353,11 +354,11 @@ Result<std::shared_ptr<const PoseModel>> PoseModel::Load(const std::string& dire
   }
   Result<InputScaler> a_scaler = ReadScaler(*a);
   if (!a_scaler.ok()) return a_scaler.status();
-  Result<MlpBank> heading = ReadBank(*a, "heading/", *heading_shape);
+  Result<MlpBank> heading = ReadBank(*a, "heading/", *heading_shape, weights);
   if (!heading.ok()) return heading.status();
   std::vector<PoseClass> classes;
   for (const json& entry : m["classes"]) {
-    Result<PoseClass> c = LoadClass(directory, entry, lambda);
+    Result<PoseClass> c = LoadClass(directory, entry, lambda, weights);
     if (!c.ok()) return c.status();
     classes.push_back(std::move(*c));
   }

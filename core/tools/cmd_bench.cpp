@@ -32,8 +32,8 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-void BenchModel(const std::string& dir, const std::vector<Keypoints2D>& frames, int repeats) {
-  Result<std::shared_ptr<const PoseModel>> model = PoseModel::Load(dir);
+void BenchModel(const std::string& dir, WeightKind weights, const std::vector<Keypoints2D>& frames, int repeats) {
+  Result<std::shared_ptr<const PoseModel>> model = PoseModel::Load(dir, weights);
   if (!model.ok()) {
     std::printf("| %s | not loadable: %s |\n", dir.c_str(), model.status().message().c_str());
     return;
@@ -52,7 +52,7 @@ void BenchModel(const std::string& dir, const std::vector<Keypoints2D>& frames, 
     }
   }
   const double latency = Median(single);
-  std::printf("| %.1f | %lld | %.3f ms | %.0f Hz |", (*model)->lambda(),
+  std::printf("| %.1f | %s | %lld | %.3f ms | %.0f Hz |", (*model)->lambda(), std::string(WeightKindName(weights)).c_str(),
               static_cast<long long>((*model)->ParameterCount()), latency * 1e3, 1.0 / latency);
   for (int batch : {8, 64, 256}) {
     std::vector<double> rates;
@@ -73,10 +73,10 @@ void BenchModel(const std::string& dir, const std::vector<Keypoints2D>& frames, 
 }  // namespace
 
 int RunBench(const std::vector<std::string>& argv) {
-  Args args("mocapnet bench [--lambda L|all] [--models DIR] [--frames N] [--repeats R]",
+  Args args("mocapnet bench [--lambda L|all] [--weights KIND|all] [--models DIR] [--frames N] [--repeats R]",
             "Times the whole estimator (NSDM, class A, class ensemble, decoding) on keypoints rendered from\n"
             "a generated walk, one thread: the median single-frame latency, and the median throughput of\n"
-            "batched calls. Prints a Markdown table.");
+            "batched calls. Prints a Markdown table. --weights all times fp32, bf16 and int8 in turn.");
   args.Option("--frames", 1, "512", "frames per repetition (a multiple of 256 uses every batch fully)")
       .Option("--repeats", 1, "5", "repetitions; medians are reported");
   AddModelOptions(&args);
@@ -98,10 +98,18 @@ int RunBench(const std::vector<std::string>& argv) {
     dirs.push_back(ModelDir(models, *lambda));
   }
   if (dirs.empty()) return Fail("bench", Status::NotFound(models + ": no model directories"));
+  std::vector<WeightKind> kinds(std::begin(kWeightKinds), std::end(kWeightKinds));
+  if (args.Get("--weights") != "all") {
+    Result<WeightKind> weights = WeightsOption(args);
+    if (!weights.ok()) return Fail("bench", weights.status());
+    kinds = {*weights};
+  }
   const std::vector<Keypoints2D> frames = BenchFrames(*count);
-  std::printf("| lambda | parameters | single frame | single-frame rate | batch 8 frames/s | batch 64 frames/s | batch 256 frames/s |\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
-  for (const std::string& dir : dirs) BenchModel(dir, frames, *repeats);
+  std::printf("| lambda | weights | parameters | single frame | single-frame rate | batch 8 frames/s | batch 64 frames/s | batch 256 frames/s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|\n");
+  for (const std::string& dir : dirs) {
+    for (WeightKind kind : kinds) BenchModel(dir, kind, frames, *repeats);
+  }
   return 0;
 }
 

@@ -1,5 +1,5 @@
 // Where the tools find trained models: --models DIR (a folder of
-// lambda-<L>/ directories) and --lambda L.
+// lambda-<L>/ directories) and --lambda L; how they hold them: --weights.
 #pragma once
 
 #include <memory>
@@ -15,6 +15,8 @@ std::string DefaultModelsDir();
 // "<models>/lambda-<L with one decimal>".
 std::string ModelDir(const std::string& models, double lambda);
 void AddModelOptions(Args* args);
+// --weights parsed; InvalidArgument naming the flag and the value.
+Result<WeightKind> WeightsOption(const Args& args);
 Result<std::shared_ptr<const PoseModel>> LoadModel(const Args& args);
 
 }  // namespace mocapnet::tools

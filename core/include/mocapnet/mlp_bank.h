@@ -11,8 +11,18 @@
 //   SELU(z) = kSeluLambda * z                        for z > 0
 //           = kSeluLambda * kSeluAlpha * (e^z - 1)   for z <= 0
 //
-// NUMBERS. Weights, biases and all arithmetic are IEEE float32, and they are
-// stored as float32 on disk, so Save -> Load is bit-exact.
+// NUMBERS. Biases and all arithmetic are IEEE float32; the weights are held
+// in one of three kinds (WeightKind), chosen at Create from float32
+// parameters (files always hold float32):
+//   fp32  as given; Save -> Load is bit-exact.
+//   bf16  each weight rounded to bfloat16 (nearest, ties to even; 2 bytes),
+//         widened back to float32 exactly inside the kernel.
+//   int8  each row r (one output unit of one encoder) as q[r][k] in
+//         [-127, 127] and a float32 scale s[r]: s = max_k |w[r][k]| / 127
+//         (1 for an all-zero row), q = round-to-nearest-even(w / s)
+//         (1 byte per weight + 4 per row).
+// The lighter kinds read 1/2 and 1/4 of the weight bytes, which is what
+// bounds one frame. Activations stay float32 in every kind.
 //
 // LAYOUTS (all matrices column-major, one column per frame, no padding):
 //   input   D_in x N             frame j at input.data + j * D_in
@@ -32,23 +42,34 @@
 // evaluates layers 1..K encoder by encoder. All products use one
 // register-blocked float32 FMA kernel over weights re-packed at load time
 // into 16-row panels (AVX-512, AVX2+FMA or portable scalar code, chosen at
-// compile time; 4 panels x 6 frames per register tile on AVX-512). Every
-// output element is computed as
-//   acc = bias; for k = 0 .. in-1: acc = fma(w[k], x[k], acc); act(acc)
+// compile time; 4 panels x 6 frames per register tile on AVX-512); bf16 and
+// int8 weights are widened to float32 in registers (exact), so every kind
+// uses the same FMAs. Every output element is computed as
+//   fp32, bf16:  acc = bias; for k = 0 .. in-1: acc = fma(w[k], x[k], acc);
+//                act(acc)
+//   int8:        acc = 0;    for k = 0 .. in-1: acc = fma(q[k], x[k], acc);
+//                act(fma(acc, s, bias))
 // in exactly that order, and SELU uses a fixed polynomial (not libm), so:
-//   * results are BITWISE reproducible: an output column depends only on the
-//     input column and the weights -- not on N, on how frames are grouped into
-//     calls, on the encoder range, on the thread, or on the SIMD width the
-//     library was compiled for (AVX-512 == AVX2 == scalar). Forward on N
-//     frames and ForwardFrame on each of them give identical bits.
+//   * results are BITWISE reproducible for each kind: an output column
+//     depends only on the input column, the weights and the kind -- not on N,
+//     on how frames are grouped into calls, on the encoder range, on the
+//     thread, or on the SIMD width the library was compiled for (AVX-512 ==
+//     AVX2 == scalar, the portable fallback where those instructions are
+//     missing). Forward on N frames and ForwardFrame on each of them give
+//     identical bits.
 //   * this requires IEEE float semantics: do not compile this library with
 //     -ffast-math (core/nn.cmake builds it with -ffp-contract=off).
-// Accuracy vs an exact (double) evaluation is ordinary float32 rounding
-// (relative error ~1e-6 for these sizes); SELU is within 2 ulp of exact.
+// Accuracy vs an exact (double) evaluation of the fp32 bank is ordinary
+// float32 rounding (relative error ~1e-6 for these sizes); SELU is within
+// 2 ulp of exact. bf16 and int8 add their weight rounding (relative 2^-9 per
+// weight, resp. half a step of max|row| / 127): what that costs a model is
+// measured, not bounded here (models/README.md, "Lighter weights").
 //
-// MEMORY. A bank holds its weights once, packed (4 bytes per parameter plus
-// zero padding of each per-encoder layer >= 1 to a multiple of 16 rows); the
-// plain layout is rebuilt on demand by ExportParameters / Save.
+// MEMORY. A bank holds its weights once, packed (4, 2 or 1 bytes per weight
+// by kind, plus zero padding of each per-encoder layer >= 1 to a multiple of
+// 16 rows); the plain layout is rebuilt on demand by ExportParameters / Save
+// (for bf16 and int8: the weights the bank computes with, widened to float32;
+// int8 as q * s rounded to float32).
 // Forward performs no heap allocation once the Workspace has grown to
 // the largest batch it has seen (or was Reserve()d): the MlpBank is immutable
 // after creation, and all scratch lives in the caller's Workspace. Frames are
@@ -91,6 +112,15 @@ float Selu(float z);
 // SELU applied in place to `count` contiguous values (vectorised; the same
 // bits as Selu() element by element).
 void SeluInPlace(float* values, size_t count);
+
+// How an MlpBank holds its weights (see NUMBERS above).
+enum class WeightKind { kFloat32, kBFloat16, kInt8 };
+inline constexpr WeightKind kWeightKinds[] = {WeightKind::kFloat32, WeightKind::kBFloat16, WeightKind::kInt8};
+// "fp32", "bf16", "int8": the names flags and logs use.
+std::string_view WeightKindName(WeightKind kind);
+// The kind named `name`; InvalidArgument naming `what` (e.g. "--weights")
+// and the value otherwise.
+Result<WeightKind> ParseWeightKind(std::string_view name, std::string_view what);
 
 // The widths and encoder count of a bank.
 struct MlpBankShape {
@@ -167,8 +197,10 @@ class MlpBank {
 
   class Workspace;
 
-  // Validates `params` (sizes, finiteness) and builds the bank.
-  static Result<MlpBank> Create(const MlpBankParameters& params);
+  // Validates `params` (sizes, finiteness) and builds the bank, holding the
+  // weights as `kind` (InvalidArgument if a weight overflows bfloat16).
+  static Result<MlpBank> Create(const MlpBankParameters& params,
+                                WeightKind kind = WeightKind::kFloat32);
 
   // TENSORS of a bank inside a tensor file, with an optional name prefix so
   // one file can hold several banks (e.g. prefix "hip/" and "angles/"):
@@ -198,6 +230,10 @@ class MlpBank {
   MlpBankParameters ExportParameters() const;
 
   const MlpBankShape& shape() const { return shape_; }
+  WeightKind weight_kind() const;
+  // Bytes of packed weights, biases and scales Forward reads per frame when
+  // every encoder runs (one frame reads all of them once).
+  size_t PackedBytes() const;
 
   // Batched inference: input is D_in x N, output is (E*D_out) x N (see
   // LAYOUTS); N = input.cols = output.cols may be 0. input and output must
@@ -222,6 +258,8 @@ class MlpBank {
 
  private:
   struct Packed;
+  template <typename T>
+  struct Kind;  // packing and forward of one weight element type (mlp_bank.cpp)
   MlpBank(MlpBankShape shape, std::unique_ptr<Packed> packed);
   MlpBankShape shape_;
   std::unique_ptr<Packed> packed_;

@@ -51,6 +51,10 @@ int PositionHiddenWidth(double lambda);
 MlpBankShape AngleBankShape(int encoders, double lambda);
 MlpBankShape PositionBankShape(double lambda);
 inline constexpr double kOrientationLambda = 0.8;  // the paper's class A
+// The weights the server and the tools load unless told otherwise
+// (--weights): the fastest kind whose MPJPE-PA on the validation split stays
+// within 0.3 mm of fp32 (models/README.md, "Lighter weights").
+inline constexpr WeightKind kServingWeights = WeightKind::kInt8;
 
 // Per-input standardization: x' = (x - mean) * inv_std.
 struct InputScaler {
@@ -90,7 +94,10 @@ class PoseModel {
  public:
   PoseModel(double lambda, OrientationModel orientation, std::vector<PoseClass> classes, TrainingNotes notes);
 
-  static Result<std::shared_ptr<const PoseModel>> Load(const std::string& directory);
+  // `weights`: how the banks hold their weights (mlp_bank.h, WeightKind);
+  // the files' float16 weights are widened to float32 and converted at load.
+  static Result<std::shared_ptr<const PoseModel>> Load(const std::string& directory,
+                                                       WeightKind weights = WeightKind::kFloat32);
   // Writes the directory (created if needed); files are replaced atomically.
   Status Save(const std::string& directory) const;
 
