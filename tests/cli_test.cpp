@@ -354,6 +354,23 @@ TEST_F(Cli, ABadPeopleValueFailsWithOneLine) {
   EXPECT_NE(eval.output.find("--people: '9'"), std::string::npos) << eval.output;
 }
 
+TEST_F(Cli, ABadWeightsValueIsRefusedNamingTheFlagAndValue) {
+  ASSERT_EQ(Mocapnet("synth --procedural 60 --count 3 -o " + Path("kp")).exit_code, 0);
+  CommandResult r = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --weights fp16 --models " + models() +
+                             " -o " + Path("x.bvh"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--weights: expected fp32, bf16 or int8, got 'fp16'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(Path("x.bvh")));
+  CommandResult bench = Mocapnet("bench --weights int4 --models " + models());
+  EXPECT_EQ(bench.exit_code, 1);
+  EXPECT_NE(bench.output.find("--weights: expected fp32, bf16 or int8, got 'int4'"), std::string::npos) << bench.output;
+  for (const char* kind : {"fp32", "bf16", "int8"}) {
+    CommandResult ok = Mocapnet("convert --from " + Path("kp") + " --size 1920 1080 --lambda 2.0 --weights " + kind +
+                                " --models " + models() + " -o " + Path(std::string(kind) + ".bvh"));
+    EXPECT_EQ(ok.exit_code, 0) << kind << ": " << ok.output;
+  }
+}
+
 TEST_F(Cli, TrackEvalReportsSwitchesAccuracyAndSpeedPerScene) {
   CommandResult eval = Mocapnet("track-eval --procedural 120 --frames 60 --people 2 --lambda 2.0 --models " + models());
   ASSERT_EQ(eval.exit_code, 0) << eval.output;

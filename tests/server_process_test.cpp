@@ -42,7 +42,7 @@ TEST(ServerProcess, HelpListsEveryOptionWithItsDefaultAndVariable) {
                            "(default: tcp://127.0.0.1:5555)", "--threads", "--max-batch", "--max-wait-us", "--batch",
                            "--max-sessions", "--session-idle", "[$MOCAPNET_SESSION_IDLE]", "--max-body", "--max-unread-zmq-bytes",
                            "--log-json", "SIGTERM", "--session-store", "(default: memory)",
-                           "[$MOCAPNET_SESSION_STORE]"}) {
+                           "[$MOCAPNET_SESSION_STORE]", "--weights", "[$MOCAPNET_WEIGHTS]"}) {
     EXPECT_NE(help.output.find(text), std::string::npos) << text;
   }
 }
@@ -57,6 +57,13 @@ TEST(ServerProcess, BadOptionsAndVariablesAreRefusedWithTheirName) {
       << r.output;
   r = Command(kServer + " --batch maybe");
   EXPECT_EQ(r.exit_code, 2);
+  r = Command(kServer + " --weights fp16");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--weights: expected fp32, bf16 or int8, got 'fp16'"), std::string::npos) << r.output;
+  r = Command("MOCAPNET_WEIGHTS=int4 " + kServer);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--weights (from $MOCAPNET_WEIGHTS): expected fp32, bf16 or int8, got 'int4'"),
+            std::string::npos) << r.output;
   r = Command("MOCAPNET_SESSION_STORE=redis://cache " + kServer);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--session-store (from $MOCAPNET_SESSION_STORE): 'redis://cache' has no HOST:PORT"),

@@ -35,6 +35,8 @@ void DeclareOptions(Args* args) {
   const ServerOptions d;
   const std::string cores = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
   args->Option("--models", 1, DefaultModelsDir(), "folder of lambda-<L>/ model directories; every one is loaded")
+      .Option("--weights", 1, std::string(mocapnet::WeightKindName(d.weights)),
+              "how the networks hold their weights: fp32, bf16 or int8 (server/README.md, \"Weights\")")
       .Option("--http", 1, d.http, "HTTP address HOST:PORT (port 0: any free port; 'off' disables HTTP)")
       .Option("--zmq", 1, d.zmq, "ZeroMQ ROUTER endpoint (port 0: any free port; 'off' disables ZeroMQ)")
       .Option("--threads", 1, std::to_string(d.http_threads), "HTTP connections served at once (worker threads)")
@@ -86,6 +88,7 @@ void DeclareOptions(Args* args) {
       .Option("--log-level", 1, "info", "debug, info, warn, error or off")
       .Option("--log-json", 0, "", "log one JSON object per line instead of text");
   const char* env[][2] = {{"--models", "MOCAPNET_MODELS"},
+                          {"--weights", "MOCAPNET_WEIGHTS"},
                           {"--http", "MOCAPNET_HTTP"},
                           {"--zmq", "MOCAPNET_ZMQ"},
                           {"--threads", "MOCAPNET_THREADS"},
@@ -123,6 +126,9 @@ void DeclareOptions(Args* args) {
 Result<ServerOptions> ReadOptions(const Args& args) {
   ServerOptions o;
   o.models_dir = args.Get("--models");
+  Result<mocapnet::WeightKind> weights = mocapnet::ParseWeightKind(args.Get("--weights"), args.Label("--weights"));
+  if (!weights.ok()) return weights.status();
+  o.weights = *weights;
   o.http = args.Get("--http") == "off" ? "" : args.Get("--http");
   o.zmq = args.Get("--zmq") == "off" ? "" : args.Get("--zmq");
   const std::string batch = args.Get("--batch");

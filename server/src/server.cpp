@@ -19,7 +19,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // Every lambda-<L>/ directory with a manifest under `dir`, loaded.
-Result<std::vector<std::shared_ptr<const PoseModel>>> LoadModels(const std::string& dir, Logger* log) {
+Result<std::vector<std::shared_ptr<const PoseModel>>> LoadModels(const std::string& dir, WeightKind weights,
+                                                                  Logger* log) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return Status::NotFound("models folder " + dir + ": no such directory");
   std::vector<std::string> found;
@@ -32,7 +33,7 @@ Result<std::vector<std::shared_ptr<const PoseModel>>> LoadModels(const std::stri
   if (found.empty()) return Status::NotFound("models folder " + dir + ": no lambda-<L>/manifest.json");
   std::vector<std::shared_ptr<const PoseModel>> models;
   for (const std::string& path : found) {
-    Result<std::shared_ptr<const PoseModel>> model = PoseModel::Load(path);
+    Result<std::shared_ptr<const PoseModel>> model = PoseModel::Load(path, weights);
     if (!model.ok()) return model.status();
     for (const auto& m : models) {
       if (m->lambda() == (*model)->lambda()) {
@@ -40,7 +41,8 @@ Result<std::vector<std::shared_ptr<const PoseModel>>> LoadModels(const std::stri
       }
     }
     log->Log(LogLevel::kInfo, "model_loaded",
-             {{"lambda", LambdaLabel((*model)->lambda())}, {"path", path}, {"parameters", (*model)->ParameterCount()}});
+             {{"lambda", LambdaLabel((*model)->lambda())}, {"path", path}, {"parameters", (*model)->ParameterCount()},
+              {"weights", std::string(WeightKindName(weights))}});
     models.push_back(*model);
   }
   return models;
@@ -95,7 +97,7 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options, Logg
   }
   Result<AccessControl> access = AccessControl::Create(options.access);
   if (!access.ok()) return access.status();
-  Result<std::vector<std::shared_ptr<const PoseModel>>> models = LoadModels(options.models_dir, log);
+  Result<std::vector<std::shared_ptr<const PoseModel>>> models = LoadModels(options.models_dir, options.weights, log);
   if (!models.ok()) return models.status();
   Result<std::optional<ChannelLimits>> limits = LoadLimits(options.models_dir, log);
   if (!limits.ok()) return limits.status();

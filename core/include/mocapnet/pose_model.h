@@ -20,8 +20,9 @@
 // "mocapnet-model", version 1: lambda, armature, channel names, classes,
 // widths, file sizes and CRC-32C of each tensor file, training notes) and one
 // tensor file per network group (A.mnt, B.mnt, ...; see tensor_file.h).
-// Weights are stored as float16 (halving the files; inference runs in
-// float32 on the widened values), everything else as float32. Load validates
+// Weights are stored as float16 (halving the files; Load widens them to
+// float32 and holds them as the WeightKind it is given), everything else as
+// float32. Load validates
 // the manifest, the checksums, every shape against the manifest and the
 // armature, and refuses any mismatch with a message naming the file.
 //

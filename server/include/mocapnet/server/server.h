@@ -19,6 +19,7 @@
 #include <memory>
 #include <string>
 
+#include "mocapnet/pose_model.h"
 #include "mocapnet/status.h"
 
 namespace mocapnet::server {
@@ -53,6 +54,7 @@ struct AccessOptions {
 
 struct ServerOptions {
   std::string models_dir;                   // folder of lambda-<L>/ model directories
+  WeightKind weights = kServingWeights;     // how the loaded networks hold their weights (mlp_bank.h)
   std::string http = "127.0.0.1:8080";      // HOST:PORT; port 0 picks a free one; empty disables HTTP
   std::string zmq = "tcp://127.0.0.1:5555"; // ZeroMQ endpoint; port 0 picks a free one; empty disables
   int http_threads = 64;                    // HTTP connections served at once
