@@ -80,7 +80,7 @@ struct Expected {
 };
 
 Expected CorePath(const Scene& scene, bool all, FilterMode filter) {
-  static const std::shared_ptr<const PoseModel> model = *PoseModel::Load(MOCAPNET_SOURCE_DIR "/models/lambda-1.0");
+  static const std::shared_ptr<const PoseModel> model = *PoseModel::Load(MOCAPNET_SOURCE_DIR "/models/lambda-1.0", kServingWeights);
   const Estimator estimator(model);
   Expected out;
   out.tracked = *TrackSequence(scene.frames, scene.camera, keypoints::kDefaultConfidenceThreshold, TrackerOptions{}, "scene");

@@ -101,7 +101,7 @@ TEST_F(ServerTest, EstimateGivesTheEstimatorsRowsRoundedAsInBvh) {
     EXPECT_EQ(r.body["lambda"], lambda);
     ASSERT_EQ(r.body["frames"].size(), 6u);
     const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-" +
-                                               (lambda == 1.0 ? "1.0" : "2.0")));
+                                               (lambda == 1.0 ? "1.0" : "2.0"), kServingWeights));
     Estimator::Workspace ws;
     for (int i = 0; i < 6; ++i) {
       const json& f = r.body["frames"][i];
@@ -124,7 +124,7 @@ TEST_F(ServerTest, RefinedEstimatesAreTheRefinersRowsAndRecordTheirSettings) {
   ASSERT_EQ(r.status, 200) << r.text;
   EXPECT_EQ(r.body["refine"]["enabled"], true);
   EXPECT_EQ(r.body["refine"]["iterations"], 3);
-  const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-1.0"));
+  const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-1.0", kServingWeights));
   RefineOptions o;
   o.iterations = 3;
   const auto refiner = *Refiner::Create(o, *ReadChannelLimits(MOCAPNET_SOURCE_DIR "/models/channel-limits.json"));
@@ -236,7 +236,7 @@ TEST_F(ServerTest, ProportionsAreAskedPerRequestRecordedAndAutoWaitsForTheWholeS
   BodyProportions body;
   for (int k = 0; k < kProportionSegments; ++k) body.factors[k] = factors[k].get<double>();
   const auto refiner = *Refiner::Create(RefineOptions{}, *ReadChannelLimits(MOCAPNET_SOURCE_DIR "/models/channel-limits.json"), body);
-  const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-1.0"));
+  const Estimator estimator(*PoseModel::Load(std::string(MOCAPNET_SOURCE_DIR) + "/models/lambda-1.0", kServingWeights));
   Estimator::Workspace ws;
   const Keypoints2D points = *ToInternal(walk_->people[1], walk_->camera);
   PoseEstimate e = estimator.EstimateOne(points, &ws);
