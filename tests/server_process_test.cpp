@@ -44,7 +44,8 @@ TEST(ServerProcess, HelpListsEveryOptionWithItsDefaultAndVariable) {
                            "--max-sessions", "--session-idle", "[$MOCAPNET_SESSION_IDLE]", "--max-body", "--max-unread-zmq-bytes",
                            "--log-json", "SIGTERM", "--session-store", "(default: memory)",
                            "[$MOCAPNET_SESSION_STORE]", "(default: info) [$MOCAPNET_LOG_LEVEL]",
-                           "(default: on) [$MOCAPNET_BATCH]", "(default: 0) [$MOCAPNET_DRAIN_SECONDS]"}) {
+                           "(default: on) [$MOCAPNET_BATCH]", "(default: 0) [$MOCAPNET_DRAIN_SECONDS]",
+                           "--weights", "[$MOCAPNET_WEIGHTS]"}) {
     EXPECT_NE(help.output.find(text), std::string::npos) << text;
   }
   // The compute threads' default is the server library's: one per core.
@@ -77,6 +78,13 @@ TEST(ServerProcess, BadOptionsAndVariablesAreRefusedWithTheirName) {
   r = Command(kServer + " --max-body 4096 --max-request-bytes 2048");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--max-request-bytes (2048) must be at least --max-body (4096)"), std::string::npos) << r.output;
+  r = Command(kServer + " --weights fp16");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--weights: expected fp32, bf16 or int8, got 'fp16'"), std::string::npos) << r.output;
+  r = Command("MOCAPNET_WEIGHTS=int4 " + kServer);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--weights (from $MOCAPNET_WEIGHTS): expected fp32, bf16 or int8, got 'int4'"),
+            std::string::npos) << r.output;
   r = Command("MOCAPNET_SESSION_STORE=redis://cache " + kServer);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("--session-store (from $MOCAPNET_SESSION_STORE): 'redis://cache' has no HOST:PORT"),

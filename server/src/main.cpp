@@ -53,7 +53,7 @@ Settings Defaults() {
 template <class T>
 using Field = T& (*)(Settings&);
 using AnyField = std::variant<Field<int>, Field<size_t>, Field<std::chrono::seconds>, Field<std::chrono::milliseconds>,
-                              Field<double>, Field<std::string>, Field<bool>>;
+                              Field<double>, Field<std::string>, Field<bool>, Field<mocapnet::WeightKind>>;
 #define FIELD(member) [](Settings& s) -> auto& { return s.member; }
 
 // One row per option, as redis declares its configuration: flag, environment
@@ -74,6 +74,8 @@ struct OptionRow {
 const OptionRow kOptions[] = {
     {"--models", "MOCAPNET_MODELS", 0, 0, nullptr, FIELD(server.models_dir),
      "folder of lambda-<L>/ model directories; every one is loaded"},
+    {"--weights", "MOCAPNET_WEIGHTS", 0, 0, nullptr, FIELD(server.weights),
+     "how the networks hold their weights: fp32, bf16 or int8 (server/README.md, \"Weights\")"},
     {"--http", "MOCAPNET_HTTP", 0, 0, nullptr, FIELD(server.http),
      "HTTP address HOST:PORT (port 0: any free port; 'off' disables HTTP)"},
     {"--zmq", "MOCAPNET_ZMQ", 0, 0, nullptr, FIELD(server.zmq),
@@ -171,6 +173,7 @@ std::string Alternatives(const std::vector<std::string>& words) {
 std::string DefaultText(const OptionRow& row, Settings defaults) {
   return std::visit(Overloaded{[&](Field<bool> f) { return row.words ? std::string(f(defaults) ? "on" : "off") : ""; },
                                [&](Field<std::string> f) { return f(defaults); },
+                               [&](Field<mocapnet::WeightKind> f) { return std::string(mocapnet::WeightKindName(f(defaults))); },
                                [&](Field<double> f) {
                                  std::ostringstream text;
                                  text << f(defaults);
@@ -214,6 +217,11 @@ Status ReadRow(const OptionRow& row, const Args& args, Settings* s) {
                                [&](Field<std::string> f) {
                                  f(*s) = text;
                                  return Status::Ok();
+                               },
+                               [&](Field<mocapnet::WeightKind> f) {
+                                 Result<mocapnet::WeightKind> v = mocapnet::ParseWeightKind(text, args.Label(row.flag));
+                                 if (v.ok()) f(*s) = *v;
+                                 return v.status();
                                },
                                [&](Field<double> f) {
                                  Result<double> v = args.Number(row.flag, row.lo, row.hi);

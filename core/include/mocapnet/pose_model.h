@@ -20,8 +20,9 @@
 // "mocapnet-model", version 1: lambda, armature, channel names, classes,
 // widths, file sizes and CRC-32C of each tensor file, training notes) and one
 // tensor file per network group (A.mnt, B.mnt, ...; see tensor_file.h).
-// Weights are stored as float16 (halving the files; inference runs in
-// float32 on the widened values), everything else as float32. Load validates
+// Weights are stored as float16 (halving the files; Load widens them to
+// float32 and holds them as the WeightKind it is given), everything else as
+// float32. Load validates
 // the manifest, the checksums, every shape against the manifest and the
 // armature, and refuses any mismatch with a message naming the file.
 //
@@ -54,6 +55,10 @@ inline constexpr double kOrientationLambda = 0.8;  // the paper's class A
 // The lambdas a command line or a request may ask for, and the one used
 // when none is asked for (the paper's choice, the more accurate model).
 inline constexpr double kMinLambda = 0.1, kMaxLambda = 10, kDefaultLambda = 1.0;
+// The weights the server and the tools load unless told otherwise
+// (--weights): the fastest kind whose MPJPE-PA on the validation split stays
+// within 0.3 mm of fp32 (models/README.md, "Lighter weights").
+inline constexpr WeightKind kServingWeights = WeightKind::kInt8;
 
 // Per-input standardization: x' = (x - mean) * inv_std.
 struct InputScaler {
@@ -93,7 +98,10 @@ class PoseModel {
  public:
   PoseModel(double lambda, OrientationModel orientation, std::vector<PoseClass> classes, TrainingNotes notes);
 
-  static Result<std::shared_ptr<const PoseModel>> Load(const std::string& directory);
+  // `weights`: how the banks hold their weights (mlp_bank.h, WeightKind);
+  // the files' float16 weights are widened to float32 and converted at load.
+  static Result<std::shared_ptr<const PoseModel>> Load(const std::string& directory,
+                                                       WeightKind weights = WeightKind::kFloat32);
   // Writes the directory (created if needed); files are replaced atomically.
   Status Save(const std::string& directory) const;
 
