@@ -121,6 +121,10 @@ std::string_view WeightKindName(WeightKind kind);
 // The kind named `name`; InvalidArgument naming `what` (e.g. "--weights")
 // and the value otherwise.
 Result<WeightKind> ParseWeightKind(std::string_view name, std::string_view what);
+// The weights the server and the tools load into the shipped models unless told otherwise
+// (--weights): the fastest kind whose MPJPE-PA on the validation split stays
+// within 0.3 mm of fp32 (models/README.md, "Lighter weights").
+inline constexpr WeightKind kServingWeights = WeightKind::kInt8;
 
 // The widths and encoder count of a bank.
 struct MlpBankShape {

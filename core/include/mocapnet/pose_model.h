@@ -55,10 +55,6 @@ inline constexpr double kOrientationLambda = 0.8;  // the paper's class A
 // The lambdas a command line or a request may ask for, and the one used
 // when none is asked for (the paper's choice, the more accurate model).
 inline constexpr double kMinLambda = 0.1, kMaxLambda = 10, kDefaultLambda = 1.0;
-// The weights the server and the tools load unless told otherwise
-// (--weights): the fastest kind whose MPJPE-PA on the validation split stays
-// within 0.3 mm of fp32 (models/README.md, "Lighter weights").
-inline constexpr WeightKind kServingWeights = WeightKind::kInt8;
 
 // Per-input standardization: x' = (x - mean) * inv_std.
 struct InputScaler {

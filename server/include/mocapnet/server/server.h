@@ -20,7 +20,7 @@
 #include <memory>
 #include <string>
 
-#include "mocapnet/pose_model.h"
+#include "mocapnet/mlp_bank.h"
 #include "mocapnet/status.h"
 
 namespace mocapnet::server {
