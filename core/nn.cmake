@@ -6,7 +6,7 @@
 # Targets:
 #   mocapnet_status      status.cpp (only if no target of that name exists yet)
 #   mocapnet_nn          runtime: mlp_bank, tensor_file   (the server links this)
-#   mocapnet_nn_offline  trainer (tools only)
+#   mocapnet_nn_offline  trainer and its parts, random numbers (tools only)
 #   nn_tests             GoogleTest, if MOCAPNET_BUILD_TESTS
 #   mlp_bank_bench       Google Benchmark, if MOCAPNET_BUILD_BENCHMARKS
 #
@@ -33,7 +33,12 @@ target_link_libraries(mocapnet_nn PUBLIC mocapnet_status Eigen3::Eigen Threads::
 target_compile_options(mocapnet_nn PRIVATE -ffp-contract=off)
 
 add_library(mocapnet_nn_offline STATIC
+  ${MOCAPNET_CORE_DIR}/src/offline/random.cpp
+  ${MOCAPNET_CORE_DIR}/src/offline/thread_pool.cpp
+  ${MOCAPNET_CORE_DIR}/src/offline/encoder_net.cpp
+  ${MOCAPNET_CORE_DIR}/src/offline/early_stopping.cpp
   ${MOCAPNET_CORE_DIR}/src/offline/mlp_trainer.cpp
+  ${MOCAPNET_CORE_DIR}/src/offline/mlp_trainer_checkpoint.cpp
 )
 target_link_libraries(mocapnet_nn_offline PUBLIC mocapnet_nn Eigen3::Eigen Threads::Threads)
 target_compile_options(mocapnet_nn_offline PRIVATE -ffp-contract=off)
@@ -42,6 +47,10 @@ if(MOCAPNET_BUILD_TESTS)
   add_executable(nn_tests
     ${MOCAPNET_CORE_DIR}/src/tensor_file_test.cpp
     ${MOCAPNET_CORE_DIR}/src/mlp_bank_test.cpp
+    ${MOCAPNET_CORE_DIR}/src/offline/random_test.cpp
+    ${MOCAPNET_CORE_DIR}/src/offline/thread_pool_test.cpp
+    ${MOCAPNET_CORE_DIR}/src/offline/encoder_net_test.cpp
+    ${MOCAPNET_CORE_DIR}/src/offline/early_stopping_test.cpp
     ${MOCAPNET_CORE_DIR}/src/offline/mlp_trainer_test.cpp
   )
   target_link_libraries(nn_tests PRIVATE mocapnet_nn_offline mocapnet_nn GTest::gtest_main)

@@ -29,6 +29,7 @@
 #include <string>
 
 #include "mocapnet/offline/dataset.h"
+#include "mocapnet/offline/early_stopping.h"
 #include "mocapnet/offline/mlp_trainer.h"
 #include "mocapnet/pose_model.h"
 

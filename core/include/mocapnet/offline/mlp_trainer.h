@@ -20,9 +20,9 @@
 //   s = sqrt(1/n)                          (init_variance_correction = false:
 //       the literal "stddev sqrt(1/fan_in), cut at 2 stddev"; the resulting
 //       variance is 0.774/n).
-// Biases start at zero. Normal deviates come from this file's own PCG32 +
-// Box-Muller, not <random> distributions, so they are the same on every
-// standard library.
+// Biases start at zero. Normal deviates come from offline/random.h (each
+// encoder's own stream), not <random> distributions, so they are the same on
+// every standard library.
 //
 // DROPOUT: alpha-dropout (Klambauer et al. 2017, the SELU-correct form, as
 // Keras AlphaDropout) with rate q = dropout_rate on the output of every
@@ -244,111 +244,5 @@ class MlpTrainer {
   explicit MlpTrainer(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
-
-// Per-encoder early stopping on a monitored loss (Keras EarlyStopping
-// semantics, per encoder): an encoder stops once `patience` consecutive
-// epochs have passed without the loss dropping below reference - min_delta
-// (relative: below reference * (1 - min_delta)), where the reference is the
-// loss of the last epoch that did clear that bar. Separately, improved(e)
-// reports whether the latest loss is the lowest seen so far (strictly), i.e.
-// when to snapshot the best weights -- so a small improvement still updates
-// the best checkpoint even though it does not reset the patience counter.
-// NaN never improves. Stopped encoders ignore further updates.
-struct EarlyStoppingOptions {
-  double min_delta = 0.001;  // in loss units (or a fraction if relative)
-  int patience = 5;          // epochs
-  bool relative = false;
-};
-
-class EarlyStopping {
- public:
-  using Options = EarlyStoppingOptions;
-
-  explicit EarlyStopping(int num_encoders) : EarlyStopping(num_encoders, Options()) {}
-  EarlyStopping(int num_encoders, Options options);
-
-  // Records one epoch; losses.size() must equal num_encoders.
-  Status Update(std::span<const float> losses);
-
-  // Accessors take e in [0, num_encoders()) (unchecked, like operator[]).
-  int num_encoders() const { return static_cast<int>(best_.size()); }
-  int epochs() const { return epochs_; }
-  bool improved(int e) const { return improved_[e] != 0; }
-  bool stopped(int e) const { return stopped_[e] != 0; }
-  bool all_stopped() const;
-  double best_loss(int e) const { return best_[e]; }
-  int best_epoch(int e) const { return best_epoch_[e]; }  // -1 before any
-  int wait(int e) const { return wait_[e]; }
-
-  // Persist with a trainer checkpoint (any prefix; tensors are
-  // "<prefix>early_stopping.*").
-  Status AppendTo(TensorFileWriter* writer, std::string_view prefix = "") const;
-  static Result<EarlyStopping> FromTensorFile(const TensorFile& file, std::string_view prefix = "");
-
- private:
-  Options options_;
-  int epochs_ = 0;
-  std::vector<double> best_, reference_;
-  std::vector<int32_t> best_epoch_, wait_;
-  std::vector<uint8_t> improved_, stopped_;
-};
-
-namespace internal {
-
-// The alpha-dropout affine constants for drop rate q (see DROPOUT).
-struct AlphaDropout {
-  double alpha_p = 0, a = 1, b = 0;
-  static AlphaDropout ForRate(double rate);
-};
-
-// One encoder's forward/backward pass, the arithmetic core of MlpTrainer
-// (which uses Scalar = float). Exposed with Scalar = double so tests can
-// check gradients by finite differences; not a stable API.
-//
-// Parameters follow one encoder's slice of the MlpBankParameters layout:
-// w[l] row-major out_l x in_l, b[l] out_l. x is D_in x B (column-major,
-// contiguous); t (targets) and sw (weights, may be null) are D_out x B with
-// column stride ldt. keep, if not null, holds one 0/1 mask per hidden layer
-// (keep[l] is h_{l+1} x B, column-major; 1 = kept) and enables alpha-dropout
-// with `rate`; null means evaluation mode, where every hidden output is
-// multiplied by eval_scale() (1 by default). Gradients (if grads is not null)
-// are written, not accumulated. The return value is the loss L_e.
-template <class Scalar>
-class EncoderNet {
- public:
-  struct Params {
-    std::vector<const Scalar*> w, b;
-  };
-  struct Grads {
-    std::vector<Scalar*> w, b;
-  };
-
-  explicit EncoderNet(std::vector<int> widths);
-  ~EncoderNet();
-  EncoderNet(EncoderNet&&) noexcept;
-  EncoderNet& operator=(EncoderNet&&) noexcept;
-
-  double LossAndGradients(const Params& p, const Scalar* x, int batch, const Scalar* t,
-                          size_t ldt, const Scalar* sw, const uint8_t* const* keep, double rate,
-                          const Grads* grads);
-  // Evaluation-mode outputs into y (D_out x B, column stride ldy).
-  void Predict(const Params& p, const Scalar* x, int batch, Scalar* y, size_t ldy);
-  // sum of the target weights seen by the last LossAndGradients call.
-  double last_weight_sum() const { return last_weight_sum_; }
-  void set_eval_scale(double s) { eval_scale_ = s; }
-  double eval_scale() const { return eval_scale_; }
-
- private:
-  struct Buffers;
-  std::vector<int> widths_;
-  std::unique_ptr<Buffers> buf_;
-  double last_weight_sum_ = 0;
-  double eval_scale_ = 1;
-};
-
-extern template class EncoderNet<float>;
-extern template class EncoderNet<double>;
-
-}  // namespace internal
 
 }  // namespace mocapnet::offline
