@@ -8,6 +8,11 @@ set(MOCAPNET_RUNTIME_SOURCES
   camera.cpp
   keypoints.cpp
   keypoint_io.cpp
+  keypoint_json.cpp
+  openpose_names.cpp
+  openpose_json.cpp
+  mmpose_json.cpp
+  keypoint_csv.cpp
   observable_points.cpp
   nsdm.cpp
   pose_model.cpp

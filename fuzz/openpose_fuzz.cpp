@@ -5,6 +5,7 @@
 
 #include "mocapnet/camera.h"
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/openpose_json.h"
 #include "mocapnet/keypoints.h"
 
 using namespace mocapnet;

@@ -27,7 +27,7 @@ awk '/^Frames:/ {print "Frames: 3"; next} /^Frame Time:/ {print; rows = 3; next}
      rows == "" {print; next} rows > 0 {print; rows--}' /usr/share/assimp/models/BVH/01_01.bvh > "$seeds/bvh/cmu-01_01.bvh"
 
 # MocapNET CSV: the same frames' BODY25 points under MocapNET's column names
-# (keypoint_io.cpp, BODY25 order), in pixels.
+# (keypoint_csv.cpp, BODY25 order), in pixels.
 names=(head neck rshoulder relbow rhand lshoulder lelbow lhand hip rhip rknee rfoot lhip lknee lfoot
        endsite_eye.r endsite_eye.l rear lear endsite_toe1-2.l endsite_toe5-3.l lheel endsite_toe1-2.r
        endsite_toe5-3.r rheel)

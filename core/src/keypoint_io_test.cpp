@@ -1,5 +1,6 @@
 #include "mocapnet/keypoint_io.h"
 #include "mocapnet/keypoint_json.h"
+#include "mocapnet/openpose_json.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -7,6 +7,8 @@
 #include "commands.h"
 #include "input_options.h"
 #include "mocapnet/keypoint_io.h"
+#include "mocapnet/openpose_json.h"
+#include "mocapnet/openpose_names.h"
 #include "mocapnet/kinematics.h"
 #include "mocapnet/offline/dataset.h"
 #include "mocapnet/offline/scenes.h"
@@ -35,9 +37,7 @@ class SampleWriter {
     return ec ? Status::IoError(dir_ + ": cannot create directory") : Status::Ok();
   }
   Status Add(const Sample& s, const Camera& camera) {
-    char name[64];
-    std::snprintf(name, sizeof name, "sample_%012d_keypoints.json", written_);
-    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir_ + "/" + name, FormatOpenPoseJson({ToBody25(s.keypoints, camera)})));
+    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir_ + "/" + OpenPoseFileName("sample", written_), FormatOpenPoseJson({ToBody25(s.keypoints, camera)})));
     for (int c = 0; c < canonical::kChannelCount; ++c) truth_.frames(written_, c) = s.target[c];
     ++written_;
     return Status::Ok();
@@ -124,9 +124,7 @@ Status WriteScene(const PoseLibrary& library, int people, const SceneOptions& op
   std::filesystem::create_directories(dir, ec);
   if (ec) return Status::IoError(dir + ": cannot create directory");
   for (const KeypointFrame& frame : scene->frames) {
-    char name[64];
-    std::snprintf(name, sizeof name, "scene_%012d_keypoints.json", frame.frame_number);
-    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir + "/" + name, FormatOpenPoseJson(frame.people)));
+    MOCAPNET_RETURN_IF_ERROR(WriteFileAtomically(dir + "/" + OpenPoseFileName("scene", frame.frame_number), FormatOpenPoseJson(frame.people)));
   }
   for (int p = 0; p < people; ++p) {
     Motion truth;

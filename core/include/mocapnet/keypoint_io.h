@@ -1,4 +1,10 @@
-// Readers (and an OpenPose writer) for 2D keypoint files.
+// Reading 2D keypoint files of any supported format, in pixels.
+//
+// This header is the entry point (ReadKeypoints dispatches on the path) and
+// holds the coordinate rule; each format is its own unit: openpose_json.h
+// (OpenPose files and folders, and the writer; names in openpose_names.h),
+// mmpose_json.h, keypoint_csv.h (MocapNET CSV), on the JSON forms of
+// keypoint_json.h.
 //
 // Supported inputs:
 //   * one OpenPose JSON file: {"people": [{"pose_keypoints_2d": [...],
@@ -26,7 +32,7 @@
 //     triplets for the BODY25 names as MocapNET spells them and optionally
 //     its hand columns, or MocapNET 2's, 2D_X_<joint>,2D_Y_<joint>,
 //     2D_vis_<joint> triplets over the joints of its BVH armature (hands
-//     optional), read as the internal format (mapping in keypoint_io.cpp,
+//     optional), read as the internal format (mapping in keypoint_csv.cpp,
 //     kMocapNetJointNames).
 // Coordinates: every reader returns pixels. Under Coordinates::kAuto the
 // rule of ResolveCoordinates (keypoints.h) decides, once for the whole input
@@ -54,10 +60,6 @@ struct KeypointFrame {
   std::vector<DetectedPerson> people;  // may be empty: no person in this frame
 };
 
-Result<KeypointFrame> ParseOpenPoseJson(std::string_view text, const std::string& source);
-Result<KeypointFrame> ReadOpenPoseJsonFile(const std::string& path);
-Result<std::vector<KeypointFrame>> ReadOpenPoseDirectory(const std::string& directory);
-
 struct ReadOptions {
   int width = 0, height = 0;  // frame size in pixels, positive: scales normalized coordinates
   Coordinates coordinates = Coordinates::kAuto;
@@ -80,9 +82,6 @@ Result<KeypointInput> ParseKeypointJson(std::string_view text, const std::string
 
 // Dispatches on the path: a directory, a .json file or a .csv file.
 Result<KeypointInput> ReadKeypoints(const std::string& path, const ReadOptions& options);
-
-// One OpenPose JSON document (version 1.3) holding `people`.
-std::string FormatOpenPoseJson(const std::vector<DetectedPerson>& people);
 
 // The person a single-person pipeline should follow: the one with the most
 // confident visible body points (ties: the first). -1 if there is none.
