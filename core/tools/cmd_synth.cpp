@@ -2,7 +2,6 @@
 // generator sees it, with the ground truth beside them.
 #include <cstdio>
 #include <filesystem>
-#include <random>
 
 #include "commands.h"
 #include "input_options.h"
@@ -100,7 +99,7 @@ Status WriteSequence(const SampleGenerator& gen, const PoseLibrary& library, int
     placed.frames.col(1).array() -= lowest;
     seen = ToCameraFrame(placed, *mount);
   }
-  std::mt19937_64 rng(seed);
+  offline::Random rng = offline::Random::FromSeed(seed);
   Sample s;
   for (int f = 0; f < count; ++f) {
     if (!gen.Render(seen.frames.row(f).data(), &s, &rng, false, realism)) {

@@ -18,16 +18,10 @@ namespace {
 
 using K = keypoints::Body;
 
-std::uint64_t SplitMix64(std::uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
+using offline::Random;
+using offline::SplitMix64;
 
-double Uniform(std::mt19937_64* rng, double lo, double hi) {
-  return std::uniform_real_distribution<double>(lo, hi)(*rng);
-}
+double Uniform(Random* rng, double lo, double hi) { return rng->Uniform(lo, hi); }
 
 // A keyed bijection of [0, n): a 4-round Feistel network on the smallest
 // even-bit domain >= n, cycle-walked back into range. It shuffles an epoch
@@ -317,7 +311,7 @@ SampleGenerator::SampleGenerator(const PoseLibrary* library, GeneratorOptions op
     return;
   }
   // The same bodies for every class and thread: they depend on the seed only.
-  std::mt19937_64 rng(SplitMix64(options_.seed ^ 0xB0D1E5ull));
+  Random rng = Random::FromSeed(SplitMix64(options_.seed ^ 0xB0D1E5ull));
   for (int v = 0; v < std::max(1, aug.proportion_variants); ++v) {
     BodyProportions body;
     for (double& f : body.factors) f = Uniform(&rng, 1.0 - aug.proportion_spread, 1.0 + aug.proportion_spread);
@@ -338,12 +332,12 @@ std::int64_t SampleGenerator::PoseOfSample(std::uint64_t epoch, std::int64_t ind
   return Permute(index % size, size, key) % library_->pose_count();
 }
 
-bool SampleGenerator::Render(const double* row, Sample* out, std::mt19937_64* rng, bool perturb,
+bool SampleGenerator::Render(const double* row, Sample* out, Random* rng, bool perturb,
                              bool realism) const {
   return RenderWith({&options_.camera, &CanonicalArmature()}, row, out, rng, perturb, realism);
 }
 
-bool SampleGenerator::RenderWith(const Setup& setup, const double* row, Sample* out, std::mt19937_64* rng,
+bool SampleGenerator::RenderWith(const Setup& setup, const double* row, Sample* out, Random* rng,
                                  bool perturb, bool realism) const {
   std::copy(row, row + canonical::kChannelCount, out->target.begin());
   if (perturb) {
@@ -368,10 +362,10 @@ bool SampleGenerator::RenderWith(const Setup& setup, const double* row, Sample* 
   if (realism) {
     if (options_.augmentation.enabled) Augment(unoccluded, rng, &k);
     const double sigma = Uniform(rng, 0.0, options_.max_noise_pixels * camera.width / 1920.0);
-    std::normal_distribution<double> noise(0.0, 1.0);
     for (int p = 0; p < keypoints::kPointCount; ++p) {
       if (!k.visible(p)) continue;
-      const double du = sigma * noise(*rng) / camera.fx, dv = sigma * noise(*rng) / camera.fy;
+      const double du = sigma * rng->Normal() / camera.fx;
+      const double dv = sigma * rng->Normal() / camera.fy;
       k.Set(p, static_cast<float>(k.u(p) + du), static_cast<float>(k.v(p) + dv));
       if (p != K::kNeck && p != K::kMidHip && Uniform(rng, 0.0, 1.0) < options_.drop_probability) k.Hide(p);
     }
@@ -381,14 +375,16 @@ bool SampleGenerator::RenderWith(const Setup& setup, const double* row, Sample* 
 
 // Guesses are in normalized coordinates, relative to the 2D torso, so they
 // do not depend on the lens.
-void SampleGenerator::Augment(const Keypoints2D& unoccluded, std::mt19937_64* rng, Keypoints2D* k) const {
+void SampleGenerator::Augment(const Keypoints2D& unoccluded, Random* rng, Keypoints2D* k) const {
   const DetectorAugmentation& aug = options_.augmentation;
   const double torso = std::hypot(unoccluded.u(K::kNeck) - unoccluded.u(K::kMidHip),
                                   unoccluded.v(K::kNeck) - unoccluded.v(K::kMidHip));
-  std::normal_distribution<double> noise(0.0, aug.guess_sigma_torso * torso);
+  const double sigma = aug.guess_sigma_torso * torso;
   for (int p = 0; p < keypoints::kPointCount; ++p) {
     if (k->visible(p) || !unoccluded.visible(p) || Uniform(rng, 0.0, 1.0) >= aug.hidden_reported) continue;
-    k->Set(p, static_cast<float>(unoccluded.u(p) + noise(*rng)), static_cast<float>(unoccluded.v(p) + noise(*rng)));
+    const double u = unoccluded.u(p) + rng->Normal(0.0, sigma);  // u drawn first, then v: named, so in this order
+    const double v = unoccluded.v(p) + rng->Normal(0.0, sigma);
+    k->Set(p, static_cast<float>(u), static_cast<float>(v));
   }
   auto hide = [k](int first, int count) {
     for (int p = first; p < first + count; ++p) k->Hide(p);
@@ -403,8 +399,8 @@ void SampleGenerator::Augment(const Keypoints2D& unoccluded, std::mt19937_64* rn
 }
 
 bool SampleGenerator::Generate(std::uint64_t epoch, std::int64_t index, Sample* out) const {
-  std::mt19937_64 rng(SplitMix64(options_.seed ^ SplitMix64(class_salt_ + 0x9E37 * (epoch + 1)) ^
-                                 SplitMix64(static_cast<std::uint64_t>(index) * 0xA24BAED4963EE407ull)));
+  Random rng = Random::FromSeed(SplitMix64(options_.seed ^ SplitMix64(class_salt_ + 0x9E37 * (epoch + 1)) ^
+                                           SplitMix64(static_cast<std::uint64_t>(index) * 0xA24BAED4963EE407ull)));
   const std::int64_t pose = PoseOfSample(epoch, index);
   out->pose = static_cast<int>(pose);
   const RootChannels& root = Root();
@@ -423,12 +419,14 @@ bool SampleGenerator::Generate(std::uint64_t epoch, std::int64_t index, Sample* 
     if (aug.enabled) {
       const double fov = Uniform(&rng, aug.fov_min_degrees, aug.fov_max_degrees) * M_PI / 180.0;
       lens.fx = lens.fy = std::max(lens.width, lens.height) / (2.0 * std::tan(fov / 2.0));
-      body = &bodies_[rng() % bodies_.size()];
+      body = &bodies_[rng.Below(static_cast<std::uint32_t>(bodies_.size()))];
       depth_max = aug.far_depth_mm;
     }
-    const Eigen::Vector3d world = CameraToWorld(lens.BackProject(
-        Uniform(&rng, 0.0, lens.width), Uniform(&rng, 0.0, lens.height),
-        Uniform(&rng, options_.depth_min_mm, depth_max)));
+    // Drawn in this order (x, y, depth): as arguments of one call the order would be the compiler's.
+    const double x = Uniform(&rng, 0.0, lens.width);
+    const double y = Uniform(&rng, 0.0, lens.height);
+    const double depth = Uniform(&rng, options_.depth_min_mm, depth_max);
+    const Eigen::Vector3d world = CameraToWorld(lens.BackProject(x, y, depth));
     row[root.x] = world.x();
     row[root.y] = world.y();
     row[root.z] = world.z();

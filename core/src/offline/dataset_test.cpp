@@ -51,7 +51,7 @@ TEST(Dataset, ProjectionIsThePinholeFormula) {
   row[ch.z] = 4000;
   row[ch.ry] = 180;
   Sample s;
-  std::mt19937_64 rng(1);
+  offline::Random rng = offline::Random::FromSeed(1);
   ASSERT_TRUE(gen.Render(row.data(), &s, &rng, false, false));
   JointTransforms pose;
   ForwardKinematics(CanonicalArmature(), row.data(), &pose);
@@ -77,7 +77,7 @@ TEST(Dataset, ZeroRotationShowsTheBack) {
   std::vector<double> row(canonical::kChannelCount, 0.0);
   row[ch.z] = 3500;
   Sample s;
-  std::mt19937_64 rng(1);
+  offline::Random rng = offline::Random::FromSeed(1);
   ASSERT_TRUE(gen.Render(row.data(), &s, &rng, false, false));
   EXPECT_LT(s.keypoints.u(K::kLShoulder), s.keypoints.u(K::kRShoulder));
   // The face is behind the head: occlusion hides nose and eyes.
@@ -171,7 +171,7 @@ TEST(Dataset, OutOfFrameSamplesAreDropped) {
   std::vector<double> row(canonical::kChannelCount, 0.0);
   row[ch.z] = 1200;  // too close: the body spans more than the frame
   Sample s;
-  std::mt19937_64 rng(1);
+  offline::Random rng = offline::Random::FromSeed(1);
   EXPECT_FALSE(gen.Render(row.data(), &s, &rng, false, false));
   row[ch.z] = 4000;
   row[ch.x] = -2500;  // far to the side

@@ -10,7 +10,6 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <random>
 
 #include "mocapnet/armature.h"
 #include "mocapnet/nsdm.h"
@@ -53,14 +52,15 @@ Eigen::Matrix<double, 3, kEvalJointCount> EvalJointPositions(const double* row) 
   return EvalJointPositions(pose);
 }
 
-Keypoints2D AddPixelNoise(const Keypoints2D& k, double sigma_pixels, const Camera& camera, std::mt19937_64* rng) {
+Keypoints2D AddPixelNoise(const Keypoints2D& k, double sigma_pixels, const Camera& camera, offline::Random* rng) {
   if (sigma_pixels <= 0) return k;
-  std::normal_distribution<double> n(0.0, sigma_pixels * camera.width / 1920.0);
+  const double sigma = sigma_pixels * camera.width / 1920.0;
   Keypoints2D out = k;
   for (int p = 0; p < keypoints::kPointCount; ++p) {
     if (!k.visible(p)) continue;
-    out.Set(p, static_cast<float>(k.u(p) + n(*rng) / camera.fx), static_cast<float>(k.v(p) + n(*rng) / camera.fy),
-            k.confidence(p));
+    const double u = k.u(p) + rng->Normal(0.0, sigma) / camera.fx;  // u drawn first, then v
+    const double v = k.v(p) + rng->Normal(0.0, sigma) / camera.fy;
+    out.Set(p, static_cast<float>(u), static_cast<float>(v), k.confidence(p));
   }
   return out;
 }
@@ -196,9 +196,8 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
     g.drop_probability = 0;
     g.seed = o.seed;
     if (o.render_proportion_spread > 0) {
-      std::mt19937_64 body_rng(o.seed * 104729 + file_index);
-      std::uniform_real_distribution<double> factor(1 - o.render_proportion_spread, 1 + o.render_proportion_spread);
-      for (double& f : g.body.factors) f = factor(body_rng);
+      offline::Random body_rng = offline::Random::FromSeed(o.seed * 104729 + file_index);
+      for (double& f : g.body.factors) f = body_rng.Uniform(1 - o.render_proportion_spread, 1 + o.render_proportion_spread);
     }
     SampleGenerator gen(&*lib, g, ClassA(), 0x6576);
     FileScores fs{FileLabel(file), {}, g.body, {}};
@@ -210,7 +209,7 @@ Result<EvaluationReport> RunEvaluation(const Estimator& estimator, const std::ve
       true_refiner = *r;
     }
     std::map<std::pair<int, int>, Tally> tallies;
-    std::mt19937_64 noise_rng(o.seed * 7919 + 13);
+    offline::Random noise_rng = offline::Random::FromSeed(o.seed * 7919 + 13);
     std::vector<Sample> samples;
     const std::int64_t count = o.limit_frames > 0 ? std::min<std::int64_t>(o.limit_frames, gen.epoch_size()) : gen.epoch_size();
     Sample s;

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <map>
 #include <numeric>
-#include <random>
 
 #include "mocapnet/multi_person.h"
 #include "mocapnet/offline/evaluate.h"
@@ -102,10 +101,9 @@ Result<Scene> RenderScene(const PoseLibrary& library, const std::vector<int>& cl
   full.occlusion.enabled = false;
   const SampleGenerator render(&library, with_occlusion, ClassA(), 0), outline(&library, full, ClassA(), 0);
   const Camera& camera = options.camera;
-  std::mt19937_64 rng(options.seed);
-  std::uniform_real_distribution<double> heading(-180, 180);
+  offline::Random rng = offline::Random::FromSeed(options.seed);
   std::vector<double> headings(people);
-  for (double& h : headings) h = heading(rng);
+  for (double& h : headings) h = rng.Uniform(-180, 180);
 
   Scene scene;
   scene.camera = camera;
@@ -168,7 +166,7 @@ Result<Scene> RenderScene(const PoseLibrary& library, const std::vector<int>& cl
     if (options.shuffle) {
       std::vector<int> order(who.size());
       std::iota(order.begin(), order.end(), 0);
-      std::shuffle(order.begin(), order.end(), rng);
+      offline::Shuffle(&order, &rng);
       KeypointFrame shuffled;
       shuffled.frame_number = f;
       std::vector<int> shuffled_who;

@@ -35,11 +35,23 @@ struct Clip {
   double fps = 30;
 };
 
-double Uniform(std::mt19937_64* rng, double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(*rng); }
+using offline::Random;
+
+double Uniform(Random* rng, double lo, double hi) { return rng->Uniform(lo, hi); }
+
+// A point of the camera frame seen at a uniform pixel of the image, at a
+// uniform depth of the generator's range; drawn x, y, then depth (named, as
+// arguments of one call the order would be the compiler's).
+Eigen::Vector3d RandomPointInView(const GeneratorOptions& g, Random* rng) {
+  const double x = Uniform(rng, 0.0, g.camera.width);
+  const double y = Uniform(rng, 0.0, g.camera.height);
+  const double depth = Uniform(rng, g.depth_min_mm, g.depth_max_mm);
+  return g.camera.BackProject(x, y, depth);
+}
 
 // Adds one frame of a clip: the true row and what the camera saw of it
 // (nullopt: the person left the image). Returns whether it was seen.
-bool AddSeenFrame(const Row& row, const SampleGenerator& gen, std::mt19937_64* rng, Sample* s, Clip* clip) {
+bool AddSeenFrame(const Row& row, const SampleGenerator& gen, Random* rng, Sample* s, Clip* clip) {
   const bool in_image = gen.Render(row.data(), s, rng, false, false);
   clip->truth.push_back(row);
   clip->seen.push_back(in_image ? std::optional<Keypoints2D>(s->keypoints) : std::nullopt);
@@ -48,7 +60,7 @@ bool AddSeenFrame(const Row& row, const SampleGenerator& gen, std::mt19937_64* r
 
 // Places the whole clip with one camera (see the header): up to kPlacements
 // tries, the first that keeps every frame in the image, else the best.
-Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen, std::mt19937_64* rng) {
+Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen, Random* rng) {
   const Armature& a = CanonicalArmature();
   const int position[3] = {a.FindChannel(0, ChannelType::kXposition), a.FindChannel(0, ChannelType::kYposition),
                            a.FindChannel(0, ChannelType::kZposition)};
@@ -63,8 +75,7 @@ Clip PlaceClip(const PoseLibrary& library, int poses, const SampleGenerator& gen
   for (int attempt = 0; attempt < kPlacements && best_seen < poses; ++attempt) {
     const double heading = Uniform(rng, -180.0, 180.0);
     const Eigen::Matrix3d turn = AxisRotation(ChannelType::kYrotation, heading);
-    const Eigen::Vector3d anchor = CameraToWorld(g.camera.BackProject(
-        Uniform(rng, 0.0, g.camera.width), Uniform(rng, 0.0, g.camera.height), Uniform(rng, g.depth_min_mm, g.depth_max_mm)));
+    const Eigen::Vector3d anchor = CameraToWorld(RandomPointInView(g, rng));
     Clip clip;
     int seen = 0;
     for (int f = 0; f < poses; ++f) {
@@ -98,7 +109,7 @@ Motion RowsToMotion(const std::vector<Row>& rows, double frame_time) {
 // Places the whole clip on the floor in front of the mounted camera (see
 // the header), the best of 2 * kPlacements tries as PlaceClip.
 Clip PlaceOnFloor(const PoseLibrary& library, int poses, const SampleGenerator& gen, const CameraMount& mount,
-                  std::mt19937_64* rng) {
+                  Random* rng) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (int f = 0; f < poses; ++f) {
     for (int k = 0; k < 3; ++k) mean[k] += library.poses(f, k) / poses;
@@ -111,8 +122,7 @@ Clip PlaceOnFloor(const PoseLibrary& library, int poses, const SampleGenerator& 
   for (int attempt = 0; attempt < 2 * kPlacements && best_seen < poses; ++attempt) {
     const double heading = Uniform(rng, -180.0, 180.0);
     const Eigen::Matrix3d turn = AxisRotation(ChannelType::kYrotation, heading);
-    const Eigen::Vector3d seen_at = CameraToWorld(g.camera.BackProject(
-        Uniform(rng, 0.0, g.camera.width), Uniform(rng, 0.0, g.camera.height), Uniform(rng, g.depth_min_mm, g.depth_max_mm)));
+    const Eigen::Vector3d seen_at = CameraToWorld(RandomPointInView(g, rng));
     Eigen::Vector3d anchor = up * seen_at;  // horizontal place in the world; heights are the clip's own
     anchor.y() = 0;
     Clip clip;
@@ -143,7 +153,7 @@ Clip PlaceOnFloor(const PoseLibrary& library, int poses, const SampleGenerator& 
 }
 
 // The detector's view at one noise level: pixel noise, dropped joints, dropped frames.
-std::vector<Keypoints2D> Detect(const Clip& clip, double sigma, const SequenceEvaluationOptions& o, std::mt19937_64* rng) {
+std::vector<Keypoints2D> Detect(const Clip& clip, double sigma, const SequenceEvaluationOptions& o, Random* rng) {
   std::vector<Keypoints2D> frames;
   for (const std::optional<Keypoints2D>& seen : clip.seen) {
     if (!seen || Uniform(rng, 0.0, 1.0) < o.frame_drop_probability) {
@@ -416,7 +426,7 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
     g.max_noise_pixels = 0;
     g.drop_probability = 0;
     const SampleGenerator gen(&*library, g, ClassA(), 0);
-    std::mt19937_64 placement_rng(o.seed * 0x9E3779B97F4A7C15ull + fi);
+    Random placement_rng = Random::FromSeed(o.seed * 0x9E3779B97F4A7C15ull + fi);
     const Clip clip = o.mount ? PlaceOnFloor(*library, poses, gen, *o.mount, &placement_rng)
                               : PlaceClip(*library, poses, gen, &placement_rng);
     const double fps = 1.0 / library->clip_pose_interval[0];
@@ -425,7 +435,7 @@ Result<SequenceReport> RunSequenceEvaluation(const Estimator& estimator, const s
                   poses, fps);
     report.clips.push_back(line);
     for (size_t ni = 0; ni < o.noise_pixels.size(); ++ni) {
-      std::mt19937_64 detector_rng(o.seed * 0xD1B54A32D192ED03ull + fi * 7919 + ni);
+      Random detector_rng = Random::FromSeed(o.seed * 0xD1B54A32D192ED03ull + fi * 7919 + ni);
       const std::vector<Keypoints2D> frames = Detect(clip, o.noise_pixels[ni], o, &detector_rng);
       Result<std::array<std::vector<PoseEstimate>, kSettingCount>> out =
           RunSettings(estimator, frames, fps, o, &ws);

@@ -37,7 +37,6 @@
 
 #include <array>
 #include <cstdint>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -47,6 +46,7 @@
 #include "mocapnet/nsdm.h"
 #include "mocapnet/proportions.h"
 #include "mocapnet/status.h"
+#include "mocapnet/offline/random.h"
 
 namespace mocapnet {
 
@@ -224,7 +224,7 @@ class SampleGenerator {
   // Generates a pose placed with a given root rotation and position (world,
   // mm): steps 1 and 3 replaced by the caller's values. For tests and for
   // writing files. Returns false if a point falls outside the image.
-  bool Render(const double* row, Sample* out, std::mt19937_64* rng, bool perturb, bool realism) const;
+  bool Render(const double* row, Sample* out, offline::Random* rng, bool perturb, bool realism) const;
 
   // Fills samples [first, first + count) of `epoch` into inputs (count x 749,
   // row-major) and targets (count x 132, row-major) using `threads` threads.
@@ -242,9 +242,9 @@ class SampleGenerator {
     const Armature* armature;
   };
   std::int64_t PoseOfSample(std::uint64_t epoch, std::int64_t index) const;
-  bool RenderWith(const Setup& setup, const double* row, Sample* out, std::mt19937_64* rng, bool perturb,
+  bool RenderWith(const Setup& setup, const double* row, Sample* out, offline::Random* rng, bool perturb,
                   bool realism) const;
-  void Augment(const Keypoints2D& unoccluded, std::mt19937_64* rng, Keypoints2D* k) const;
+  void Augment(const Keypoints2D& unoccluded, offline::Random* rng, Keypoints2D* k) const;
 
   const PoseLibrary* library_;
   GeneratorOptions options_;

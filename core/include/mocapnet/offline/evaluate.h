@@ -7,7 +7,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <memory>
-#include <random>
+#include "mocapnet/offline/random.h"
 #include <string>
 #include <vector>
 
@@ -33,7 +33,7 @@ Eigen::Matrix<double, 3, kEvalJointCount> EvalJointPositions(const double* canon
 
 // Detector-like pixel noise: Gaussian, sigma pixels per 1920 pixels of frame
 // width, on every visible point.
-Keypoints2D AddPixelNoise(const Keypoints2D& points, double sigma_pixels, const Camera& camera, std::mt19937_64* rng);
+Keypoints2D AddPixelNoise(const Keypoints2D& points, double sigma_pixels, const Camera& camera, offline::Random* rng);
 
 struct JointErrors {
   double mean = 0;                                 // mm
