@@ -25,7 +25,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/sessions_test.cpp
     src/server_test.cpp
   )
-  target_include_directories(server_tests PRIVATE src)
+  target_include_directories(server_tests PRIVATE src ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(server_tests PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(server_tests PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq
                         GTest::gtest_main)
@@ -33,7 +33,7 @@ if(MOCAPNET_BUILD_TESTS)
 
   # The attacks of issue 25 against the real binary (scripts/abuse.sh; --short in CI).
   add_executable(mocapnet-abuse src/abuse.cpp)
-  target_include_directories(mocapnet-abuse PRIVATE src include)
+  target_include_directories(mocapnet-abuse PRIVATE src include ${PROJECT_SOURCE_DIR}/tests/support)
   target_link_libraries(mocapnet-abuse PRIVATE mocapnet_args nlohmann_json::nlohmann_json PkgConfig::HTTPLIB cppzmq
                         Threads::Threads)
   add_dependencies(mocapnet-abuse mocapnet-server)
@@ -43,7 +43,7 @@ endif()
 
 if(MOCAPNET_BUILD_BENCHMARKS)
   add_executable(request_bench src/request_bench.cpp)
-  target_include_directories(request_bench PRIVATE src)
+  target_include_directories(request_bench PRIVATE src ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(request_bench PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(request_bench PRIVATE mocapnet_server mocapnet_offline benchmark::benchmark)
 endif()
@@ -51,7 +51,7 @@ endif()
 # Frames/s per person through a real server (server/README.md, "Several people"); uses the test clients.
 if(MOCAPNET_BUILD_BENCHMARKS AND MOCAPNET_BUILD_TESTS)
   add_executable(people_bench src/people_bench.cpp)
-  target_include_directories(people_bench PRIVATE src)
+  target_include_directories(people_bench PRIVATE src ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(people_bench PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(people_bench PRIVATE mocapnet_server mocapnet_offline PkgConfig::HTTPLIB cppzmq GTest::gtest
                         benchmark::benchmark)

@@ -1,6 +1,8 @@
 # Integration and end-to-end tests (real files, real processes, real sockets).
+# Their helpers, and the servers' and client's test helpers, are in support/.
 if(MOCAPNET_BUILD_TESTS)
   add_executable(cli_tests cli_test.cpp)
+  target_include_directories(cli_tests PRIVATE support)
   target_link_libraries(cli_tests PRIVATE mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
   target_compile_definitions(cli_tests PRIVATE MOCAPNET_BIN="$<TARGET_FILE:mocapnet>"
                                                 MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -8,6 +10,7 @@ if(MOCAPNET_BUILD_TESTS)
   gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
   add_executable(server_process_tests server_process_test.cpp)
+  target_include_directories(server_process_tests PRIVATE support)
   target_link_libraries(server_process_tests PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(server_process_tests PRIVATE MOCAPNET_SERVER_BIN="$<TARGET_FILE:mocapnet-server>"
                                                            MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -17,6 +20,7 @@ if(MOCAPNET_BUILD_TESTS)
   # Sessions in the shared Redis store across replica processes (skipped
   # without Debian's redis-server, a test package of scripts/install-deps.sh).
   add_executable(session_store_tests session_store_test.cpp)
+  target_include_directories(session_store_tests PRIVATE support)
   target_link_libraries(session_store_tests PRIVATE PkgConfig::HTTPLIB PkgConfig::HIREDIS cppzmq
                         nlohmann_json::nlohmann_json GTest::gtest_main)
   target_compile_definitions(session_store_tests PRIVATE MOCAPNET_SERVER_BIN="$<TARGET_FILE:mocapnet-server>"
@@ -30,7 +34,7 @@ endif()
 # measures the server's peak memory, so it runs alone.
 if(MOCAPNET_BUILD_TESTS)
   add_executable(server_budget_tests server_budget_test.cpp)
-  target_include_directories(server_budget_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src
+  target_include_directories(server_budget_tests PRIVATE support ${PROJECT_SOURCE_DIR}/server/src
                              ${PROJECT_SOURCE_DIR}/server/include ${PROJECT_SOURCE_DIR}/core/include)
   target_link_libraries(server_budget_tests PRIVATE nlohmann_json::nlohmann_json cppzmq Threads::Threads GTest::gtest_main)
   target_compile_definitions(server_budget_tests PRIVATE MOCAPNET_SERVER_BIN="$<TARGET_FILE:mocapnet-server>"

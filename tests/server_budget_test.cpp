@@ -79,20 +79,7 @@ std::vector<std::string> Arguments(const ServerOptions& o) {
           "--max-connections-per-client", n(o.max_connections_per_client)};
 }
 
-// `count` BODY25 frames of a figure whose points move from frame to frame.
-json Frames(int count, int first = 0) {
-  json frames = json::array();
-  for (int f = first; f < first + count; ++f) {
-    json body = json::array();
-    for (int p = 0; p < 25; ++p) {
-      body.push_back(300 + 3 * p + (f % 30));
-      body.push_back(100 + 12 * p + (f % 7));
-      body.push_back(0.9);
-    }
-    frames.push_back({{"body", body}});
-  }
-  return frames;
-}
+json Frames(int count, int first = 0) { return mocapnet::server::testing::MovingFrames(count, first); }
 
 // `prefix` + "{},{},..." + "]}", `bytes` long: a body of tiny JSON values.
 std::string TinyValues(const std::string& prefix, size_t bytes) {
@@ -141,24 +128,10 @@ class Unexpected {
   std::vector<std::string> lines_;
 };
 
-// A DEALER that reads its replies, every receive bounded.
-class Dealer {
- public:
-  explicit Dealer(const std::string& endpoint) : socket_(context_, zmq::socket_type::dealer) {
-    socket_.set(zmq::sockopt::linger, 0);
-    socket_.set(zmq::sockopt::rcvtimeo, static_cast<int>(std::chrono::milliseconds(kReplyDeadline).count()));
-    socket_.connect(endpoint);
-  }
-  void Send(const std::string& text) { socket_.send(zmq::buffer(text), zmq::send_flags::none); }
-  json Receive() {
-    std::vector<zmq::message_t> parts;
-    const auto got = zmq::recv_multipart(socket_, std::back_inserter(parts));
-    return got && !parts.empty() ? json::parse(parts.back().to_string(), nullptr, false) : json();
-  }
-
- private:
-  zmq::context_t context_;
-  zmq::socket_t socket_;
+// A DEALER that reads its replies, every receive bounded by the reply deadline.
+struct Dealer : mocapnet::server::testing::RawDealer {
+  explicit Dealer(const std::string& endpoint)
+      : RawDealer(endpoint, std::chrono::duration_cast<std::chrono::milliseconds>(kReplyDeadline)) {}
 };
 
 // A normal ZeroMQ client's health request: it retries after the delay a

@@ -1,7 +1,5 @@
 #include "mocapnet/client/session.h"
 
-#include "mocapnet/offline/dataset.h"
-#include "mocapnet/offline/procedural.h"
 #include "mocapnet/sequence.h"
 
 namespace mocapnet::client {
@@ -25,21 +23,6 @@ Result<std::vector<SentFrame>> ReadFramesToSend(const FrameSource& source) {
                                                  std::to_string(main));
     if (!checked.ok()) return checked.status();
     out.emplace_back(std::move(f.people[main]));
-  }
-  return out;
-}
-
-std::vector<SentFrame> GeneratedWalkFrames(int count, int width, int height) {
-  static const PoseLibrary library = ProceduralWalkLibrary(120);
-  GeneratorOptions options;
-  options.camera = Camera::ForFrame(width, height);
-  options.max_noise_pixels = 0;
-  options.drop_probability = 0;
-  const SampleGenerator generator(&library, options, ClassA(), 0);
-  std::vector<SentFrame> out;
-  Sample sample;
-  for (std::int64_t i = 0; static_cast<int>(out.size()) < count && i < 100LL * count; ++i) {
-    if (generator.Generate(0, i, &sample)) out.emplace_back(ToBody25(sample.keypoints, options.camera));
   }
   return out;
 }

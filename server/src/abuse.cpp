@@ -28,10 +28,12 @@
 namespace {
 
 using mocapnet::server::testing::Chunked;
+using mocapnet::server::testing::MovingFrames;
 using mocapnet::server::testing::DeafDealer;
 using mocapnet::server::testing::ErrorCode;
 using mocapnet::server::testing::Post;
 using mocapnet::server::testing::ProcStatusMb;
+using Zmq = mocapnet::server::testing::RawDealer;
 using mocapnet::server::testing::Raw;
 using mocapnet::server::testing::RawReply;
 using mocapnet::server::testing::ResetPeakRss;
@@ -94,39 +96,10 @@ struct Outcome {
   bool ok = false;  // as promised
 };
 
-// A DEALER with bounded receives.
-struct Zmq {
-  explicit Zmq(const std::string& endpoint) : socket(context, zmq::socket_type::dealer) {
-    socket.set(zmq::sockopt::linger, 0);
-    socket.set(zmq::sockopt::rcvtimeo, 20000);
-    socket.connect(endpoint);
-  }
-  void Send(const std::string& text) { socket.send(zmq::buffer(text), zmq::send_flags::none); }
-  json Receive() {
-    std::vector<zmq::message_t> parts;
-    if (!zmq::recv_multipart(socket, std::back_inserter(parts)) || parts.empty()) return json();
-    return json::parse(parts.back().to_string(), nullptr, false);
-  }
-  zmq::context_t context;
-  zmq::socket_t socket;
-};
-
 std::string Status(const RawReply& r) { return r.status ? std::to_string(r.status) + " " + r.code() : "no reply"; }
 
-// A frame of a walking person (BODY25 with hands), the same every time.
-json Frame() {
-  json body = json::array();
-  for (int k = 0; k < 25; ++k) body.insert(body.end(), {900.0 + 7 * (k % 5), 300.0 + 25 * k, 0.9});
-  json hand = json::array();
-  for (int k = 0; k < 21; ++k) hand.insert(hand.end(), {880.0 + k, 600.0 + k, 0.8});
-  return {{"body", body}, {"left_hand", hand}, {"right_hand", hand}};
-}
-
-json Frames(int n) {
-  json frames = json::array();
-  for (int i = 0; i < n; ++i) frames.push_back(Frame());
-  return frames;
-}
+// n frames of a moving figure, BODY25 with hands.
+json Frames(int n) { return MovingFrames(n, 0, true); }
 
 Outcome DeepNesting(const Target& t) {
   const std::string deep = std::string(60000, '[') + std::string(60000, ']');

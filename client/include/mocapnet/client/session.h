@@ -36,9 +36,12 @@ struct FrameSource {
 };
 Result<std::vector<SentFrame>> ReadFramesToSend(const FrameSource& source);
 
-// `count` frames of the procedural walk (offline/procedural.h) rendered
-// through the training generator's default camera of a width x height
-// frame, without noise: input for load tests that have no file.
+// Up to `count` (at most 256) frames of the procedural walk rendered without
+// noise by the training generator with the default camera of a 1920 x 1080
+// frame, the fixture of client/tools/walk_fixture.cpp, shown by the default
+// camera of a width x height frame (the same normalized points; a frame in
+// which a visible point leaves a narrower image is skipped): input for load
+// tests that have no file. Empty if no frame fits.
 std::vector<SentFrame> GeneratedWalkFrames(int count, int width, int height);
 
 struct SessionSettings {

@@ -1,6 +1,10 @@
-// Raw HTTP on loopback for the hardening tests and mocapnet-abuse: a client
-// that writes exactly the bytes an attacker (or a careless client) would and
-// parses the replies itself, every read bounded in time.
+// Raw clients on loopback for the hardening and budget tests and
+// mocapnet-abuse: an HTTP client that writes exactly the bytes an attacker
+// (or a careless client) would and parses the replies itself, ZeroMQ
+// DEALERs that read their replies (bounded) or never do, and the frames
+// they send. Every read is bounded in time; nothing here depends on GoogleTest
+// (mocapnet-abuse is a program of its own), so failures are values (status
+// 0, a null JSON reply), never aborts.
 #pragma once
 
 #include <arpa/inet.h>
@@ -17,7 +21,9 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <vector>
 #include <zmq.hpp>
+#include <zmq_addon.hpp>
 
 namespace mocapnet::server::testing {
 
@@ -149,6 +155,50 @@ inline std::string Chunked(const std::string& body, size_t chunk) {
     out += size + part + "\r\n";
   }
   return out + "0\r\n\r\n";
+}
+
+// A ZeroMQ DEALER that reads its replies, every receive bounded by `timeout`.
+class RawDealer {
+ public:
+  explicit RawDealer(const std::string& endpoint, std::chrono::milliseconds timeout = std::chrono::milliseconds(20000))
+      : socket_(context_, zmq::socket_type::dealer) {
+    socket_.set(zmq::sockopt::linger, 0);
+    socket_.set(zmq::sockopt::rcvtimeo, static_cast<int>(timeout.count()));
+    socket_.connect(endpoint);
+  }
+  void Send(const std::string& text) { socket_.send(zmq::buffer(text), zmq::send_flags::none); }
+  // The reply's JSON (its last part); null if none came within the timeout,
+  // a discarded value if it is not JSON.
+  json Receive() {
+    std::vector<zmq::message_t> parts;
+    const auto got = zmq::recv_multipart(socket_, std::back_inserter(parts));
+    return got && !parts.empty() ? json::parse(parts.back().to_string(), nullptr, false) : json();
+  }
+
+ private:
+  zmq::context_t context_;
+  zmq::socket_t socket_;
+};
+
+// `count` BODY25 frames of a figure whose points move from frame to frame
+// (frame numbers first .. first + count - 1; every value a 3-digit integer
+// or 0.9, so a frame's JSON has the same size whatever its number), with
+// `hands` both OpenPose hands as well.
+inline json MovingFrames(int count, int first = 0, bool hands = false) {
+  json frames = json::array();
+  for (int f = first; f < first + count; ++f) {
+    json body = json::array();
+    for (int p = 0; p < 25; ++p) body.insert(body.end(), {300 + 3 * p + (f % 30), 100 + 12 * p + (f % 7), 0.9});
+    json frame = {{"body", body}};
+    if (hands) {
+      json hand = json::array();
+      for (int k = 0; k < 21; ++k) hand.insert(hand.end(), {280 + k + (f % 30), 300 + k + (f % 7), 0.8});
+      frame["left_hand"] = hand;
+      frame["right_hand"] = hand;
+    }
+    frames.push_back(std::move(frame));
+  }
+  return frames;
 }
 
 // A ZeroMQ DEALER that never reads its replies (and takes as few as it can).
