@@ -8,6 +8,7 @@ set(MOCAPNET_RUNTIME_SOURCES
   camera.cpp
   keypoints.cpp
   keypoint_io.cpp
+  keypoint_read.cpp
   keypoint_json.cpp
   openpose_names.cpp
   openpose_json.cpp

@@ -6,72 +6,35 @@
 // Thread safety: pure functions.
 #pragma once
 
-#include <cfloat>
-#include <cmath>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-#include <system_error>
 
 #include "mocapnet/status.h"
 
 namespace mocapnet::keypoint_read {
 
-inline std::string_view Trim(std::string_view s) {
-  constexpr std::string_view kSpace = " \t\r\n\v\f";
-  const size_t first = s.find_first_not_of(kSpace);
-  if (first == std::string_view::npos) return {};
-  return s.substr(first, s.find_last_not_of(kSpace) - first + 1);
-}
+// `s` without leading and trailing ASCII whitespace.
+std::string_view Trim(std::string_view s);
 
-inline std::string Lower(std::string_view s) {
-  std::string out(s);
-  for (char& c : out) {
-    if (c >= 'A' && c <= 'Z') c = static_cast<char>(c - 'A' + 'a');
-  }
-  return out;
-}
+// ASCII lower case.
+std::string Lower(std::string_view s);
 
 // A field as quoted in a message: bounded, so a corrupt file cannot produce
 // a huge message.
-inline std::string Quote(std::string_view field) {
-  constexpr size_t kMax = 32;
-  if (field.size() > kMax) return "\"" + std::string(field.substr(0, kMax)) + "...\"";
-  return "\"" + std::string(field) + "\"";
-}
+std::string Quote(std::string_view field);
 
 // "an array", "a string": a JSON value's type for messages.
-inline std::string TypeName(const nlohmann::json& value) {
-  const std::string name = value.type_name();
-  return (name == "array" || name == "object" ? "an " : "a ") + name;
-}
+std::string TypeName(const nlohmann::json& value);
 
-inline std::string FileName(const std::string& path) { return std::filesystem::path(path).filename().string(); }
+// The last component of a path.
+std::string FileName(const std::string& path);
 
 // Like ReadWholeFile (bvh.h), but tells a missing file and a directory apart.
-inline Result<std::string> ReadInputFile(const std::string& path) {
-  std::error_code ec;
-  const std::filesystem::file_status status = std::filesystem::status(path, ec);
-  if (!std::filesystem::exists(status)) return Status::NotFound(path + ": no such file");
-  if (std::filesystem::is_directory(status)) return Status::InvalidArgument(path + ": is a directory, expected a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IoError(path + ": cannot open for reading");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return Status::IoError(path + ": read failed");
-  return text;
-}
+Result<std::string> ReadInputFile(const std::string& path);
 
-inline Status NumberAsFloat(const nlohmann::json& value, const std::string& at, float* out) {
-  if (!value.is_number()) return Status::InvalidArgument(at + " is " + TypeName(value) + ", expected a number");
-  // Checked as a double: converting an out-of-range double to float is
-  // undefined behaviour.
-  const double d = value.get<double>();
-  if (!(std::fabs(d) <= FLT_MAX)) return Status::InvalidArgument(at + " " + value.dump() + " does not fit a float");
-  *out = static_cast<float>(d);
-  return Status::Ok();
-}
+// A JSON number that fits a float (checked as a double: converting an
+// out-of-range double is undefined behaviour); errors name `at`.
+Status NumberAsFloat(const nlohmann::json& value, const std::string& at, float* out);
 
 }  // namespace mocapnet::keypoint_read

@@ -7,6 +7,10 @@
 // each thread owns its forward/backward scratch, each encoder is processed
 // start to finish by one thread, and each encoder has its own random stream,
 // so the result does not depend on the thread count or on scheduling.
+// Its parts are units of their own: the arithmetic of one encoder
+// (encoder_net.h), the threads (thread_pool.h), the random streams
+// (random.h) and early stopping (early_stopping.h); checkpoints are
+// mlp_trainer_checkpoint.cpp.
 //
 // NETWORK (identical to MlpBank): widths [D_in, h1, .., hK, D_out], SELU on
 // hidden layers, linear output, float32 parameters and arithmetic.
