@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include "testing.h"
@@ -66,8 +67,13 @@ TEST(RequestFrames, ErrorsNameTheFrameAndTheField) {
 }
 
 TEST(RequestFrames, OtherBodyFormats) {
-  const testing::WalkFrames walk = testing::MakeWalkFrames(1);
-  const std::vector<float>& b = walk.people[0].body;
+  // A frame that shows both hips, from which COCO-18's mid-hip is derived
+  // (which frame of the walk does is up to its random draws).
+  const testing::WalkFrames walk = testing::MakeWalkFrames(16);
+  const auto shows_hips = [](const DetectedPerson& p) { return p.body[3 * 9 + 2] > 0.1f && p.body[3 * 12 + 2] > 0.1f; };
+  const auto person = std::find_if(walk.people.begin(), walk.people.end(), shows_hips);
+  ASSERT_NE(person, walk.people.end());
+  const std::vector<float>& b = person->body;
   // COCO-18 from BODY25: nose, neck, right arm, left arm, right leg (9-11), left leg (12-14), eyes, ears.
   const int coco18_from_body25[18] = {0, 1, 2, 3, 4, 5, 6, 7, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18};
   std::vector<float> coco18;
@@ -76,7 +82,7 @@ TEST(RequestFrames, OtherBodyFormats) {
   Result<ParsedFrames> frames = ParseFrames(*FrameValues(request), {KeypointFormat::kCoco18, Coordinates::kAuto, walk.camera, 0.1f});
   ASSERT_TRUE(frames.ok()) << frames.status().message();
   const Keypoints2D& k = frames->points[0];
-  const Keypoints2D full = *ToInternal(walk.people[0], walk.camera);
+  const Keypoints2D full = *ToInternal(*person, walk.camera);
   EXPECT_TRUE(k.visible(keypoints::kMidHip));  // derived from the hips
   EXPECT_NEAR(k.u(keypoints::kMidHip), full.u(keypoints::kMidHip), 0.02);
   EXPECT_FALSE(k.visible(keypoints::kLBigToe));
