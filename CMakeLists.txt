@@ -44,6 +44,8 @@ else()
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 add_compile_options(-Wall -Wextra -Wpedantic ${MOCAPNET_ARCH_FLAGS})
+# A dropped Status or Result ([[nodiscard]], mocapnet/status.h) does not build.
+add_compile_options(-Werror=unused-result)
 # GCC 12 reports hundreds of false -Wmaybe-uninitialized warnings inside its
 # own AVX-512 headers when Eigen code is vectorized (GCC PR105593).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -85,8 +85,6 @@ struct Server::Impl {
   }
 };
 
-int DefaultComputeThreads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
-
 Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
   if (options.http.empty() && options.zmq.empty()) {
     return Status::InvalidArgument("neither HTTP nor ZeroMQ is enabled");

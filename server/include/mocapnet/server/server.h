@@ -14,11 +14,13 @@
 // serving threads are the server's own.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <cstddef>
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "mocapnet/mlp_bank.h"
 #include "mocapnet/status.h"
@@ -26,7 +28,8 @@
 namespace mocapnet::server {
 
 // One per core of the machine (std::thread::hardware_concurrency), at least 1.
-int DefaultComputeThreads();
+// Inline: tools that only read ServerOptions' defaults need not link the server.
+inline int DefaultComputeThreads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
 struct BatchingOptions {
   bool enabled = true;
