@@ -291,13 +291,22 @@ void ZmqFront::RefuseWaiting() {
     SendReply(job.envelope, refusal);
     --in_flight_;
   }
-  for (std::vector<zmq::message_t> parts;
-       zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait); parts.clear()) {
-    std::vector<zmq::message_t> envelope;
-    envelope.push_back(std::move(parts[0]));
-    if (parts.size() >= 2 && parts[1].size() == 0) envelope.emplace_back();
-    SendReply(envelope, refusal);
-  }
+  // Requests a client sent before the stop may still be on their way through
+  // TCP and libzmq: refuse what arrives until the socket has been quiet for
+  // kStopQuietMs, so that none goes unanswered (at most kStopDrainMs, so that
+  // a client that keeps sending cannot hold the stop).
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(kStopDrainMs);
+  do {
+    for (std::vector<zmq::message_t> parts;
+         zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait); parts.clear()) {
+      std::vector<zmq::message_t> envelope;
+      envelope.push_back(std::move(parts[0]));
+      if (parts.size() >= 2 && parts[1].size() == 0) envelope.emplace_back();
+      SendReply(envelope, refusal);
+    }
+    std::vector<zmq::pollitem_t> items = {{front_.handle(), 0, ZMQ_POLLIN, 0}};
+    if (zmq::poll(items, std::chrono::milliseconds(kStopQuietMs)) == 0) break;
+  } while (std::chrono::steady_clock::now() < until);
 }
 
 void ZmqFront::Run() {

@@ -26,8 +26,8 @@
 //
 // Thread safety: Bind(), then Run() on one thread; Stop() from any thread
 // makes Run() stop reading requests, answer those queued but not started
-// with 503 shutting_down, wait for the ones in flight, send their replies
-// and return.
+// (and those still arriving, see kStopQuietMs) with 503 shutting_down, wait
+// for the ones in flight, send their replies and return.
 #pragma once
 
 #include <atomic>
@@ -49,6 +49,9 @@ namespace mocapnet::server {
 class ZmqFront {
  public:
   static constexpr size_t kMaxQueuedRequests = 4096;  // beyond: refused with 503 at once
+  // On Stop(): requests still arriving are refused until none came for
+  // kStopQuietMs, for at most kStopDrainMs.
+  static constexpr int kStopQuietMs = 50, kStopDrainMs = 1000;
 
   ZmqFront(Service* service, Metrics* metrics, Logger* log);
   ~ZmqFront();
