@@ -80,7 +80,13 @@ sleep 2  # the holders' heads reach nginx (a refusal needs no more; counting doe
 other=$(curl -sS --max-time 20 --interface 127.0.0.2 -o "$work/other.json" -w '%{http_code}' "$nginx_url/healthz" || echo 000)
 crowded=$(curl -sS --max-time 20 -o "$work/crowded.json" -w '%{http_code}' "$nginx_url/healthz" || echo 000)
 for pid in "${holders[@]}"; do wait "$pid" || true; done
-after=$(curl -sS --max-time 20 -o /dev/null -w '%{http_code}' "$nginx_url/healthz" || echo 000)
+# nginx frees a connection's slot when it reads the holder's close, a moment
+# after the holder exits: the address is served again within 5 s.
+for ((try = 0; try < 50; try++)); do
+  after=$(curl -sS --max-time 20 -o /dev/null -w '%{http_code}' "$nginx_url/healthz" || echo 000)
+  [[ $after == 200 ]] && break
+  sleep 0.1
+done
 
 refused=0 answered_otherwise=0 held=0
 for ((i = 0; i < bound + extra; i++)); do
