@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -48,9 +49,17 @@ TEST(ServerProcess, HelpListsEveryOptionWithItsDefaultAndVariable) {
                            "--weights", "[$MOCAPNET_WEIGHTS]"}) {
     EXPECT_NE(help.output.find(text), std::string::npos) << text;
   }
-  // The compute threads' default is the server library's: one per core.
-  const std::string cores = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
+  // The compute threads' default: one per core the server may run on (it inherits this process's affinity).
+  cpu_set_t allowed;
+  ASSERT_EQ(sched_getaffinity(0, sizeof allowed, &allowed), 0);
+  const std::string cores = std::to_string(CPU_COUNT(&allowed));
   EXPECT_NE(help.output.find("(default: " + cores + ") [$MOCAPNET_COMPUTE_THREADS]"), std::string::npos) << help.output;
+}
+
+TEST(ServerProcess, AServerPinnedToOneCoreDefaultsToOneComputeThread) {
+  const CommandResult help = Command("taskset -c 0 " + kServer + " --help");
+  EXPECT_EQ(help.exit_code, 0) << help.output;
+  EXPECT_NE(help.output.find("(default: 1) [$MOCAPNET_COMPUTE_THREADS]"), std::string::npos) << help.output;
 }
 
 TEST(ServerProcess, BadOptionsAndVariablesAreRefusedWithTheirName) {

@@ -109,8 +109,27 @@ class ReplayStream : public httplib::Stream {
     offset_ += n;
     return static_cast<ssize_t>(n);
   }
+  // The library writes a reply's head and its body apart: the head is held
+  // and goes out with the body's first piece (one send, one TCP segment for
+  // a small reply, rather than two wakeups of the client); Flush() sends a
+  // head that no body followed.
   ssize_t write(const char* ptr, size_t size) override {
+    if (!head_written_) {
+      head_written_ = true;
+      held_.assign(ptr, size);
+      return static_cast<ssize_t>(size);
+    }
+    if (!held_.empty() && size <= kCoalesceBytes) {
+      held_.append(ptr, size);
+      return Flush() ? static_cast<ssize_t>(size) : -1;
+    }
+    if (!Flush()) return -1;
     return connection_->Write(ptr, size) ? static_cast<ssize_t>(size) : -1;
+  }
+  bool Flush() {
+    const bool written = held_.empty() || connection_->Write(held_.data(), held_.size());
+    held_.clear();
+    return written;
   }
   void get_remote_ip_and_port(std::string& ip, int& port) const override {
     ip = address_;
@@ -140,6 +159,10 @@ class ReplayStream : public httplib::Stream {
   const std::string& address_;
   const int port_;
   size_t offset_ = 0;
+  bool head_written_ = false;
+  std::string held_;  // written, not yet sent
+  // A body piece up to this size is copied behind the held head; a larger one is sent on its own.
+  static constexpr size_t kCoalesceBytes = 64 << 10;
 };
 
 // The socket of the connection this thread serves (ServeConnection): the
@@ -334,7 +357,8 @@ void HttpFront::ServeConnection(int fd) {
       break;
     }
     ReplayStream stream(request, &connection, address, port);
-    open = http_.Process(stream, stopping_);
+    const bool keep = http_.Process(stream, stopping_);
+    open = stream.Flush() && keep;
     const bool large = request.body.size() >= kTrimAfterBodyBytes;
     request = WireRequest{};
     if (large) malloc_trim(0);

@@ -135,11 +135,15 @@ Connection::Fill Connection::Receive(Deadline deadline) {
     const int ready = ::poll(&p, 1, static_cast<int>(wait.count()) + 1);
     if (ready < 0 && errno != EINTR) return Fill::kEof;
     if (ready <= 0) continue;
-    const size_t had = pending_.size();
-    pending_.resize(had + kReceiveChunk);
-    const ssize_t n = ::recv(fd_, pending_.data() + had, kReceiveChunk, MSG_DONTWAIT);
-    pending_.resize(had + (n > 0 ? n : 0));
-    if (n > 0) return Fill::kMore;
+    // Into a buffer of its own, appended as received: growing pending_ by a
+    // whole chunk first zeroed 64 KiB per read (server/README.md, "Where an
+    // HTTP request's time goes").
+    char chunk[kReceiveChunk];
+    const ssize_t n = ::recv(fd_, chunk, sizeof chunk, MSG_DONTWAIT);
+    if (n > 0) {
+      pending_.append(chunk, static_cast<size_t>(n));
+      return Fill::kMore;
+    }
     if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) return Fill::kEof;
   }
 }

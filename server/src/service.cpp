@@ -27,6 +27,7 @@ json RowJson(const std::array<double, canonical::kChannelCount>& row) {
   constexpr double kScale = 1e4;
   static_assert(kBvhDecimals == 4, "RowJson rounds to the BVH writer's decimals");
   json out = json::array();
+  out.get_ref<json::array_t&>().reserve(row.size());
   for (double v : row) {
     const double r = std::round(v * kScale) / kScale;
     out.push_back(r == 0.0 ? 0.0 : r);  // never "-0"
@@ -412,7 +413,7 @@ Reply Service::Estimate(const json& request) {
     out.push_back(FrameJson(ResultName(p.result), &p, model, p.result == FrameResult::kOk ? &p.channels : nullptr));
   }
   return JsonReply(200, {{"lambda", e.lambda},
-                         {"frames", out},
+                         {"frames", std::move(out)},
                          {"refine", RefineJson(refine)},
                          {"proportions", proportions.Describe()},
                          {"timing", {{"parse_ms", e.parse_ms},

@@ -14,6 +14,8 @@
 // serving threads are the server's own.
 #pragma once
 
+#include <sched.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstddef>
@@ -27,9 +29,17 @@
 
 namespace mocapnet::server {
 
-// One per core of the machine (std::thread::hardware_concurrency), at least 1.
+// One per core the server may run on (its CPU affinity: `taskset`, a
+// container's cpuset), else per core of the machine; at least 1. A server
+// pinned to one core with two workers splits the queue into half-size
+// batches that compete for that core (server/README.md, "Where an HTTP
+// request's time goes").
 // Inline: tools that only read ServerOptions' defaults need not link the server.
-inline int DefaultComputeThreads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+inline int DefaultComputeThreads() {
+  cpu_set_t allowed;
+  if (sched_getaffinity(0, sizeof allowed, &allowed) == 0) return std::max(1, CPU_COUNT(&allowed));
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 struct BatchingOptions {
   bool enabled = true;
