@@ -15,6 +15,7 @@ namespace mocapnet {
 namespace {
 
 using json = nlohmann::json;
+using keypoint_read::FloatOf;
 using keypoint_read::NumberAsFloat;
 using keypoint_read::TypeName;
 
@@ -69,13 +70,17 @@ Status ReadTriplets(const json& person, const char* field, bool required, const 
   out->reserve(it->size());
   for (size_t i = 0; i < it->size(); ++i) {
     const json& value = (*it)[i];
-    const std::string at = where + " " + field + "[" + std::to_string(i) + "]";
-    float f = 0;
-    MOCAPNET_RETURN_IF_ERROR(NumberAsFloat(value, at, &f));
-    if (i % 3 == 2 && (f < 0.0f || f > 1.0f)) {
+    const std::optional<float> f = FloatOf(value);
+    if (!f || (i % 3 == 2 && (*f < 0.0f || *f > 1.0f))) {
+      // The error's context is written only for an error: writing it for
+      // every value was a third of reading a request (server/README.md,
+      // "Where an HTTP request's time goes").
+      const std::string at = where + " " + field + "[" + std::to_string(i) + "]";
+      float unused = 0;
+      MOCAPNET_RETURN_IF_ERROR(NumberAsFloat(value, at, &unused));
       return Status::InvalidArgument(at + " is a confidence of " + value.dump() + ", expected [0, 1]");
     }
-    out->push_back(f);
+    out->push_back(*f);
   }
   return Status::Ok();
 }

@@ -49,14 +49,23 @@ Result<std::string> ReadInputFile(const std::string& path) {
   return text;
 }
 
-Status NumberAsFloat(const nlohmann::json& value, const std::string& at, float* out) {
-  if (!value.is_number()) return Status::InvalidArgument(at + " is " + TypeName(value) + ", expected a number");
+std::optional<float> FloatOf(const nlohmann::json& value) {
+  if (!value.is_number()) return std::nullopt;
   // Checked as a double: converting an out-of-range double to float is
   // undefined behaviour.
   const double d = value.get<double>();
-  if (!(std::fabs(d) <= FLT_MAX)) return Status::InvalidArgument(at + " " + value.dump() + " does not fit a float");
-  *out = static_cast<float>(d);
-  return Status::Ok();
+  if (!(std::fabs(d) <= FLT_MAX)) return std::nullopt;
+  return static_cast<float>(d);
+}
+
+Status NumberAsFloat(const nlohmann::json& value, const std::string& at, float* out) {
+  const std::optional<float> f = FloatOf(value);
+  if (f) {
+    *out = *f;
+    return Status::Ok();
+  }
+  if (!value.is_number()) return Status::InvalidArgument(at + " is " + TypeName(value) + ", expected a number");
+  return Status::InvalidArgument(at + " " + value.dump() + " does not fit a float");
 }
 
 }  // namespace mocapnet::keypoint_read

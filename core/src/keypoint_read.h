@@ -7,6 +7,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -36,5 +37,9 @@ Result<std::string> ReadInputFile(const std::string& path);
 // A JSON number that fits a float (checked as a double: converting an
 // out-of-range double is undefined behaviour); errors name `at`.
 Status NumberAsFloat(const nlohmann::json& value, const std::string& at, float* out);
+// The same check without an error: nullopt for anything NumberAsFloat
+// refuses. For loops over every value of a request, which then write an
+// error's context only when there is an error.
+std::optional<float> FloatOf(const nlohmann::json& value);
 
 }  // namespace mocapnet::keypoint_read
