@@ -1,20 +1,45 @@
 #!/usr/bin/env bash
-# Measures mocapnet-server with mocapnet-client loadtest on loopback and
-# prints a Markdown table (client/README.md holds the last run): single-frame
-# estimate round trips over HTTP and ZeroMQ at concurrency 1, 8 and 64, with
-# dynamic batching on and off, for lambda 1.0 and 2.0; latency p50/p99 and
-# throughput in frames/s. The script starts the server itself (once per
-# batching mode, on the ports below) and stops it afterwards.
-# Usage: scripts/measure-server.sh [SECONDS_PER_CELL]   (default 5; 24 cells, about 2.5 minutes)
-# Environment: MEASURE_HTTP_PORT (default 18080), MEASURE_ZMQ_PORT (15555).
+# Measures mocapnet-server with mocapnet-client loadtest on loopback against
+# the estimator alone, and prints a Markdown table (client/README.md holds the
+# last run): single-frame estimate round trips over HTTP and ZeroMQ at
+# concurrency 1, 8 and 64 for lambda 1.0 and 2.0, with the server pinned to
+# core 1 and the load generator to core 0 (taskset), and `mocapnet bench` (the
+# estimator in process, one thread) on core 1 in the same run. Per cell:
+# frames/s, its ratio to the in-process batch-64 rate of that lambda, latency
+# p50 / p99 and p99 / p50; at concurrency 1 also the round trip (p50) minus
+# the in-process single frame, which is what the protocol costs. Each cell
+# runs REPEATS times and every column is the median of its runs. The script
+# starts the server itself (once per batching mode, on the ports below) and
+# stops it afterwards; server and bench use the same weights (the bench's
+# default unless MEASURE_WEIGHTS says).
+# Usage: scripts/measure-server.sh [SECONDS_PER_RUN] [REPEATS]   (default 5, 3: 12 cells, about 3.5 minutes)
+# Environment: MEASURE_HTTP_PORT (default 18080), MEASURE_ZMQ_PORT (15555),
+#   MEASURE_BATCHING ("on"; "on off" adds the rows without batching),
+#   MEASURE_CONCURRENCY ("1 8 64"), MEASURE_WEIGHTS (fp32, bf16 or int8).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-5}"
+repeats="${2:-3}"
 http_port="${MEASURE_HTTP_PORT:-18080}"
 zmq_port="${MEASURE_ZMQ_PORT:-15555}"
 server_bin=build/bin/mocapnet-server
 client_bin=build/bin/mocapnet-client
-for b in "$server_bin" "$client_bin"; do [[ -x $b ]] || { echo "measure-server: build $b first" >&2; exit 1; }; done
+bench_bin=build/bin/mocapnet
+for b in "$server_bin" "$client_bin" "$bench_bin"; do [[ -x $b ]] || { echo "measure-server: build $b first" >&2; exit 1; }; done
+server_core=1
+client_core=0
+
+# The estimator in process for one lambda: "<weights> <single-frame ms> <batch-64 frames/s>".
+bench() {
+  taskset -c "$server_core" "$bench_bin" bench --lambda "$1" ${MEASURE_WEIGHTS:+--weights "$MEASURE_WEIGHTS"} |
+    awk -F'|' -v l="$1" '$2 + 0 == l + 0 && $3 ~ /[a-z]/ { gsub(/ /, ""); sub(/ms/, "", $5); print $3, $5, $8 }'
+}
+declare -A inprocess
+for lambda in 1.0 2.0; do
+  inprocess[$lambda]=$(bench "$lambda")
+  [[ -n ${inprocess[$lambda]} ]] || { echo "measure-server: mocapnet bench printed no row for lambda $lambda" >&2; exit 1; }
+done
+weights=$(cut -d' ' -f1 <<<"${inprocess[1.0]}")
 
 server_pid=""
 stop_server() {
@@ -27,8 +52,9 @@ stop_server() {
 trap stop_server EXIT
 
 start_server() {  # batching mode: on | off
-  "$server_bin" --models models --http "127.0.0.1:$http_port" --zmq "tcp://127.0.0.1:$zmq_port" \
-    --batch "$1" --log-level warn --max-connections-per-client 128 &  # the load comes from one address
+  taskset -c "$server_core" "$server_bin" --models models --http "127.0.0.1:$http_port" \
+    --zmq "tcp://127.0.0.1:$zmq_port" --batch "$1" --weights "$weights" --log-level warn \
+    --max-connections-per-client 128 &  # the load comes from one address
   server_pid=$!
   for _ in $(seq 1 100); do  # models load in about a second
     if "$client_bin" loadtest --server "http://127.0.0.1:$http_port" --requests 1 >/dev/null 2>&1; then return; fi
@@ -38,21 +64,42 @@ start_server() {  # batching mode: on | off
   exit 1
 }
 
-echo "| batching | protocol | λ | concurrency | p50 ms | p99 ms | frames/s | errors |"
-echo "|---|---|---|---|---|---|---|---|"
-for batch in on off; do
+# One cell: the medians of `repeats` loadtest runs as "frames/s p50 p99 p99/p50 errors".
+cell() {  # server URL, lambda, concurrency
+  for _ in $(seq 1 "$repeats"); do
+    taskset -c "$client_core" "$client_bin" loadtest --server "$1" --concurrency "$3" --duration "$seconds" \
+      --frames-per-request 1 --lambda "$2" --timeout-ms 30000 --json || true
+  done | jq -rs 'def median: sort | .[length / 2 | floor];
+    [(map(.frames_per_second) | median), (map(.latency_ms.p50) | median), (map(.latency_ms.p99) | median),
+     (map(.latency_ms.p99 / .latency_ms.p50) | median), (map(.requests - .succeeded) | add)] | @tsv'
+}
+
+echo "In process (\`mocapnet bench\`, core $server_core, $weights weights): λ 1.0 single frame" \
+  "$(cut -d' ' -f2 <<<"${inprocess[1.0]}") ms, batch 64 $(cut -d' ' -f3 <<<"${inprocess[1.0]}") frames/s;" \
+  "λ 2.0 $(cut -d' ' -f2 <<<"${inprocess[2.0]}") ms, $(cut -d' ' -f3 <<<"${inprocess[2.0]}") frames/s." \
+  "Load: $(uptime | sed 's/.*load average: /load average /')."
+echo
+echo "| batching | protocol | λ | concurrency | frames/s | × in-process batch 64 | p50 ms | p99 ms | p99 / p50 | p50 − in-process single frame, ms | errors |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
+for batch in ${MEASURE_BATCHING:-on}; do
   start_server "$batch"
   for protocol in http zmq; do
     if [[ $protocol == http ]]; then server="http://127.0.0.1:$http_port"; else server="tcp://127.0.0.1:$zmq_port"; fi
     for lambda in 1.0 2.0; do
-      for concurrency in 1 8 64; do
-        report=$("$client_bin" loadtest --server "$server" --concurrency "$concurrency" --duration "$seconds" \
-                   --frames-per-request 1 --lambda "$lambda" --timeout-ms 30000 --json || true)
-        jq -r --arg batch "$batch" --arg lambda "$lambda" '"| \($batch) | \(.protocol) | \($lambda) | \(.concurrency) | " +
-          "\(.latency_ms.p50 * 100 | round / 100) | \(.latency_ms.p99 * 100 | round / 100) | " +
-          "\(.frames_per_second | round) | \(.requests - .succeeded) |"' <<<"$report"
+      read -r _ single batch64 <<<"${inprocess[$lambda]}"
+      for concurrency in ${MEASURE_CONCURRENCY:-1 8 64}; do
+        read -r fps p50 p99 spread errors < <(cell "$server" "$lambda" "$concurrency")
+        awk -v b="$batch" -v p="$protocol" -v l="$lambda" -v c="$concurrency" -v fps="$fps" -v p50="$p50" \
+            -v p99="$p99" -v s="$spread" -v e="$errors" -v single="$single" -v b64="$batch64" 'BEGIN {
+          extra = c == 1 ? sprintf("%.2f", p50 - single) : "—"
+          printf "| %s | %s | %s | %s | %d | %.2f | %.2f | %.2f | %.1f | %s | %d |\n",
+                 b, p, l, c, fps + 0.5, fps / b64, p50, p99, s, extra, e }'
       done
     done
   done
   stop_server
 done
+# The machine's other load drifts: the estimator again, after the cells, for comparison.
+echo
+echo "In process again after the cells: λ 1.0 $(bench 1.0 | cut -d' ' -f3) frames/s, λ 2.0 $(bench 2.0 | cut -d' ' -f3)" \
+  "frames/s (batch 64). Load: $(uptime | sed 's/.*load average: /load average /')."
