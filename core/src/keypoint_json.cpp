@@ -73,7 +73,7 @@ Status ReadTriplets(const json& person, const char* field, bool required, const 
     const std::optional<float> f = FloatOf(value);
     if (!f || (i % 3 == 2 && (*f < 0.0f || *f > 1.0f))) {
       // The error's context is written only for an error: writing it for
-      // every value was a third of reading a request (server/README.md,
+      // every value was a sixth of reading a request (server/README.md,
       // "Where an HTTP request's time goes").
       const std::string at = where + " " + field + "[" + std::to_string(i) + "]";
       float unused = 0;
