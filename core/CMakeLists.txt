@@ -57,6 +57,11 @@ if(MOCAPNET_BUILD_TESTS)
     src/bvh_test.cpp
     src/kinematics_test.cpp
     src/keypoints_test.cpp
+    src/keypoint_json_test.cpp
+    src/openpose_names_test.cpp
+    src/openpose_json_test.cpp
+    src/mmpose_json_test.cpp
+    src/keypoint_csv_test.cpp
     src/keypoint_io_test.cpp
     src/nsdm_test.cpp
     src/offline/dataset_test.cpp
