@@ -40,33 +40,97 @@ Result<PeopleFrames> MapPeopleJob::Run() const {
   return out;
 }
 
-Result<TrackedSequence> TrackSequence(PeopleFrames people, const TrackerOptions& options) {
+Result<PeopleTracking> PeopleTracking::Create(const TrackerOptions& options) {
   MOCAPNET_RETURN_IF_ERROR(ValidateTrackerOptions(options));
+  return PeopleTracking(options);
+}
+
+namespace {
+
+Status ValidateShape(const PeopleFrames& people) {
   const size_t n = people.points.size();
-  if (people.detector_ids.size() != n || (!people.frame_numbers.empty() && people.frame_numbers.size() != n)) {
-    return Status::InvalidArgument("people frames: " + std::to_string(n) + " frames of points, " +
-                                   std::to_string(people.detector_ids.size()) + " of detector ids and " +
-                                   std::to_string(people.frame_numbers.size()) + " frame numbers");
+  if (people.detector_ids.size() != n) {
+    return Status::InvalidArgument("people frames: " + std::to_string(n) + " frames of points and " +
+                                   std::to_string(people.detector_ids.size()) + " of detector ids");
   }
-  TrackedSequence out;
-  Tracker tracker(options);
   for (size_t f = 0; f < n; ++f) {
     if (people.detector_ids[f].size() != people.points[f].size()) {
       return Status::InvalidArgument("people frames: frame " + std::to_string(f) + " has " +
                                      std::to_string(people.points[f].size()) + " detections and " +
                                      std::to_string(people.detector_ids[f].size()) + " detector ids");
     }
-    std::vector<int> track = tracker.Update(people.points[f], people.detector_ids[f]);
-    const auto main = std::find(track.begin(), track.end(), tracker.main_track());
-    out.main.push_back(tracker.main_track() >= 0 && main != track.end() ? static_cast<int>(main - track.begin()) : -1);
+  }
+  return Status::Ok();
+}
+
+// Appends one entry to a share: a frame showing `point`, or none (null).
+void AddEntry(PersonShare* share, int frame, const Keypoints2D* point, bool shown) {
+  share->frames.source.push_back(point ? static_cast<int>(share->frames.points.size()) : -1);
+  if (point) share->frames.points.push_back(*point);
+  share->frame_of.push_back(frame);
+  share->shown.push_back(shown);
+}
+
+}  // namespace
+
+Result<TrackedFrames> PeopleTracking::Append(const PeopleFrames& frames) {
+  MOCAPNET_RETURN_IF_ERROR(ValidateShape(frames));
+  TrackedFrames out;
+  std::vector<size_t> share_of;  // by track id: its share + 1, 0 none yet
+  for (int f = 0; f < frames.frames(); ++f) {
+    const int frame = tracker_.frames();
+    std::vector<int> ids = tracker_.Update(frames.points[f], frames.detector_ids[f]);
+    const int main_track = tracker_.main_track();
+    const auto main = std::find(ids.begin(), ids.end(), main_track);
+    const int main_detection = main_track >= 0 && main != ids.end() ? static_cast<int>(main - ids.begin()) : -1;
+    if (first_main_ < 0 && main_detection >= 0) first_main_ = main_track;
+    AddEntry(&out.main_share, frame, main_detection >= 0 ? &frames.points[f][main_detection] : nullptr, true);
+    if (next_frame_.size() < tracker_.tracks().size()) next_frame_.resize(tracker_.tracks().size(), -1);
+    if (share_of.size() < tracker_.tracks().size()) share_of.resize(tracker_.tracks().size(), 0);
+    for (size_t d = 0; d < ids.size(); ++d) {
+      const int t = ids[d];
+      if (t < 0) continue;  // too few points to track
+      int& next = next_frame_[t];
+      if (next < 0) next = frame;  // a new track starts here
+      if (share_of[t] == 0) {
+        out.shares.push_back(PersonShare{t, {}, {}, {}});
+        share_of[t] = out.shares.size();
+      }
+      PersonShare& share = out.shares[share_of[t] - 1];
+      for (; next < frame; ++next) AddEntry(&share, next, nullptr, false);  // the bridged gap, known now
+      AddEntry(&share, frame, &frames.points[f][d], true);
+      next = frame + 1;
+    }
+    out.main.push_back(main_detection);
+    out.track.push_back(std::move(ids));
+  }
+  return out;
+}
+
+Result<TrackedSequence> TrackSequence(PeopleFrames people, const TrackerOptions& options) {
+  Result<PeopleTracking> tracking = PeopleTracking::Create(options);
+  if (!tracking.ok()) return tracking.status();
+  const size_t n = people.points.size();
+  if (!people.frame_numbers.empty() && people.frame_numbers.size() != n) {
+    return Status::InvalidArgument("people frames: " + std::to_string(n) + " frames of points and " +
+                                   std::to_string(people.frame_numbers.size()) + " frame numbers");
+  }
+  Result<TrackedFrames> tracked = tracking->Append(people);
+  if (!tracked.ok()) return tracked.status();
+  TrackedSequence out;
+  for (size_t f = 0; f < n; ++f) {
     out.frame_numbers.push_back(people.frame_numbers.empty() ? static_cast<int>(f) : people.frame_numbers[f]);
-    out.track.push_back(std::move(track));
   }
-  out.points = std::move(people.points);
-  out.tracks = tracker.tracks();
+  out.track = std::move(tracked->track);
+  out.main = std::move(tracked->main);
+  out.tracks = tracking->tracker().tracks();
   for (const TrackInfo& info : out.tracks) {
-    if (tracker.confirmed(info.id)) out.people.push_back(info.id);  // ids are in order of first appearance
+    if (tracking->tracker().confirmed(info.id)) out.people.push_back(info.id);  // ids are in order of first appearance
   }
+  out.first_main = tracking->first_main();
+  out.main_frames = std::move(tracked->main_share.frames);
+  out.track_frames.resize(out.tracks.size());
+  for (PersonShare& share : tracked->shares) out.track_frames[share.track] = std::move(share.frames);
   return out;
 }
 
@@ -78,35 +142,6 @@ Result<TrackedSequence> TrackSequence(const std::vector<KeypointFrame>& frames, 
   Result<PeopleFrames> people = MapPeopleJob{frames, camera, confidence_threshold, where, {}}.Run();
   if (!people.ok()) return people.status();
   return TrackSequence(std::move(*people), options);
-}
-
-PersonFrames MainPersonFrames(const TrackedSequence& tracked) {
-  PersonFrames out;
-  for (size_t f = 0; f < tracked.main.size(); ++f) {
-    if (tracked.main[f] < 0) {
-      out.source.push_back(-1);
-      continue;
-    }
-    out.source.push_back(static_cast<int>(out.points.size()));
-    out.points.push_back(tracked.points[f][tracked.main[f]]);
-  }
-  return out;
-}
-
-PersonFrames TrackFrames(const TrackedSequence& tracked, int track) {
-  PersonFrames out;
-  const TrackInfo& info = tracked.tracks.at(track);
-  for (int f = info.first_frame; f <= info.last_frame; ++f) {
-    const std::vector<int>& ids = tracked.track[f];
-    const auto it = std::find(ids.begin(), ids.end(), track);
-    if (it == ids.end()) {
-      out.source.push_back(-1);
-      continue;
-    }
-    out.source.push_back(static_cast<int>(out.points.size()));
-    out.points.push_back(tracked.points[f][it - ids.begin()]);
-  }
-  return out;
 }
 
 void LocalSequenceEstimator::EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) {

@@ -80,8 +80,7 @@ TEST(TrackSequence, TheMainPersonFramesFollowOnePerformerThroughout) {
     ASSERT_GE(tracked->main[f], 0);
     ASSERT_EQ(scene.truth[f][tracked->main[f]], first) << "frame " << f;
   }
-  const PersonFrames main = MainPersonFrames(*tracked);
-  EXPECT_EQ(main.source.size(), 40u);
+  EXPECT_EQ(tracked->main_frames.source.size(), 40u);
 }
 
 TEST(TrackSequence, NamesTheFrameAndPersonOfABadDetection) {
@@ -98,11 +97,84 @@ TEST(TrackFrames, SpansTheTrackWithNoPersonWhereItWasNotMatched) {
   Result<TrackedSequence> tracked = TrackSequence(scene.frames, kCamera, 0.1f, TrackerOptions{}, "scene");
   ASSERT_TRUE(tracked.ok());
   const int right = tracked->tracks[0].detector_id == 11 ? 0 : 1;
-  const PersonFrames frames = TrackFrames(*tracked, right);
+  const PersonFrames& frames = tracked->track_frames[right];
   ASSERT_EQ(frames.source.size(), 30u);
   EXPECT_EQ(std::count(frames.source.begin(), frames.source.end(), -1), 5);
   EXPECT_EQ(frames.source[10], -1);
   EXPECT_EQ(frames.points.size(), 25u);
+}
+
+// The frames of `people` [from, to), frame numbers left out.
+PeopleFrames FramesBetween(const PeopleFrames& people, int from, int to) {
+  PeopleFrames out;
+  out.points.assign(people.points.begin() + from, people.points.begin() + to);
+  out.detector_ids.assign(people.detector_ids.begin() + from, people.detector_ids.begin() + to);
+  return out;
+}
+
+// `share` appended to `all`, its points renumbered after all's.
+void Concatenate(const PersonShare& share, PersonFrames* all) {
+  const int offset = static_cast<int>(all->points.size());
+  all->points.insert(all->points.end(), share.frames.points.begin(), share.frames.points.end());
+  for (int s : share.frames.source) all->source.push_back(s < 0 ? -1 : s + offset);
+}
+
+void ExpectSameFrames(const PersonFrames& a, const PersonFrames& b, const std::string& who) {
+  EXPECT_EQ(a.source, b.source) << who;
+  ASSERT_EQ(a.points.size(), b.points.size()) << who;
+  for (size_t k = 0; k < a.points.size(); ++k) EXPECT_EQ(a.points[k].xyv, b.points[k].xyv) << who << " point " << k;
+}
+
+TEST(PeopleTracking, FramesAppendedInPiecesGiveTheWholeSequencesOutputs) {
+  const TwoPeople scene = MakeTwoPeople(40, false);  // the right person is away for frames 10-14
+  const Result<PeopleFrames> people = MapPeopleJob{scene.frames, kCamera, 0.1f, "scene", {}}.Run();
+  ASSERT_TRUE(people.ok());
+  const Result<TrackedSequence> whole = TrackSequence(*people, TrackerOptions{});
+  ASSERT_TRUE(whole.ok());
+  Result<PeopleTracking> tracking = PeopleTracking::Create(TrackerOptions{});
+  ASSERT_TRUE(tracking.ok());
+  PersonFrames main;
+  std::vector<PersonFrames> tracks(whole->tracks.size());
+  int gaps = 0;
+  const int cuts[] = {0, 7, 12, 13, 40};  // one piece ends inside the absence, one frame alone
+  for (size_t c = 0; c + 1 < std::size(cuts); ++c) {
+    Result<TrackedFrames> piece = tracking->Append(FramesBetween(*people, cuts[c], cuts[c + 1]));
+    ASSERT_TRUE(piece.ok()) << piece.status().message();
+    ASSERT_EQ(piece->main.size(), static_cast<size_t>(cuts[c + 1] - cuts[c]));
+    EXPECT_EQ(piece->main_share.frame_of.front(), cuts[c]) << "frames are counted from the first append";
+    Concatenate(piece->main_share, &main);
+    for (const PersonShare& share : piece->shares) {
+      Concatenate(share, &tracks.at(share.track));
+      gaps += static_cast<int>(std::count(share.shown.begin(), share.shown.end(), false));
+    }
+  }
+  ExpectSameFrames(main, whole->main_frames, "the main performer");
+  for (size_t t = 0; t < tracks.size(); ++t) ExpectSameFrames(tracks[t], whole->track_frames[t], "track " + std::to_string(t));
+  EXPECT_EQ(gaps, 5) << "the absence, given once the person is back";
+  EXPECT_EQ(tracking->first_main(), whole->first_main);
+  EXPECT_EQ(tracking->tracker().frames(), 40);
+}
+
+TEST(PeopleTracking, RefusesBadOptionsAndFramesOfMismatchedSizesChangingNothing) {
+  TrackerOptions bad;
+  bad.max_cost = 0;
+  const Result<PeopleTracking> refused = PeopleTracking::Create(bad);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("max_cost"), std::string::npos) << refused.status().message();
+  const Result<PeopleFrames> people = MapPeopleJob{MakeTwoPeople(3, false).frames, kCamera, 0.1f, "scene", {}}.Run();
+  ASSERT_TRUE(people.ok());
+  Result<PeopleTracking> tracking = PeopleTracking::Create(TrackerOptions{});
+  ASSERT_TRUE(tracking.ok());
+  PeopleFrames short_ids = *people;
+  short_ids.detector_ids[2].pop_back();
+  const Result<TrackedFrames> mismatched = tracking->Append(short_ids);
+  ASSERT_FALSE(mismatched.ok());
+  EXPECT_NE(mismatched.status().message().find("frame 2 has 2 detections and 1 detector ids"), std::string::npos)
+      << mismatched.status().message();
+  EXPECT_EQ(tracking->tracker().frames(), 0) << "no frame of the refused append was tracked";
+  short_ids.detector_ids.pop_back();
+  EXPECT_FALSE(tracking->Append(short_ids).ok());
+  EXPECT_TRUE(tracking->Append(*people).ok());
 }
 
 TEST(EstimateSequences, GivesEveryPersonTheMotionOfConvertingThemAlone) {
@@ -112,7 +184,7 @@ TEST(EstimateSequences, GivesEveryPersonTheMotionOfConvertingThemAlone) {
   const Estimator estimator(testing_models::SmallModel());
   TemporalOptions options;
   options.filter = FilterMode::kOffline;
-  const std::vector<PersonFrames> both = {TrackFrames(*tracked, 0), TrackFrames(*tracked, 1)};
+  const std::vector<PersonFrames> both = {tracked->track_frames[0], tracked->track_frames[1]};
   Result<std::vector<SequenceMotion>> together = EstimateSequences(estimator, options, 30, both);
   ASSERT_TRUE(together.ok());
   ASSERT_EQ(together->size(), 2u);
@@ -187,7 +259,7 @@ TEST(AppendSequencesJob, FramesAppendedInPiecesGiveTheMotionOfOneAppend) {
   const TwoPeople scene = MakeTwoPeople(60, false);
   Result<TrackedSequence> tracked = TrackSequence(scene.frames, kCamera, 0.1f, TrackerOptions{}, "scene");
   ASSERT_TRUE(tracked.ok());
-  const std::vector<PersonFrames> both = {TrackFrames(*tracked, 0), TrackFrames(*tracked, 1)};
+  const std::vector<PersonFrames> both = {tracked->track_frames[0], tracked->track_frames[1]};
   const Estimator estimator(testing_models::SmallModel());
   const std::shared_ptr<const Refiner> refiner = BodyRefiner();
   TemporalOptions options;
@@ -231,7 +303,7 @@ TEST(AppendSequencesJob, FramesAppendedInPiecesGiveTheMotionOfOneAppend) {
 }
 
 TEST(AppendSequencesJob, EstimatesEachPersonsProportionsOnceFromItsFirstFrames) {
-  const PersonFrames walk = MainPersonFrames(*TrackSequence(MakeTwoPeople(30, true).frames, kCamera, 0.1f, TrackerOptions{}, "s"));
+  const PersonFrames walk = TrackSequence(MakeTwoPeople(30, true).frames, kCamera, 0.1f, TrackerOptions{}, "s")->main_frames;
   const Estimator estimator(testing_models::SmallModel());
   const std::shared_ptr<const Refiner> refiner = BodyRefiner();
   LocalSequenceEstimator local(estimator);

@@ -92,10 +92,7 @@ Status WritePeople(const std::string& dir, const TrackedSequence& tracked, const
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return Status::IoError(dir + ": cannot create directory (" + ec.message() + ")");
-  // The person the default output (--people main) starts with.
-  const auto first_main = std::find_if(tracked.main.begin(), tracked.main.end(), [](int d) { return d >= 0; });
-  const int main_track =
-      first_main == tracked.main.end() ? -1 : tracked.track[first_main - tracked.main.begin()][*first_main];
+  const int main_track = tracked.first_main;  // the person the default output (--people main) starts with
   nlohmann::json people = nlohmann::json::array();
   int main_person = -1;
   for (size_t k = 0; k < motions.size(); ++k) {
@@ -221,9 +218,9 @@ int RunConvert(const std::vector<std::string>& argv) {
   if (!tracked.ok()) return Fail("convert", tracked.status());
   std::vector<PersonFrames> people;
   if (all) {
-    for (int id : tracked->people) people.push_back(TrackFrames(*tracked, id));
+    for (int id : tracked->people) people.push_back(std::move(tracked->track_frames[id]));
   } else {
-    people.push_back(MainPersonFrames(*tracked));
+    people.push_back(std::move(tracked->main_frames));
   }
 
   Result<std::shared_ptr<const PoseModel>> model = LoadModel(args);

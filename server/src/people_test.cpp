@@ -2,7 +2,7 @@
 // loopback, real HTTP and ZeroMQ sockets, and the scenes `mocapnet synth
 // --scene` and `track-eval` render (offline/scenes.h). The server's output
 // is compared byte for byte with the core path `mocapnet convert` runs
-// (TrackSequence, TrackFrames / MainPersonFrames, EstimateSequences).
+// (TrackSequence, EstimateSequences).
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -86,9 +86,9 @@ Expected CorePath(const Scene& scene, bool all, FilterMode filter) {
   out.tracked = *TrackSequence(scene.frames, scene.camera, keypoints::kDefaultConfidenceThreshold, TrackerOptions{}, "scene");
   std::vector<PersonFrames> people;
   if (all) {
-    for (int id : out.tracked.people) people.push_back(TrackFrames(out.tracked, id));
+    for (int id : out.tracked.people) people.push_back(out.tracked.track_frames[id]);
   } else {
-    people.push_back(MainPersonFrames(out.tracked));
+    people.push_back(out.tracked.main_frames);
   }
   TemporalOptions temporal;
   temporal.filter = filter;

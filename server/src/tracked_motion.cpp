@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cassert>
-#include <map>
 
 namespace mocapnet::server {
 
@@ -60,7 +59,7 @@ Result<TrackedMotion> TrackedMotion::Create(PeopleMode mode, const TemporalOptio
 TrackedMotion::TrackedMotion(PeopleMode mode, TemporalOptions temporal, double fps, const PoseModel& model,
                              std::shared_ptr<const Refiner> refiner, const Camera& camera)
     : mode_(mode), temporal_(temporal), fps_(fps), model_(&model), refiner_(std::move(refiner)), camera_(camera),
-      tracker_(TrackerOptions{}) {  // convert's tracker settings
+      tracking_(*PeopleTracking::Create(TrackerOptions{})) {  // convert's tracker settings: valid
   if (mode_ == PeopleMode::kMain) PersonFor(-1);
 }
 
@@ -83,71 +82,35 @@ void TrackedMotion::SetFloor(bool on) {
   }
 }
 
-std::vector<TrackedMotion::Share> TrackedMotion::Plan(PeopleMode mode, Tracker* tracker, std::vector<int>* next_frame,
-                                                      const DetectionFrames& frames, int* started, int* first_main) {
-  std::vector<Share> shares;
-  std::map<int, size_t> share_of;  // track -> its share
-  if (mode == PeopleMode::kMain) shares.emplace_back();
-  *started = 0;
-  for (int f = 0; f < frames.frames(); ++f) {
-    const int frame = tracker->frames();
-    const size_t known = tracker->tracks().size();
-    const std::vector<int> ids = tracker->Update(frames.points[f], frames.detector_ids[f]);
-    *started += static_cast<int>(tracker->tracks().size() - known);
-    const bool main_seen = std::find(ids.begin(), ids.end(), tracker->main_track()) != ids.end();
-    if (*first_main < 0 && tracker->main_track() >= 0 && main_seen) *first_main = tracker->main_track();
-    if (mode == PeopleMode::kMain) {
-      // The main performer's detection, as MainPersonFrames picks it.
-      Share& s = shares.front();
-      const auto main = std::find(ids.begin(), ids.end(), tracker->main_track());
-      const bool shown = tracker->main_track() >= 0 && main != ids.end();
-      s.frames.source.push_back(shown ? static_cast<int>(s.frames.points.size()) : -1);
-      if (shown) s.frames.points.push_back(frames.points[f][main - ids.begin()]);
-      s.frame_of.push_back(frame);
-      s.shown.push_back(true);
-      continue;
-    }
-    if (next_frame->size() < tracker->tracks().size()) next_frame->resize(tracker->tracks().size(), -1);
-    for (size_t d = 0; d < ids.size(); ++d) {
-      const int t = ids[d];
-      if (t < 0) continue;  // too few points to track
-      int& next = (*next_frame)[t];
-      if (next < 0) next = frame;  // a new track starts here
-      auto [it, added] = share_of.try_emplace(t, shares.size());
-      if (added) shares.push_back(Share{t, {}, {}, {}});
-      Share& s = shares[it->second];
-      for (; next < frame; ++next) {  // the bridged gap, known now that the track is matched again
-        s.frames.source.push_back(-1);
-        s.frame_of.push_back(next);
-        s.shown.push_back(false);
-      }
-      s.frames.source.push_back(static_cast<int>(s.frames.points.size()));
-      s.frames.points.push_back(frames.points[f][d]);
-      s.frame_of.push_back(frame);
-      s.shown.push_back(true);
-      next = frame + 1;
-    }
-  }
-  return shares;
+std::vector<PersonShare> TrackedMotion::Track(PeopleMode mode, PeopleTracking* tracking, const DetectionFrames& frames,
+                                              int* started) {
+  const size_t known = tracking->tracker().tracks().size();
+  // ParseDetections' frames have one detector id per detection, so this cannot fail.
+  Result<TrackedFrames> tracked = tracking->Append(frames);
+  assert(tracked.ok());
+  *started = static_cast<int>(tracking->tracker().tracks().size() - known);
+  if (mode == PeopleMode::kAll) return std::move(tracked->shares);
+  std::vector<PersonShare> main;
+  main.push_back(std::move(tracked->main_share));
+  return main;
 }
 
 int TrackedMotion::PersonFramesAdded(const DetectionFrames& frames) const {
   if (mode_ == PeopleMode::kMain) return frames.frames();
-  Tracker tracker = tracker_;
-  std::vector<int> next = next_frame_;
-  int started = 0, first_main = first_main_;
+  PeopleTracking tracking = tracking_;
+  int started = 0;
   int added = 0;
-  for (const Share& s : Plan(mode_, &tracker, &next, frames, &started, &first_main)) added += static_cast<int>(s.frames.source.size());
+  for (const PersonShare& s : Track(mode_, &tracking, frames, &started)) added += static_cast<int>(s.frames.source.size());
   return added + started;
 }
 
 std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& frames, BatchingEstimator& batcher) {
   int started = 0;
-  std::vector<Share> shares = Plan(mode_, &tracker_, &next_frame_, frames, &started, &first_main_);
+  std::vector<PersonShare> shares = Track(mode_, &tracking_, frames, &started);
   std::vector<PersonFrames> inputs;
   std::vector<PersonSequence*> sequences;
   std::vector<Person*> owners;
-  for (Share& s : shares) {
+  for (PersonShare& s : shares) {
     inputs.push_back(std::move(s.frames));
     owners.push_back(&PersonFor(s.track));
     sequences.push_back(&owners.back()->sequence);
@@ -174,7 +137,7 @@ std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& 
   }
   job.on_frame = [&](size_t k, size_t entry, const PoseEstimate& frame, bool no_person,
                      const std::array<double, canonical::kChannelCount>* row) {
-    const Share& s = shares[k];
+    const PersonShare& s = shares[k];
     if (!s.shown[entry]) return;
     Output o;
     o.frame = s.frame_of[entry];
@@ -184,7 +147,7 @@ std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& 
     if (row) o.row = *row;
     out.push_back(std::move(o));
   };
-  // Valid by construction (Plan's shares, one sequence per track), so this cannot fail.
+  // Valid by construction (PeopleTracking's shares, one sequence per track), so this cannot fail.
   const Status appended = job.Run();
   assert(appended.ok());
   (void)appended;
@@ -193,7 +156,7 @@ std::vector<TrackedMotion::Output> TrackedMotion::Append(const DetectionFrames& 
   }
   if (mode_ == PeopleMode::kMain) person_frames_ += frames.frames();
   person_frames_ += mode_ == PeopleMode::kAll ? started : 0;
-  for (Output& o : out) o.confirmed = o.person < 0 || tracker_.confirmed(o.person);
+  for (Output& o : out) o.confirmed = o.person < 0 || tracker().confirmed(o.person);
   std::stable_sort(out.begin(), out.end(),
                    [](const Output& a, const Output& b) { return a.frame != b.frame ? a.frame < b.frame : a.person < b.person; });
   return out;
@@ -230,15 +193,15 @@ Motion TrackedMotion::Finish(const SequenceMotion& motion, FloorEstimate* floor,
 std::vector<int> TrackedMotion::confirmed() const {
   std::vector<int> out;
   if (mode_ != PeopleMode::kAll) return out;
-  for (const TrackInfo& info : tracker_.tracks()) {
-    if (tracker_.confirmed(info.id)) out.push_back(info.id);
+  for (const TrackInfo& info : tracker().tracks()) {
+    if (tracker().confirmed(info.id)) out.push_back(info.id);
   }
   return out;
 }
 
 const SequenceMotion* TrackedMotion::person(int id) const {
   if (mode_ != PeopleMode::kAll || id < 0 || static_cast<size_t>(id) >= people_.size() || !people_[id] ||
-      !tracker_.confirmed(id)) {
+      !tracker().confirmed(id)) {
     return nullptr;
   }
   return &people_[id]->sequence.motion;

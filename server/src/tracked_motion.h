@@ -17,11 +17,11 @@
 // have a BVH; append results show every tracked detection, with whether
 // its track is confirmed yet.
 //
-// The frames of a track's gap are appended to its motion (as frames without
-// a person) only when the track is matched again, so a motion ends at its
-// track's last match, as TrackFrames does. Each Append is one
-// AppendSequencesJob (mocapnet/multi_person.h, the sequence path of
-// `mocapnet convert`) over the shares of its frames, every detection of
+// Each Append is one PeopleTracking::Append (mocapnet/multi_person.h, the
+// tracking of `mocapnet convert`: a track's gap is appended to its motion,
+// as frames without a person, only when the track is matched again, so a
+// motion ends at its track's last match), then one AppendSequencesJob (the
+// sequence path of `mocapnet convert`) over the shares of its frames, every detection of
 // every person estimated in one batched pass (BatchingEstimator), each
 // person continuing its own PersonSequence, so a person's motion equals
 // EstimateSequences' however the frames are split.
@@ -99,12 +99,11 @@ class TrackedMotion {
   // The main person's fit (kMain), once estimated.
   const std::optional<ProportionFit>& main_proportions() const { return people_.front()->sequence.fit; }
   PeopleMode mode() const { return mode_; }
-  int frames() const { return tracker_.frames(); }
+  int frames() const { return tracking_.tracker().frames(); }
   int person_frames() const { return person_frames_; }
-  const Tracker& tracker() const { return tracker_; }
-  // The main performer's track at the first frame that showed one (the
-  // person `mocapnet convert --people main` starts with), or -1.
-  int first_main() const { return first_main_; }
+  const Tracker& tracker() const { return tracking_.tracker(); }
+  // PeopleTracking::first_main.
+  int first_main() const { return tracking_.first_main(); }
 
   // kMain: the motion.
   const SequenceMotion& main() const { return people_.front()->sequence.motion; }
@@ -121,17 +120,10 @@ class TrackedMotion {
     std::vector<PoseEstimate> network;
     std::vector<Estimator::Heading> headings;
   };
-  // One person's share of an Append: its frames and which frames they are.
-  struct Share {
-    int track = -1;             // -1: the main performer (kMain)
-    PersonFrames frames;
-    std::vector<int> frame_of;  // per entry of frames.source: its frame
-    std::vector<bool> shown;    // per entry: reported (a detection, or any frame in kMain)
-  };
-  // Tracks `frames` with `tracker` and splits them into shares; next_frame
-  // (kAll, by track id) is advanced; `started` counts the tracks started.
-  static std::vector<Share> Plan(PeopleMode mode, Tracker* tracker, std::vector<int>* next_frame,
-                                 const DetectionFrames& frames, int* started, int* first_main);
+  // Tracks `frames` with `tracking`: the shares of this mode (the main
+  // one, or one per track); `started` counts the tracks started.
+  static std::vector<PersonShare> Track(PeopleMode mode, PeopleTracking* tracking, const DetectionFrames& frames,
+                                        int* started);
 
   TrackedMotion(PeopleMode mode, TemporalOptions temporal, double fps, const PoseModel& model,
                 std::shared_ptr<const Refiner> refiner, const Camera& camera);
@@ -143,14 +135,12 @@ class TrackedMotion {
   const PoseModel* model_;
   std::shared_ptr<const Refiner> refiner_;
   Camera camera_;
-  Tracker tracker_;
+  PeopleTracking tracking_;
   std::vector<std::unique_ptr<Person>> people_;  // kMain: one; kAll: by track id (null: not started)
   bool floor_ = false;
   bool estimate_proportions_ = false;
   bool proportions_at_finish_ = false;
-  std::vector<int> next_frame_;                  // kAll, by track id: the frame its motion holds next
   int person_frames_ = 0;
-  int first_main_ = -1;
 };
 
 }  // namespace mocapnet::server

@@ -2,12 +2,18 @@
 // one complete motion per person, and the single-person sequence that
 // follows the main performer. The one sequence path of `mocapnet convert`,
 // the server (one-shot conversions and streaming sessions) and so of the
-// client, in two jobs with explicit inputs (each validates them first):
+// client, in steps with explicit inputs (each validates them first):
 //
 //   MapPeopleJob{frames, camera, threshold, source}.Run()   // a document's people -> PeopleFrames
-//   TrackSequence(people, tracker_options)                  // -> tracks, the main performer
-//   MainPersonFrames(tracked) / TrackFrames(tracked, id)    // -> one PersonFrames per output
+//   PeopleTracking::Append(people)                          // -> tracks, the main performer, and
+//                                                           //    one PersonFrames per output
 //   AppendSequencesJob{estimator, frames, people, ...}.Run()  // estimate, refine, filter, append
+//
+// Both steps after the mapping take any number of frames at a time.
+// PeopleTracking is the one tracking algorithm: TrackSequence (the whole
+// sequence, `mocapnet convert`) is one Append of every frame, a streaming
+// session one Append per request (server/src/tracked_motion.h), and the
+// outputs are the same however the frames are split.
 //
 // AppendSequencesJob continues each person's PersonSequence with its next
 // frames, any number at a time: one call with the whole sequence gives the
@@ -73,34 +79,78 @@ struct MapPeopleJob {
   Result<PeopleFrames> Run() const;
 };
 
-struct TrackedSequence {
-  std::vector<int> frame_numbers;                // per frame, as read (file names, CSV frameNumber)
-  std::vector<std::vector<Keypoints2D>> points;  // [frame][detection], internal format
-  std::vector<std::vector<int>> track;           // [frame][detection]: track id, -1 not tracked
-  std::vector<int> main;                         // [frame]: detection of the main performer, or -1
-  std::vector<TrackInfo> tracks;                 // every track, by id
-  std::vector<int> people;                       // the confirmed track ids, by first appearance: person k
-};
-
-// Tracks the frames in order (tracking.h); errors: invalid options.
-Result<TrackedSequence> TrackSequence(PeopleFrames people, const TrackerOptions& options);
-// MapPeopleJob{frames, camera, confidence_threshold, where}, then the above.
-Result<TrackedSequence> TrackSequence(const std::vector<KeypointFrame>& frames, const Camera& camera,
-                                      float confidence_threshold, const TrackerOptions& options,
-                                      const std::string& where);
-
 // Input of one SequenceMotion: source[f] indexes points or is -1 (no person).
 struct PersonFrames {
   std::vector<Keypoints2D> points;
   std::vector<int> source;
 };
 
-// Every frame of the sequence, showing the main performer (rule 4 of
-// tracking.h), or no person where it is not detected.
-PersonFrames MainPersonFrames(const TrackedSequence& tracked);
-// The frames from the track's first to its last, with no person where the
-// track was not matched (a bridged gap).
-PersonFrames TrackFrames(const TrackedSequence& tracked, int track);
+// One output's share of the frames of one PeopleTracking::Append. The main
+// performer's share (track -1) has every frame: its detection (rule 4 of
+// tracking.h), or no person where it is not detected. A track's share has
+// the frames from the track's first (or the first its earlier shares did
+// not hold) to its last match in these frames, with no person where it was
+// not matched (a bridged gap): a gap is only known, and given, once the
+// track is matched again, so a track's motion ends at its last match.
+struct PersonShare {
+  int track = -1;             // -1: the main performer
+  PersonFrames frames;
+  std::vector<int> frame_of;  // per entry of frames.source: its frame, counted from the first Append
+  std::vector<bool> shown;    // per entry: a detection of the track, or any frame of the main share (not a gap)
+};
+
+// What one PeopleTracking::Append gives, for its frames.
+struct TrackedFrames {
+  std::vector<std::vector<int>> track;  // [frame][detection]: track id, -1 not tracked
+  std::vector<int> main;                // [frame]: detection of the main performer, or -1
+  PersonShare main_share;               // the main performer's frames
+  std::vector<PersonShare> shares;      // one per track matched in these frames, in order of first match
+};
+
+// Tracks detector frames as they arrive, any number at a time (tracking.h),
+// and splits them into each output's frames. Create validates the options;
+// Append validates its frames (one detector-id list per frame of points,
+// one id per detection; frame numbers are not looked at), then tracks them
+// in order; on an error nothing has changed. Copyable: a copy continues
+// independently (what a limit check before the work appends to).
+class PeopleTracking {
+ public:
+  static Result<PeopleTracking> Create(const TrackerOptions& options);
+
+  Result<TrackedFrames> Append(const PeopleFrames& frames);
+
+  const Tracker& tracker() const { return tracker_; }
+  // The main performer's track at the first frame that showed one (the
+  // person `mocapnet convert --people main` starts with), or -1.
+  int first_main() const { return first_main_; }
+
+ private:
+  explicit PeopleTracking(const TrackerOptions& options) : tracker_(options) {}
+
+  Tracker tracker_;
+  std::vector<int> next_frame_;  // by track id: the frame its shares hold next, -1 before its first
+  int first_main_ = -1;
+};
+
+// A whole sequence tracked: one PeopleTracking::Append of every frame.
+struct TrackedSequence {
+  std::vector<int> frame_numbers;          // per frame, as read (file names, CSV frameNumber)
+  std::vector<std::vector<int>> track;     // [frame][detection]: track id, -1 not tracked
+  std::vector<int> main;                   // [frame]: detection of the main performer, or -1
+  std::vector<TrackInfo> tracks;           // every track, by id
+  std::vector<int> people;                 // the confirmed track ids, by first appearance: person k
+  int first_main = -1;                     // PeopleTracking::first_main
+  PersonFrames main_frames;                // every frame: the main performer, or no person (--people main)
+  std::vector<PersonFrames> track_frames;  // by track id: its first frame to its last match (--people all)
+};
+
+// Tracks the frames in order; errors: invalid options, frames of
+// mismatched sizes (frame_numbers is empty or one per frame).
+Result<TrackedSequence> TrackSequence(PeopleFrames people, const TrackerOptions& options);
+// MapPeopleJob{frames, camera, confidence_threshold, where}, then the above.
+Result<TrackedSequence> TrackSequence(const std::vector<KeypointFrame>& frames, const Camera& camera,
+                                      float confidence_threshold, const TrackerOptions& options,
+                                      const std::string& where);
 
 // What runs the networks for AppendSequencesJob: the Estimator on the
 // calling thread (LocalSequenceEstimator), the server's batcher, or a
@@ -151,7 +201,7 @@ struct PersonSequence {
 // Appends frames[k] to people[k] for every k. Inputs, checked by Validate():
 // an estimator; as many distinct, non-null sequences as PersonFrames, each
 // of whose source entries is -1 (no person) or the next of its points (each
-// point once, in order, as MainPersonFrames and TrackFrames give them);
+// point once, in order, as PeopleTracking's shares give them);
 // estimate_proportions only with a refiner. Outputs, all optional: `stats`
 // gets one entry per point, person after person (with a refiner);
 // on_estimated gets each person's headings and network estimates before

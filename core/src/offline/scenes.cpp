@@ -198,7 +198,7 @@ Result<Motion> ConvertAlone(const Estimator& estimator, const std::vector<Keypoi
                             const TemporalOptions& temporal, const TrackerOptions& tracker, double fps) {
   Result<TrackedSequence> tracked = TrackSequence(frames, camera, keypoints::kDefaultConfidenceThreshold, tracker, "alone");
   if (!tracked.ok()) return tracked.status();
-  const PersonFrames main = MainPersonFrames(*tracked);
+  const PersonFrames& main = tracked->main_frames;
   Result<std::vector<SequenceMotion>> motion = EstimateSequences(estimator, temporal, fps, {&main, 1});
   if (!motion.ok()) return motion.status();
   return motion->front().Finish();
@@ -219,7 +219,7 @@ Result<SceneScores> EvaluateScene(const Estimator& estimator, const Scene& scene
       TrackSequence(scene.frames, camera, keypoints::kDefaultConfidenceThreshold, tracker, "scene");
   if (!tracked.ok()) return tracked.status();
   std::vector<PersonFrames> inputs;
-  for (int id : tracked->people) inputs.push_back(TrackFrames(*tracked, id));
+  for (int id : tracked->people) inputs.push_back(std::move(tracked->track_frames[id]));
   Result<std::vector<SequenceMotion>> motions = EstimateSequences(estimator, temporal, fps, inputs);
   if (!motions.ok()) return motions.status();
   std::vector<Motion> finished;
