@@ -78,6 +78,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/tracking_test.cpp
     src/multi_person_test.cpp
     src/floor_test.cpp
+    src/models_folder_test.cpp
     src/offline/scenes_test.cpp
     src/offline/reprojection_test.cpp
   )

@@ -27,5 +27,10 @@ set(MOCAPNET_RUNTIME_SOURCES
   tracking.cpp
   multi_person.cpp
   floor.cpp
+  models_folder.cpp
 )
 list(TRANSFORM MOCAPNET_RUNTIME_SOURCES PREPEND ${CMAKE_CURRENT_LIST_DIR}/src/)
+# The last place of the models-folder rule (models_folder.h), for every
+# target that compiles these sources (source file properties are per directory).
+set_source_files_properties(${CMAKE_CURRENT_LIST_DIR}/src/models_folder.cpp PROPERTIES
+                            COMPILE_DEFINITIONS MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

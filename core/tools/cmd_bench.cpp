@@ -85,7 +85,7 @@ int RunBench(const std::vector<std::string>& argv) {
   Result<int> repeats = args.Integer("--repeats", 1, 1000);
   if (!count.ok()) return Fail("bench", count.status());
   if (!repeats.ok()) return Fail("bench", repeats.status());
-  const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsDir();
+  const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsFolder();
   std::vector<std::string> dirs;
   if (args.Get("--lambda") == "all") {
     for (const auto& entry : std::filesystem::directory_iterator(models)) {

@@ -1,16 +1,9 @@
 #include "model_options.h"
 
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 
 namespace mocapnet::tools {
-
-std::string DefaultModelsDir() {
-  if (const char* env = std::getenv("MOCAPNET_MODELS")) return env;
-  if (std::filesystem::exists("models/lambda-1.0/manifest.json")) return "models";
-  return MOCAPNET_SOURCE_DIR "/models";
-}
 
 std::string LambdaText(double lambda) {
   char text[32];
@@ -21,8 +14,8 @@ std::string LambdaText(double lambda) {
 std::string ModelDir(const std::string& models, double lambda) { return models + "/lambda-" + LambdaText(lambda); }
 
 void AddModelOptions(Args* args) {
-  args->Option("--models", 1, "", "folder of lambda-<L>/ model directories (default: $MOCAPNET_MODELS, ./models, "
-                                  "or the source tree's models/)")
+  args->Option("--models", 1, "", "folder of lambda-<L>/ model directories (default: $MOCAPNET_MODELS, else the "
+                                  "first holding a model of ./models, models/ beside bin/, the source tree's models/)")
       .Option("--lambda", 1, LambdaText(kDefaultLambda), "which model: 1.0 (larger, more accurate) or 2.0 (faster)")
       .Option("--weights", 1, std::string(WeightKindName(kServingWeights)),
               "how the networks hold their weights: fp32, bf16 or int8 (models/README.md, \"Lighter weights\")");
@@ -35,7 +28,7 @@ Result<std::shared_ptr<const PoseModel>> LoadModel(const Args& args) {
   if (!lambda.ok()) return lambda.status();
   Result<WeightKind> weights = WeightsOption(args);
   if (!weights.ok()) return weights.status();
-  const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsDir();
+  const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsFolder();
   const std::string dir = ModelDir(models, *lambda);
   if (!std::filesystem::exists(dir + "/manifest.json")) {
     return Status::NotFound(dir + ": no model for lambda " + args.Get("--lambda") + " (expected " + dir +

@@ -1,17 +1,17 @@
 // Where the tools find trained models: --models DIR (a folder of
-// lambda-<L>/ directories) and --lambda L; how they hold them: --weights.
+// lambda-<L>/ directories; default: DefaultModelsFolder, models_folder.h)
+// and --lambda L; how they hold them: --weights.
 #pragma once
 
 #include <memory>
 #include <string>
 
 #include "args.h"
+#include "mocapnet/models_folder.h"
 #include "mocapnet/pose_model.h"
 
 namespace mocapnet::tools {
 
-// $MOCAPNET_MODELS, else ./models if it exists, else the source tree's models/.
-std::string DefaultModelsDir();
 // L with one decimal, as the model folders are named: "1.0".
 std::string LambdaText(double lambda);
 // "<models>/lambda-<L with one decimal>".

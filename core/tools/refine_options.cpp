@@ -40,7 +40,7 @@ Result<RefineOptions> ParseRefineOptions(const Args& args, bool enabled) {
 Result<std::shared_ptr<const Refiner>> LoadRefiner(const Args& args, const RefineOptions& options,
                                                    const BodyProportions& proportions) {
   if (!options.enabled) return std::shared_ptr<const Refiner>();
-  const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsDir();
+  const std::string models = args.Has("--models") ? args.Get("--models") : DefaultModelsFolder();
   const std::string path = args.Has("--limits") ? args.Get("--limits") : models + "/channel-limits.json";
   Result<ChannelLimits> limits = ReadChannelLimits(path);
   if (!limits.ok()) return limits.status();

@@ -13,6 +13,7 @@
 
 #include "args.h"
 #include "log.h"
+#include "mocapnet/models_folder.h"
 #include "mocapnet/server/server.h"
 #include "redis_store.h"
 
@@ -30,11 +31,6 @@ std::string DefaultViewerDir() {
   return ec ? "viewer" : (exe.parent_path() / "viewer").string();
 }
 
-std::string DefaultModelsDir() {
-  if (std::filesystem::exists("models")) return "models";
-  return MOCAPNET_SOURCE_DIR "/models";
-}
-
 // What mocapnet-server is told: the Server's options and the process's own.
 struct Settings {
   ServerOptions server;
@@ -44,7 +40,7 @@ struct Settings {
 // Every option's default: the fields' defaults, the folders found at run time.
 Settings Defaults() {
   Settings s;
-  s.server.models_dir = DefaultModelsDir();
+  s.server.models_dir = mocapnet::DefaultModelsFolder();
   s.server.viewer_dir = DefaultViewerDir();
   return s;
 }
@@ -72,8 +68,9 @@ struct OptionRow {
 
 
 const OptionRow kOptions[] = {
-    {"--models", "MOCAPNET_MODELS", 0, 0, nullptr, FIELD(server.models_dir),
-     "folder of lambda-<L>/ model directories; every one is loaded"},
+    {"--models", mocapnet::kModelsFolderEnv, 0, 0, nullptr, FIELD(server.models_dir),
+     "folder of lambda-<L>/ model directories, every one loaded; unset, the first of ./models,\n"
+     "                          models/ beside bin/ and the source tree's models/ that holds a model"},
     {"--weights", "MOCAPNET_WEIGHTS", 0, 0, nullptr, FIELD(server.weights),
      "how the networks hold their weights: fp32, bf16 or int8 (server/README.md, \"Weights\")"},
     {"--http", "MOCAPNET_HTTP", 0, 0, nullptr, FIELD(server.http),
