@@ -14,7 +14,9 @@
 #include <nlohmann/json.hpp>
 
 #include "mocapnet/bvh.h"
+#include "crowd_file.h"
 #include "mocapnet/kinematics.h"
+#include "mocapnet/tracking.h"
 #include "run_command.h"
 
 namespace mocapnet {
@@ -101,6 +103,22 @@ TEST_F(Cli, BadInputFailsWithOneClearLineAndNoOutput) {
   CommandResult unknown = Mocapnet("convert --frm x");
   EXPECT_EQ(unknown.exit_code, 2);
   EXPECT_NE(unknown.output.find("--frm"), std::string::npos);
+}
+
+TEST_F(Cli, AFrameOfMorePeopleThanTheLimitIsRefusedNamingFileFrameAndCount) {
+  const std::string crowd = test_support::WriteCrowdFile(dir_.string(), kMaxPeoplePerFrame + 1, 7);
+  const std::string out = Path("crowd.bvh");
+  const CommandResult r = Mocapnet("convert --from " + crowd + " --size 1920 1080 --models " + models() + " -o " + out);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(crowd + " frame 7 has 17 people; at most 16 per frame"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  fs::remove(crowd);
+  const std::string full = test_support::WriteCrowdFile(dir_.string(), kMaxPeoplePerFrame, 7);
+  const CommandResult at_limit = Mocapnet("convert --quiet --from " + full + " --size 1920 1080 --refine off --models " +
+                                          models() + " -o " + out);
+  EXPECT_EQ(at_limit.exit_code, 0) << at_limit.output;
+  EXPECT_TRUE(fs::exists(out)) << "16 people are converted";
 }
 
 TEST_F(Cli, EvalReportsTablesAndAnOracleScoresZero) {

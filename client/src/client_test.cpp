@@ -21,6 +21,8 @@
 #include "mocapnet/client/session.h"
 #include "mocapnet/proto/operations.h"
 #include "mocapnet/server/server.h"
+#include "mocapnet/tracking.h"
+#include "crowd_file.h"
 #include "loopback_port.h"
 #include "run_command.h"
 #include "test_clients.h"  // last: it includes httplib.h, which must follow every Eigen header
@@ -164,6 +166,37 @@ TEST_F(ClientTest, ConvertOfSeveralPeopleFollowsTheMainPerformerAsLocalConversio
     ASSERT_EQ(r.exit_code, 0) << r.output;
     EXPECT_TRUE(FileText(out) == local) << url << ": the remote main performer differs from mocapnet convert's";
   }
+}
+
+TEST_F(ClientTest, AFrameOfMorePeopleThanTheLimitIsRefusedAsLocalConversionRefusesIt) {
+  // The server refuses such a frame (kMaxPeoplePerFrame); the client refuses
+  // the file before sending anything, with mocapnet convert's own line.
+  fs::create_directories(*dir_ / "crowd17");
+  const std::string crowd = test_support::WriteCrowdFile(Path("crowd17"), kMaxPeoplePerFrame + 1, 4);
+  const std::string refusal = crowd + " frame 4 has 17 people; at most 16 per frame";
+  const std::string out = Path("crowd-remote.bvh");
+  const CommandResult local = RunBinary(MOCAPNET_BIN, "convert --from " + crowd + " --size 1920 1080 --models " +
+                                                          MOCAPNET_SOURCE_DIR "/models -o " + out);
+  EXPECT_EQ(local.exit_code, 1);
+  EXPECT_NE(local.output.find(refusal), std::string::npos) << local.output;
+  for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
+    const CommandResult r = Client("convert --server " + url + " --from " + crowd + " --size 1920 1080 -o " + out);
+    EXPECT_EQ(r.exit_code, 1) << url;
+    EXPECT_NE(r.output.find(refusal), std::string::npos) << url << ": " << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  // At the limit every person goes to the server, and remote equals local.
+  fs::create_directories(*dir_ / "crowd16");
+  test_support::WriteCrowdFile(Path("crowd16"), kMaxPeoplePerFrame, 4);
+  EXPECT_EQ(Frames("crowd16").front().size(), 16u);
+  const std::string same = LocalBvh("crowd16", "1.0", "30", "offline", "off");
+  ASSERT_FALSE(same.empty());
+  const CommandResult full = Client("convert --server " + HttpUrl(*server_) + " --from " + Path("crowd16") +
+                                    " --size 1920 1080 --refine off --quiet -o " + out);
+  ASSERT_EQ(full.exit_code, 0) << full.output;
+  EXPECT_TRUE(FileText(out) == same) << "16 people: the remote conversion differs from mocapnet convert's";
+  fs::remove(out);
 }
 
 TEST_F(ClientTest, ConvertWithRefinementEqualsLocalRefinedConversion) {

@@ -22,6 +22,11 @@ Result<PeopleFrames> MapPeopleJob::Run() const {
   out.detector_ids.reserve(frames.size());
   for (size_t f = 0; f < frames.size(); ++f) {
     const KeypointFrame& frame = frames[f];
+    if (frame.people.size() > static_cast<size_t>(kMaxPeoplePerFrame)) {
+      return Status::InvalidArgument(source + " frame " + std::to_string(frame.frame_number) + " has " +
+                                     std::to_string(frame.people.size()) + " people; at most " +
+                                     std::to_string(kMaxPeoplePerFrame) + " per frame");
+    }
     std::vector<Keypoints2D> points;
     std::vector<int> ids;
     for (size_t k = 0; k < frame.people.size(); ++k) {

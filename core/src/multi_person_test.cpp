@@ -242,6 +242,16 @@ TEST(MapPeopleJob, MapsEveryPersonAndNamesABadOneByItsFrameAndIndex) {
   EXPECT_NE(bad.status().message().find("frames[4] #0"), std::string::npos) << bad.status().message();
 }
 
+TEST(MapPeopleJob, RefusesAFrameOfMorePeopleThanTheLimitNamingItAndTheCount) {
+  std::vector<KeypointFrame> frames = MakeTwoPeople(3, false).frames;
+  while (frames[1].people.size() < static_cast<size_t>(kMaxPeoplePerFrame)) frames[1].people.push_back(frames[1].people[0]);
+  EXPECT_TRUE(MapPeopleJob({frames, kCamera, 0.1f, "clip", {}}).Run().ok()) << "at the limit";
+  frames[1].people.push_back(frames[1].people[0]);
+  const Result<PeopleFrames> refused = MapPeopleJob{frames, kCamera, 0.1f, "clip", {}}.Run();
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().message(), "clip frame 101 has 17 people; at most 16 per frame");
+}
+
 TEST(MapPeopleJob, RefusesABadCameraOrThresholdBeforeAnyFrame) {
   const std::vector<KeypointFrame> none(3);  // frames without people: nothing else would look at the camera
   Camera broken = kCamera;

@@ -11,7 +11,8 @@
 //     each with an optional "person_id" (the detector's identity, an integer
 //     or OpenPose's [id]; -1: none); so an OpenPose document is a frame as
 //     it stands. No people means no person in that frame; at most
-//     kMaxPeoplePerFrame people.
+//     kMaxPeoplePerFrame people (mocapnet/tracking.h; more: 400
+//     invalid_keypoints).
 // ParseFrames keeps the main person of each frame (SelectMainPerson, frame
 // by frame: the stateless estimate); ParseDetections keeps everyone, for
 // the tracker (tracked_motion.h).
@@ -58,10 +59,6 @@ Result<int> IntegerField(const json& request, const char* name, long lo, long hi
 
 // The frame values of a request ("frames" or "frame"), unparsed.
 Result<std::vector<const json*>> FrameValues(const json& request);
-
-// More people in one frame are refused (400 invalid_keypoints): the
-// tracker's assignment grows with the cube of the people in view.
-inline constexpr int kMaxPeoplePerFrame = 16;
 
 struct ParsedFrames {
   std::vector<Keypoints2D> points;  // the frames that show a person

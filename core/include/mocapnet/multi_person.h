@@ -66,8 +66,10 @@ struct PeopleFrames {
 // and lens) and the threshold ((0, 1]), naming `source`; Run() validates,
 // then maps every detection, its errors naming the detection: by `name`
 // if set (frame index, person index in the frame), else
-// "<source> frame <frame_number> person <k>". Nothing is dropped: a frame
-// without people stays a frame without people.
+// "<source> frame <frame_number> person <k>". A frame of more than
+// kMaxPeoplePerFrame people (tracking.h) is refused: "<source> frame
+// <frame_number> has 17 people; at most 16 per frame". Nothing is dropped:
+// a frame without people stays a frame without people.
 struct MapPeopleJob {
   std::span<const KeypointFrame> frames;
   Camera camera;

@@ -72,6 +72,16 @@
 
 namespace mocapnet {
 
+// The most people one frame may show. The tracker's assignment (the
+// Hungarian method, assignment.h) grows with the cube of the people in
+// view, and the service bounds a request's work, so every program refuses
+// more with the same error, naming the file (or request), the frame and
+// the count: MapPeopleJob (multi_person.h; `mocapnet convert`, and
+// `mocapnet-client` before it sends anything) and the service's request
+// reading (400 invalid_keypoints). Refused rather than cut to the most
+// confident: no person is dropped silently.
+inline constexpr int kMaxPeoplePerFrame = 16;
+
 struct TrackerOptions {
   double max_cost = 1.5;     // torso lengths: pairs costing more are never made
   int max_gap_frames = 30;   // frames a track may go unmatched and still continue (1 s at 30 fps)

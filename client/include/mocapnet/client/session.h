@@ -7,8 +7,9 @@
 // `mocapnet convert` does with the same file. ReadFramesToSend reads a
 // keypoint file or folder with the project's readers and maps every person
 // through the sequence path's MapPeopleJob (mocapnet/multi_person.h), as
-// `mocapnet convert` does, so bad input fails before anything is sent and
-// with the same message.
+// `mocapnet convert` does, so bad input (a frame of more people than
+// kMaxPeoplePerFrame too, which the server refuses) fails before anything
+// is sent and with the same message.
 //
 // Thread safety: pure functions and plain values.
 #pragma once
