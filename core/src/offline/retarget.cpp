@@ -106,43 +106,52 @@ const std::vector<JointCorrespondence> kAsf = {
 
 // iClone / Character Creator (the IClone-CMU-Mocap conversions of the CMU
 // trials): RL_BoneRoot (the ground, turned -90 degrees about X to make Y
-// up) > CC_Base_Hip > Waist > Spine01 > Spine02 > NeckTwist01 > NeckTwist02
-// > Head, the clavicles on Spine02, the thighs on CC_Base_Pelvis (a fixed
-// 11.77 degrees from the hip). Every bone lies along its joint's own axis
-// (see JointCorrespondence), so every driven joint is aimed, and the
-// segments whose twist shows in the observable points (hip, chest, head,
-// hands, feet) also carry a twist line. The collars, buttocks, fingers and eyes are
-// not driven, as in the other conventions (the chest's twist, the line
-// between the clavicles, places the undriven collars and so the shoulders).
-// The forearms are aimed along their parent (JointCorrespondence::
+// up; absent from most files) > CC_Base_Hip > Waist > Spine01 > Spine02 >
+// NeckTwist01 > NeckTwist02 > Head, the clavicles on Spine02, the thighs on
+// CC_Base_Pelvis (a fixed 11.77 degrees from the hip). Every file has the
+// same rig (the same offsets). Its joint frames, read from the rest pose
+// subject 7's files prepend and from the fit of a constant alignment per
+// bone against the other conventions' copies of six trials (median
+// residual 1-5 degrees): with the body in the canonical rest pose, every
+// joint's local Y runs along its bone and its local Z points forward (the
+// canonical +Z), except the feet, whose bone points forward and whose Z
+// points up (the canonical +Y). So:
+// - the hip and abdomen take the CC joint's frame as it is (no aim, like the
+//   other conventions' hip): CC_Base_Hip's and Spine01's axes are the
+//   canonical ones. Aimed at the waist instead, the hip came out pitched
+//   about 12 degrees from the other conventions' (every thigh 8-16 degrees
+//   off relative to it, the abdomen 20-26), with joint positions up to 4.5
+//   mm closer to the other copies (models/README.md);
+// - every other driven joint is aimed, and the rotation about the bone is
+//   fixed by matching the joint's local Z with the canonical Z (feet: Y).
+//   The smallest rotation between the aims alone (the first version)
+//   turned the thighs 140 degrees, the shins 90, the feet 150 about their
+//   bones (models/README.md).
+// The collars, buttocks, fingers and eyes are not driven, as in the other
+// conventions. The forearms are aimed along their parent (JointCorrespondence::
 // aim_along_parent): a straight CC arm gives the daz rest bend, as the other
 // conventions' copied elbow rotations do; aimed at their own canonical bone
 // they put the wrists 5-8 cm from the other conventions' copies of the same
-// trials, against 0.3-3.7 cm this way (models/README.md).
-// The twist and eyes' lines run
-// through joints that hold a constant rotation in every frame (Pelvis,
-// FacialBone); the toes' line runs through CC_Base_*_ToeBase, which bends
-// the toes about the same lateral line, so the line keeps its direction
-// within about 10 degrees.
+// trials, against 0.3-3.7 cm this way. The head aims at the right eye (its
+// line through CC_Base_FacialBone holds a constant rotation in every frame).
 const std::vector<JointCorrespondence> kCharacterCreator = {
-    {"hip", "CC_Base_Hip", "CC_Base_Waist", "abdomen", "CC_Base_R_Thigh", "CC_Base_L_Thigh", "rThigh", "lThigh", true},
-    {"abdomen", "CC_Base_Spine01", "CC_Base_Spine02"},
-    {"chest", "CC_Base_Spine02", "CC_Base_NeckTwist01", nullptr, "CC_Base_R_Clavicle", "CC_Base_L_Clavicle", "rCollar",
-     "lCollar"},
-    {"neck", "CC_Base_NeckTwist01", "CC_Base_NeckTwist02"},
-    {"head", "CC_Base_Head", "CC_Base_R_Eye", "rightEye", "CC_Base_R_Eye", "CC_Base_L_Eye", "rightEye", "leftEye", true},
-    {"rShldr", "CC_Base_R_Upperarm", "CC_Base_R_Forearm"},
-    {"rForeArm", "CC_Base_R_Forearm", "CC_Base_R_Hand", nullptr, nullptr, nullptr, nullptr, nullptr, false, true},
-    {"rHand", "CC_Base_R_Hand", "CC_Base_R_Mid1", nullptr, "CC_Base_R_Index1", "CC_Base_R_Pinky1", "rIndex1", "rPinky1"},
-    {"lShldr", "CC_Base_L_Upperarm", "CC_Base_L_Forearm"},
-    {"lForeArm", "CC_Base_L_Forearm", "CC_Base_L_Hand", nullptr, nullptr, nullptr, nullptr, nullptr, false, true},
-    {"lHand", "CC_Base_L_Hand", "CC_Base_L_Mid1", nullptr, "CC_Base_L_Index1", "CC_Base_L_Pinky1", "lIndex1", "lPinky1"},
-    {"rThigh", "CC_Base_R_Thigh", "CC_Base_R_Calf"},
-    {"rShin", "CC_Base_R_Calf", "CC_Base_R_Foot"},
-    {"rFoot", "CC_Base_R_Foot", "CC_Base_R_ToeBase", nullptr, "CC_Base_R_PinkyToe1", "CC_Base_R_BigToe1"},
-    {"lThigh", "CC_Base_L_Thigh", "CC_Base_L_Calf"},
-    {"lShin", "CC_Base_L_Calf", "CC_Base_L_Foot"},
-    {"lFoot", "CC_Base_L_Foot", "CC_Base_L_ToeBase", nullptr, "CC_Base_L_BigToe1", "CC_Base_L_PinkyToe1"},
+    {"hip", "CC_Base_Hip", ""},
+    {"abdomen", "CC_Base_Spine01", ""},
+    {"chest", "CC_Base_Spine02", "CC_Base_NeckTwist01", nullptr, 'Z', 'Z'},
+    {"neck", "CC_Base_NeckTwist01", "CC_Base_NeckTwist02", nullptr, 'Z', 'Z'},
+    {"head", "CC_Base_Head", "CC_Base_R_Eye", "rightEye", 'Z', 'Z'},
+    {"rShldr", "CC_Base_R_Upperarm", "CC_Base_R_Forearm", nullptr, 'Z', 'Z'},
+    {"rForeArm", "CC_Base_R_Forearm", "CC_Base_R_Hand", nullptr, 'Z', 'Z', true},
+    {"rHand", "CC_Base_R_Hand", "CC_Base_R_Mid1", nullptr, 'Z', 'Z'},
+    {"lShldr", "CC_Base_L_Upperarm", "CC_Base_L_Forearm", nullptr, 'Z', 'Z'},
+    {"lForeArm", "CC_Base_L_Forearm", "CC_Base_L_Hand", nullptr, 'Z', 'Z', true},
+    {"lHand", "CC_Base_L_Hand", "CC_Base_L_Mid1", nullptr, 'Z', 'Z'},
+    {"rThigh", "CC_Base_R_Thigh", "CC_Base_R_Calf", nullptr, 'Z', 'Z'},
+    {"rShin", "CC_Base_R_Calf", "CC_Base_R_Foot", nullptr, 'Z', 'Z'},
+    {"rFoot", "CC_Base_R_Foot", "CC_Base_R_ToeBase", nullptr, 'Z', 'Y'},
+    {"lThigh", "CC_Base_L_Thigh", "CC_Base_L_Calf", nullptr, 'Z', 'Z'},
+    {"lShin", "CC_Base_L_Calf", "CC_Base_L_Foot", nullptr, 'Z', 'Z'},
+    {"lFoot", "CC_Base_L_Foot", "CC_Base_L_ToeBase", nullptr, 'Z', 'Y'},
 };
 
 std::vector<JointCorrespondence> BuildIdentity() {
@@ -193,6 +202,9 @@ bool IsDescendant(const Armature& a, int joint, int ancestor) {
   return false;
 }
 
+// 'X', 'Y', 'Z' -> the unit vector along that axis.
+Eigen::Vector3d UnitAxis(char axis) { return Eigen::Vector3d::Unit(axis - 'X'); }
+
 // An orthonormal basis whose first axis is `exact` and whose second lies in
 // the plane of `exact` and `other`.
 Eigen::Matrix3d AimTwistBasis(const Eigen::Vector3d& exact, const Eigen::Vector3d& other) {
@@ -216,37 +228,28 @@ Status ResolveRow(const Armature& from, const JointCorrespondence& c, Convention
     m->aim[j] = from.FindJoint(c.aim);
     if (m->aim[j] < 0 || !IsDescendant(from, m->aim[j], m->source[j])) return missing(c.aim);
   }
-  for (const char* t : {c.twist_from, c.twist_to}) {
-    if (t && (from.FindJoint(t) < 0 || !IsDescendant(from, from.FindJoint(t), m->source[j]))) return missing(t);
-  }
   return Status::Ok();
 }
 
 // The alignment Q^-1 of canonical joint j driven with row c (see
-// retarget.h): the source's aim and twist lines in the source joint's own
-// frame (`pose`: the source armature posed by a reference row), against the
-// canonical lines at rest (`rest_to`).
-Eigen::Matrix3d RowAlignment(const Armature& from, const JointCorrespondence& c, int j, int aim,
-                             const JointTransforms& pose, const JointTransforms& rest_to, const Mapping& m) {
-  const Eigen::Matrix3d to_local = pose.rotations[m.source[j]].transpose();
-  auto local = [&](int a, int b) { return Eigen::Vector3d(to_local * (pose.positions[b] - pose.positions[a])); };
-  const Eigen::Vector3d u_source = local(m.source[j], m.aim[j]);
+// retarget.h): the source's aim in the source joint's own frame (`pose`: the
+// source armature posed by a reference row) against the canonical aim at rest
+// (`rest_to`), and about it the row's twist axes.
+Eigen::Matrix3d RowAlignment(const JointCorrespondence& c, int j, int aim, const JointTransforms& pose,
+                             const JointTransforms& rest_to, const Mapping& m) {
+  const Eigen::Vector3d u_source =
+      pose.rotations[m.source[j]].transpose() * (pose.positions[m.aim[j]] - pose.positions[m.source[j]]);
   const Eigen::Vector3d u_canonical =
       c.aim_along_parent ? Eigen::Vector3d(rest_to.positions[j] - rest_to.positions[CanonicalArmature().parents[j]])
                          : Eigen::Vector3d(rest_to.positions[aim] - rest_to.positions[j]);
   if (u_source.norm() < 1e-9 || u_canonical.norm() < 1e-9) return Eigen::Matrix3d::Identity();
-  if (!c.twist_from) return Eigen::Quaterniond::FromTwoVectors(u_source, u_canonical).toRotationMatrix().transpose();
-  const Eigen::Vector3d t_source = local(from.FindJoint(c.twist_from), from.FindJoint(c.twist_to));
-  const Eigen::Vector3d t_canonical =
-      c.canonical_twist_from ? Eigen::Vector3d(rest_to.positions[canonical::Joint(c.canonical_twist_to)] -
-                                               rest_to.positions[canonical::Joint(c.canonical_twist_from)])
-                             : Eigen::Vector3d::UnitX();
-  if (c.twist_exact) return AimTwistBasis(t_source, u_source) * AimTwistBasis(t_canonical, u_canonical).transpose();
-  return AimTwistBasis(u_source, t_source) * AimTwistBasis(u_canonical, t_canonical).transpose();
+  if (!c.twist_axis) return Eigen::Quaterniond::FromTwoVectors(u_source, u_canonical).toRotationMatrix().transpose();
+  return AimTwistBasis(u_source, UnitAxis(c.twist_axis)) *
+         AimTwistBasis(u_canonical, UnitAxis(c.canonical_twist_axis)).transpose();
 }
 
-// `reference` poses the source armature for measuring the aim and twist
-// lines in each source joint's frame: the zero row for the conventions whose
+// `reference` poses the source armature for measuring the aims in each
+// source joint's frame: the zero row for the conventions whose
 // zero pose is their rest pose (there the result is the rest directions'),
 // a frame of the motion for Character Creator (constant joint-orient
 // rotations such as the pelvis' only show in the frames).
@@ -274,7 +277,7 @@ Result<Mapping> BuildMapping(const Armature& from, Convention convention, const 
     if (parent >= 0) m.q_inv[j] = m.q_inv[parent];  // no aim: the parent's alignment
     const int aim = row[j] && row[j]->canonical_aim ? canonical::Joint(row[j]->canonical_aim) : CanonicalAim(j);
     if (m.aim[j] < 0 || aim < 0) continue;
-    m.q_inv[j] = RowAlignment(from, *row[j], j, aim, posed_from, rest_to, m);
+    m.q_inv[j] = RowAlignment(*row[j], j, aim, posed_from, rest_to, m);
   }
   const int thigh[2] = {canonical::Joint("rThigh"), canonical::Joint("lThigh")};
   const int knee[2] = {canonical::Joint("rShin"), canonical::Joint("lShin")};
@@ -353,8 +356,7 @@ Result<Convention> DetectConvention(const Armature& armature, const std::string&
     if (c == Convention::kCanonical) continue;
     const std::vector<JointCorrespondence>& table = Correspondence(c);
     const bool all = std::all_of(table.begin(), table.end(), [&](const JointCorrespondence& e) {
-      return armature.FindJoint(e.source) >= 0 && (!e.aim[0] || armature.FindJoint(e.aim) >= 0) &&
-             (!e.twist_from || (armature.FindJoint(e.twist_from) >= 0 && armature.FindJoint(e.twist_to) >= 0));
+      return armature.FindJoint(e.source) >= 0 && (!e.aim[0] || armature.FindJoint(e.aim) >= 0);
     });
     if (all) return c;
   }

@@ -308,12 +308,16 @@ TEST(Retarget, ReadsAnyConventionAndRefusesUnknownSkeletons) {
 }
 
 // A skeleton in the Character Creator convention, made from the canonical
-// one: every joint's frame is turned by its own fixed "bind" rotation, so
-// the zero pose is contorted and bones lie along arbitrary local axes, as in
-// the iClone files; joints CC has and the canonical armature has not
-// (pelvis, waist, neck twist, facial bone, eyes, toes, finger bases) ride
-// rigidly on their parent with a constant rotation, as in those files. The
-// aim and twist joints lie on the canonical lines they are matched with.
+// one as the iClone rig is (retarget.cpp): with the body in the canonical
+// rest pose, the hip's and abdomen's frames are the canonical ones and every
+// other joint with a canonical counterpart has its local Y along its bone
+// and its local Z forward (the feet, whose bone points forward: Z up), so
+// the zero pose is contorted and the smallest rotation between the bone
+// directions would twist the legs about their bones. Joints CC has and the
+// canonical armature has not (pelvis, waist, neck twist, facial bone, eyes,
+// toes, clavicles, finger bases) ride rigidly on their parent with an
+// arbitrary constant rotation. The forearms are straight at the CC rest
+// (the daz rest bends them 17 degrees; see aim_along_parent).
 struct CcJoint {
   std::string name, parent;  // parent "": the root
   std::string canonical;     // the canonical joint it moves with (its rest position), or ""
@@ -340,13 +344,10 @@ std::vector<CcJoint> CcSkeleton() {
   };
   for (const std::string side : {"R", "L"}) {
     const std::string c = side == "R" ? "r" : "l", cc = "CC_Base_" + side + "_";
-    const double medial = side == "R" ? 30 : -30;  // big toes toward the body's middle
     out.push_back({cc + "Thigh", "CC_Base_Pelvis", c + "Thigh", ""});
     out.push_back({cc + "Calf", cc + "Thigh", c + "Shin", ""});
     out.push_back({cc + "Foot", cc + "Calf", c + "Foot", ""});
     out.push_back({cc + "ToeBase", cc + "Foot", "", c + "Foot/End"});
-    out.push_back({cc + "BigToe1", cc + "ToeBase", "", c + "Foot/End", {medial, 0, 0}});
-    out.push_back({cc + "PinkyToe1", cc + "ToeBase", "", c + "Foot/End", {-medial, 0, 0}});
     out.push_back({cc + "Clavicle", "CC_Base_Spine02", "", c + "Collar"});
     out.push_back({cc + "Upperarm", cc + "Clavicle", c + "Shldr", ""});
     out.push_back({cc + "Forearm", cc + "Upperarm", c + "ForeArm", ""});
@@ -356,135 +357,171 @@ std::vector<CcJoint> CcSkeleton() {
   return out;
 }
 
-// A fixed rotation per joint, different for every joint.
-Eigen::Matrix3d BindRotation(int joint) {
+// An arbitrary fixed rotation per joint, different for every joint.
+Eigen::Matrix3d ArbitraryRotation(int joint) {
   return AxisRotation(ChannelType::kZrotation, 37.0 * joint + 11) * AxisRotation(ChannelType::kYrotation, 71.0 * joint) *
          AxisRotation(ChannelType::kXrotation, 23.0 * joint - 50);
 }
 
-struct CcCopy {
-  Motion motion;
-  std::vector<int> canonical;  // per CC joint, its canonical joint or -1
-};
+// The CC rig's frame for a bone along `bone` (canonical rest world): Y along
+// it, Z the canonical axis `forward` made perpendicular to it.
+Eigen::Matrix3d RigFrame(const Eigen::Vector3d& bone, const Eigen::Vector3d& forward) {
+  const Eigen::Vector3d y = bone.normalized(), z = (forward - forward.dot(y) * y).normalized();
+  Eigen::Matrix3d r;
+  r << y.cross(z), y, z;
+  return r;
+}
 
-// The canonical motion `rows` on the CC-style skeleton: every joint (and so
-// every observable point) where the canonical motion puts it.
-CcCopy ToCcConvention(const MotionMatrix& rows) {
-  const Armature& can = CanonicalArmature();
-  const std::vector<CcJoint> spec = CcSkeleton();
-  const std::vector<double> zeros(can.channel_count(), 0.0);
-  JointTransforms rest;
-  ForwardKinematics(can, zeros.data(), &rest);
-  auto rest_position = [&](const CcJoint& j) {
-    return Eigen::Vector3d(rest.positions[can.FindJoint(j.canonical.empty() ? j.at : j.canonical)] + j.shift);
-  };
-  CcCopy out;
-  Armature& a = out.motion.armature;
-  std::vector<Eigen::Matrix3d> bind;  // the joint's world rotation when the canonical one is at rest
-  for (const CcJoint& j : spec) {
-    const int parent = j.parent.empty() ? -1 : a.FindJoint(j.parent);
-    const int index = a.joint_count();
-    bind.push_back(!j.canonical.empty() ? BindRotation(index) : (parent < 0 ? AxisRotation(ChannelType::kXrotation, -90)
-                                                                    : bind[parent] * BindRotation(index)));
-    // The root's place comes from its position channels alone.
-    const Eigen::Vector3d offset = parent < 0 ? Eigen::Vector3d::Zero()
-                                              : Eigen::Vector3d(bind[parent].transpose() *
-                                                                (rest_position(j) - rest_position(spec[parent])));
-    std::vector<ChannelType> channels = {ChannelType::kZrotation, ChannelType::kYrotation, ChannelType::kXrotation};
-    if (parent < 0) channels.insert(channels.begin(), {ChannelType::kXposition, ChannelType::kYposition, ChannelType::kZposition});
-    a.AddJoint(j.name, parent, offset, channels);
-    out.canonical.push_back(j.canonical.empty() ? -1 : can.FindJoint(j.canonical));
-  }
-  out.motion.frame_time = 1.0 / 60;
-  out.motion.frames = MotionMatrix::Zero(rows.rows(), a.channel_count());
-  JointTransforms pose;
-  std::vector<Eigen::Matrix3d> world(a.joint_count());
-  for (int f = 0; f < rows.rows(); ++f) {
-    ForwardKinematics(can, rows.row(f).data(), &pose);
-    double* row = out.motion.frames.row(f).data();
-    for (int j = 0; j < a.joint_count(); ++j) {
-      const int parent = a.parents[j];
-      world[j] = out.canonical[j] >= 0 ? Eigen::Matrix3d(pose.rotations[out.canonical[j]] * bind[j])
-                                       : (parent < 0 ? bind[j] : Eigen::Matrix3d(world[parent] * bind[parent].transpose() * bind[j]));
-      SetLocalRotation(a, j, parent < 0 ? world[j] : Eigen::Matrix3d(world[parent].transpose() * world[j]), row);
-    }
-    // The root (on the ground below the hip) moves with the hip.
-    const Eigen::Vector3d root = pose.positions[0] - world[0] * a.offsets[1];
-    for (int k = 0; k < 3; ++k) row[a.first_channel[0] + k] = root[k];
+// `joints` in depth-first order, as a BVH file lists them.
+std::vector<CcJoint> DepthFirst(const std::vector<CcJoint>& joints, const std::string& parent = "") {
+  std::vector<CcJoint> out;
+  for (const CcJoint& j : joints) {
+    if (j.parent != parent) continue;
+    out.push_back(j);
+    for (const CcJoint& below : DepthFirst(joints, j.name)) out.push_back(below);
   }
   return out;
 }
 
-TEST(Retarget, CharacterCreatorBindRotationsAreUndoneByAimAndTwist) {
+// The canonical motion `rows` on the CC-style skeleton: every driven joint
+// turned as the canonical one is, the root on the ground below the hip.
+Motion ToCcConvention(const MotionMatrix& rows) {
+  const Armature& can = CanonicalArmature();
+  const std::vector<CcJoint> spec = DepthFirst(CcSkeleton());
+  JointTransforms rest;
+  ForwardKinematics(can, std::vector<double>(can.channel_count(), 0.0).data(), &rest);
+  // Rest positions, the forearms straightened (the hands and fingers moved
+  // along with the hand).
+  std::vector<Eigen::Vector3d> at;
+  Motion out;
+  Armature& a = out.armature;
+  for (const CcJoint& j : spec) {
+    at.push_back(rest.positions[can.FindJoint(j.canonical.empty() ? j.at : j.canonical)] + j.shift);
+    a.AddJoint(j.name, j.parent.empty() ? -1 : a.FindJoint(j.parent), Eigen::Vector3d::Zero(), {});
+  }
+  for (const char* side : {"R", "L"}) {
+    const std::string cc = std::string("CC_Base_") + side + "_";
+    const Eigen::Vector3d shoulder = at[a.FindJoint(cc + "Upperarm")], elbow = at[a.FindJoint(cc + "Forearm")];
+    const int hand = a.FindJoint(cc + "Hand");
+    const Eigen::Vector3d shift = elbow + (elbow - shoulder).normalized() * (at[hand] - elbow).norm() - at[hand];
+    for (int j = hand; j < a.joint_count(); ++j) {
+      if (j == hand || a.parents[j] == hand) at[j] += shift;
+    }
+  }
+  // Each joint's world rotation when the canonical armature is at rest.
+  std::vector<Eigen::Matrix3d> bind;
+  std::vector<int> canonical;  // per CC joint, its canonical joint or -1
+  for (int j = 0; j < a.joint_count(); ++j) {
+    const std::string& name = a.names[j];
+    canonical.push_back(spec[j].canonical.empty() ? -1 : can.FindJoint(spec[j].canonical));
+    const std::vector<int> children = [&] {
+      std::vector<int> c;
+      for (int k = j + 1; k < a.joint_count(); ++k) {
+        if (a.parents[k] == j) c.push_back(k);
+      }
+      return c;
+    }();
+    if (j == 0) {
+      bind.push_back(AxisRotation(ChannelType::kXrotation, -90));
+    } else if (canonical[j] < 0) {
+      bind.push_back(bind[a.parents[j]] * ArbitraryRotation(j));
+    } else if (name == "CC_Base_Hip" || name == "CC_Base_Spine01") {
+      bind.push_back(Eigen::Matrix3d::Identity());
+    } else {
+      // The bone: to the child the retargeting aims at (the first child; the
+      // head's: its facial bone's right eye; the hand's: Mid1).
+      const int child = name == "CC_Base_Head" ? a.FindJoint("CC_Base_R_Eye") : children.front();
+      const bool foot = name.ends_with("_Foot");
+      bind.push_back(RigFrame(at[child] - at[j], foot ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ()));
+    }
+  }
+  // The hierarchy: offsets in the parent's frame at that rest.
+  Armature built;
+  for (int j = 0; j < a.joint_count(); ++j) {
+    const int parent = a.parents[j];
+    std::vector<ChannelType> channels = {ChannelType::kZrotation, ChannelType::kYrotation, ChannelType::kXrotation};
+    if (parent < 0) channels.insert(channels.begin(), {ChannelType::kXposition, ChannelType::kYposition, ChannelType::kZposition});
+    built.AddJoint(a.names[j], parent,
+                   parent < 0 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(bind[parent].transpose() * (at[j] - at[parent])),
+                   channels);
+  }
+  out.armature = built;
+  out.frame_time = 1.0 / 60;
+  out.frames = MotionMatrix::Zero(rows.rows(), built.channel_count());
+  JointTransforms pose;
+  std::vector<Eigen::Matrix3d> world(built.joint_count());
+  for (int f = 0; f < rows.rows(); ++f) {
+    ForwardKinematics(can, rows.row(f).data(), &pose);
+    double* row = out.frames.row(f).data();
+    for (int j = 0; j < built.joint_count(); ++j) {
+      const int parent = built.parents[j];
+      world[j] = canonical[j] >= 0 ? Eigen::Matrix3d(pose.rotations[canonical[j]] * bind[j])
+                                   : (parent < 0 ? bind[j] : Eigen::Matrix3d(world[parent] * bind[parent].transpose() * bind[j]));
+      SetLocalRotation(built, j, parent < 0 ? world[j] : Eigen::Matrix3d(world[parent].transpose() * world[j]), row);
+    }
+    // The root (on the ground below the hip) moves with the hip.
+    const Eigen::Vector3d root = pose.positions[0] - world[0] * built.offsets[1];
+    for (int k = 0; k < 3; ++k) row[built.first_channel[0] + k] = root[k];
+  }
+  return out;
+}
+
+TEST(Retarget, CharacterCreatorChannelsAreTheCanonicalOnesTwistsAboutTheBonesIncluded) {
   const Armature& can = CanonicalArmature();
   MotionMatrix rows = MotionMatrix::Zero(12, can.channel_count());
+  auto channel = [&](const char* joint, ChannelType axis) { return can.FindChannel(canonical::Joint(joint), axis); };
   for (int f = 0; f < rows.rows(); ++f) {
     const double t = f / 11.0;
     rows(f, can.FindChannel(0, ChannelType::kXposition)) = 300 * t;
     rows(f, can.FindChannel(0, ChannelType::kYposition)) = 950;
-    if (f > 0) rows(f, can.FindChannel(0, ChannelType::kYrotation)) = 170 * t;
-    rows(f, can.first_channel[canonical::Joint("rShldr")] + 1) = 50 * t;
-    rows(f, can.first_channel[canonical::Joint("lForeArm")]) = -70 * t;
-    rows(f, can.first_channel[canonical::Joint("rHand")] + 2) = 40 * t;
-    rows(f, can.first_channel[canonical::Joint("lThigh")] + 2) = -45 * t;
-    rows(f, can.first_channel[canonical::Joint("lShin")] + 2) = 60 * t;
-    rows(f, can.first_channel[canonical::Joint("rFoot")] + 1) = 30 * t;
-    rows(f, can.first_channel[canonical::Joint("head")]) = 25 * t;
-    rows(f, can.first_channel[canonical::Joint("chest")] + 1) = 20 * t;
+    rows(f, can.FindChannel(0, ChannelType::kYrotation)) = 170 * t;
+    rows(f, channel("abdomen", ChannelType::kXrotation)) = 20 * t;
+    rows(f, channel("chest", ChannelType::kYrotation)) = 20 * t;
+    rows(f, channel("head", ChannelType::kXrotation)) = 25 * t;
+    // Twists about the bones, which move no joint: the thigh (along -Y), the
+    // upper arm (along -X), the shin.
+    rows(f, channel("rThigh", ChannelType::kYrotation)) = 40 * t;
+    rows(f, channel("rThigh", ChannelType::kXrotation)) = -50 * t;
+    rows(f, channel("lShldr", ChannelType::kXrotation)) = 45 * t;
+    rows(f, channel("lShin", ChannelType::kYrotation)) = -30 * t;
+    rows(f, channel("rShldr", ChannelType::kYrotation)) = 50 * t;
+    rows(f, channel("lForeArm", ChannelType::kYrotation)) = -70 * t;
+    rows(f, channel("rHand", ChannelType::kZrotation)) = 40 * t;
+    rows(f, channel("lThigh", ChannelType::kZrotation)) = -45 * t;
+    rows(f, channel("lShin", ChannelType::kXrotation)) = 60 * t;
+    rows(f, channel("rFoot", ChannelType::kYrotation)) = 30 * t;
+    rows(f, channel("lFoot", ChannelType::kXrotation)) = -25 * t;
   }
-  const CcCopy cc = ToCcConvention(rows);
-  Result<Convention> convention = DetectConvention(cc.motion.armature, "cc.bvh");
-  ASSERT_TRUE(convention.ok()) << convention.status().message();
-  EXPECT_EQ(*convention, Convention::kCharacterCreator);
-  Result<Motion> back = RetargetToCanonical(cc.motion, "cc.bvh");
-  ASSERT_TRUE(back.ok()) << back.status().message();
-  // The points the forearms carry (wrists and hands): those that move when
-  // the canonical forearms turn.
-  std::vector<double> bent(can.channel_count(), 0.0);
-  for (const char* forearm : {"rForeArm", "lForeArm"}) bent[can.first_channel[canonical::Joint(forearm)]] = 30;
-  JointTransforms rest, rest_bent;
-  ForwardKinematics(can, std::vector<double>(can.channel_count(), 0.0).data(), &rest);
-  ForwardKinematics(can, bent.data(), &rest_bent);
-  const auto at_rest = ObservablePoints(rest), at_bent = ObservablePoints(rest_bent);
-  auto carried_by_forearm = [&](int p) { return (at_rest[p] - at_bent[p]).norm() > 1e-6; };
-  auto wrist_of = [&](int p) {
-    return (at_rest[p] - at_rest[keypoints::kRWrist]).norm() < (at_rest[p] - at_rest[keypoints::kLWrist]).norm()
-               ? keypoints::kRWrist
-               : keypoints::kLWrist;
-  };
-  // Every other observable point (joints, and the nose, ears, heels and small
-  // toes fixed in their segments, which only a matched twist puts right)
-  // lands where the canonical motion has it; the hand points land there
-  // relative to their wrist (the hands' own orientation is matched).
-  double worst = 0, worst_hand = 0, worst_forearm_degrees = 0;
-  JointTransforms truth, got;
+  // Through a BVH file, as the iClone trials are read.
+  const fs::path dir = fs::temp_directory_path() / "mocapnet_retarget_cc_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string path = (dir / "cc.bvh").string();
+  ASSERT_TRUE(WriteBvhFile(path, ToCcConvention(rows)).ok());
+  Result<CanonicalClip> clip = ReadCanonicalClip(path);
+  fs::remove_all(dir);
+  ASSERT_TRUE(clip.ok()) << clip.status().message();
+  EXPECT_EQ(clip->convention, Convention::kCharacterCreator);
+  EXPECT_FALSE(clip->tpose_first);
+  ASSERT_EQ(clip->motion.frame_count(), rows.rows());
+  double worst_degrees = 0, worst_mm = 0;
+  std::string worst_joint;
   for (int f = 0; f < rows.rows(); ++f) {
-    ForwardKinematics(can, rows.row(f).data(), &truth);
-    ForwardKinematics(can, back->frames.row(f).data(), &got);
-    const auto want = ObservablePoints(truth), have = ObservablePoints(got);
-    for (int p = 0; p < keypoints::kPointCount; ++p) {
-      if (!carried_by_forearm(p)) {
-        worst = std::max(worst, (want[p] - have[p]).norm());
-      } else if (p != keypoints::kRWrist && p != keypoints::kLWrist) {
-        const int w = wrist_of(p);
-        worst_hand = std::max(worst_hand, ((want[p] - want[w]) - (have[p] - have[w])).norm());
-      }
+    const double* want = rows.row(f).data();
+    const double* have = clip->motion.frames.row(f).data();
+    for (int j = 0; j < can.joint_count(); ++j) {
+      if (can.is_end_site[j]) continue;
+      const double degrees =
+          Eigen::AngleAxisd(LocalRotation(can, j, want).transpose() * LocalRotation(can, j, have)).angle() * 180 / M_PI;
+      if (degrees > worst_degrees) worst_degrees = degrees, worst_joint = can.names[j];
     }
-    // The forearms follow the daz convention (aim_along_parent): the
-    // retargeted forearm turns the upper arm's rest direction to where the
-    // source forearm points, so a straight source arm gives the rest bend.
-    for (const auto& [shoulder, elbow, hand] : {std::tuple{"rShldr", "rForeArm", "rHand"},
-                                                std::tuple{"lShldr", "lForeArm", "lHand"}}) {
-      const int s = canonical::Joint(shoulder), e = canonical::Joint(elbow), h = canonical::Joint(hand);
-      const Eigen::Vector3d upper_rest = (rest.positions[e] - rest.positions[s]).normalized();
-      const Eigen::Vector3d source = (truth.positions[h] - truth.positions[e]).normalized();
-      const double cosine = std::clamp((got.rotations[e] * upper_rest).dot(source), -1.0, 1.0);
-      worst_forearm_degrees = std::max(worst_forearm_degrees, std::acos(cosine) * 180 / M_PI);
+    for (int k = 0; k < 3; ++k) {
+      const int c = can.FindChannel(0, static_cast<ChannelType>(k));
+      worst_mm = std::max(worst_mm, std::fabs(want[c] - have[c]));
     }
   }
-  EXPECT_LT(worst, 1.0) << "mm";
-  EXPECT_LT(worst_hand, 1.0) << "mm";
-  EXPECT_LT(worst_forearm_degrees, 0.1);
+  EXPECT_LT(worst_degrees, 0.01) << worst_joint;
+  EXPECT_LT(worst_mm, 0.1);
 }
 
 TEST(Retarget, ARestPoseJumpAtFrameZeroIsDetected) {

@@ -58,31 +58,25 @@ std::string_view ConventionName(Convention convention);
 // is +47.7 along the thigh's Y), so the legs point where the spine does. A
 // bone direction alone then leaves the rotation about the bone free, and the
 // smallest rotation between the two rest directions (what the other
-// conventions use) can turn a knee's hinge anywhere. Its rows therefore also
-// name a twist: two source joints whose difference lies across the segment
-// (the two thighs for the hip, the eyes for the head, index to pinky for a
-// hand, big to little toe for a foot), matched with the same line of the
-// canonical armature at rest, so the segment's whole orientation is matched.
+// conventions use) turned the thighs about 140 degrees about their bones:
+// every joint in place, the channels not. Its aimed rows therefore also name
+// a twist axis: a local axis of the source joint matched with a canonical
+// rest axis (the rig's joints have their Z axis forward, the feet up, when
+// the body stands in the canonical rest pose; see retarget.cpp), so the
+// segment's whole orientation, not only its direction, is matched.
 struct JointCorrespondence {
   const char* canonical;  // canonical joint
   const char* source;     // source joint whose world rotation drives it
   const char* aim;        // a child of `source` the bone points along, or "" (none)
   // The canonical joint the aim is matched with where CanonicalAim has none
-  // (the hip aims at the abdomen); nullptr: CanonicalAim.
+  // (the head aims at the right eye); nullptr: CanonicalAim.
   const char* canonical_aim = nullptr;
-  // A twist (see above): from `twist_from` to `twist_to` (source joints, both
-  // fixed in the segment driven by `source`), matched with the canonical
-  // line from `canonical_twist_from` to `canonical_twist_to`, or with the
-  // canonical body's left (+X) where those are nullptr. nullptr: no twist.
-  const char* twist_from = nullptr;
-  const char* twist_to = nullptr;
-  const char* canonical_twist_from = nullptr;
-  const char* canonical_twist_to = nullptr;
-  // Which line is matched exactly: the aim (the other only fixes the
-  // rotation about it), or with twist_exact the twist. The hip's and head's
-  // lateral lines (thighs, eyes) correspond between skeletons better than
-  // any line along them does (a rig's waist or eye height is its own).
-  bool twist_exact = false;
+  // The twist (see above), for an aimed row: the source joint's local axis
+  // `twist_axis` ('X', 'Y' or 'Z'; 0: none, the smallest rotation between the
+  // aims) is matched with the canonical rest axis `canonical_twist_axis`
+  // ('X' the body's left, 'Y' up, 'Z' forward) about the matched aim.
+  char twist_axis = 0;
+  char canonical_twist_axis = 'Z';
   // Matches the source bone's direction with the canonical PARENT bone's rest
   // direction instead of its own: a straight source limb then gives the
   // canonical joint's rest rotation, as the other conventions do by copying
