@@ -111,11 +111,11 @@ const std::vector<JointCorrespondence> kAsf = {
 // CC_Base_Pelvis (a fixed 11.77 degrees from the hip). Every file has the
 // same rig (the same offsets). Its joint frames, read from the rest pose
 // subject 7's files prepend and from the fit of a constant alignment per
-// bone against the other conventions' copies of six trials (median
-// residual 1-5 degrees): with the body in the canonical rest pose, every
-// joint's local Y runs along its bone and its local Z points forward (the
-// canonical +Z), except the feet, whose bone points forward and whose Z
-// points up (the canonical +Y). So:
+// bone against the other conventions' copies of six trials (median residual
+// 1-5 degrees on the walking trials, models/README.md): with the body in the
+// canonical rest pose, every joint's local Y runs along its bone and its
+// local Z points forward (the canonical +Z), except the feet, whose bone
+// points forward and whose Z points up (the canonical +Y). So:
 // - the hip and abdomen take the CC joint's frame as it is (no aim, like the
 //   other conventions' hip): CC_Base_Hip's and Spine01's axes are the
 //   canonical ones. Aimed at the waist instead, the hip came out pitched
