@@ -109,24 +109,29 @@ const std::vector<JointCorrespondence> kAsf = {
 // up; absent from most files) > CC_Base_Hip > Waist > Spine01 > Spine02 >
 // NeckTwist01 > NeckTwist02 > Head, the clavicles on Spine02, the thighs on
 // CC_Base_Pelvis (a fixed 11.77 degrees from the hip). Every file has the
-// same rig (the same offsets). Its joint frames, read from the rest pose
-// subject 7's files prepend and from the fit of a constant alignment per
-// bone against the other conventions' copies of six trials (median residual
-// 1-5 degrees on the walking trials, models/README.md): with the body in the
-// canonical rest pose, every joint's local Y runs along its bone and its
-// local Z points forward (the canonical +Z), except the feet, whose bone
-// points forward and whose Z points up (the canonical +Y). So:
-// - the hip and abdomen take the CC joint's frame as it is (no aim, like the
-//   other conventions' hip): CC_Base_Hip's and Spine01's axes are the
-//   canonical ones. Aimed at the waist instead, the hip came out pitched
-//   about 12 degrees from the other conventions' (every thigh 8-16 degrees
-//   off relative to it, the abdomen 20-26), with joint positions up to 4.5
-//   mm closer to the other copies (models/README.md);
-// - every other driven joint is aimed, and the rotation about the bone is
-//   fixed by matching the joint's local Z with the canonical Z (feet: Y).
-//   The smallest rotation between the aims alone (the first version)
-//   turned the thighs 140 degrees, the shins 90, the feet 150 about their
-//   bones (models/README.md).
+// same rig (the same offsets). Its joint frames, read from the rest frame
+// subject 7's files prepend (the same channels in every one of them) and
+// checked by fitting one constant alignment per bone against the other
+// conventions' copies of six trials (models/README.md):
+// - CC_Base_Hip has the canonical axes (X left, Y up, Z forward): the hip
+//   takes its rotation as it is, as the other conventions' hip does;
+// - the spine (Spine01 for the abdomen, Spine02 for the chest) is not
+//   aimed: it copies the source's rotation relative to the parent less the
+//   rest frame's (JointCorrespondence::rest_x_degrees: Waist 16.24 and
+//   Spine01 -21.25 degrees about X, so Spine01 is turned -5.01 from the hip;
+//   Spine02 -5.31 from Spine01). Aimed along
+//   the CC spine bones instead, the trunk came out 2-6 degrees pitched from
+//   every reference and the joints 1-4.5 mm further; aiming the hip at the
+//   waist (the first version) pitched the hip 12 degrees;
+// - every other driven joint has its local Y along its bone and its local Z
+//   forward in the canonical rest pose, the feet (whose bone points forward)
+//   Z up: each is aimed, and the rotation about the bone is fixed by
+//   matching the joint's local Z with the canonical Z (feet: Y). The
+//   smallest rotation between the aims alone (the first version) turned the
+//   thighs 140 degrees, the shins 90, the feet 150 about their bones. The
+//   neck stays aimed: from the rest frame (21.56 degrees) it matches the
+//   cgspeed and ASF/AMC copies to 0.5 degrees but the daz ones only to 16,
+//   as those two conventions differ (aimed: 6-11 against both).
 // The collars, buttocks, fingers and eyes are not driven, as in the other
 // conventions. The forearms are aimed along their parent (JointCorrespondence::
 // aim_along_parent): a straight CC arm gives the daz rest bend, as the other
@@ -136,8 +141,8 @@ const std::vector<JointCorrespondence> kAsf = {
 // line through CC_Base_FacialBone holds a constant rotation in every frame).
 const std::vector<JointCorrespondence> kCharacterCreator = {
     {"hip", "CC_Base_Hip", ""},
-    {"abdomen", "CC_Base_Spine01", ""},
-    {"chest", "CC_Base_Spine02", "CC_Base_NeckTwist01", nullptr, 'Z', 'Z'},
+    {"abdomen", "CC_Base_Spine01", "", nullptr, 0, 'Z', false, 16.24 - 21.25},
+    {"chest", "CC_Base_Spine02", "", nullptr, 0, 'Z', false, -5.31},
     {"neck", "CC_Base_NeckTwist01", "CC_Base_NeckTwist02", nullptr, 'Z', 'Z'},
     {"head", "CC_Base_Head", "CC_Base_R_Eye", "rightEye", 'Z', 'Z'},
     {"rShldr", "CC_Base_R_Upperarm", "CC_Base_R_Forearm", nullptr, 'Z', 'Z'},
@@ -274,7 +279,10 @@ Result<Mapping> BuildMapping(const Armature& from, Convention convention, const 
   ForwardKinematics(from, reference, &posed_from);
   for (int j = 0; j < n; ++j) {
     const int parent = to.parents[j];
-    if (parent >= 0) m.q_inv[j] = m.q_inv[parent];  // no aim: the parent's alignment
+    if (parent >= 0) {  // no aim: the parent's alignment, less the source's rest rotation relative to it
+      m.q_inv[j] = (row[j] ? AxisRotation(ChannelType::kXrotation, -row[j]->rest_x_degrees) : Eigen::Matrix3d::Identity()) *
+                   m.q_inv[parent];
+    }
     const int aim = row[j] && row[j]->canonical_aim ? canonical::Joint(row[j]->canonical_aim) : CanonicalAim(j);
     if (m.aim[j] < 0 || aim < 0) continue;
     m.q_inv[j] = RowAlignment(*row[j], j, aim, posed_from, rest_to, m);

@@ -309,9 +309,10 @@ TEST(Retarget, ReadsAnyConventionAndRefusesUnknownSkeletons) {
 
 // A skeleton in the Character Creator convention, made from the canonical
 // one as the iClone rig is (retarget.cpp): with the body in the canonical
-// rest pose, the hip's and abdomen's frames are the canonical ones and every
-// other joint with a canonical counterpart has its local Y along its bone
-// and its local Z forward (the feet, whose bone points forward: Z up), so
+// rest pose, the hip's frame is the canonical one, the spine's are turned
+// about X by the rest rotations the correspondence states, and every other
+// joint with a canonical counterpart has its local Y along its bone and its
+// local Z forward (the feet, whose bone points forward: Z up), so
 // the zero pose is contorted and the smallest rotation between the bone
 // directions would twist the legs about their bones. Joints CC has and the
 // canonical armature has not (pelvis, waist, neck twist, facial bone, eyes,
@@ -361,6 +362,15 @@ std::vector<CcJoint> CcSkeleton() {
 Eigen::Matrix3d ArbitraryRotation(int joint) {
   return AxisRotation(ChannelType::kZrotation, 37.0 * joint + 11) * AxisRotation(ChannelType::kYrotation, 71.0 * joint) *
          AxisRotation(ChannelType::kXrotation, 23.0 * joint - 50);
+}
+
+// The rest rotation the Character Creator correspondence states for a
+// canonical joint's source, relative to its canonical parent's source.
+double RestXDegrees(const std::string& canonical_joint) {
+  for (const JointCorrespondence& c : Correspondence(Convention::kCharacterCreator)) {
+    if (canonical_joint == c.canonical) return c.rest_x_degrees;
+  }
+  return 0;
 }
 
 // The CC rig's frame for a bone along `bone` (canonical rest world): Y along
@@ -425,8 +435,12 @@ Motion ToCcConvention(const MotionMatrix& rows) {
       bind.push_back(AxisRotation(ChannelType::kXrotation, -90));
     } else if (canonical[j] < 0) {
       bind.push_back(bind[a.parents[j]] * ArbitraryRotation(j));
-    } else if (name == "CC_Base_Hip" || name == "CC_Base_Spine01") {
+    } else if (name == "CC_Base_Hip") {
       bind.push_back(Eigen::Matrix3d::Identity());
+    } else if (name == "CC_Base_Spine01" || name == "CC_Base_Spine02") {
+      const Eigen::Matrix3d below = name == "CC_Base_Spine01" ? bind[a.FindJoint("CC_Base_Hip")]
+                                                              : bind[a.FindJoint("CC_Base_Spine01")];
+      bind.push_back(below * AxisRotation(ChannelType::kXrotation, RestXDegrees(can.names[canonical[j]])));
     } else {
       // The bone: to the child the retargeting aims at (the first child; the
       // head's: its facial bone's right eye; the hand's: Mid1).

@@ -63,7 +63,8 @@ std::string_view ConventionName(Convention convention);
 // a twist axis: a local axis of the source joint matched with a canonical
 // rest axis (the rig's joints have their Z axis forward, the feet up, when
 // the body stands in the canonical rest pose; see retarget.cpp), so the
-// segment's whole orientation, not only its direction, is matched.
+// segment's whole orientation, not only its direction, is matched; its spine
+// rows are not aimed but state the rig's rest rotation (rest_x_degrees).
 struct JointCorrespondence {
   const char* canonical;  // canonical joint
   const char* source;     // source joint whose world rotation drives it
@@ -83,6 +84,12 @@ struct JointCorrespondence {
   // the joint's relative rotation (the daz rest pose bends the forearms 17
   // degrees forward of the upper arms; see retarget.cpp).
   bool aim_along_parent = false;
+  // For a row without aim: the source joint's rotation about its own X axis
+  // relative to the source joint of the canonical parent when the body
+  // stands in the canonical rest pose (degrees; read from the rig's rest
+  // frame), so that pose gives the canonical rest rotation. 0: the source's
+  // relative rotation is copied as it is.
+  double rest_x_degrees = 0;
 };
 // The correspondence of `convention` (kCanonical: every joint to itself).
 const std::vector<JointCorrespondence>& Correspondence(Convention convention);
