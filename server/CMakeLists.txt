@@ -24,6 +24,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/request_test.cpp
     src/sessions_test.cpp
     src/server_test.cpp
+    src/zmq_front_test.cpp
   )
   target_include_directories(server_tests PRIVATE src ${PROJECT_SOURCE_DIR}/tests/support)
   target_compile_definitions(server_tests PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

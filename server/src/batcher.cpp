@@ -18,22 +18,54 @@ BatchingEstimator::~BatchingEstimator() {
   for (std::thread& t : workers_) t.join();
 }
 
+void BatchingEstimator::EstimateHere(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
+                                     std::span<const int> classes) {
+  std::unique_ptr<Estimator::Workspace> ws = TakeWorkspace();
+  estimator_.Estimate(frames, out, ws.get(), classes);
+  if (on_batch_) on_batch_(static_cast<int>(frames.size()));
+  ReturnWorkspace(std::move(ws));
+}
+
+void BatchingEstimator::Enqueue(Request* request) {
+  queue_.push_back(request);
+  queued_frames_ += static_cast<int>(request->frames.size());
+  work_ready_.SignalAll();
+}
+
 void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
                                  std::span<const int> classes) {
   if (frames.empty()) return;
-  if (!options_.enabled) {
-    std::unique_ptr<Estimator::Workspace> ws = TakeWorkspace();
-    estimator_.Estimate(frames, out, ws.get(), classes);
-    if (on_batch_) on_batch_(static_cast<int>(frames.size()));
-    ReturnWorkspace(std::move(ws));
+  if (!options_.enabled) return EstimateHere(frames, out, classes);
+  Request request{frames, out, classes, std::chrono::steady_clock::now(), {}};
+  MutexLock lock(&mutex_);
+  Enqueue(&request);
+  while (!request.done) work_done_.Wait(&mutex_);
+}
+
+void BatchingEstimator::Submit(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
+                               std::span<const int> classes, std::function<void()> done) {
+  if (frames.empty() || !options_.enabled) {
+    if (!frames.empty()) EstimateHere(frames, out, classes);
+    done();
     return;
   }
-  Request request{frames, out, classes, std::chrono::steady_clock::now()};
+  auto* request = new Request{frames, out, classes, std::chrono::steady_clock::now(), std::move(done)};
   MutexLock lock(&mutex_);
-  queue_.push_back(&request);
-  queued_frames_ += static_cast<int>(frames.size());
-  work_ready_.SignalAll();
-  while (!request.done) work_done_.Wait(&mutex_);
+  Enqueue(request);
+}
+
+BatchingEstimator::Hold::Hold(BatchingEstimator* batcher) : batcher_(batcher) {
+  MutexLock lock(&batcher_->mutex_);
+  ++batcher_->holds_;
+}
+
+BatchingEstimator::Hold::~Hold() {
+  if (!batcher_) return;
+  {
+    MutexLock lock(&batcher_->mutex_);
+    --batcher_->holds_;
+  }
+  batcher_->work_ready_.SignalAll();
 }
 
 void BatchingEstimator::EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out) {
@@ -56,12 +88,17 @@ void BatchingEstimator::ReturnWorkspace(std::unique_ptr<Estimator::Workspace> ws
 }
 
 std::vector<BatchingEstimator::Request*> BatchingEstimator::TakeBatch() {
-  // Wait for more frames while the batch is not full and the oldest request
-  // has waited less than max_wait_us.
+  // Wait for more frames while the batch is not full and a caller holds the
+  // batches, or the oldest request has waited less than max_wait_us.
   const auto deadline = queue_.front()->arrived + std::chrono::microseconds(options_.max_wait_us);
-  while (!stopping_ && !queue_.empty() && queued_frames_ < options_.max_batch_frames &&
-         std::chrono::steady_clock::now() < deadline) {
-    work_ready_.WaitUntil(&mutex_, deadline);
+  while (!stopping_ && !queue_.empty() && queued_frames_ < options_.max_batch_frames) {
+    if (std::chrono::steady_clock::now() < deadline) {
+      work_ready_.WaitUntil(&mutex_, deadline);
+    } else if (holds_ > 0) {
+      work_ready_.Wait(&mutex_);
+    } else {
+      break;
+    }
   }
   std::vector<Request*> batch;
   int frames = 0;
@@ -110,8 +147,19 @@ void BatchingEstimator::WorkerLoop() {
     lock.Unlock();
     RunBatch(batch, &buffers);
     lock.Lock();
-    for (Request* r : batch) r->done = true;
+    size_t submitted = 0;
+    for (Request* r : batch) {
+      if (r->on_done) batch[submitted++] = r;
+      else r->done = true;  // Estimate's callers return (their requests are on their stacks)
+    }
+    batch.resize(submitted);
     work_done_.SignalAll();
+    lock.Unlock();
+    for (Request* r : batch) {  // Submit's: called back, then gone
+      r->on_done();
+      delete r;
+    }
+    lock.Lock();
   }
 }
 

@@ -1,12 +1,15 @@
 // BatchingEstimator: dynamic batching of concurrent requests for one model.
 //
-// Callers on many threads hand in their frames and block until they are
-// estimated. Worker threads take the waiting requests together, up to
-// max_batch_frames frames, and run them as one forward pass: a batch costs
-// far less per frame than single frames (mocapnet bench). A worker that finds
-// fewer frames than the maximum waits at most max_wait_us after the oldest
-// request arrived for more to come; while workers are busy, requests pile up
-// and batch without any wait. A request larger than the maximum runs alone.
+// Callers hand in their frames and either block until they are estimated
+// (Estimate) or return at once and are called back (Submit). Worker threads
+// take the waiting requests together, up to max_batch_frames frames, and run
+// them as one forward pass: a batch costs far less per frame than single
+// frames (mocapnet bench). The batch follows the queue: a worker takes
+// whatever is waiting, so while workers are busy requests pile up and batch,
+// and a lone request runs at once. A worker that finds fewer frames than the
+// maximum waits for more only while a caller holds the batches (Hold: it is
+// about to submit more) or, if max_wait_us > 0, until max_wait_us after the
+// oldest request arrived. A request larger than the maximum runs alone.
 // Results are exactly those of Estimator::Estimate on each request alone
 // (the estimator's batch and single-frame paths agree bitwise).
 //
@@ -14,8 +17,9 @@
 // (a workspace from a pool), which is the baseline the batching is measured
 // against.
 //
-// Thread safety: Estimate() may be called from any number of threads. The
-// destructor finishes every queued request, then joins the workers.
+// Thread safety: Estimate(), Submit() and Holds may be used from any number
+// of threads. The destructor finishes every queued request (calling its
+// `done`), then joins the workers.
 #pragma once
 
 #include <chrono>
@@ -24,6 +28,7 @@
 #include <memory>
 #include <span>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "mocapnet/estimator.h"
@@ -31,7 +36,6 @@
 #include "mocapnet/thread_annotations.h"
 
 namespace mocapnet::server {
-
 
 class BatchingEstimator {
  public:
@@ -46,6 +50,28 @@ class BatchingEstimator {
   // `classes` is empty or forces each frame's class (Estimator::Estimate).
   void Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
                 std::span<const int> classes = {});
+  // The same without blocking: queues the frames and returns; `done` runs on
+  // a compute worker once `out` is filled (frames, out and classes must stay
+  // valid until then; `done` should be short: the next batch waits for it).
+  // With batching disabled (or no frames), runs on the caller's thread and
+  // calls `done` before returning.
+  void Submit(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes,
+              std::function<void()> done);
+
+  // While a Hold lives, workers start no batch of fewer than max_batch_frames
+  // frames: a caller about to submit several requests (a front reading every
+  // message waiting on its socket) holds the batches so that its requests go
+  // out together, without a fixed wait. Moves, never copies.
+  class Hold {
+   public:
+    explicit Hold(BatchingEstimator* batcher);
+    Hold(Hold&& other) noexcept : batcher_(std::exchange(other.batcher_, nullptr)) {}
+    Hold& operator=(Hold&&) = delete;
+    ~Hold();
+
+   private:
+    BatchingEstimator* batcher_;
+  };
   // The orientation encoder alone (cheap: one network), on the caller's thread.
   void EstimateHeadings(std::span<const Keypoints2D> frames, std::span<Estimator::Heading> out);
 
@@ -57,10 +83,14 @@ class BatchingEstimator {
     std::span<PoseEstimate> out;
     std::span<const int> classes;
     std::chrono::steady_clock::time_point arrived;
+    std::function<void()> on_done;  // Submit's (the request is then owned by the queue); Estimate's: empty
     bool done = false;  // guarded by mutex_
   };
 
   void WorkerLoop();
+  // Runs frames on the caller's thread (batching disabled).
+  void EstimateHere(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes);
+  void Enqueue(Request* request) REQUIRES(mutex_);
   // Takes the requests of the next batch off the queue.
   std::vector<Request*> TakeBatch() REQUIRES(mutex_);
   // Buffers a worker reuses from batch to batch.
@@ -83,6 +113,7 @@ class BatchingEstimator {
   std::deque<Request*> queue_ GUARDED_BY(mutex_);
   int queued_frames_ GUARDED_BY(mutex_) = 0;
   bool stopping_ GUARDED_BY(mutex_) = false;
+  int holds_ GUARDED_BY(mutex_) = 0;  // Holds alive
   std::vector<std::thread> workers_;
 
   Mutex pool_mutex_;  // workspaces of the unbatched path

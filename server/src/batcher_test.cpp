@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <mutex>
 #include <thread>
 
 #include "testing.h"
@@ -88,6 +89,47 @@ TEST(BatchingEstimator, RequestsLargerThanTheMaximumRunWhole) {
   std::vector<PoseEstimate> out(points.size());
   batcher.Estimate(points, out);
   EXPECT_EQ(batches, std::vector<int>{40});
+  for (const PoseEstimate& e : out) EXPECT_EQ(e.result, FrameResult::kOk);
+}
+
+// Requests submitted while the batches are held go out as one forward pass
+// when the hold ends, each called back with what the estimator alone gives.
+TEST(BatchingEstimator, RequestsSubmittedUnderAHoldShareOneForwardPass) {
+  const std::vector<Keypoints2D> points = Points(10);
+  const Estimator reference(LoadModel());
+  Estimator::Workspace ws;
+  std::vector<PoseEstimate> expected(points.size());
+  reference.Estimate(points, expected, &ws);
+
+  BatchingOptions options;
+  options.max_wait_us = 0;
+  options.workers = 2;
+  std::vector<int> batches;
+  std::mutex m;
+  std::atomic<int> called_back{0};
+  std::vector<PoseEstimate> out(points.size());
+  {
+    BatchingEstimator batcher(LoadModel(), options, [&](int frames) {
+      std::lock_guard<std::mutex> lock(m);
+      batches.push_back(frames);
+    });
+    BatchingEstimator::Hold hold(&batcher);
+    for (size_t i = 0; i < points.size(); ++i) batcher.Submit({&points[i], 1}, {&out[i], 1}, {}, [&] { ++called_back; });
+  }  // the hold ends, then the batcher finishes what is queued
+  EXPECT_EQ(called_back.load(), static_cast<int>(points.size()));
+  EXPECT_EQ(batches, std::vector<int>{10});
+  for (size_t i = 0; i < points.size(); ++i) EXPECT_EQ(out[i].channels, expected[i].channels) << "frame " << i;
+}
+
+TEST(BatchingEstimator, WithBatchingOffSubmitCallsBackBeforeReturning) {
+  const std::vector<Keypoints2D> points = Points(3);
+  BatchingOptions options;
+  options.enabled = false;
+  BatchingEstimator batcher(LoadModel(), options, nullptr);
+  std::vector<PoseEstimate> out(points.size());
+  bool called_back = false;
+  batcher.Submit(points, out, {}, [&] { called_back = true; });
+  EXPECT_TRUE(called_back);
   for (const PoseEstimate& e : out) EXPECT_EQ(e.result, FrameResult::kOk);
 }
 

@@ -373,17 +373,24 @@ std::optional<Reply> ApplyProportions(const json& request, const RefineOptions& 
 
 }  // namespace
 
-Reply Service::Estimate(const json& request) {
-  const auto start = Clock::now();
+// An estimate request read and checked, its frames on their way through the
+// batcher (Service::Estimate, StartEstimate).
+struct Service::PendingEstimate {
+  Clock::time_point start = Clock::now(), estimate_start;
   StatelessFrames e;
-  if (std::optional<Reply> refused = ReadStateless(request, &e)) return *refused;
   RefineOptions refine;
   std::shared_ptr<const Refiner> refiner;
-  if (std::optional<Reply> refused = FindRefiner(request, &refine, &refiner)) return *refused;
   ProportionsRequest proportions;
+  ParsedFrames selected;
+  std::vector<PoseEstimate> estimates;
+};
+
+std::optional<Reply> Service::ReadEstimate(const json& request, PendingEstimate* p) {
+  if (std::optional<Reply> refused = ReadStateless(request, &p->e)) return *refused;
+  if (std::optional<Reply> refused = FindRefiner(request, &p->refine, &p->refiner)) return *refused;
   if (std::optional<Reply> refused = ApplyProportions(
-          request, refine, "the frames of /v1/estimate are independent and one frame cannot estimate them; give the "
-          "8 factors, or ask /v1/bvh", &proportions, &refiner)) {
+          request, p->refine, "the frames of /v1/estimate are independent and one frame cannot estimate them; give the "
+          "8 factors, or ask /v1/bvh", &p->proportions, &p->refiner)) {
     return *refused;
   }
   // Single frames have no sequence to learn a floor from: they stay in the camera frame.
@@ -393,32 +400,57 @@ Reply Service::Estimate(const json& request) {
                                    "ask /v1/bvh or a session for \"floor\": true"
                                  : floor.status().message());
   }
-  const ParsedFrames selected = SelectedPeople(e.frames);  // frames are independent: each frame's main person
-  std::vector<PoseEstimate> estimates(selected.points.size());
-  const auto estimate_start = Clock::now();
-  e.engine->batcher->Estimate(selected.points, estimates);
-  const double estimate_ms = Milliseconds(estimate_start);
+  p->selected = SelectedPeople(p->e.frames);  // frames are independent: each frame's main person
+  p->estimates.resize(p->selected.points.size());
+  p->estimate_start = Clock::now();
+  return std::nullopt;
+}
+
+Reply Service::EstimateReply(PendingEstimate& p) {
+  const double estimate_ms = Milliseconds(p.estimate_start);
   const auto refine_start = Clock::now();
-  if (refiner) refiner->RefineFrames(selected.points, e.camera, estimates);  // frames of a batch are independent
+  if (p.refiner) p.refiner->RefineFrames(p.selected.points, p.e.camera, p.estimates);  // frames of a batch are independent
   const double refine_ms = Milliseconds(refine_start);
   json out = json::array();
-  const PoseModel& model = *e.engine->model;
-  for (int s : selected.source) {
+  const PoseModel& model = *p.e.engine->model;
+  for (int s : p.selected.source) {
     if (s < 0) {
       out.push_back(FrameJson("no_person", nullptr, model, nullptr));
       continue;
     }
-    const PoseEstimate& p = estimates[s];
-    out.push_back(FrameJson(ResultName(p.result), &p, model, p.result == FrameResult::kOk ? &p.channels : nullptr));
+    const PoseEstimate& pose = p.estimates[s];
+    out.push_back(FrameJson(ResultName(pose.result), &pose, model, pose.result == FrameResult::kOk ? &pose.channels : nullptr));
   }
-  return JsonReply(200, {{"lambda", e.lambda},
+  return JsonReply(200, {{"lambda", p.e.lambda},
                          {"frames", out},
-                         {"refine", RefineJson(refine)},
-                         {"proportions", proportions.Describe()},
-                         {"timing", {{"parse_ms", e.parse_ms},
+                         {"refine", RefineJson(p.refine)},
+                         {"proportions", p.proportions.Describe()},
+                         {"timing", {{"parse_ms", p.e.parse_ms},
                                      {"estimate_ms", estimate_ms},
                                      {"refine_ms", refine_ms},
-                                     {"total_ms", Milliseconds(start)}}}});
+                                     {"total_ms", Milliseconds(p.start)}}}});
+}
+
+Reply Service::Estimate(const json& request) {
+  PendingEstimate p;
+  if (std::optional<Reply> refused = ReadEstimate(request, &p)) return *refused;
+  p.e.engine->batcher->Estimate(p.selected.points, p.estimates);
+  return EstimateReply(p);
+}
+
+void Service::StartEstimate(const json& request, std::function<void(Reply)> done) {
+  auto p = std::make_shared<PendingEstimate>();
+  if (std::optional<Reply> refused = ReadEstimate(request, p.get())) return done(std::move(*refused));
+  BatchingEstimator& batcher = *p->e.engine->batcher;
+  const std::span<const Keypoints2D> points = p->selected.points;
+  const std::span<PoseEstimate> estimates = p->estimates;
+  batcher.Submit(points, estimates, {}, [p = std::move(p), done = std::move(done)] { done(EstimateReply(*p)); });
+}
+
+std::vector<BatchingEstimator::Hold> Service::HoldBatches() {
+  std::vector<BatchingEstimator::Hold> holds;
+  for (auto& [lambda, engine] : engines_) holds.emplace_back(engine.batcher.get());
+  return holds;
 }
 
 Reply Service::Convert(const json& request) {

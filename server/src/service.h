@@ -34,6 +34,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -118,6 +119,14 @@ class Service {
   Reply Models() const;
   Reply Skeleton() const;
   Reply Estimate(const json& request);
+  // The same without blocking: `done` gets the reply, on a compute worker
+  // once the frames are estimated (or on this thread, when the request is
+  // refused or batching is off). Requests are read and checked before this
+  // returns: `request` need not outlive the call.
+  void StartEstimate(const json& request, std::function<void(Reply)> done);
+  // Every model's batches held while the caller submits several estimates
+  // (BatchingEstimator::Hold).
+  std::vector<BatchingEstimator::Hold> HoldBatches();
   // Frames in, the complete BVH of them out (one request, no session); with
   // "people": "all" a JSON reply holding every person's BVH.
   Reply Convert(const json& request);
@@ -162,6 +171,12 @@ class Service {
     Camera camera;
     double parse_ms = 0;
   };
+
+  struct PendingEstimate;
+  // Reads and checks an estimate request; or the refusal.
+  std::optional<Reply> ReadEstimate(const json& request, PendingEstimate* out);
+  // The reply of an estimate whose frames are estimated.
+  static Reply EstimateReply(PendingEstimate& pending);
 
   // The engine a request asks for ("lambda", default the default lambda).
   Result<Engine*> EngineFor(const json& request, double* lambda);

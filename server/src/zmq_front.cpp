@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <memory>
+#include <sys/eventfd.h>
+#include <unistd.h>
 #include <zmq_addon.hpp>
 
 #include "mocapnet/keypoint_json.h"
@@ -16,11 +18,34 @@ constexpr size_t kMaxIdBytes = 256;
 
 std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
 
-std::string ErrorMessage(const json& id, const Reply& r) {
-  json body = r.body;
-  body["id"] = id;
-  body["status"] = r.status;
-  return Dump(body);
+// The ZeroMQ reply message of a Service reply: its body, "id", "status",
+// "retry_after_s", and a file reply's contents as a field.
+std::string ReplyMessage(const json& id, Reply reply) {
+  if (reply.retry_after_s > 0) reply.body["retry_after_s"] = reply.retry_after_s;
+  if (!reply.content_type.empty()) {
+    reply.body[reply.content_type == std::string(kBvhContentType) ? "bvh" : "text"] = std::move(reply.file);
+  }
+  reply.body["id"] = id;
+  reply.body["status"] = reply.status;
+  return Dump(reply.body);
+}
+
+// The envelope of a received message: [identity] from a DEALER,
+// [identity, ""] from a REQ (its empty delimiter part).
+std::vector<zmq::message_t> Envelope(std::vector<zmq::message_t>& parts) {
+  std::vector<zmq::message_t> envelope;
+  envelope.push_back(std::move(parts[0]));
+  if (parts.size() >= 2 && parts[1].size() == 0) envelope.emplace_back();
+  return envelope;
+}
+
+// Ops answered on the I/O thread: cheap, and never waiting.
+bool AnsweredAtOnce(const std::string& op) { return op == "health" || op == "ready"; }
+
+// Frames of an estimate request, for the window (at least 1).
+int FramesOf(const json& request) {
+  const auto frames = request.find("frames");
+  return frames != request.end() && frames->is_array() ? std::max<int>(1, static_cast<int>(frames->size())) : 1;
 }
 
 // Dispatches one parsed request to the Service.
@@ -90,17 +115,39 @@ size_t ZmqFront::UnreadReplies::total() const {
   return total_;
 }
 
+ZmqFront::Outbox::Outbox() : fd_(eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)) {}
+
+ZmqFront::Outbox::~Outbox() {
+  MutexLock lock(&mutex_);  // a completion that still holds it has finished writing
+  if (fd_ >= 0) close(fd_);
+}
+
+void ZmqFront::Outbox::Put(Outgoing reply) {
+  MutexLock lock(&mutex_);
+  replies_.push_back(std::move(reply));
+  if (replies_.size() > 1) return;  // the I/O thread has been woken already
+  const uint64_t one = 1;
+  (void)!write(fd_, &one, sizeof one);  // cannot fail short of 2^64 - 1 wake-ups unread
+}
+
+std::vector<ZmqFront::Outgoing> ZmqFront::Outbox::Take() {
+  std::vector<Outgoing> taken;
+  MutexLock lock(&mutex_);
+  taken.swap(replies_);
+  uint64_t count = 0;
+  (void)!read(fd_, &count, sizeof count);  // EAGAIN when nothing was put: fine
+  return taken;
+}
+
 ZmqFront::ZmqFront(Service* service, Metrics* metrics, Logger* log)
     : service_(service), metrics_(metrics), log_(log), unread_(service->options().max_unread_zmq_bytes), context_(1),
-      front_(context_, zmq::socket_type::router), replies_(context_, zmq::socket_type::pull) {
+      front_(context_, zmq::socket_type::router) {
   // Messages far larger than the body limit are cut off by libzmq itself
   // (the peer is disconnected); those just over it get a JSON error.
   const size_t limit = service->options().max_body_bytes;
   front_.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(2 * limit + 4096));
   front_.set(zmq::sockopt::linger, 1000);
   front_.set(zmq::sockopt::sndhwm, 100000);
-  replies_endpoint_ = "inproc://mocapnet-replies-" + std::to_string(reinterpret_cast<uintptr_t>(this));
-  replies_.bind(replies_endpoint_);
 }
 
 ZmqFront::~ZmqFront() {
@@ -113,6 +160,7 @@ ZmqFront::~ZmqFront() {
 }
 
 Status ZmqFront::Bind(const std::string& endpoint) {
+  if (outbox_.fd() < 0) return Status::Unavailable("cannot create the ZeroMQ front's eventfd");
   std::string bind_to = endpoint;
   if (bind_to.ends_with(":0")) bind_to.replace(bind_to.size() - 1, 1, "*");
   try {
@@ -121,59 +169,67 @@ Status ZmqFront::Bind(const std::string& endpoint) {
     return Status::Unavailable("cannot bind ZeroMQ to '" + endpoint + "': " + e.what());
   }
   endpoint_ = front_.get(zmq::sockopt::last_endpoint);
-  for (int i = 0; i < service_->options().zmq_threads; ++i) workers_.emplace_back([this, i] { WorkerLoop(i); });
+  for (int i = 0; i < service_->options().zmq_threads; ++i) workers_.emplace_back([this] { WorkerLoop(); });
   return Status::Ok();
+}
+
+ZmqFront::Read ZmqFront::ReadRequest(std::string_view payload, const std::string& address) {
+  Read r;
+  if (payload.size() > service_->options().max_body_bytes) {
+    r.refused = ErrorReply(413, "body_too_large",
+                           "the message holds " + std::to_string(payload.size()) + " bytes; the limit is " +
+                               std::to_string(service_->options().max_body_bytes));
+    return r;
+  }
+  if ((r.refused = service_->ParseRequest(payload, "message", &r.body))) return r;
+  if (!r.body.is_object()) {
+    r.refused = ErrorReply(400, "invalid_request", "the message must be a JSON object");
+    return r;
+  }
+  if (const auto i = r.body.find("id"); i != r.body.end()) {
+    // ParseJson bounds the nesting (kMaxJsonDepth), so dumping cannot overflow the stack.
+    if (Dump(*i).size() > kMaxIdBytes) {
+      r.refused = ErrorReply(400, "invalid_request", "\"id\" is longer than " + std::to_string(kMaxIdBytes) + " bytes");
+      return r;
+    }
+    r.id = *i;
+  }
+  const auto op = r.body.find("op");
+  if (op == r.body.end() || !op->is_string()) {
+    r.refused = ErrorReply(400, "invalid_request", "missing \"op\" string (e.g. \"estimate\")");
+    return r;
+  }
+  r.op = op->get<std::string>();
+  const proto::Operation* row = proto::FindZmqOperation(r.op);
+  if (row) r.route = r.op;  // unknown names never become metric labels
+  if (!row || row->needs_key) {
+    const auto key = r.body.find("key");
+    const std::string presented = key != r.body.end() && key->is_string() ? key->get<std::string>() : "";
+    r.refused = service_->Admit(presented, address, &r.client);
+  }
+  return r;
+}
+
+Reply ZmqFront::Answer(const Read& r) { return r.refused ? *r.refused : Dispatch(service_, r.op, r.body, r.client); }
+
+std::string ZmqFront::Finish(const json& id, const std::string& route, Reply reply, Clock::time_point start) {
+  const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  metrics_->CountRequest("zmq", route, reply.status, seconds);
+  if (reply.status >= 400) metrics_->CountError("zmq", route, reply.error_code());
+  return ReplyMessage(id, std::move(reply));
 }
 
 std::string ZmqFront::Handle(const std::string& payload, const std::string& address, std::string* route, int* status,
                              std::string* error_code) {
-  json id = nullptr;
-  *route = "invalid";
-  Reply reply = [&]() -> Reply {
-    if (payload.size() > service_->options().max_body_bytes) {
-      return ErrorReply(413, "body_too_large",
-                        "the message holds " + std::to_string(payload.size()) + " bytes; the limit is " +
-                            std::to_string(service_->options().max_body_bytes));
-    }
-    json request;
-    if (std::optional<Reply> refused = service_->ParseRequest(payload, "message", &request)) return *refused;
-    if (!request.is_object()) return ErrorReply(400, "invalid_request", "the message must be a JSON object");
-    if (const auto i = request.find("id"); i != request.end()) {
-      // ParseJson bounds the nesting (kMaxJsonDepth), so dumping cannot overflow the stack.
-      if (Dump(*i).size() > kMaxIdBytes) {
-        return ErrorReply(400, "invalid_request", "\"id\" is longer than " + std::to_string(kMaxIdBytes) + " bytes");
-      }
-      id = *i;
-    }
-    const auto op = request.find("op");
-    if (op == request.end() || !op->is_string()) {
-      return ErrorReply(400, "invalid_request", "missing \"op\" string (e.g. \"estimate\")");
-    }
-    const std::string name = op->get<std::string>();
-    const proto::Operation* row = proto::FindZmqOperation(name);
-    if (row) *route = name;  // unknown names never become metric labels
-    std::string client;
-    if (!row || row->needs_key) {
-      const auto key = request.find("key");
-      const std::string presented = key != request.end() && key->is_string() ? key->get<std::string>() : "";
-      if (std::optional<Reply> refused = service_->Admit(presented, address, &client)) return *refused;
-    }
-    return Dispatch(service_, name, request, client);
-  }();
+  const Read r = ReadRequest(payload, address);
+  Reply reply = Answer(r);
+  *route = r.route;
   *status = reply.status;
   *error_code = reply.error_code();
-  if (reply.retry_after_s > 0) reply.body["retry_after_s"] = reply.retry_after_s;
-  if (!reply.content_type.empty()) {
-    reply.body[reply.content_type == std::string(kBvhContentType) ? "bvh" : "text"] = reply.file;
-  }
-  return ErrorMessage(id, reply);
+  return ReplyMessage(r.id, std::move(reply));
 }
 
-void ZmqFront::WorkerLoop(int index) {
-  zmq::socket_t out(context_, zmq::socket_type::push);
-  out.set(zmq::sockopt::sndhwm, 0);  // never drop a reply
-  out.connect(replies_endpoint_);
-  (void)index;
+void ZmqFront::WorkerLoop() {
   while (true) {
     Job job;
     std::deque<Job>::iterator next;
@@ -186,9 +242,9 @@ void ZmqFront::WorkerLoop(int index) {
       jobs_.erase(next);
       ++working_by_peer_[job.envelope[0].to_string()];
     }
-    std::vector<zmq::message_t> parts;
-    for (zmq::message_t& e : job.envelope) parts.push_back(std::move(e));
-    const std::string peer = parts[0].to_string();
+    Outgoing out;
+    for (zmq::message_t& e : job.envelope) out.parts.push_back(std::move(e));
+    const std::string peer = out.parts[0].to_string();
     struct Done {  // the peer's count of requests being worked on, down again however this one ends
       ZmqFront* front;
       const std::string& peer;
@@ -204,21 +260,15 @@ void ZmqFront::WorkerLoop(int index) {
     } done{this, peer};
     if (!unread_.Admits(peer)) {
       CountUnread();
-      parts.clear();  // an empty message: the I/O thread counts it done, sends nothing
-      parts.emplace_back();
-      zmq::send_multipart(out, parts);
+      outbox_.Put(Outgoing{});  // no parts: the I/O thread counts it done, sends nothing
       continue;
     }
-    const auto start = std::chrono::steady_clock::now();
-    std::string route, error_code;
-    int status = 0;
-    std::string reply = Handle(job.payload, job.address, &route, &status, &error_code);
+    if (!job.read) job.read = ReadRequest(job.payload, job.address);
+    const Read& r = *job.read;
+    std::string reply = Finish(r.id, r.route, Answer(r), job.start);
     job = Job{};  // the request's memory and budget, released before the reply waits to be read
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    metrics_->CountRequest("zmq", route, status, seconds);
-    if (status >= 400) metrics_->CountError("zmq", route, error_code);
-    parts.push_back(unread_.Message(peer, std::move(reply)));
-    zmq::send_multipart(out, parts);
+    out.parts.push_back(unread_.Message(peer, std::move(reply)));
+    outbox_.Put(std::move(out));
   }
 }
 
@@ -238,41 +288,125 @@ void ZmqFront::SendReply(std::vector<zmq::message_t>& envelope, const std::strin
   zmq::send_multipart(front_, parts, zmq::send_flags::dontwait);
 }
 
+void ZmqFront::ReadMessages() {
+  int reads = 0;
+  for (std::vector<zmq::message_t> parts; reads < kMaxReadsPerWake &&
+                                          zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait);
+       parts.clear(), ++reads) {
+    Accept(std::move(parts));
+  }
+}
+
 void ZmqFront::Accept(std::vector<zmq::message_t> parts) {
+  const auto start = Clock::now();
   // parts: [identity, request] from a DEALER, [identity, "", request] from a REQ.
-  std::vector<zmq::message_t> envelope;
-  envelope.push_back(std::move(parts[0]));
-  const bool delimited = parts.size() >= 2 && parts[1].size() == 0;
-  if (delimited) envelope.emplace_back();
-  const size_t expected = delimited ? 3 : 2;
-  if (parts.size() != expected) {
+  std::vector<zmq::message_t> envelope = Envelope(parts);
+  if (parts.size() != envelope.size() + 1) {
     const Reply r = ErrorReply(400, "invalid_message",
                                "expected one message part holding a JSON request after the envelope, got " +
                                    std::to_string(parts.size() - envelope.size()));
-    metrics_->CountRequest("zmq", "invalid", 400, 0);
-    metrics_->CountError("zmq", "invalid", "invalid_message");
-    SendReply(envelope, ErrorMessage(nullptr, r));
+    SendReply(envelope, Finish(nullptr, "invalid", r, start));
     return;
   }
   if (!unread_.Admits(envelope[0].to_string())) {
     CountUnread();
     return;
   }
-  MutexLock lock(&mutex_);
   ByteBudget::Reservation reservation = service_->request_bytes().Open();
-  if (jobs_.size() >= kMaxQueuedRequests || !reservation.Grow(parts.back().size())) {
-    metrics_->CountRequest("zmq", "invalid", 503, 0);
-    metrics_->CountError("zmq", "invalid", "server_busy");
+  size_t queued = estimates_.size();
+  {
+    MutexLock lock(&mutex_);
+    queued += jobs_.size();
+  }
+  if (queued >= kMaxQueuedRequests || !reservation.Grow(parts.back().size())) {
     Reply busy = ErrorReply(503, "server_busy", "too many requests queued (count or bytes); retry later");
-    busy.body["retry_after_s"] = 1;
-    SendReply(envelope, ErrorMessage(nullptr, busy));
+    busy.retry_after_s = 1;
+    SendReply(envelope, Finish(nullptr, "invalid", std::move(busy), start));
     return;
   }
   // The peer's IP address (libzmq's metadata on TCP messages); "zmq" otherwise.
   const char* peer = parts.back().gets("Peer-Address");
-  jobs_.push_back(Job{std::move(envelope), parts.back().to_string(), peer ? peer : "zmq", std::move(reservation)});
+  Job job{std::move(envelope), "", peer ? peer : "zmq", std::move(reservation), std::nullopt, start};
+  if (parts.back().size() > kReadOnIoThreadBytes) {
+    job.payload = parts.back().to_string();
+  } else {
+    job.read = ReadRequest(parts.back().to_string_view(), job.address);
+    const Read& r = *job.read;
+    if (r.refused || AnsweredAtOnce(r.op)) {
+      SendReply(job.envelope, Finish(r.id, r.route, Answer(r), start));
+      return;
+    }
+    if (r.op == "estimate" && service_->options().batching.enabled) {
+      estimates_.push_back(std::move(job));
+      ++in_flight_;
+      return;
+    }
+  }
+  MutexLock lock(&mutex_);
+  jobs_.push_back(std::move(job));
   ++in_flight_;
   work_ready_.Signal();
+}
+
+void ZmqFront::StartEstimates() {
+  const BatchingOptions& batching = service_->options().batching;
+  const int window = kEstimateWindowBatches * batching.max_batch_frames * std::max(1, batching.workers);
+  const int per_peer = std::max(1, window - batching.max_batch_frames);
+  for (auto job = estimates_.begin(); job != estimates_.end() && estimate_frames_ < window;) {
+    const int frames = FramesOf(job->read->body);
+    if (estimate_frames_ > 0 && estimate_frames_ + frames > window) break;
+    const std::string peer = job->envelope[0].to_string();
+    const auto held = estimate_frames_by_peer_.find(peer);
+    if (held != estimate_frames_by_peer_.end() && held->second + frames > per_peer) {
+      ++job;  // its peer has its share in the batcher: others go first
+      continue;
+    }
+    Job next = std::move(*job);
+    job = estimates_.erase(job);
+    if (!unread_.Admits(peer)) {
+      CountUnread();
+      --in_flight_;
+      continue;
+    }
+    estimate_frames_ += frames;
+    estimate_frames_by_peer_[peer] += frames;
+    StartEstimate(std::move(next), frames);
+  }
+}
+
+void ZmqFront::StartEstimate(Job job, int frames) {
+  // What the completion needs, shared by the std::function that carries it.
+  struct Pending {
+    Job job;
+    std::string peer;
+    int frames;
+  };
+  auto pending = std::make_shared<Pending>(Pending{std::move(job), "", frames});
+  pending->peer = pending->job.envelope[0].to_string();
+  const json request = std::move(pending->job.read->body);
+  service_->StartEstimate(request, [this, pending](Reply reply) {
+    Job& job = pending->job;
+    std::string message = Finish(job.read->id, job.read->route, std::move(reply), job.start);
+    Outgoing out{{}, pending->peer, pending->frames};
+    for (zmq::message_t& e : job.envelope) out.parts.push_back(std::move(e));
+    out.parts.push_back(unread_.Message(pending->peer, std::move(message)));
+    job = Job{};  // the request's budget, released before the reply waits to be read
+    outbox_.Put(std::move(out));
+  });
+}
+
+void ZmqFront::SendReplies() {
+  for (Outgoing& reply : outbox_.Take()) {
+    // A gone peer's reply is dropped; no parts: a request dropped because its peer does not read.
+    if (!reply.parts.empty()) zmq::send_multipart(front_, reply.parts, zmq::send_flags::dontwait);
+    --in_flight_;
+    if (reply.estimate_frames == 0) continue;
+    estimate_frames_ -= reply.estimate_frames;
+    if (const auto it = estimate_frames_by_peer_.find(reply.peer);
+        it != estimate_frames_by_peer_.end() && (it->second -= reply.estimate_frames) <= 0) {
+      estimate_frames_by_peer_.erase(it);
+    }
+  }
 }
 
 void ZmqFront::CountUnread() {
@@ -281,32 +415,33 @@ void ZmqFront::CountUnread() {
 }
 
 void ZmqFront::RefuseWaiting() {
-  const std::string refusal = ErrorMessage(nullptr, ErrorReply(503, "shutting_down", "the server is shutting down"));
+  const std::string refusal = ReplyMessage(nullptr, ErrorReply(503, "shutting_down", "the server is shutting down"));
   std::deque<Job> queued;
   {
     MutexLock lock(&mutex_);
     queued.swap(jobs_);
   }
-  for (Job& job : queued) {
-    SendReply(job.envelope, refusal);
-    --in_flight_;
+  for (std::deque<Job>* waiting : {&queued, &estimates_}) {
+    for (Job& job : *waiting) {
+      SendReply(job.envelope, refusal);
+      --in_flight_;
+    }
+    waiting->clear();
   }
   // Requests a client sent before the stop may still be on their way through
   // TCP and libzmq: refuse what arrives until the socket has been quiet for
   // kStopQuietMs, so that none goes unanswered (at most kStopDrainMs, so that
   // a client that keeps sending cannot hold the stop).
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(kStopDrainMs);
+  const auto until = Clock::now() + std::chrono::milliseconds(kStopDrainMs);
   do {
     for (std::vector<zmq::message_t> parts;
          zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait); parts.clear()) {
-      std::vector<zmq::message_t> envelope;
-      envelope.push_back(std::move(parts[0]));
-      if (parts.size() >= 2 && parts[1].size() == 0) envelope.emplace_back();
+      std::vector<zmq::message_t> envelope = Envelope(parts);
       SendReply(envelope, refusal);
     }
     std::vector<zmq::pollitem_t> items = {{front_.handle(), 0, ZMQ_POLLIN, 0}};
     if (zmq::poll(items, std::chrono::milliseconds(kStopQuietMs)) == 0) break;
-  } while (std::chrono::steady_clock::now() < until);
+  } while (Clock::now() < until);
 }
 
 void ZmqFront::Run() {
@@ -318,21 +453,17 @@ void ZmqFront::Run() {
       log_->Log(LogLevel::kInfo, "zmq_draining", {{"in_flight", in_flight_}});
     }
     if (!accepting && in_flight_ == 0) break;
-    std::vector<zmq::pollitem_t> items = {{replies_.handle(), 0, ZMQ_POLLIN, 0}};
+    std::vector<zmq::pollitem_t> items = {{nullptr, outbox_.fd(), ZMQ_POLLIN, 0}};
     if (accepting) items.push_back({front_.handle(), 0, ZMQ_POLLIN, 0});
     zmq::poll(items, std::chrono::milliseconds(50));
-    for (std::vector<zmq::message_t> reply;
-         zmq::recv_multipart(replies_, std::back_inserter(reply), zmq::recv_flags::dontwait); reply.clear()) {
-      // A gone peer's reply is dropped; an empty last part is a request
-      // dropped because its peer does not read (WorkerLoop).
-      if (reply.back().size() > 0) zmq::send_multipart(front_, reply, zmq::send_flags::dontwait);
-      --in_flight_;
-    }
-    if (!accepting || !(items[1].revents & ZMQ_POLLIN)) continue;
-    for (std::vector<zmq::message_t> parts;
-         zmq::recv_multipart(front_, std::back_inserter(parts), zmq::recv_flags::dontwait); parts.clear()) {
-      Accept(std::move(parts));
-    }
+    SendReplies();
+    if (!accepting) continue;
+    const bool readable = items[1].revents & ZMQ_POLLIN;
+    if (!readable && estimates_.empty()) continue;
+    // Every estimate read in this wake-up goes to the batcher before a batch starts.
+    const std::vector<BatchingEstimator::Hold> hold = service_->HoldBatches();
+    if (readable) ReadMessages();
+    StartEstimates();
   }
   front_.close();
 }

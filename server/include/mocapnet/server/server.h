@@ -34,7 +34,7 @@ inline int DefaultComputeThreads() { return static_cast<int>(std::max(1u, std::t
 struct BatchingOptions {
   bool enabled = true;
   int max_batch_frames = 64;  // frames per forward pass, at most (a larger request runs alone)
-  int max_wait_us = 200;      // how long a batch waits for more requests after its oldest arrived
+  int max_wait_us = 0;        // how long a batch waits for more requests after its oldest arrived (0: the batch follows the queue)
   int workers = DefaultComputeThreads();  // threads running forward passes, per lambda
 };
 
