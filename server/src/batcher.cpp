@@ -29,7 +29,8 @@ void BatchingEstimator::EstimateHere(std::span<const Keypoints2D> frames, std::s
 void BatchingEstimator::Enqueue(Request* request) {
   queue_.push_back(request);
   queued_frames_ += static_cast<int>(request->frames.size());
-  work_ready_.SignalAll();
+  // Under a hold, a worker may start only a full batch (the hold's end wakes them all).
+  if (holds_ == 0 || queued_frames_ >= options_.max_batch_frames) work_ready_.Signal();
 }
 
 void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
