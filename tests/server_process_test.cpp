@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -48,8 +49,10 @@ TEST(ServerProcess, HelpListsEveryOptionWithItsDefaultAndVariable) {
                            "--weights", "[$MOCAPNET_WEIGHTS]"}) {
     EXPECT_NE(help.output.find(text), std::string::npos) << text;
   }
-  // The compute threads' default is the server library's: one per core.
-  const std::string cores = std::to_string(std::max(1u, std::thread::hardware_concurrency()));
+  // The compute threads' default is the server library's: one per core it may run on (its affinity, inherited).
+  cpu_set_t cpus;
+  ASSERT_EQ(sched_getaffinity(0, sizeof cpus, &cpus), 0);
+  const std::string cores = std::to_string(std::max(1, CPU_COUNT(&cpus)));
   EXPECT_NE(help.output.find("(default: " + cores + ") [$MOCAPNET_COMPUTE_THREADS]"), std::string::npos) << help.output;
 }
 

@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdio>
+#include <sched.h>
 #include <memory>
 #include <string>
 #include <thread>
@@ -27,9 +28,14 @@
 
 namespace mocapnet::server {
 
-// One per core of the machine (std::thread::hardware_concurrency), at least 1.
+// One per core this process may run on (its CPU affinity, as `taskset` sets
+// it: more forward passes than cores only share them), at least 1.
 // Inline: tools that only read ServerOptions' defaults need not link the server.
-inline int DefaultComputeThreads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+inline int DefaultComputeThreads() {
+  cpu_set_t cpus;
+  if (sched_getaffinity(0, sizeof cpus, &cpus) == 0) return std::max(1, CPU_COUNT(&cpus));
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 struct BatchingOptions {
   bool enabled = true;
