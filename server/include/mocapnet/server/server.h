@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdio>
+#include <sched.h>
 #include <memory>
 #include <string>
 #include <thread>
@@ -27,14 +28,19 @@
 
 namespace mocapnet::server {
 
-// One per core of the machine (std::thread::hardware_concurrency), at least 1.
+// One per core this process may run on (its CPU affinity, as `taskset` sets
+// it: more forward passes than cores only share them), at least 1.
 // Inline: tools that only read ServerOptions' defaults need not link the server.
-inline int DefaultComputeThreads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+inline int DefaultComputeThreads() {
+  cpu_set_t cpus;
+  if (sched_getaffinity(0, sizeof cpus, &cpus) == 0) return std::max(1, CPU_COUNT(&cpus));
+  return static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 struct BatchingOptions {
   bool enabled = true;
   int max_batch_frames = 64;  // frames per forward pass, at most (a larger request runs alone)
-  int max_wait_us = 200;      // how long a batch waits for more requests after its oldest arrived
+  int max_wait_us = 0;        // how long a batch waits for more requests after its oldest arrived (0: the batch follows the queue)
   int workers = DefaultComputeThreads();  // threads running forward passes, per lambda
 };
 
