@@ -155,6 +155,9 @@ template <class... F>
 struct Overloaded : F... {
   using F::operator()...;
 };
+// Spelled out for clang before 17 (scripts/tsan.sh's clang-14), which does not deduce aggregates' arguments.
+template <class... F>
+Overloaded(F...) -> Overloaded<F...>;
 
 std::vector<std::string> Words(const char* text) {
   std::vector<std::string> out;

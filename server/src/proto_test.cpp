@@ -258,7 +258,7 @@ TEST(ProtoDocuments, OpenApiSchemasExist) {
   for (std::sregex_iterator it(openapi.begin(), openapi.end(), ref), end; it != end; ++it) {
     const std::string file = kProto + "/" + std::string((*it)[1]);
     EXPECT_TRUE(std::filesystem::exists(file)) << file;
-    EXPECT_NO_THROW(json::parse(ReadText(file))) << file;
+    EXPECT_FALSE(json::parse(ReadText(file), nullptr, false).is_discarded()) << file << " is not JSON";
   }
 }
 
