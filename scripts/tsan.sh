@@ -25,7 +25,9 @@ cmake --build "$dir" -j"$jobs" --target "${targets[@]}"
 reports=$PWD/$dir/tsan-reports
 rm -rf "$reports" && mkdir -p "$reports"
 # halt_on_error: the first race ends the process (and fails its test).
-export TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1 log_path=$reports/report"
+# tsan.supp: reports inside uninstrumented third-party libraries, each with its reason.
+export TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1 log_path=$reports/report \
+suppressions=$PWD/scripts/tsan.supp"
 filter=${1:-*}
 status=0
 for t in "${targets[@]}"; do
