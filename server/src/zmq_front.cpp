@@ -52,12 +52,6 @@ Reply Dispatch(Service* service, const std::string& op, const json& request, con
 
 }  // namespace
 
-struct ZmqFront::UnreadReplies::Held {
-  UnreadReplies* ledger;
-  std::string peer;
-  std::string reply;
-};
-
 bool ZmqFront::UnreadReplies::Admits(const std::string& peer) const {
   MutexLock lock(&mutex_);
   const auto it = by_peer_.find(peer);
@@ -65,23 +59,30 @@ bool ZmqFront::UnreadReplies::Admits(const std::string& peer) const {
 }
 
 zmq::message_t ZmqFront::UnreadReplies::Message(const std::string& peer, std::string reply) {
-  auto* held = new Held{this, peer, std::move(reply)};
+  auto held = std::make_unique<Held>(Held{peer, std::move(reply)});
+  void* data = held->reply.data();  // stays put: the Held is on the heap and never changes
+  const size_t size = held->reply.size();
   {
     MutexLock lock(&mutex_);
-    by_peer_[peer] += held->reply.size();
-    total_ += held->reply.size();
+    by_peer_[peer] += size;
+    total_ += size;
+    held_.emplace(data, std::move(held));
   }
-  return zmq::message_t(held->reply.data(), held->reply.size(), &UnreadReplies::Free, held);
+  return zmq::message_t(data, size, &UnreadReplies::Free, this);
 }
 
-void ZmqFront::UnreadReplies::Free(void*, void* hint) {
-  std::unique_ptr<Held> held(static_cast<Held*>(hint));
-  UnreadReplies& ledger = *held->ledger;
+void ZmqFront::UnreadReplies::Free(void* data, void* hint) {
+  UnreadReplies& ledger = *static_cast<UnreadReplies*>(hint);
+  std::unique_ptr<Held> held;  // freed after the lock is given back
   MutexLock lock(&ledger.mutex_);
+  const auto it = ledger.held_.find(data);
+  if (it == ledger.held_.end()) return;  // not a message of Message()
+  held = std::move(it->second);
+  ledger.held_.erase(it);
   ledger.total_ -= held->reply.size();
-  if (const auto it = ledger.by_peer_.find(held->peer); it != ledger.by_peer_.end() &&
-                                                        (it->second -= held->reply.size()) == 0) {
-    ledger.by_peer_.erase(it);
+  if (const auto p = ledger.by_peer_.find(held->peer); p != ledger.by_peer_.end() &&
+                                                       (p->second -= held->reply.size()) == 0) {
+    ledger.by_peer_.erase(p);
   }
 }
 

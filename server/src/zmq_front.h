@@ -33,6 +33,7 @@
 #include <atomic>
 #include <deque>
 #include <map>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -87,12 +88,20 @@ class ZmqFront {
     size_t total() const;
 
    private:
-    struct Held;
+    struct Held {
+      std::string peer, reply;
+    };
+    // libzmq's free callback (on one of its threads); `hint` is the ledger.
     static void Free(void* data, void* hint);
     const size_t max_total_, max_per_peer_;
     mutable Mutex mutex_;
     std::map<std::string, size_t> by_peer_ GUARDED_BY(mutex_);
     size_t total_ GUARDED_BY(mutex_) = 0;
+    // The replies libzmq holds, by the address of their bytes. Free finds
+    // them here under mutex_ rather than through a pointer libzmq carried:
+    // libzmq's lock-free hand-over between threads is invisible to
+    // ThreadSanitizer, this mutex is not.
+    std::map<const void*, std::unique_ptr<Held>> held_ GUARDED_BY(mutex_);
   };
 
   void WorkerLoop(int index);
