@@ -144,7 +144,8 @@ Result<SessionJob> ReadSessionJob(const tools::Args& args) {
   Result<int> iterations = args.Has("--refine-iterations") ? args.Integer("--refine-iterations", 1, 100) : Result<int>(0);
   if (!iterations.ok()) return iterations.status();
   SessionJob job{*endpoint, *client,
-                 {source->width, source->height, *fps, *lambda, std::nullopt, filter, source->camera, refine == "on", *iterations, floor == "on"},
+                 {.width = source->width, .height = source->height, .fps = *fps, .lambda = *lambda, .filter = filter,
+                  .camera = source->camera, .refine = refine == "on", .refine_iterations = *iterations, .floor = floor == "on"},
                  std::move(*frames), *depth, args.Get("-o")};
   if (args.Has("--threshold")) job.session.threshold = source->threshold;
   const std::string proportions = args.Get("--proportions");

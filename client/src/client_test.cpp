@@ -250,7 +250,7 @@ TEST_F(ClientTest, AStreamAtAHighRateLosesAndReordersNothing) {
   const std::string local = LocalBvh("kp300", "1.0", "1000", "causal", "off");
   for (const std::string& url : {HttpUrl(*server_), server_->zmq_endpoint()}) {
     StreamOptions options;
-    options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal", std::nullopt};
+    options.session = {.width = 1920, .height = 1080, .fps = 1000.0, .lambda = 1.0, .filter = "causal"};
     options.depth = 8;
     int progress_calls = 0;
     options.progress = [&](const StreamProgress& p) {
@@ -285,7 +285,7 @@ void StreamLosingTheServer(const std::string& protocol, const std::vector<SentFr
   ASSERT_TRUE(server);
   const std::string url = protocol == "http" ? HttpUrl(*server) : server->zmq_endpoint();
   StreamOptions options;
-  options.session = {1920, 1080, 1000.0, 1.0, std::nullopt, "causal", std::nullopt};
+  options.session = {.width = 1920, .height = 1080, .fps = 1000.0, .lambda = 1.0, .filter = "causal"};
   options.depth = 4;
   options.progress = [&](const StreamProgress& p) {
     if (p.answered == 50) server->Stop();
@@ -576,7 +576,7 @@ TEST_F(ClientTest, RetriesRepeatOnlyWhatIsHarmlessAndNumberedAppendsApplyOnce) {
   const std::vector<SentFrame> frames = Frames("kp40");
   Result<std::unique_ptr<Connection>> plain = Connection::Open(endpoint, o);
   ASSERT_TRUE(plain.ok());
-  Result<std::string> session = OpenSession(**plain, {1920, 1080, 30.0, std::nullopt, std::nullopt});
+  Result<std::string> session = OpenSession(**plain, {.width = 1920, .height = 1080, .fps = 30.0});
   ASSERT_TRUE(session.ok()) << session.status().message();
 
   LostFirstReply numbered(endpoint, o);
@@ -591,7 +591,7 @@ TEST_F(ClientTest, RetriesRepeatOnlyWhatIsHarmlessAndNumberedAppendsApplyOnce) {
   EXPECT_EQ(once.error, TransportError::kTimedOut);
 
   LostFirstReply open(endpoint, o);
-  EXPECT_EQ(open.Call(OpenSessionRequest({640, 480, 30.0, std::nullopt, std::nullopt})).attempts, 1);
+  EXPECT_EQ(open.Call(OpenSessionRequest({.width = 640, .height = 480, .fps = 30.0})).attempts, 1);
 
   LostFirstReply estimate(endpoint, o);
   const Exchange estimated = estimate.Call(EstimateRequest(1920, 1080, std::nullopt, std::span(frames).first(1)));

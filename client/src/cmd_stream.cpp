@@ -3,6 +3,7 @@
 #include <signal.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 
@@ -14,7 +15,10 @@ namespace mocapnet::client::cli {
 
 namespace {
 
-volatile sig_atomic_t stop_signal = 0;
+// The handler may run on any thread (the client's workers do not block the
+// signals), so the flag is an atomic rather than a volatile sig_atomic_t.
+std::atomic<int> stop_signal = 0;
+static_assert(std::atomic<int>::is_always_lock_free, "a signal handler may only touch lock-free atomics");
 
 void OnStopSignal(int signal_number) { stop_signal = signal_number; }
 

@@ -106,7 +106,7 @@ class Worker {
  private:
   Status Reopen() {
     if (!session_.empty()) CloseSession(*connection_, session_).IgnoreError();  // best effort: else it expires
-    SessionSettings s{o_.width, o_.height, 30.0, o_.lambda, std::nullopt};
+    SessionSettings s{.width = o_.width, .height = o_.height, .fps = 30.0, .lambda = o_.lambda};
     s.camera = o_.camera;
     Result<Reply> r = connection_->CallOk(OpenSessionRequest(s), "opening a session");
     if (!r.ok()) return r.status();

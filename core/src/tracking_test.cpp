@@ -83,7 +83,9 @@ TEST(Tracker, BridgesAnOcclusionShorterThanTheMaximumGap) {
     if (!hidden) people.push_back(Figure(x, 0.1));
     const std::vector<int> tracks = UpdateShuffled(&tracker, people, &rng);
     ASSERT_EQ(tracks[0], 0) << "frame " << f;
-    if (!hidden) ASSERT_EQ(tracks[1], 1) << "frame " << f;
+    if (!hidden) {
+      ASSERT_EQ(tracks[1], 1) << "frame " << f;
+    }
   }
   EXPECT_EQ(tracker.tracks().size(), 2u);
   EXPECT_EQ(tracker.tracks()[1].observed, 30);

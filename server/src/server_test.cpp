@@ -415,8 +415,12 @@ TEST_F(ServerTest, OneShotConversionEqualsASessionOfTheSameFrames) {
     ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin(), frames.begin() + 4)}}).status, 200);
     ASSERT_EQ(http.Post("/v1/sessions/" + id + "/frames", {{"frames", json(frames.begin() + 4, frames.end())}}).status, 200);
     EXPECT_TRUE(expected.text == http.Get("/v1/sessions/" + id + "/bvh").text) << mode;
-    if (std::string(mode) == "offline") EXPECT_TRUE(expected.text == bvh.text);
-    if (std::string(mode) == "off") EXPECT_FALSE(expected.text == bvh.text);  // the filter does something
+    if (std::string(mode) == "offline") {
+      EXPECT_TRUE(expected.text == bvh.text);
+    }
+    if (std::string(mode) == "off") {
+      EXPECT_FALSE(expected.text == bvh.text);  // the filter does something
+    }
     http.Delete("/v1/sessions/" + id);
   }
 

@@ -219,7 +219,9 @@ TEST(AsfAmc, EveryTruncationIsAcceptedOrLocated) {
   const std::string asf = kAsf, amc = kAmc;
   for (size_t n = 0; n < asf.size(); ++n) {
     Result<AsfSkeleton> s = ParseAsf(asf.substr(0, n), "t.asf");
-    if (!s.ok()) EXPECT_EQ(s.status().message().rfind("t.asf:", 0), 0u) << n << ": " << s.status().message();
+    if (!s.ok()) {
+      EXPECT_EQ(s.status().message().rfind("t.asf:", 0), 0u) << n << ": " << s.status().message();
+    }
   }
   Result<AsfSkeleton> skeleton = ParseAsf(asf, "t.asf");
   ASSERT_TRUE(skeleton.ok());

@@ -50,17 +50,17 @@ std::vector<SentFrame> GeneratedWalkFrames(int count, int width, int height);
 struct SessionSettings {
   int width = 0, height = 0;
   double fps = 30;
-  std::optional<double> lambda;     // the server's default when absent
-  std::optional<float> threshold;   // the server's default (0.1) when absent
-  std::string filter;               // temporal filter (off, causal, offline); "" the server's default (causal)
-  std::optional<Camera> camera;     // sent as "camera" {fx, fy, cx, cy}; the server's default (60 deg) when absent
+  std::optional<double> lambda = std::nullopt;   // the server's default when absent
+  std::optional<float> threshold = std::nullopt;  // the server's default (0.1) when absent
+  std::string filter = "";   // temporal filter (off, causal, offline); "" the server's default (causal)
+  std::optional<Camera> camera = std::nullopt;   // sent as "camera" {fx, fy, cx, cy}; the server's default (60 deg) when absent
   bool refine = false;              // fit the pose to the keypoints (mocapnet/refine.h); off is the server's default
   int refine_iterations = 0;        // with refine: at most this many iterations; 0 the server's default
   bool floor = false;               // the motion upright on its floor (mocapnet/floor.h); off is the server's default
   // With refine: the segment lengths of the refinement's kinematics: "auto"
   // (estimated by the server from the whole sequence), or the factors; none: off, the server's default.
   bool estimate_proportions = false;
-  std::optional<BodyProportions> proportions;
+  std::optional<BodyProportions> proportions = std::nullopt;
 };
 
 // The request bodies. A frame of one person without a detector identity
