@@ -23,6 +23,7 @@ option(MOCAPNET_FUZZ "Build only the libFuzzer targets of fuzz/ (clang)" OFF)
 if(MOCAPNET_FUZZ)
   find_package(Eigen3 3.4 REQUIRED NO_MODULE)
   find_package(nlohmann_json 3.10 REQUIRED)
+  find_package(simdjson 3 REQUIRED)
   find_package(Threads REQUIRED)
   find_package(cppzmq REQUIRED)
   find_package(PkgConfig REQUIRED)
@@ -61,6 +62,8 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
+# The fast path of the JSON parse (core/src/json_fast_parse.h): Debian's libsimdjson-dev.
+find_package(simdjson 3 REQUIRED)
 find_package(Threads REQUIRED)
 # The network libraries of the server and client (cpp-httplib is a compiled
 # Debian library found by pkg-config; its flags must match the build).

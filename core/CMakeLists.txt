@@ -7,7 +7,7 @@ include(sources.cmake)
 add_library(mocapnet_runtime ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_runtime PUBLIC include)
 target_link_libraries(mocapnet_runtime PUBLIC mocapnet_nn mocapnet_status Eigen3::Eigen
-                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads mocapnet_ceres)
+                      nlohmann_json::nlohmann_json PRIVATE Threads::Threads mocapnet_ceres simdjson::simdjson)
 
 # Offline: dataset generation, training, evaluation (tools only).
 add_library(mocapnet_offline
@@ -58,6 +58,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/kinematics_test.cpp
     src/keypoints_test.cpp
     src/keypoint_json_test.cpp
+    src/json_fast_parse_test.cpp
     src/openpose_names_test.cpp
     src/openpose_json_test.cpp
     src/mmpose_json_test.cpp

@@ -10,6 +10,7 @@ set(MOCAPNET_RUNTIME_SOURCES
   keypoint_io.cpp
   keypoint_read.cpp
   keypoint_json.cpp
+  json_fast_parse.cpp
   openpose_names.cpp
   openpose_json.cpp
   mmpose_json.cpp

@@ -25,7 +25,7 @@ FROM debian:12-slim
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libcpp-httplib0.11 libzmq5 libhiredis0.14 libstdc++6 libgcc-s1 \
-      libceres3 libgoogle-glog0v6 \
+      libceres3 libgoogle-glog0v6 libsimdjson14 \
  && rm -rf /var/lib/apt/lists/*
 RUN groupadd --system --gid 10001 mocapnet \
  && useradd --system --uid 10001 --gid 10001 --home-dir /opt/mocapnet --shell /usr/sbin/nologin mocapnet

@@ -17,7 +17,8 @@ add_library(mocapnet_fuzz_core STATIC
   ${core}/status.cpp ${core}/mlp_bank.cpp ${core}/tensor_file.cpp ${MOCAPNET_RUNTIME_SOURCES})
 target_include_directories(mocapnet_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/core/include)
 target_compile_options(mocapnet_fuzz_core PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
-target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads mocapnet_ceres)
+target_link_libraries(mocapnet_fuzz_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads mocapnet_ceres
+                      simdjson::simdjson)
 
 # The service and its ZeroMQ message layer (no HTTP library: the fuzzer
 # calls the Service with the parsed body, as the HTTP front does).
@@ -29,7 +30,7 @@ target_include_directories(mocapnet_fuzz_server PUBLIC ${PROJECT_SOURCE_DIR}/ser
 target_compile_options(mocapnet_fuzz_server PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer-no-link)
 target_link_libraries(mocapnet_fuzz_server PUBLIC mocapnet_fuzz_core cppzmq PkgConfig::HIREDIS)
 
-set(MOCAPNET_FUZZ_TARGETS bvh openpose mmpose csv model service)
+set(MOCAPNET_FUZZ_TARGETS bvh openpose mmpose csv model service json)
 foreach(name IN LISTS MOCAPNET_FUZZ_TARGETS)
   add_executable(${name}_fuzz ${name}_fuzz.cpp)
   target_compile_options(${name}_fuzz PRIVATE ${MOCAPNET_FUZZ_COMPILE} -fsanitize=fuzzer)

@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=build-fuzz/seeds
 rm -rf "$seeds"
-mkdir -p "$seeds"/{bvh,openpose,mmpose,csv,model,service}
+mkdir -p "$seeds"/{bvh,openpose,mmpose,csv,model,service,json}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
@@ -50,6 +50,9 @@ cp "${clean[0]}" "$seeds/mmpose/openpose.json"
 printf '[]\n' > "$seeds/mmpose/no-person.json"
 # The CSV fuzzer's first byte picks the coordinates (fuzz/csv_fuzz.cpp).
 for f in "$seeds"/csv/*.csv; do { printf '\x00'; cat "$f"; } > "$f.tmp" && mv "$f.tmp" "$f"; done
+
+# JSON (the parse's fast path against nlohmann's): the JSON seeds above.
+cp "$seeds"/openpose/*.json "$seeds"/mmpose/*.json "$seeds/json/"
 
 # Model files: the model fuzzer writes its own tiny model's files, one seed per mode.
 MOCAPNET_FUZZ_WRITE_SEEDS="$seeds/model" build-fuzz/bin/model_fuzz > /dev/null 2>&1

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzes every parser of outside bytes (README.md, "Reliability"):
 #   bash scripts/fuzz.sh [SECONDS_PER_TARGET] [TARGET...]
-# Targets: bvh openpose mmpose csv model service (default: all), 300 s each by
+# Targets: bvh openpose mmpose csv model service json (default: all), 300 s each by
 # default. Builds the clang/libFuzzer/ASan/UBSan configuration in build-fuzz/
 # (and the normal build/, whose mocapnet command writes the seeds), writes
 # the seeds (scripts/fuzz-seeds.sh), then runs the targets one after the
@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 seconds=${1:-300}
 shift || true
 targets=("$@")
-((${#targets[@]})) || targets=(bvh openpose mmpose csv model service)
+((${#targets[@]})) || targets=(bvh openpose mmpose csv model service json)
 jobs=${MOCAPNET_JOBS:-2}
 
 [[ -x build/bin/mocapnet ]] || bash scripts/build.sh

@@ -17,7 +17,7 @@ cd "$(dirname "$0")/.."
 build_packages=(
   build-essential cmake pkg-config
   libeigen3-dev
-  nlohmann-json3-dev
+  nlohmann-json3-dev libsimdjson-dev
   libcpp-httplib-dev
   libzmq3-dev cppzmq-dev
   libhiredis-dev

@@ -7,7 +7,9 @@
 # estimator in process, one thread) on core 1 in the same run. Per cell:
 # frames/s, its ratio to the in-process batch-64 rate of that lambda, latency
 # p50 / p99 and p99 / p50; at concurrency 1 also the round trip (p50) minus
-# the in-process single frame, which is what the protocol costs. Each cell
+# the in-process single frame, which is what the protocol costs; and the
+# mean frames per forward pass over the cell's runs (the server's
+# mocapnet_batch_frames histogram, warm-up requests included). Each cell
 # runs REPEATS times and every column is the median of its runs. The script
 # starts the server itself (once per batching mode, on the ports below) and
 # stops it afterwards; server and bench use the same weights (the bench's
@@ -15,14 +17,16 @@
 # Usage: scripts/measure-server.sh [SECONDS_PER_RUN] [REPEATS]   (default 5, 3: 12 cells, about 3.5 minutes)
 # Environment: MEASURE_HTTP_PORT (default 18080), MEASURE_ZMQ_PORT (15555),
 #   MEASURE_BATCHING ("on"; "on off" adds the rows without batching),
-#   MEASURE_CONCURRENCY ("1 8 64"), MEASURE_WEIGHTS (fp32, bf16 or int8).
+#   MEASURE_CONCURRENCY ("1 8 64"), MEASURE_WEIGHTS (fp32, bf16 or int8),
+#   MEASURE_SERVER_FLAGS (more server options, e.g. "--batch-pacing off"),
+#   MEASURE_SERVER (the server binary, default build/bin/mocapnet-server).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-5}"
 repeats="${2:-3}"
 http_port="${MEASURE_HTTP_PORT:-18080}"
 zmq_port="${MEASURE_ZMQ_PORT:-15555}"
-server_bin=build/bin/mocapnet-server
+server_bin=${MEASURE_SERVER:-build/bin/mocapnet-server}  # another build, to compare
 client_bin=build/bin/mocapnet-client
 bench_bin=build/bin/mocapnet
 for b in "$server_bin" "$client_bin" "$bench_bin"; do [[ -x $b ]] || { echo "measure-server: build $b first" >&2; exit 1; }; done
@@ -54,7 +58,7 @@ trap stop_server EXIT
 start_server() {  # batching mode: on | off
   taskset -c "$server_core" "$server_bin" --models models --http "127.0.0.1:$http_port" \
     --zmq "tcp://127.0.0.1:$zmq_port" --batch "$1" --weights "$weights" --log-level warn \
-    --max-connections-per-client 128 &  # the load comes from one address
+    --max-connections-per-client 128 ${MEASURE_SERVER_FLAGS:-} &  # the load comes from one address
   server_pid=$!
   for _ in $(seq 1 100); do  # models load in about a second
     if "$client_bin" loadtest --server "http://127.0.0.1:$http_port" --requests 1 >/dev/null 2>&1; then return; fi
@@ -62,6 +66,14 @@ start_server() {  # batching mode: on | off
   done
   echo "measure-server: the server did not come up" >&2
   exit 1
+}
+
+# Frames and forward passes of one lambda so far (the server's batch histogram): "<frames> <passes>".
+batches() {
+  curl -sf "http://127.0.0.1:$http_port/metrics" | awk -v l="$1" '
+    index($0, "mocapnet_batch_frames_sum{lambda=\"" l "\"}") == 1 { f = $2 }
+    index($0, "mocapnet_batch_frames_count{lambda=\"" l "\"}") == 1 { n = $2 }
+    END { print f + 0, n + 0 }'
 }
 
 # One cell: the medians of `repeats` loadtest runs as "frames/s p50 p99 p99/p50 errors".
@@ -79,8 +91,8 @@ echo "In process (\`mocapnet bench\`, core $server_core, $weights weights): λ 1
   "λ 2.0 $(cut -d' ' -f2 <<<"${inprocess[2.0]}") ms, $(cut -d' ' -f3 <<<"${inprocess[2.0]}") frames/s." \
   "Load: $(uptime | sed 's/.*load average: /load average /')."
 echo
-echo "| batching | protocol | λ | concurrency | frames/s | × in-process batch 64 | p50 ms | p99 ms | p99 / p50 | p50 − in-process single frame, ms | errors |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| batching | protocol | λ | concurrency | frames/s | × in-process batch 64 | p50 ms | p99 ms | p99 / p50 | p50 − in-process single frame, ms | frames per forward pass | errors |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 for batch in ${MEASURE_BATCHING:-on}; do
   start_server "$batch"
   for protocol in http zmq; do
@@ -88,12 +100,15 @@ for batch in ${MEASURE_BATCHING:-on}; do
     for lambda in 1.0 2.0; do
       read -r _ single batch64 <<<"${inprocess[$lambda]}"
       for concurrency in ${MEASURE_CONCURRENCY:-1 8 64}; do
+        read -r frames0 passes0 < <(batches "$lambda")
         read -r fps p50 p99 spread errors < <(cell "$server" "$lambda" "$concurrency")
+        read -r frames1 passes1 < <(batches "$lambda")
         awk -v b="$batch" -v p="$protocol" -v l="$lambda" -v c="$concurrency" -v fps="$fps" -v p50="$p50" \
-            -v p99="$p99" -v s="$spread" -v e="$errors" -v single="$single" -v b64="$batch64" 'BEGIN {
+            -v p99="$p99" -v s="$spread" -v e="$errors" -v single="$single" -v b64="$batch64" \
+            -v f="$((frames1 - frames0))" -v n="$((passes1 - passes0))" 'BEGIN {
           extra = c == 1 ? sprintf("%.2f", p50 - single) : "—"
-          printf "| %s | %s | %s | %s | %d | %.2f | %.2f | %.2f | %.1f | %s | %d |\n",
-                 b, p, l, c, fps + 0.5, fps / b64, p50, p99, s, extra, e }'
+          printf "| %s | %s | %s | %s | %d | %.2f | %.2f | %.2f | %.1f | %s | %.1f | %d |\n",
+                 b, p, l, c, fps + 0.5, fps / b64, p50, p99, s, extra, (n > 0 ? f / n : 0), e }'
       done
     done
   done

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "mocapnet/keypoint_json.h"
 #include "mocapnet/proto/operations.h"
 
 #include <httplib.h>  // after every header that pulls in Eigen (resolv.h's _res macro)
@@ -30,8 +31,9 @@ Reply ReadReply(const httplib::Response& res) {
   Reply r;
   r.status = res.status;
   if (res.get_header_value("Content-Type").starts_with("application/json")) {
-    r.body = nlohmann::json::parse(res.body, nullptr, false);
-    if (r.body.is_discarded()) r.body = nlohmann::json::object();
+    // ParseJson: the fast path for small replies, and a bound on nesting.
+    Result<nlohmann::json> body = ParseJson(res.body, "reply");
+    r.body = body.ok() ? std::move(*body) : nlohmann::json::object();
   } else {
     r.body = nlohmann::json::object();
     r.text = res.body;

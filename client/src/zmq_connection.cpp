@@ -3,6 +3,8 @@
 #include <atomic>
 #include <zmq_addon.hpp>
 
+#include "mocapnet/keypoint_json.h"
+
 namespace mocapnet::client {
 
 namespace {
@@ -89,8 +91,9 @@ Exchange ZmqConnection::AwaitReply(std::uint64_t id, std::chrono::steady_clock::
     if (!(items[0].revents & ZMQ_POLLIN)) continue;
     std::vector<zmq::message_t> parts;
     if (!zmq::recv_multipart(socket_, std::back_inserter(parts), zmq::recv_flags::dontwait) || parts.empty()) continue;
-    nlohmann::json message = nlohmann::json::parse(parts.back().to_string(), nullptr, false);
-    if (!message.is_object()) continue;  // not a reply of the protocol
+    Result<nlohmann::json> parsed = ParseJson(parts.back().to_string(), "reply");  // fast for small replies; bounded nesting
+    if (!parsed.ok() || !parsed->is_object()) continue;  // not a reply of the protocol
+    nlohmann::json& message = *parsed;
     if (message.value("id", nlohmann::json()) != nlohmann::json(id)) {
       // A late reply to an earlier request that timed out. A null id is the
       // server's answer to a message it could not read: this one's.

@@ -4,10 +4,12 @@
 #include <cfloat>
 #include <cmath>
 #include <exception>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 
+#include "json_fast_parse.h"
 #include "keypoint_read.h"
 
 namespace mocapnet {
@@ -229,45 +231,78 @@ class ParseMemory {
 
 }  // namespace
 
+namespace {
+
+// The bounds of one parse, as nlohmann's parser callback: whether to keep
+// each value, and after a refusal, which bound refused.
+class ParseBounds {
+ public:
+  explicit ParseBounds(const JsonLimits& limits) : limits_(limits) {}
+
+  bool Keep(int depth, json::parse_event_t event, const json& parsed) {
+    const bool opens = event == json::parse_event_t::array_start || event == json::parse_event_t::object_start;
+    // `depth` is the number of arrays and objects around the event, so a
+    // container starting at depth kMaxJsonDepth is one level too many.
+    if (opens && depth >= kMaxJsonDepth) too_deep_ = true;
+    if (limits_.max_bytes > 0 && memory_.Add(event, parsed) > limits_.max_bytes) limit_ = JsonLimit::kBytes;
+    if (limits_.counted_field && depth == 1 && event == json::parse_event_t::key) {
+      in_counted_ = parsed.get_ref<const std::string&>() == limits_.counted_field;
+    }
+    // An element of the counted array starts at depth 2 (a scalar is a value event there).
+    const bool element = depth == 2 && (opens || event == json::parse_event_t::value);
+    if (in_counted_ && element && ++counted_ > limits_.max_counted) limit_ = JsonLimit::kCounted;
+    return !refused();
+  }
+  bool refused() const { return too_deep_ || limit_ != JsonLimit::kNone; }
+  bool too_deep() const { return too_deep_; }
+  JsonLimit limit() const { return limit_; }
+
+ private:
+  const JsonLimits& limits_;
+  bool too_deep_ = false;
+  JsonLimit limit_ = JsonLimit::kNone;
+  ParseMemory memory_;
+  size_t counted_ = 0;
+  bool in_counted_ = false;  // the last key at depth 1 was counted_field
+};
+
+}  // namespace
+
 Result<json> ParseJson(std::string_view text, const std::string& source, const JsonLimits& limits, JsonLimit* passed) {
-  bool too_deep = false;
-  JsonLimit limit = JsonLimit::kNone;
-  ParseMemory memory;
-  size_t counted = 0;
-  bool in_counted = false;  // the last key at depth 1 was counted_field
-  // `depth` is the number of arrays and objects around the event, so a
-  // container starting at depth kMaxJsonDepth is one level too many.
-  // Once a limit is passed the parse stops at once (StopParse): returning
+  if (passed) *passed = JsonLimit::kNone;
+  {
+    // The fast path; whenever it could answer otherwise than nlohmann, it
+    // gives up and nlohmann parses below, with bounds counted afresh.
+    ParseBounds bounds(limits);
+    std::optional<json> fast = json_fast_parse::Parse(
+        text, kMaxJsonDepth + 1, [&](int depth, json::parse_event_t event, json& parsed) {
+          return bounds.Keep(depth, event, parsed);
+        });
+    if (fast) return std::move(*fast);
+  }
+  ParseBounds bounds(limits);
+  // Once a bound is passed the parse stops at once (StopParse): returning
   // false for every later value would make nlohmann search the enclosing
   // array for each discarded element, quadratic in the values kept.
   struct StopParse {};
   const json::parser_callback_t keep = [&](int depth, json::parse_event_t event, json& parsed) {
-    if (too_deep || limit != JsonLimit::kNone) throw StopParse{};
-    const bool opens = event == json::parse_event_t::array_start || event == json::parse_event_t::object_start;
-    if (opens && depth >= kMaxJsonDepth) too_deep = true;
-    if (limits.max_bytes > 0 && memory.Add(event, parsed) > limits.max_bytes) limit = JsonLimit::kBytes;
-    if (limits.counted_field && depth == 1 && event == json::parse_event_t::key) {
-      in_counted = parsed.get_ref<const std::string&>() == limits.counted_field;
-    }
-    // An element of the counted array starts at depth 2 (a scalar is a value event there).
-    const bool element = depth == 2 && (opens || event == json::parse_event_t::value);
-    if (in_counted && element && ++counted > limits.max_counted) limit = JsonLimit::kCounted;
-    return !too_deep && limit == JsonLimit::kNone;
+    if (bounds.refused()) throw StopParse{};
+    return bounds.Keep(depth, event, parsed);
   };
   json doc;
   try {
     doc = json::parse(text.begin(), text.end(), keep, /*allow_exceptions=*/false);
   } catch (const StopParse&) {
   }
-  if (passed) *passed = limit;
-  if (too_deep) {
+  if (passed) *passed = bounds.limit();
+  if (bounds.too_deep()) {
     return Status::InvalidArgument(source + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
   }
-  if (limit == JsonLimit::kCounted) {
+  if (bounds.limit() == JsonLimit::kCounted) {
     return Status::ResourceExhausted(source + ": more than " + std::to_string(limits.max_counted) + " elements in \"" +
                                      limits.counted_field + "\"");
   }
-  if (limit == JsonLimit::kBytes) {
+  if (bounds.limit() == JsonLimit::kBytes) {
     return Status::ResourceExhausted(source + ": parsed, the document would take more than " +
                                      std::to_string(limits.max_bytes) + " bytes of memory");
   }

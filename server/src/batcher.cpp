@@ -33,12 +33,37 @@ void BatchingEstimator::Enqueue(Request* request) {
   if (holds_ == 0 || queued_frames_ >= options_.max_batch_frames) work_ready_.Signal();
 }
 
+bool BatchingEstimator::StartHere(size_t frames) {
+  // Only while the load is one request at a time: under a steady load the
+  // first caller after a batch would otherwise run alone and split the batch.
+  if (!queue_.empty() || running_ > 0 || holds_ > 0 || last_batch_frames_ > 1 ||
+      frames > static_cast<size_t>(kMaxFramesRunHere)) {
+    return false;
+  }
+  ++running_;
+  return true;
+}
+
+void BatchingEstimator::Finished(int frames, Clock::duration took) {
+  --running_;
+  const bool counts = frames <= options_.max_batch_frames;  // a request running alone says nothing of the load
+  last_batch_frames_ = counts ? frames : 0;
+  last_batch_time_ = counts ? took : Clock::duration{};
+}
+
 void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
                                  std::span<const int> classes) {
   if (frames.empty()) return;
   if (!options_.enabled) return EstimateHere(frames, out, classes);
-  Request request{frames, out, classes, std::chrono::steady_clock::now(), {}};
+  Request request{frames, out, classes, Clock::now(), {}};
   MutexLock lock(&mutex_);
+  if (StartHere(frames.size())) {
+    lock.Unlock();
+    EstimateHere(frames, out, classes);
+    const Clock::duration took = Clock::now() - request.arrived;
+    lock.Lock();
+    return Finished(static_cast<int>(frames.size()), took);
+  }
   Enqueue(&request);
   while (!request.done) work_done_.Wait(&mutex_);
 }
@@ -50,9 +75,17 @@ void BatchingEstimator::Submit(std::span<const Keypoints2D> frames, std::span<Po
     done();
     return;
   }
-  auto* request = new Request{frames, out, classes, std::chrono::steady_clock::now(), std::move(done)};
-  MutexLock lock(&mutex_);
-  Enqueue(request);
+  const Clock::time_point arrived = Clock::now();
+  {
+    MutexLock lock(&mutex_);
+    if (!StartHere(frames.size())) return Enqueue(new Request{frames, out, classes, arrived, std::move(done)});
+  }
+  EstimateHere(frames, out, classes);
+  {
+    MutexLock lock(&mutex_);
+    Finished(static_cast<int>(frames.size()), Clock::now() - arrived);
+  }
+  done();
 }
 
 BatchingEstimator::Hold::Hold(BatchingEstimator* batcher) : batcher_(batcher) {
@@ -90,13 +123,22 @@ void BatchingEstimator::ReturnWorkspace(std::unique_ptr<Estimator::Workspace> ws
 
 std::vector<BatchingEstimator::Request*> BatchingEstimator::TakeBatch() {
   // Wait for more frames while the batch is not full and a caller holds the
-  // batches, or the oldest request has waited less than max_wait_us.
-  const auto deadline = queue_.front()->arrived + std::chrono::microseconds(options_.max_wait_us);
+  // batches, or the oldest request has waited less than max_wait_us, or
+  // (pacing) fewer than half of the last load are waiting and the oldest has
+  // waited less than the last batch's compute time.
+  const Clock::time_point oldest = queue_.front()->arrived;
+  const auto deadline = oldest + std::chrono::microseconds(options_.max_wait_us);
+  const int paced_frames =
+      options_.pacing ? std::min(options_.max_batch_frames, (last_batch_frames_ + queued_frames_ + 1) / 2) : 0;
+  const auto paced_deadline = oldest + last_batch_time_;
   while (!stopping_ && !queue_.empty() && queued_frames_ < options_.max_batch_frames) {
-    if (std::chrono::steady_clock::now() < deadline) {
+    const Clock::time_point now = Clock::now();
+    if (now < deadline) {
       work_ready_.WaitUntil(&mutex_, deadline);
     } else if (holds_ > 0) {
       work_ready_.Wait(&mutex_);
+    } else if (queued_frames_ < paced_frames && now < paced_deadline) {
+      work_ready_.WaitUntil(&mutex_, paced_deadline);
     } else {
       break;
     }
@@ -114,11 +156,12 @@ std::vector<BatchingEstimator::Request*> BatchingEstimator::TakeBatch() {
   return batch;
 }
 
-void BatchingEstimator::RunBatch(const std::vector<Request*>& batch, BatchBuffers* b) {
+int BatchingEstimator::RunBatch(const std::vector<Request*>& batch, BatchBuffers* b) {
   if (batch.size() == 1) {
+    const int frames = static_cast<int>(batch[0]->frames.size());
     estimator_.Estimate(batch[0]->frames, batch[0]->out, &b->ws, batch[0]->classes);
-    if (on_batch_) on_batch_(static_cast<int>(batch[0]->frames.size()));
-    return;
+    if (on_batch_) on_batch_(frames);
+    return frames;
   }
   b->frames.clear();
   b->classes.clear();
@@ -135,6 +178,7 @@ void BatchingEstimator::RunBatch(const std::vector<Request*>& batch, BatchBuffer
     next += r->out.size();
   }
   if (on_batch_) on_batch_(static_cast<int>(b->frames.size()));
+  return static_cast<int>(b->frames.size());
 }
 
 void BatchingEstimator::WorkerLoop() {
@@ -145,9 +189,13 @@ void BatchingEstimator::WorkerLoop() {
     if (queue_.empty()) return;  // stopping, and nothing left to do
     std::vector<Request*> batch = TakeBatch();
     if (batch.empty()) continue;  // another worker took them while this one waited
+    ++running_;
     lock.Unlock();
-    RunBatch(batch, &buffers);
+    const Clock::time_point started = Clock::now();
+    const int frames = RunBatch(batch, &buffers);
+    const Clock::duration took = Clock::now() - started;
     lock.Lock();
+    Finished(frames, took);
     size_t submitted = 0;
     for (Request* r : batch) {
       if (r->on_done) batch[submitted++] = r;

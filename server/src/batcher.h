@@ -10,6 +10,25 @@
 // maximum waits for more only while a caller holds the batches (Hold: it is
 // about to submit more) or, if max_wait_us > 0, until max_wait_us after the
 // oldest request arrived. A request larger than the maximum runs alone.
+//
+// Pacing (BatchingOptions::pacing): a worker that runs every batch as soon
+// as it finds one splits a steady load into many small batches (on one core,
+// each batch's replies bring their callers back while the next batch runs,
+// a few at a time). So a worker that finds fewer frames waiting than half of
+// the load it last saw (the frames of the batch just finished, whose callers
+// are likely to come back, plus those waiting) waits for them, for at most
+// the last batch's compute time after the oldest waiting request arrived.
+// The load then settles into two alternating batches of about half each,
+// and the worker stays busy; a lone caller finds its request half of the
+// load and runs at once.
+//
+// A lone request runs on the caller's thread: when no forward pass is
+// running, nothing waits, no caller holds the batches and the last forward
+// pass was a lone request too (the load is one request at a time), Estimate and
+// Submit run a request of at most kMaxFramesRunHere frames themselves (with
+// a workspace from a pool), which saves two thread hand-offs (to a worker
+// and back) that at concurrency 1 are most of what the batcher adds to a
+// round trip. Submit then calls `done` before returning.
 // Results are exactly those of Estimator::Estimate on each request alone
 // (the estimator's batch and single-frame paths agree bitwise).
 //
@@ -39,6 +58,11 @@ namespace mocapnet::server {
 
 class BatchingEstimator {
  public:
+  // The most frames a caller's thread runs itself (about 3 ms at lambda 1.0
+  // on one core of the 2-core development machine: an I/O thread that
+  // submits is not held longer).
+  static constexpr int kMaxFramesRunHere = 8;
+
   // on_batch(frames) is called after every forward pass (for metrics).
   BatchingEstimator(std::shared_ptr<const PoseModel> model, BatchingOptions options,
                     std::function<void(int frames)> on_batch);
@@ -53,8 +77,8 @@ class BatchingEstimator {
   // The same without blocking: queues the frames and returns; `done` runs on
   // a compute worker once `out` is filled (frames, out and classes must stay
   // valid until then; `done` should be short: the next batch waits for it).
-  // With batching disabled (or no frames), runs on the caller's thread and
-  // calls `done` before returning.
+  // With batching disabled, no frames, or a lone request (above), runs on
+  // the caller's thread and calls `done` before returning.
   void Submit(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes,
               std::function<void()> done);
 
@@ -78,11 +102,12 @@ class BatchingEstimator {
   const Estimator& estimator() const { return estimator_; }
 
  private:
+  using Clock = std::chrono::steady_clock;
   struct Request {
     std::span<const Keypoints2D> frames;
     std::span<PoseEstimate> out;
     std::span<const int> classes;
-    std::chrono::steady_clock::time_point arrived;
+    Clock::time_point arrived;
     std::function<void()> on_done;  // Submit's (the request is then owned by the queue); Estimate's: empty
     bool done = false;  // guarded by mutex_
   };
@@ -91,6 +116,11 @@ class BatchingEstimator {
   // Runs frames on the caller's thread (batching disabled).
   void EstimateHere(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes);
   void Enqueue(Request* request) REQUIRES(mutex_);
+  // Whether a request of `frames` frames may run on its caller's thread now
+  // (a lone request); if so, counts it as running.
+  bool StartHere(size_t frames) REQUIRES(mutex_);
+  // The end of a forward pass of `frames` frames that took `took` (pacing).
+  void Finished(int frames, Clock::duration took) REQUIRES(mutex_);
   // Takes the requests of the next batch off the queue.
   std::vector<Request*> TakeBatch() REQUIRES(mutex_);
   // Buffers a worker reuses from batch to batch.
@@ -100,7 +130,8 @@ class BatchingEstimator {
     std::vector<PoseEstimate> out;
     std::vector<int> classes;
   };
-  void RunBatch(const std::vector<Request*>& batch, BatchBuffers* buffers);
+  // Returns the batch's frames.
+  int RunBatch(const std::vector<Request*>& batch, BatchBuffers* buffers);
   std::unique_ptr<Estimator::Workspace> TakeWorkspace();
   void ReturnWorkspace(std::unique_ptr<Estimator::Workspace> ws);
 
@@ -114,6 +145,12 @@ class BatchingEstimator {
   int queued_frames_ GUARDED_BY(mutex_) = 0;
   bool stopping_ GUARDED_BY(mutex_) = false;
   int holds_ GUARDED_BY(mutex_) = 0;  // Holds alive
+  int running_ GUARDED_BY(mutex_) = 0;  // forward passes running (workers' and callers')
+  // The last batch run (pacing): its frames (0 when it was larger than
+  // max_batch_frames: a request running alone says nothing of the load) and
+  // how long its forward pass took.
+  int last_batch_frames_ GUARDED_BY(mutex_) = 0;
+  Clock::duration last_batch_time_ GUARDED_BY(mutex_){};
   std::vector<std::thread> workers_;
 
   Mutex pool_mutex_;  // workspaces of the unbatched path

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <future>
 #include <mutex>
 #include <thread>
 
@@ -119,6 +120,50 @@ TEST(BatchingEstimator, RequestsSubmittedUnderAHoldShareOneForwardPass) {
   EXPECT_EQ(called_back.load(), static_cast<int>(points.size()));
   EXPECT_EQ(batches, std::vector<int>{10});
   for (size_t i = 0; i < points.size(); ++i) EXPECT_EQ(out[i].channels, expected[i].channels) << "frame " << i;
+}
+
+// One request at a time (nothing running, waiting or held) skips the hand-off
+// to a worker: it runs on its caller's thread, as the estimator alone would.
+TEST(BatchingEstimator, ALoneRequestRunsOnItsCallersThread) {
+  const std::vector<Keypoints2D> points = Points(2);
+  const Estimator reference(LoadModel());
+  Estimator::Workspace ws;
+  std::vector<PoseEstimate> expected(points.size());
+  reference.Estimate(points, expected, &ws);
+  BatchingEstimator batcher(LoadModel(), BatchingOptions{}, nullptr);
+  std::vector<PoseEstimate> out(points.size());
+  for (size_t i = 0; i < points.size(); ++i) {
+    std::thread::id ran_on;
+    batcher.Submit({&points[i], 1}, {&out[i], 1}, {}, [&] { ran_on = std::this_thread::get_id(); });
+    EXPECT_EQ(ran_on, std::this_thread::get_id()) << "request " << i << " was called back before Submit returned";
+    EXPECT_EQ(out[i].channels, expected[i].channels) << "frame " << i;
+  }
+}
+
+// Once a forward pass has batched several requests, the load is more than
+// one at a time: the next request goes to a worker, so that the first caller
+// after a batch does not run alone and split the next one.
+TEST(BatchingEstimator, AfterABatchOfSeveralTheNextRequestGoesToAWorker) {
+  const std::vector<Keypoints2D> points = Points(11);
+  std::vector<PoseEstimate> out(points.size());
+  std::vector<int> batches;
+  std::mutex m;
+  std::promise<void> first_batch;
+  BatchingEstimator batcher(LoadModel(), BatchingOptions{}, [&](int frames) {
+    std::lock_guard<std::mutex> lock(m);
+    batches.push_back(frames);
+    if (batches.size() == 1) first_batch.set_value();
+  });
+  {
+    BatchingEstimator::Hold hold(&batcher);
+    for (size_t i = 0; i < 10; ++i) batcher.Submit({&points[i], 1}, {&out[i], 1}, {}, [] {});
+  }
+  first_batch.get_future().wait();
+  std::promise<std::thread::id> ran_on;
+  batcher.Submit({&points[10], 1}, {&out[10], 1}, {}, [&] { ran_on.set_value(std::this_thread::get_id()); });
+  EXPECT_NE(ran_on.get_future().get(), std::this_thread::get_id());
+  std::lock_guard<std::mutex> lock(m);
+  EXPECT_EQ(batches, (std::vector<int>{10, 1}));
 }
 
 TEST(BatchingEstimator, WithBatchingOffSubmitCallsBackBeforeReturning) {

@@ -87,6 +87,8 @@ const OptionRow kOptions[] = {
      "frames per forward pass, at most"},
     {"--max-wait-us", "MOCAPNET_MAX_WAIT_US", 0, 1000000, nullptr, FIELD(server.batching.max_wait_us),
      "microseconds a batch waits for more requests after its oldest arrived"},
+    {"--batch-pacing", "MOCAPNET_BATCH_PACING", 0, 0, "on off", FIELD(server.batching.pacing),
+     "a batch smaller than half the recent load waits for the rest, at most one batch's time: on or off"},
     {"--compute-threads", "MOCAPNET_COMPUTE_THREADS", 1, 256, nullptr, FIELD(server.batching.workers),
      "threads running forward passes, per lambda"},
     {"--max-body", "MOCAPNET_MAX_BODY", 1024, 1 << 30, nullptr, FIELD(server.max_body_bytes),

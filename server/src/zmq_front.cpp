@@ -461,10 +461,16 @@ void ZmqFront::Run() {
     if (!accepting) continue;
     const bool readable = items[1].revents & ZMQ_POLLIN;
     if (!readable && estimates_.empty()) continue;
-    // Every estimate read in this wake-up goes to the batcher before a batch starts.
-    const std::vector<BatchingEstimator::Hold> hold = service_->HoldBatches();
     if (readable) ReadMessages();
-    StartEstimates();
+    {
+      // Every estimate read in this wake-up goes to the batcher before a
+      // batch starts; a lone one may run on this thread at once
+      // (BatchingEstimator::Submit), its reply then waiting in the outbox.
+      std::vector<BatchingEstimator::Hold> hold;
+      if (estimates_.size() > 1) hold = service_->HoldBatches();
+      StartEstimates();
+    }
+    SendReplies();
   }
   front_.close();
 }

@@ -16,7 +16,9 @@
 // reply on the compute worker and queues it back to the I/O thread (an
 // eventfd wakes its poll), which sends it. So no thread waits per estimate in
 // flight, and a batch takes every estimate read in one wake-up (the I/O
-// thread holds the batches while it reads: BatchingEstimator::Hold). At most
+// thread holds the batches while it submits them: BatchingEstimator::Hold);
+// a lone small estimate while the batcher is idle runs on the I/O thread
+// itself (BatchingEstimator::kMaxFramesRunHere frames at most). At most
 // kEstimateWindowBatches batches of frames per compute worker are in the
 // batcher at once; the rest wait in the front's queue (so that Stop() can
 // refuse them). Everything else (sessions, convert, metrics, models,

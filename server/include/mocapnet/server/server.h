@@ -41,6 +41,10 @@ struct BatchingOptions {
   bool enabled = true;
   int max_batch_frames = 64;  // frames per forward pass, at most (a larger request runs alone)
   int max_wait_us = 0;        // how long a batch waits for more requests after its oldest arrived (0: the batch follows the queue)
+  // Whether a worker that finds fewer frames waiting than half of the recent
+  // load waits for them, for at most the last batch's compute time
+  // (server/src/batcher.h, "Pacing").
+  bool pacing = true;
   int workers = DefaultComputeThreads();  // threads running forward passes, per lambda
 };
 
