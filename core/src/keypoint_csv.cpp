@@ -52,9 +52,16 @@ std::string CsvHandName(char side, int point) {
 // joints of MocapNET's BVH armature (its MocapNETInputUncompressedJointNames,
 // src/MocapNETLib/mocapnet.hpp in FORTH-ModelBasedTracker/MocapNET), read as
 // the internal format. Joints with no internal point (abdomen, chest, the
-// eyes' end sites, collars, buttocks) are ignored. MocapNET's converters
-// write OpenPose's nose into "head" (as in the older CSV above), its ankles
-// into "rfoot"/"lfoot" and its big toes into the feet's end sites.
+// eyes' end sites, collars, buttocks) are ignored. MocapNET's OpenPose
+// converter (flattenskeletonStructureToVector in
+// src/MocapNET2/MocapNETLib2/IO/jsonMocapNETHelpers.cpp) writes into "head"
+// the midpoint of the ears if both were seen, else that of the eyes if both
+// were seen, else the nose; and into "es_rfoot"/"es_lfoot" the ankles a
+// second time. So "head" is read as the nose only in a row where the two
+// eyes are not both visible, and a foot's end site as its big toe only where
+// it differs from the ankle (ApplyMocapNetConverterRules): in MocapNET's own OpenPose
+// sample (dataset/sample.csv) "head" is the eyes' midpoint and the end sites
+// are the ankles in every row.
 struct MocapNetJoint {
   std::string_view name;
   int point;
@@ -71,6 +78,21 @@ constexpr MocapNetJoint kMocapNetJointNames[] = {
 constexpr std::string_view kMocapNetHandJoints[keypoints::kHandPoints] = {
     "hand",  "thumb1", "thumb2", "es_thumb2", "index1", "index2", "es_index2", "mid1",
     "mid2",  "es_mid2", "ring1", "ring2", "es_ring2", "pinky1", "pinky2", "es_pinky2"};
+
+// The rules above on one row of internal-format (x, y, visibility)
+// triplets as read: hides "head" where both eyes are visible and a big toe
+// that sits exactly on its ankle.
+void ApplyMocapNetConverterRules(std::vector<float>* body) {
+  auto visible = [&](int p) { return (*body)[3 * p + 2] > 0.0f; };
+  auto hide = [&](int p) { std::fill_n(body->begin() + 3 * p, 3, 0.0f); };
+  if (visible(keypoints::kLEye) && visible(keypoints::kREye)) hide(keypoints::kNose);
+  for (const auto& [toe, ankle] : {std::pair{keypoints::kRBigToe, keypoints::kRAnkle},
+                                   std::pair{keypoints::kLBigToe, keypoints::kLAnkle}}) {
+    if (visible(toe) && (*body)[3 * toe] == (*body)[3 * ankle] && (*body)[3 * toe + 1] == (*body)[3 * ankle + 1]) {
+      hide(toe);
+    }
+  }
+}
 
 std::string MocapNetHandJoint(char side, int h) {
   const std::string_view joint = kMocapNetHandJoints[h];
@@ -235,7 +257,9 @@ class CsvRowReader {
     row->person.detector_id = layout_.skeleton >= 0 ? row->skeleton : -1;
     if (layout_.internal) {
       row->person.format = KeypointFormat::kInternal;
-      return Points(layout_.points.data(), keypoints::kPointCount, &row->person.body);
+      MOCAPNET_RETURN_IF_ERROR(Points(layout_.points.data(), keypoints::kPointCount, &row->person.body));
+      ApplyMocapNetConverterRules(&row->person.body);
+      return Status::Ok();
     }
     row->person.format = KeypointFormat::kBody25;
     MOCAPNET_RETURN_IF_ERROR(Points(layout_.body.data(), keypoints::kBodyPoints, &row->person.body));

@@ -334,7 +334,7 @@ TEST(MocapNet2CsvTest, ReadsJointsByNameAsTheInternalFormat) {
   const struct {
     const char* joint;
     int point;
-  } expected[] = {{"hip", keypoints::kMidHip},       {"neck", keypoints::kNeck},     {"head", keypoints::kNose},
+  } expected[] = {{"hip", keypoints::kMidHip},       {"neck", keypoints::kNeck},
                   {"lefteye", keypoints::kLEye},     {"rhand", keypoints::kRWrist},  {"lhand", keypoints::kLWrist},
                   {"rfoot", keypoints::kRAnkle},     {"es_lfoot", keypoints::kLBigToe}, {"rhip", keypoints::kRHip}};
   for (const auto& e : expected) {
@@ -344,13 +344,38 @@ TEST(MocapNet2CsvTest, ReadsJointsByNameAsTheInternalFormat) {
     EXPECT_EQ(p.body[3 * e.point + 2], 1.0f) << e.joint;
   }
   EXPECT_EQ(p.body[3 * keypoints::kLKnee + 2], 0.0f) << "zeros: not detected";
+  EXPECT_EQ(p.body[3 * keypoints::kNose + 2], 0.0f) << "both eyes seen: head is their (or the ears') midpoint";
   EXPECT_EQ(p.body[3 * keypoints::kREar + 2], 0.0f) << "no ear joint in the armature";
   for (int h = 0; h < 2 * keypoints::kHandPoints; ++h) {
     EXPECT_EQ(p.body[3 * (keypoints::kLeftHandFirst + h) + 2], 0.0f) << "no finger columns: no hands, wrists included";
   }
   Result<Keypoints2D> k = ToInternal(p, Camera::ForFrame(1000, 500));
   ASSERT_TRUE(k.ok()) << k.status().ToString();
-  EXPECT_EQ(k->VisibleCount(), 18) << "19 mapped body joints, lknee missing";
+  EXPECT_EQ(k->VisibleCount(), 17) << "19 mapped body joints, lknee missing, head not the nose";
+}
+
+TEST(MocapNet2CsvTest, HeadIsTheNoseOnlyWhenAnEyeIsMissing) {
+  // MocapNET's OpenPose converter writes the eyes' midpoint into "head" when it saw both eyes, else the nose.
+  Result<KeypointInput> input = ParseMocapNetCsv(MocapNet2Csv(kMocapNet2Body, 1, {"righteye"}), "eye.csv", {1000, 500});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  const DetectedPerson& p = input->frames[0].people[0];
+  EXPECT_NEAR(p.body[3 * keypoints::kNose], (0.1 + 0.01 * JointColumn(kMocapNet2Body, "head")) * 1000, 1e-3);
+  EXPECT_EQ(p.body[3 * keypoints::kNose + 2], 1.0f);
+  EXPECT_EQ(p.body[3 * keypoints::kREye + 2], 0.0f);
+}
+
+TEST(MocapNet2CsvTest, AFootEndSiteOnTheAnkleIsNotABigToe) {
+  // MocapNET's OpenPose converter writes each ankle twice, into "rfoot" and "es_rfoot".
+  std::string text = "2D_X_rfoot,2D_Y_rfoot,2D_vis_rfoot,2D_X_es_rfoot,2D_Y_es_rfoot,2D_vis_es_rfoot,"
+                     "2D_X_lfoot,2D_Y_lfoot,2D_vis_lfoot,2D_X_es_lfoot,2D_Y_es_lfoot,2D_vis_es_lfoot\n"
+                     "0.4,0.9,1,0.4,0.9,1,0.6,0.9,1,0.62,0.95,1\n";
+  Result<KeypointInput> input = ParseMocapNetCsv(text, "feet.csv", {1000, 1000});
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  const DetectedPerson& p = input->frames[0].people[0];
+  EXPECT_EQ(p.body[3 * keypoints::kRAnkle + 2], 1.0f);
+  EXPECT_EQ(p.body[3 * keypoints::kRBigToe + 2], 0.0f) << "the right end site is the ankle copied";
+  EXPECT_NEAR(p.body[3 * keypoints::kLBigToe], 620, 1e-3) << "the left one is a toe of its own";
+  EXPECT_EQ(p.body[3 * keypoints::kLBigToe + 2], 1.0f);
 }
 
 TEST(MocapNet2CsvTest, HandsAreOptionalPerSide) {

@@ -33,7 +33,10 @@
 //     its hand columns, or MocapNET 2's, 2D_X_<joint>,2D_Y_<joint>,
 //     2D_vis_<joint> triplets over the joints of its BVH armature (hands
 //     optional), read as the internal format (mapping in keypoint_csv.cpp,
-//     kMocapNetJointNames).
+//     kMocapNetJointNames). As MocapNET's OpenPose converter writes them,
+//     "head" is the nose only in rows where the two eyes are not both
+//     visible (else it is the eyes' or ears' midpoint: not visible), and a
+//     foot's end site is its big toe only where it differs from the ankle.
 // Coordinates: every reader returns pixels. Under Coordinates::kAuto the
 // rule of ResolveCoordinates (keypoints.h) decides, once for the whole input
 // (all files of a directory, all rows of a CSV): normalized when every x and
