@@ -21,7 +21,7 @@ namespace {
 
 constexpr int kRoot = 0;  // the hip: three position channels, then its rotation
 constexpr int kMaxLinks = 12;   // joints in the longest chain (a finger end site's: 10)
-constexpr int kMaxBlocks = 8;   // parameter blocks of a point's cost: the root position and up to 7 rotations
+constexpr int kMaxBlocks = 9;   // parameter blocks of a point's cost: the root position and up to 8 rotations (a finger's)
 constexpr double kUnboundedSpanDegrees = 350;
 constexpr double kMinDepthMm = 1;  // a point this close to the camera plane cannot be projected
 constexpr double kRadians = M_PI / 180.0;
@@ -223,6 +223,7 @@ ceres::CostFunction* PointCost(const PointResidual& r, int blocks) {
     case 5: return CostOf<5>(r);
     case 6: return CostOf<6>(r);
     case 7: return CostOf<7>(r);
+    case 8: return CostOf<8>(r);
     default: return CostOf<kMaxBlocks>(r);
   }
 }
@@ -447,6 +448,62 @@ std::string FormatChannelLimitsJson(const ChannelLimits& limits, double margin_d
   return j.dump(1) + "\n";
 }
 
+// ------------------------------------------------------------------ fingers
+
+namespace {
+
+struct FingerRange {
+  const char* bone;  // after the side letter
+  double flex_lo, flex_hi;  // Z, degrees from the fixed value, right hand
+  double spread;            // Y, +-degrees from the fixed value
+};
+constexpr FingerRange kFingerRanges[] = {
+    {"Thumb1", -40, 40, 40}, {"Thumb2", -40, 40, 0},  {"Index1", -20, 90, 20}, {"Index2", -10, 100, 0},
+    {"Mid1", -20, 90, 20},   {"Mid2", -10, 100, 0},   {"Ring1", -20, 90, 20},  {"Ring2", -10, 100, 0},
+    {"Pinky1", -20, 90, 20}, {"Pinky2", -10, 100, 0}};
+
+// Per canonical joint: its finger range, or null.
+const std::vector<const FingerRange*>& FingerRangeOfJoint() {
+  static const std::vector<const FingerRange*> table = [] {
+    const Armature& a = CanonicalArmature();
+    std::vector<const FingerRange*> t(a.joint_count(), nullptr);
+    for (const FingerRange& f : kFingerRanges) {
+      for (char side : {'r', 'l'}) t[a.FindJoint(std::string(1, side) + f.bone)] = &f;
+    }
+    return t;
+  }();
+  return table;
+}
+
+}  // namespace
+
+bool IsFingerJoint(int joint) {
+  const auto& table = FingerRangeOfJoint();
+  return joint >= 0 && joint < static_cast<int>(table.size()) && table[joint] != nullptr;
+}
+
+ChannelLimits WithFingerRanges(const ChannelLimits& training) {
+  const Armature& a = CanonicalArmature();
+  ChannelLimits out = training;
+  for (int j = 0; j < a.joint_count(); ++j) {
+    const FingerRange* f = FingerRangeOfJoint()[j];
+    if (!f) continue;
+    const bool left = a.names[j][0] == 'l';
+    for (int k = a.first_channel[j]; k < a.first_channel[j] + a.channel_counts[j]; ++k) {
+      if (training.Refined(k)) continue;
+      const double v = training.lower[k];
+      if (a.channel_types[k] == ChannelType::kZrotation) {
+        out.lower[k] = v + (left ? -f->flex_hi : f->flex_lo);
+        out.upper[k] = v + (left ? -f->flex_lo : f->flex_hi);
+      } else if (a.channel_types[k] == ChannelType::kYrotation && f->spread > 0) {
+        out.lower[k] = v - f->spread;
+        out.upper[k] = v + f->spread;
+      }
+    }
+  }
+  return out;
+}
+
 // ------------------------------------------------------------------ refiner
 
 Refiner::Refiner(const RefineOptions& options, const ChannelLimits& limits, const BodyProportions& proportions)
@@ -547,25 +604,58 @@ bool AllFinite(const double* x, int n) {
   return true;
 }
 
-// One frame's part of a problem: its blocks at x (bounds and manifolds), a
+// The prior of joint's rotation channels, pixels per degree.
+double RotationPrior(const RefineOptions& options, int joint) {
+  return options.prior * (IsFingerJoint(joint) ? kFingerPriorFactor : 1.0);
+}
+
+// One frame's part of a problem: the blocks at x (bounds and manifolds) of
+// the root position and of the refined joints a visible point depends on, a
 // reprojection residual per visible point of positive confidence, the prior
-// toward `network` and, with `previous`, the pull toward it. `fixed` gets
-// every joint's local rotation at x and must outlive the solve; `scales`,
-// if set, is the proportions' block every point's kinematics multiply by.
-// Returns the number of points added.
+// toward `network` and, with `previous`, the pull toward it. A refined joint
+// no visible point depends on is set in x to the minimum of its two priors
+// alone (without a previous frame the network's value, with one
+// (n + t q) / (1 + t), t = options.temporal, within its limits): the solve
+// would reach the same and costs less without it. `fixed` gets every joint's local rotation at x and must
+// outlive the solve; `scales`, if set, is the proportions' block every
+// point's kinematics multiply by. Returns the number of points added.
 int AddFrame(const Refiner::Chains& chains, const RefineOptions& options, const ChannelLimits& limits,
              const std::vector<Eigen::Vector3d>& offsets, const Keypoints2D& points, const Camera& camera,
              const double* network, const double* previous, double* scales, double* x,
              std::vector<Eigen::Matrix3d>* fixed, ceres::Problem* problem) {
   const Armature& a = CanonicalArmature();
+  std::vector<int> used;  // visible points of positive confidence
+  std::vector<bool> observed(a.joint_count(), false);
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (!points.visible(p) || !(PointWeight(points, p) > 0)) continue;
+    used.push_back(p);
+    for (int joint : chains.points[p].block_joints) observed[joint] = true;
+  }
+  if (used.empty()) return 0;
+  // Prior toward the network, and toward the previous frame (unwrapped to
+  // within 180 degrees of the network's angle, so a turn through +-180 is short).
+  std::array<double, canonical::kChannelCount> before{};
+  if (previous) {
+    for (int k = 0; k < canonical::kChannelCount; ++k) {
+      before[k] = IsRotation(a.channel_types[k]) ? network[k] + Wrap(previous[k] - network[k]) : previous[k];
+    }
+  }
+  for (int joint : chains.joints) {
+    if (observed[joint] || !previous || !(RotationPrior(options, joint) > 0)) continue;
+    const int first = FirstRotationChannel(joint);
+    for (int k = first; k < first + 3; ++k) {
+      if (joint != kRoot && !limits.Refined(k)) continue;
+      x[k] = (network[k] + options.temporal * before[k]) / (1 + options.temporal);
+      if (Bounded(limits, joint, k)) x[k] = std::clamp(x[k], limits.lower[k], limits.upper[k]);
+    }
+  }
   fixed->resize(a.joint_count());
   for (int j = 0; j < a.joint_count(); ++j) (*fixed)[j] = LocalRotation(a, j, x);
   problem->AddParameterBlock(x, 3);  // the root position
-  for (int joint : chains.joints) AddRotationBlock(limits, joint, x, problem);
-  int added = 0;
-  for (int p = 0; p < keypoints::kPointCount; ++p) {
-    const double w = PointWeight(points, p);
-    if (!points.visible(p) || !(w > 0)) continue;
+  for (int joint : chains.joints) {
+    if (observed[joint]) AddRotationBlock(limits, joint, x, problem);
+  }
+  for (int p : used) {
     const PointChain& chain = chains.points[p];
     std::vector<double*> blocks = {x};
     for (int joint : chain.block_joints) blocks.push_back(x + FirstRotationChannel(joint));
@@ -577,17 +667,7 @@ int AddFrame(const Refiner::Chains& chains, const RefineOptions& options, const 
     ceres::LossFunction* rho = options.loss == RefineLoss::kHuber
                                    ? static_cast<ceres::LossFunction*>(new ceres::HuberLoss(options.loss_scale))
                                    : new ceres::CauchyLoss(options.loss_scale);
-    problem->AddResidualBlock(cost, new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP), blocks);
-    ++added;
-  }
-  if (added == 0) return 0;
-  // Prior toward the network, and toward the previous frame (unwrapped to
-  // within 180 degrees of the network's angle, so a turn through +-180 is short).
-  std::array<double, canonical::kChannelCount> before{};
-  if (previous) {
-    for (int k = 0; k < canonical::kChannelCount; ++k) {
-      before[k] = IsRotation(a.channel_types[k]) ? network[k] + Wrap(previous[k] - network[k]) : previous[k];
-    }
+    problem->AddResidualBlock(cost, new ceres::ScaledLoss(rho, PointWeight(points, p), ceres::TAKE_OWNERSHIP), blocks);
   }
   const auto add_priors = [&](double* block, int first, double weight) {
     if (weight > 0) problem->AddResidualBlock(PullToward(network + first, weight), nullptr, block);
@@ -596,10 +676,11 @@ int AddFrame(const Refiner::Chains& chains, const RefineOptions& options, const 
   };
   add_priors(x, 0, options.position_prior);
   for (int joint : chains.joints) {
+    if (!observed[joint]) continue;
     const int first = FirstRotationChannel(joint);
-    add_priors(x + first, first, options.prior);
+    add_priors(x + first, first, RotationPrior(options, joint));
   }
-  return added;
+  return static_cast<int>(used.size());
 }
 
 ceres::Solver::Options SolverOptions(int iterations) {
@@ -619,6 +700,43 @@ ceres::Solver::Options SolverOptions(int iterations) {
 
 }  // namespace
 
+namespace {
+
+// Fits x (a canonical row, starting at `network`) to the keypoints through
+// `offsets` (a body of the canonical hierarchy), with root_only over the
+// root's position and rotation alone: true if the solve gave a usable,
+// finite pose of lower cost, which x then holds (unbounded channels
+// wrapped); else x is unspecified. `points_added` gets the points that took part.
+bool Fit(const Refiner::Chains& chains, const RefineOptions& options, const ChannelLimits& limits,
+         const std::vector<Eigen::Vector3d>& offsets, const Keypoints2D& points, const Camera& camera,
+         const double* network, const double* previous, double* x, int* points_added, int* iterations,
+         bool root_only) {
+  ceres::Problem::Options po;
+  po.disable_all_safety_checks = true;  // the blocks are built right here, once each
+  ceres::Problem problem(po);
+  std::vector<Eigen::Matrix3d> fixed;
+  *points_added = AddFrame(chains, options, limits, offsets, points, camera, network, previous, nullptr, x, &fixed,
+                           &problem);
+  if (*points_added == 0) return false;
+  if (root_only) {
+    for (int joint : chains.joints) {
+      double* block = x + FirstRotationChannel(joint);
+      if (joint != kRoot && problem.HasParameterBlock(block)) problem.SetParameterBlockConstant(block);
+    }
+  }
+  ceres::Solver::Summary summary;
+  ceres::Solve(SolverOptions(options.iterations), &problem, &summary);
+  if (iterations) *iterations = static_cast<int>(summary.iterations.size()) - 1;
+  if (!(summary.IsSolutionUsable() && AllFinite(x, canonical::kChannelCount) &&
+        summary.final_cost < summary.initial_cost)) {
+    return false;
+  }
+  WrapUnbounded(limits, chains.joints, x);
+  return true;
+}
+
+}  // namespace
+
 RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, const double* previous,
                             PoseEstimate* estimate) const {
   RefineStats stats;
@@ -628,27 +746,27 @@ RefineStats Refiner::Refine(const Keypoints2D& points, const Camera& camera, con
   // minimize: the solver could not even start.
   const std::optional<double> initial = MeanPixels(x.data(), points, camera, body_);
   if (!initial) return stats;
-  ceres::Problem::Options po;
-  po.disable_all_safety_checks = true;  // the blocks are built right here, once each
-  ceres::Problem problem(po);
   const std::array<double, canonical::kChannelCount> network = x;
-  std::vector<Eigen::Matrix3d> fixed;
-  stats.points = AddFrame(*chains_, options_, limits_, body_.offsets, points, camera, network.data(), previous,
-                          nullptr, x.data(), &fixed, &problem);
+  const bool fitted = Fit(*chains_, options_, limits_, body_.offsets, points, camera, network.data(), previous,
+                          x.data(), &stats.points, &stats.iterations, false);
   if (stats.points == 0) return stats;
-
-  ceres::Solver::Summary summary;
-  ceres::Solve(SolverOptions(options_.iterations), &problem, &summary);
-
   stats.initial_pixels = *initial;
-  stats.iterations = static_cast<int>(summary.iterations.size()) - 1;
-  if (summary.IsSolutionUsable() && AllFinite(x.data(), canonical::kChannelCount) &&
-      summary.final_cost < summary.initial_cost) {
-    WrapUnbounded(limits_, chains_->joints, x.data());
+  if (fitted) {
     estimate->channels = x;
     stats.refined = true;
   }
-  stats.final_pixels = MeanPixels(estimate->channels.data(), points, camera, body_).value_or(0.0);
+  if (stats.refined && !proportions_.canonical()) {
+    // The output pass: the root's position and rotation refitted through
+    // the canonical lengths the output keeps, from the pose fitted through
+    // the performer's and pulled toward it; the limbs keep their angles.
+    const std::array<double, canonical::kChannelCount> performer = estimate->channels;
+    int unused = 0;
+    if (Fit(*chains_, options_, limits_, CanonicalArmature().offsets, points, camera, performer.data(), previous,
+            x.data(), &unused, nullptr, true)) {
+      std::copy_n(x.begin(), 6, estimate->channels.begin());  // the root's position and rotation, nothing else
+    }
+  }
+  stats.final_pixels = MeanPixels(estimate->channels.data(), points, camera, CanonicalArmature()).value_or(0.0);
   return stats;
 }
 

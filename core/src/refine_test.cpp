@@ -238,6 +238,23 @@ TEST(Refine, PullsASequenceFrameTowardThePreviousRefinedFrame) {
   EXPECT_LT(RotationDistance(sequence[1], truth), RotationDistance(alone, truth));
 }
 
+TEST(Refine, AJointNoVisiblePointDependsOnSettlesBetweenTheNetworkAndThePreviousFrame) {
+  const PoseEstimate truth = TruePose();
+  Keypoints2D seen = Project(truth);
+  for (int p : {keypoints::kNose, keypoints::kREye, keypoints::kLEye, keypoints::kREar, keypoints::kLEar}) seen.Hide(p);
+  const int head = Channel("head", ChannelType::kYrotation);
+  PoseEstimate network = Perturbed(truth), previous = truth;
+  network.channels[head] = 10;
+  previous.channels[head] = 40;
+  RefineOptions o;
+  o.temporal = 3;
+  PoseEstimate alone = network, in_sequence = network;
+  MakeRefiner(o)->Refine(seen, kCamera, nullptr, &alone);
+  MakeRefiner(o)->Refine(seen, kCamera, previous.channels.data(), &in_sequence);
+  EXPECT_EQ(alone.channels[head], 10) << "nothing pulls it away from the network";
+  EXPECT_NEAR(in_sequence.channels[head], (10 + 3 * 40) / 4.0, 1e-9) << "(n + t q) / (1 + t)";
+}
+
 TEST(Refine, FallsBackToTheNetworksPoseWhenTheSolverCannotStart) {
   const PoseEstimate truth = TruePose();
   PoseEstimate behind = Perturbed(truth);
@@ -269,6 +286,45 @@ TEST(Refine, CauchyLossFitsToo) {
   const RefineStats s = MakeRefiner(o)->Refine(Project(TruePose()), kCamera, nullptr, &e);
   EXPECT_TRUE(s.refined);
   EXPECT_LT(s.final_pixels, 0.25 * s.initial_pixels);
+}
+
+TEST(RefineFingers, FingerRangesOpenOnlyTheFixedFingerChannels) {
+  ChannelLimits training = BodyLimits();
+  const int index_flex = Channel("rIndex1", ChannelType::kZrotation), left_flex = Channel("lIndex1", ChannelType::kZrotation);
+  training.lower[index_flex] = training.upper[index_flex] = 5;  // fixed at 5 degrees
+  training.lower[left_flex] = training.upper[left_flex] = -5;
+  const int varying = Channel("rMid1", ChannelType::kZrotation);
+  training.lower[varying] = -3, training.upper[varying] = 3;  // a training set that moves this finger
+  const ChannelLimits open = WithFingerRanges(training);
+  EXPECT_EQ(open.lower[index_flex], 5 - 20);
+  EXPECT_EQ(open.upper[index_flex], 5 + 90) << "right hand: flexion is +Z";
+  EXPECT_EQ(open.lower[left_flex], -5 - 90) << "left hand: mirrored";
+  EXPECT_EQ(open.upper[left_flex], -5 + 20);
+  EXPECT_EQ(open.lower[varying], -3);
+  EXPECT_EQ(open.upper[varying], 3);
+  EXPECT_FALSE(open.Refined(Channel("rIndex1", ChannelType::kXrotation))) << "no twist";
+  EXPECT_FALSE(open.Refined(Channel("rIndex2", ChannelType::kYrotation))) << "the middle bone is a hinge";
+  EXPECT_TRUE(open.Refined(Channel("rIndex1", ChannelType::kYrotation))) << "the base spreads";
+  for (int k = 0; k < canonical::kChannelCount; ++k) {
+    if (!IsFingerJoint(CanonicalArmature().channel_joints[k])) {
+      EXPECT_EQ(open.lower[k], training.lower[k]);
+      EXPECT_EQ(open.upper[k], training.upper[k]);
+    }
+  }
+  EXPECT_TRUE(IsFingerJoint(CanonicalArmature().FindJoint("lPinky2")));
+  EXPECT_FALSE(IsFingerJoint(CanonicalArmature().FindJoint("lHand")));
+}
+
+TEST(RefineFingers, BendsTheFingersTowardTheHandKeypoints) {
+  PoseEstimate truth = TruePose();
+  for (const char* finger : {"rIndex1", "rIndex2", "rMid1", "rMid2"}) truth.channels[Channel(finger, ChannelType::kZrotation)] = 50;
+  const Keypoints2D seen = Project(truth);
+  PoseEstimate fixed_fingers = TruePose(), bending = TruePose();  // the network: body right, fingers straight
+  const RefineStats fixed = MakeRefiner({}, BodyLimits())->Refine(seen, kCamera, nullptr, &fixed_fingers);
+  const RefineStats bent = MakeRefiner({}, WithFingerRanges(BodyLimits()))->Refine(seen, kCamera, nullptr, &bending);
+  EXPECT_EQ(fixed_fingers.channels[Channel("rIndex1", ChannelType::kZrotation)], 0) << "fixed without finger ranges";
+  EXPECT_GT(bending.channels[Channel("rIndex1", ChannelType::kZrotation)], 25);
+  EXPECT_LT(bent.final_pixels, 0.5 * fixed.final_pixels);
 }
 
 TEST(RefineOptions, RejectsBadValuesNamingTheField) {
@@ -376,7 +432,21 @@ PoseEstimate VariedPose(int i) {
   return e;
 }
 
-TEST(RefineProportions, AFitThroughThePerformersLengthsReprojectsBetterAndStaysOnTheCanonicalArmature) {
+// Mean distance (mm) of the canonical armature's joints under a's and b's
+// channels with the root's position and rotation zeroed: the pose alone,
+// as MPJPE-PA's alignment compares it.
+double PoseDistance(const PoseEstimate& a, const PoseEstimate& b) {
+  std::array<double, canonical::kChannelCount> ra = a.channels, rb = b.channels;
+  for (int k = 0; k < 6; ++k) ra[k] = rb[k] = 0;
+  JointTransforms ta, tb;
+  ForwardKinematics(CanonicalArmature(), ra.data(), &ta);
+  ForwardKinematics(CanonicalArmature(), rb.data(), &tb);
+  double sum = 0;
+  for (size_t j = 0; j < ta.positions.size(); ++j) sum += (ta.positions[j] - tb.positions[j]).norm();
+  return sum / ta.positions.size();
+}
+
+TEST(RefineProportions, AFitThroughThePerformersLengthsBringsTheLimbAnglesCloserToTheTruth) {
   const BodyProportions body = LongLegsShortArms();
   const PoseEstimate truth = TruePose();
   const Keypoints2D seen = Project(truth, ScaledArmature(body));
@@ -385,12 +455,28 @@ TEST(RefineProportions, AFitThroughThePerformersLengthsReprojectsBetterAndStaysO
   ASSERT_TRUE(performer.ok()) << performer.status().message();
   EXPECT_EQ((*performer)->proportions().factors, body.factors);
   PoseEstimate a = Perturbed(truth), b = a;
-  const RefineStats through_canonical = canonical->Refine(seen, kCamera, nullptr, &a);
+  canonical->Refine(seen, kCamera, nullptr, &a);
   const RefineStats through_performer = (*performer)->Refine(seen, kCamera, nullptr, &b);
-  EXPECT_LT(through_performer.final_pixels, 0.5 * through_canonical.final_pixels);
-  EXPECT_NEAR(through_performer.final_pixels, ReprojectionPixels(b.channels.data(), seen, kCamera, ScaledArmature(body)),
-              1e-9);
-  EXPECT_LT(RotationDistance(b, truth), RotationDistance(a, truth)) << "the angles come closer to the truth";
+  EXPECT_TRUE(through_performer.refined);
+  EXPECT_NEAR(through_performer.final_pixels, ReprojectionPixels(b.channels.data(), seen, kCamera), 1e-9)
+      << "what the output shows, on the canonical armature";
+  EXPECT_LT(PoseDistance(b, truth), PoseDistance(a, truth)) << "the angles come closer to the truth";
+}
+
+TEST(RefineProportions, TheOutputPassPlacesTheCanonicalArmatureOverThePerformersKeypoints) {
+  BodyProportions big;
+  big.factors.fill(1.15);  // a bigger performer: the first fit puts the root further off than the armature needs
+  const PoseEstimate truth = TruePose();
+  const Keypoints2D seen = Project(truth, ScaledArmature(big));
+  const auto performer = *MakeRefiner()->WithProportions(big);
+  PoseEstimate e = Perturbed(truth);
+  const RefineStats s = performer->Refine(seen, kCamera, nullptr, &e);
+  ASSERT_TRUE(s.refined);
+  // The truth's own placement shows the smaller canonical armature off the keypoints.
+  const double truth_on_canonical = ReprojectionPixels(truth.channels.data(), seen, kCamera);
+  EXPECT_GT(truth_on_canonical, 15.0);
+  EXPECT_LT(s.final_pixels, 0.5 * truth_on_canonical);
+  EXPECT_LT(e.channels[2], truth.channels[2] - 200) << "the canonical armature comes nearer";
 }
 
 TEST(RefineProportions, EstimatesThePerformersSegmentsFromASequence) {

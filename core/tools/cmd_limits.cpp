@@ -37,8 +37,9 @@ ChannelLimits RangesOf(const MotionMatrix& poses, double margin) {
 int RunLimits(const std::vector<std::string>& argv) {
   Args args("mocapnet limits (--data ROOT [--split LIST] | --bvh FILES) -o OUT.json [options]",
             "Writes the range of every canonical rotation channel over the training motion, widened by\n"
-            "--margin degrees (channels that never vary stay fixed): the bounds the refinement keeps each\n"
-            "channel in (models/channel-limits.json; mocapnet/refine.h).");
+            "--margin degrees (channels that never vary stay fixed, but for the fingers' bending ranges of\n"
+            "WithFingerRanges): the bounds the refinement keeps each channel in (models/channel-limits.json;\n"
+            "mocapnet/refine.h).");
   AddMotionOptions(&args, "train");
   args.Option("--margin", 1, "5", "degrees added on each side of a varying channel's range")
       .Option("-o", 1, "", "output JSON file");
@@ -53,7 +54,7 @@ int RunLimits(const std::vector<std::string>& argv) {
                              std::to_string(motion->clip_names.size()) + " files (" +
                              (args.Has("--data") ? args.Get("--split") + " " + args.Get("--which") : "--bvh") +
                              ", stride " + args.Get("--stride") + ")";
-  const ChannelLimits limits = RangesOf(motion->poses, *margin);
+  const ChannelLimits limits = WithFingerRanges(RangesOf(motion->poses, *margin));
   std::ofstream out(args.Get("-o"), std::ios::binary);
   out << FormatChannelLimitsJson(limits, *margin, source);
   if (!out) return Fail("limits", Status::Internal(args.Get("-o") + ": cannot write"));

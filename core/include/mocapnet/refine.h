@@ -3,7 +3,8 @@
 //
 // Per estimated frame (result kOk), Ceres Solver (Levenberg-Marquardt,
 // automatic derivatives) minimizes over the root position and the rotation
-// channels that vary in the training motion (ChannelLimits):
+// channels its ChannelLimits let vary (the training motion's, and the
+// fingers' with WithFingerRanges):
 //
 //   sum over visible points p of  c_p * rho(|pi(P_p(x)) - k_p|^2)      reprojection
 //   + sum over refined channels i of (w_i (x_i - n_i))^2                prior
@@ -18,7 +19,8 @@
 // the confidence threshold, take no part), rho the Huber or Cauchy loss of scale loss_scale pixels,
 // n the network's channels, q the previous refined frame's (angles unwrapped
 // to within 180 degrees of n), w_i = prior pixels per degree for rotations
-// and position_prior pixels per mm for the root position. Every refined
+// (kFingerPriorFactor times that for the fingers) and position_prior pixels
+// per mm for the root position. Every refined
 // rotation channel stays within its limits; a channel whose limits span
 // 350 degrees or more (and the root's rotation, which the training
 // generator draws freely) is unbounded and wrapped to (-180, 180] after.
@@ -36,8 +38,24 @@
 // Proportions: a Refiner made with BodyProportions (proportions.h) fits
 // through the canonical armature with those segment lengths (the
 // performer's), while the channels it writes stay those of the canonical
-// armature: the output BVH keeps the canonical offsets. The proportions are
-// given by the user or estimated from a sequence (EstimateProportions).
+// armature: the output BVH keeps the canonical offsets. The root placed
+// for the performer's body (a bigger body further away) misplaces the
+// canonical one in the image, so a second fit follows, the output pass:
+// only the root's position and rotation, through the canonical lengths,
+// with the same loss, iterations and previous frame and the prior toward the
+// first fit's root. The limbs keep the angles fitted through the
+// performer's lengths (so MPJPE-PA, which aligns position, rotation and
+// scale away, is that of the first fit); the frame keeps the first fit if
+// the second does not lower its cost. The proportions are given by the
+// user or estimated from a sequence (EstimateProportions).
+//
+// Fingers: with limits that let them vary (WithFingerRanges), the finger
+// channels are refined like the body's, their prior kFingerPriorFactor
+// times the body's. A refined joint that no visible point depends on (the
+// fingers of a hand without points, the head without face points) is not
+// part of the solve: it keeps the network's value, or in a sequence the
+// minimum of its two pulls, (n + temporal q) / (1 + temporal), within its
+// limits.
 //
 // Thread safety: RefineOptions, ChannelLimits and the free functions are
 // plain values and pure functions; a Refiner is immutable after Create and
@@ -103,6 +121,29 @@ struct ChannelLimits {
   bool Refined(int channel) const { return upper[channel] > lower[channel]; }
 };
 
+// The fingers (rThumb1 ... lPinky2: two bones per finger, armature.h). The
+// training motion holds every finger at one pose (CMU's capture has no
+// fingers; the networks never estimate them), so their channels come out
+// fixed from the training ranges. WithFingerRanges opens each finger
+// channel that `training` holds fixed to a range around its fixed value,
+// so the refinement can bend the fingers to the hand keypoints: in the
+// armature's rest pose the palms face down and a finger bends toward the
+// palm about its Z axis (positive on the right hand, negative on the left)
+// and spreads about Y; X (twist) stays fixed. Per bone, degrees from the
+// fixed value, for the right hand (the left's Z range is mirrored):
+//   finger base (Index1, Mid1, Ring1, Pinky1): Z -20 .. +90, Y -20 .. +20
+//   finger middle (Index2, ...):               Z -10 .. +100
+//   thumb base (Thumb1):                       Z -40 .. +40, Y -40 .. +40
+//   thumb middle (Thumb2):                     Z -40 .. +40
+// Channels `training` already lets vary keep their ranges.
+bool IsFingerJoint(int joint);
+ChannelLimits WithFingerRanges(const ChannelLimits& training);
+// The finger channels' prior is RefineOptions::prior times this: a degree
+// of a finger moves its points about a twentieth of what a degree of the
+// upper arm moves the hand, so at the body's prior the fingers would hardly
+// follow their keypoints (models/README.md, "MocapNET's real sample").
+inline constexpr double kFingerPriorFactor = 0.1;
+
 // The file `mocapnet limits` writes (JSON: format "mocapnet-channel-limits",
 // version 1, margin_degrees, source, and "channels": one {name, lower,
 // upper} per canonical rotation channel, named as Armature::ChannelName).
@@ -112,7 +153,9 @@ Result<ChannelLimits> ReadChannelLimits(const std::string& path);
 std::string FormatChannelLimitsJson(const ChannelLimits& limits, double margin_degrees, const std::string& source);
 
 // How one frame went. Reprojection errors are the mean pixel distance over
-// the points that took part (0 when none did), through the refiner's body.
+// the points that took part (0 when none did): initial through the
+// refiner's body, final through the canonical armature (what the output
+// shows; the same body unless the refiner has proportions).
 struct RefineStats {
   bool refined = false;     // the refined pose was kept
   int points = 0;           // visible points that took part
