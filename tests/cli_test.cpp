@@ -580,7 +580,18 @@ TEST_F(Cli, ConvertReportsHowFarItsMotionProjectsFromTheKeypoints) {
       EXPECT_EQ(frames, 30) << group;
       if (group == "all") all_raw = raw, all_fitted = fitted;
     }
-    EXPECT_EQ(groups, (std::vector<std::string>{"torso", "elbows", "hands", "knees", "feet", "all"}));
+    EXPECT_EQ(groups, (std::vector<std::string>{"torso", "elbows", "hands", "knees", "feet", "all", "body", "fingers"}));
+    // Then a line per visible point: its distances and mean offset.
+    in.clear();
+    int point_lines = 0;
+    bool neck = false;
+    while (std::getline(in, line)) {
+      if (line.rfind("point ", 0) != 0 || line.rfind("point name", 0) == 0) continue;
+      ++point_lines;
+      neck = neck || line.rfind("point neck ", 0) == 0;
+    }
+    EXPECT_GT(point_lines, 10);
+    EXPECT_TRUE(neck);
     return std::pair<double, double>(all_raw, all_fitted);
   };
   const auto [raw_off, fitted_off] = report("off");

@@ -130,7 +130,7 @@ Reprojection MeasureMotion(const SequenceMotion& sequence, const PersonFrames& p
   return mean.Mean();
 }
 
-// The table --reprojection writes: per group, percent of the torso length.
+// The table --reprojection writes: per group, then per point, percent of the torso length.
 std::string FormatReprojection(const Reprojection& r, int frames, size_t total) {
   std::string out = "# mocapnet convert --reprojection: mean distance of the projected skeleton from the keypoints,\n"
                     "# percent of the keypoints' torso length (neck to midhip); raw, and after the best 2D similarity\n"
@@ -140,6 +140,17 @@ std::string FormatReprojection(const Reprojection& r, int frames, size_t total) 
     char line[96];
     std::snprintf(line, sizeof line, "%s %.2f %.2f %d\n", std::string(ReprojectionGroupName(g)).c_str(),
                   100 * r.raw[g], 100 * r.fitted[g], r.count[g]);
+    out += line;
+  }
+  out += "# per point: raw_percent fitted_percent and the mean offset of the projection from the keypoint\n"
+         "# (dx right, dy down), percent of the torso length\n"
+         "point name raw_percent fitted_percent dx_percent dy_percent frames\n";
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (r.point_count[p] == 0) continue;
+    char line[160];
+    std::snprintf(line, sizeof line, "point %s %.2f %.2f %.2f %.2f %d\n", std::string(keypoints::PointName(p)).c_str(),
+                  100 * r.point_raw[p], 100 * r.point_fitted[p], 100 * r.point_dx[p], 100 * r.point_dy[p],
+                  r.point_count[p]);
     out += line;
   }
   return out;

@@ -32,7 +32,7 @@ Eigen::Vector2d Pixel(const Keypoints2D& points, const Camera& camera, int p) {
 }  // namespace
 
 std::string_view ReprojectionGroupName(int group) {
-  static constexpr std::string_view kNames[] = {"torso", "elbows", "hands", "knees", "feet", "all"};
+  static constexpr std::string_view kNames[] = {"torso", "elbows", "hands", "knees", "feet", "all", "body", "fingers"};
   return group >= 0 && group < kReprojectionGroups ? kNames[group] : "?";
 }
 
@@ -67,9 +67,17 @@ bool MeasureReprojection(const double* canonical_row, const Keypoints2D& points,
   const Eigen::Matrix2Xd fitted = (fit.topLeftCorner<2, 2>() * projected).colwise() + fit.topRightCorner<2, 1>();
   Reprojection r;
   for (size_t i = 0; i < visible.size(); ++i) {
+    const int p = visible[i];
     const double raw = (projected.col(i) - seen.col(i)).norm() / torso;
     const double after = (fitted.col(i) - seen.col(i)).norm() / torso;
-    for (int g : {GroupOf(visible[i]), static_cast<int>(kReprojectAll)}) {
+    r.point_raw[p] = raw;
+    r.point_fitted[p] = after;
+    r.point_dx[p] = (projected(0, i) - seen(0, i)) / torso;
+    r.point_dy[p] = (projected(1, i) - seen(1, i)) / torso;
+    r.point_count[p] = 1;
+    const bool wrist = p == kLeftHandFirst || p == kRightHandFirst;
+    const int part = p < kBodyPoints ? kReprojectBody : wrist ? -1 : kReprojectFingers;
+    for (int g : {GroupOf(p), static_cast<int>(kReprojectAll), part}) {
       if (g < 0) continue;
       r.raw[g] += raw;
       r.fitted[g] += after;
@@ -87,6 +95,14 @@ bool MeasureReprojection(const double* canonical_row, const Keypoints2D& points,
 
 void ReprojectionMean::Add(const Reprojection& frame) {
   ++frames_;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (frame.point_count[p] == 0) continue;
+    sum_.point_raw[p] += frame.point_raw[p];
+    sum_.point_fitted[p] += frame.point_fitted[p];
+    sum_.point_dx[p] += frame.point_dx[p];
+    sum_.point_dy[p] += frame.point_dy[p];
+    ++sum_.point_count[p];
+  }
   for (int g = 0; g < kReprojectionGroups; ++g) {
     if (frame.count[g] == 0) continue;
     sum_.raw[g] += frame.raw[g];
@@ -97,6 +113,10 @@ void ReprojectionMean::Add(const Reprojection& frame) {
 
 Reprojection ReprojectionMean::Mean() const {
   Reprojection m = sum_;
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    if (m.point_count[p] == 0) continue;
+    for (auto* v : {&m.point_raw, &m.point_fitted, &m.point_dx, &m.point_dy}) (*v)[p] /= m.point_count[p];
+  }
   for (int g = 0; g < kReprojectionGroups; ++g) {
     if (m.count[g] == 0) continue;
     m.raw[g] /= m.count[g];

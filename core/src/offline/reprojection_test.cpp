@@ -67,6 +67,37 @@ TEST(Reprojection, KeypointsShiftedByAKnownOffsetGiveThatOffsetOverTheTorsoRawAn
   }
 }
 
+TEST(Reprojection, EachPointKeepsItsSignedOffset) {
+  const auto row = Pose();
+  const Keypoints2D shifted = Seen(row, kCamera, [](Eigen::Vector2d p) -> Eigen::Vector2d { return p + Eigen::Vector2d(6, 8); });
+  Reprojection r;
+  ASSERT_TRUE(MeasureReprojection(row.data(), shifted, kCamera, &r));
+  const double torso = TorsoPixels(shifted, kCamera);
+  for (int p = 0; p < keypoints::kPointCount; ++p) {
+    EXPECT_EQ(r.point_count[p], 1);
+    EXPECT_NEAR(r.point_dx[p], -6 / torso, 1e-4) << "the projection sits left of the keypoint";
+    EXPECT_NEAR(r.point_dy[p], -8 / torso, 1e-4) << "and above it";
+    EXPECT_NEAR(r.point_raw[p], 10 / torso, 1e-4);
+  }
+}
+
+TEST(Reprojection, TheFingersAreTheHandPointsButTheWrists) {
+  const auto row = Pose();
+  // Only the fingers moved, 10 px each: the body group sees nothing of it.
+  Keypoints2D seen = Seen(row, kCamera, [](Eigen::Vector2d p) -> Eigen::Vector2d { return p; });
+  const Keypoints2D moved = Seen(row, kCamera, [](Eigen::Vector2d p) -> Eigen::Vector2d { return p + Eigen::Vector2d(0, 10); });
+  for (int p = keypoints::kBodyPoints; p < keypoints::kPointCount; ++p) {
+    if (p != keypoints::kLeftHandFirst && p != keypoints::kRightHandFirst) seen.Set(p, moved.u(p), moved.v(p));
+  }
+  Reprojection r;
+  ASSERT_TRUE(MeasureReprojection(row.data(), seen, kCamera, &r));
+  EXPECT_EQ(r.count[kReprojectFingers], 2 * (keypoints::kHandPoints - 1));
+  EXPECT_EQ(r.count[kReprojectBody], keypoints::kBodyPoints);
+  EXPECT_NEAR(r.raw[kReprojectBody], 0, 1e-6);
+  EXPECT_NEAR(r.raw[kReprojectFingers], 10 / TorsoPixels(seen, kCamera), 1e-4);
+  EXPECT_EQ(ReprojectionGroupName(kReprojectFingers), "fingers");
+}
+
 TEST(Reprojection, TheSimilarityFitRemovesAPureScaleRotationAndShift) {
   const auto row = Pose();
   const Eigen::Rotation2Dd turn(0.2);

@@ -17,7 +17,10 @@
 //
 // Groups (means over the frame's visible points of each): torso = neck,
 // shoulders, midhip and hips; elbows; hands = wrists; knees; feet = ankles;
-// all = every visible point (head, toes and hand points included).
+// all = every visible point (head, toes and hand points included); body =
+// the body points (0-24); fingers = the hand points but the wrists (what a
+// hand adds to the body's). Per point, too: the mean distances and the mean
+// signed offset of the projection from the keypoint (x right, y down).
 // A frame is measured only when neck and midhip are visible and apart
 // (T > 1 px), at least 3 body points are visible and every visible point of the
 // pose is in front of the camera.
@@ -37,8 +40,8 @@
 namespace mocapnet {
 
 enum ReprojectionGroup : int { kReprojectTorso, kReprojectElbows, kReprojectHands, kReprojectKnees, kReprojectFeet,
-                               kReprojectAll, kReprojectionGroups };
-// "torso", "elbows", "hands", "knees", "feet", "all".
+                               kReprojectAll, kReprojectBody, kReprojectFingers, kReprojectionGroups };
+// "torso", "elbows", "hands", "knees", "feet", "all", "body", "fingers".
 std::string_view ReprojectionGroupName(int group);
 
 // One frame, or the mean over frames: fractions of the torso length per
@@ -46,6 +49,10 @@ std::string_view ReprojectionGroupName(int group);
 struct Reprojection {
   std::array<double, kReprojectionGroups> raw{}, fitted{};
   std::array<int, kReprojectionGroups> count{};  // frames (a mean) or points (one frame) in each group
+  // Per internal point: distances, signed raw offset (projection - keypoint), and
+  // the frames it was visible in (0 or 1 for one frame).
+  std::array<double, keypoints::kPointCount> point_raw{}, point_fitted{}, point_dx{}, point_dy{};
+  std::array<int, keypoints::kPointCount> point_count{};
 };
 
 // Whether the frame could be measured (see above); `out` is set only then.
