@@ -9,7 +9,10 @@
 # p50 / p99 and p99 / p50; at concurrency 1 also the round trip (p50) minus
 # the in-process single frame, which is what the protocol costs; and the
 # mean frames per forward pass over the cell's runs (the server's
-# mocapnet_batch_frames histogram, warm-up requests included). Each cell
+# mocapnet_batch_frames histogram, warm-up requests included) and the
+# server's CPU time (user + system, /proc/PID/stat) per request over the
+# cell's runs, which the other load on the machine changes far less than
+# frames/s. Each cell
 # runs REPEATS times and every column is the median of its runs. The script
 # starts the server itself (once per batching mode, on the ports below) and
 # stops it afterwards; server and bench use the same weights (the bench's
@@ -83,16 +86,20 @@ cell() {  # server URL, lambda, concurrency
       --frames-per-request 1 --lambda "$2" --timeout-ms 30000 --json || true
   done | jq -rs 'def median: sort | .[length / 2 | floor];
     [(map(.frames_per_second) | median), (map(.latency_ms.p50) | median), (map(.latency_ms.p99) | median),
-     (map(.latency_ms.p99 / .latency_ms.p50) | median), (map(.requests - .succeeded) | add)] | @tsv'
+     (map(.latency_ms.p99 / .latency_ms.p50) | median), (map(.requests - .succeeded) | add), (map(.requests) | add)] | @tsv'
 }
+
+# The server's CPU time so far (user + system), in clock ticks.
+server_ticks() { awk '{ print $14 + $15 }' "/proc/$server_pid/stat"; }
+ticks_per_second=$(getconf CLK_TCK)
 
 echo "In process (\`mocapnet bench\`, core $server_core, $weights weights): λ 1.0 single frame" \
   "$(cut -d' ' -f2 <<<"${inprocess[1.0]}") ms, batch 64 $(cut -d' ' -f3 <<<"${inprocess[1.0]}") frames/s;" \
   "λ 2.0 $(cut -d' ' -f2 <<<"${inprocess[2.0]}") ms, $(cut -d' ' -f3 <<<"${inprocess[2.0]}") frames/s." \
   "Load: $(uptime | sed 's/.*load average: /load average /')."
 echo
-echo "| batching | protocol | λ | concurrency | frames/s | × in-process batch 64 | p50 ms | p99 ms | p99 / p50 | p50 − in-process single frame, ms | frames per forward pass | errors |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| batching | protocol | λ | concurrency | frames/s | × in-process batch 64 | p50 ms | p99 ms | p99 / p50 | p50 − in-process single frame, ms | frames per forward pass | server CPU µs per request | errors |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
 for batch in ${MEASURE_BATCHING:-on}; do
   start_server "$batch"
   for protocol in http zmq; do
@@ -101,14 +108,18 @@ for batch in ${MEASURE_BATCHING:-on}; do
       read -r _ single batch64 <<<"${inprocess[$lambda]}"
       for concurrency in ${MEASURE_CONCURRENCY:-1 8 64}; do
         read -r frames0 passes0 < <(batches "$lambda")
-        read -r fps p50 p99 spread errors < <(cell "$server" "$lambda" "$concurrency")
+        ticks0=$(server_ticks)
+        read -r fps p50 p99 spread errors requests < <(cell "$server" "$lambda" "$concurrency")
+        ticks1=$(server_ticks)
         read -r frames1 passes1 < <(batches "$lambda")
         awk -v b="$batch" -v p="$protocol" -v l="$lambda" -v c="$concurrency" -v fps="$fps" -v p50="$p50" \
             -v p99="$p99" -v s="$spread" -v e="$errors" -v single="$single" -v b64="$batch64" \
-            -v f="$((frames1 - frames0))" -v n="$((passes1 - passes0))" 'BEGIN {
+            -v f="$((frames1 - frames0))" -v n="$((passes1 - passes0))" -v t="$((ticks1 - ticks0))" \
+            -v hz="$ticks_per_second" -v r="$requests" 'BEGIN {
           extra = c == 1 ? sprintf("%.2f", p50 - single) : "—"
-          printf "| %s | %s | %s | %s | %d | %.2f | %.2f | %.2f | %.1f | %s | %.1f | %d |\n",
-                 b, p, l, c, fps + 0.5, fps / b64, p50, p99, s, extra, (n > 0 ? f / n : 0), e }'
+          printf "| %s | %s | %s | %s | %d | %.2f | %.2f | %.2f | %.1f | %s | %.1f | %.0f | %d |\n",
+                 b, p, l, c, fps + 0.5, fps / b64, p50, p99, s, extra, (n > 0 ? f / n : 0),
+                 (r > 0 ? t / hz * 1e6 / r : 0), e }'
       done
     done
   done

@@ -41,6 +41,13 @@ after(async () => {
 
 const state = () => page.evaluate(() => window.mocapnetViewer.state());
 const joints = () => page.evaluate(() => window.mocapnetViewer.jointPositions());
+// The joints at frame `index`: seeking and reading in one task of the page,
+// so that playback (which goes on after a seek) cannot move to another frame
+// between the two.
+const jointsAt = (index) => page.evaluate((i) => {
+  window.mocapnetViewer.seek(i);
+  return window.mocapnetViewer.jointPositions();
+}, index);
 
 test('the page loads with no console errors and no request to another host', async () => {
   assert.equal(await page.title(), 'mocapnet viewer');
@@ -98,10 +105,8 @@ test('a dropped folder of OpenPose files converts through /v1/bvh and plays', as
   const shown = (await state()).frame;
   await page.waitForFunction((f) => window.mocapnetViewer.state().frame !== f, shown, kWait);
   // Scrubbing to two frames shows two poses.
-  await page.evaluate(() => window.mocapnetViewer.seek(5));
-  const at5 = await joints();
-  await page.evaluate(() => window.mocapnetViewer.seek(25));
-  const at25 = await joints();
+  const at5 = await jointsAt(5);
+  const at25 = await jointsAt(25);
   assert.notDeepEqual(at5, at25);
   assert.deepEqual(problems, []);
 });
@@ -132,8 +137,7 @@ test("a dropped MocapNET CSV converts and plays; a dropped BVH plays as it is", 
   assert.equal(fromBvh.mode, 'file', fromBvh.status);
   assert.equal(fromBvh.frames, 13);
   // Frame 1's root stands where the file's first motion line puts it.
-  await page.evaluate(() => window.mocapnetViewer.seek(1));
-  const root = (await joints())[0][0];
+  const root = (await jointsAt(1))[0][0];
   const line = bvh.split('\n')[bvh.split('\n').findIndex((l) => l.startsWith('Frame Time')) + 2].trim().split(/\s+/).map(Number);
   assert.deepEqual(root.map((v) => v.toFixed(3)), line.slice(0, 3).map((v) => v.toFixed(3)));
   assert.deepEqual(problems, []);
