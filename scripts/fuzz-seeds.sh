@@ -52,7 +52,9 @@ printf '[]\n' > "$seeds/mmpose/no-person.json"
 for f in "$seeds"/csv/*.csv; do { printf '\x00'; cat "$f"; } > "$f.tmp" && mv "$f.tmp" "$f"; done
 
 # JSON (the parse's fast path against nlohmann's): the JSON seeds above.
-cp "$seeds"/openpose/*.json "$seeds"/mmpose/*.json "$seeds/json/"
+for f in "$seeds"/openpose/*.json "$seeds"/mmpose/*.json; do
+  cp "$f" "$seeds/json/$(basename "$(dirname "$f")")-$(basename "$f")"  # both have a no-person.json
+done
 
 # Model files: the model fuzzer writes its own tiny model's files, one seed per mode.
 MOCAPNET_FUZZ_WRITE_SEEDS="$seeds/model" build-fuzz/bin/model_fuzz > /dev/null 2>&1
