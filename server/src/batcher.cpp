@@ -51,19 +51,27 @@ void BatchingEstimator::Finished(int frames, Clock::duration took) {
   last_batch_time_ = counts ? took : Clock::duration{};
 }
 
+bool BatchingEstimator::RunHereIfAlone(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
+                                       std::span<const int> classes) {
+  {
+    MutexLock lock(&mutex_);
+    if (!StartHere(frames.size())) return false;
+  }
+  const Clock::time_point started = Clock::now();
+  EstimateHere(frames, out, classes);
+  const Clock::duration took = Clock::now() - started;
+  MutexLock lock(&mutex_);
+  Finished(static_cast<int>(frames.size()), took);
+  return true;
+}
+
 void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
                                  std::span<const int> classes) {
   if (frames.empty()) return;
   if (!options_.enabled) return EstimateHere(frames, out, classes);
+  if (RunHereIfAlone(frames, out, classes)) return;
   Request request{frames, out, classes, Clock::now(), {}};
   MutexLock lock(&mutex_);
-  if (StartHere(frames.size())) {
-    lock.Unlock();
-    EstimateHere(frames, out, classes);
-    const Clock::duration took = Clock::now() - request.arrived;
-    lock.Lock();
-    return Finished(static_cast<int>(frames.size()), took);
-  }
   Enqueue(&request);
   while (!request.done) work_done_.Wait(&mutex_);
 }
@@ -75,17 +83,10 @@ void BatchingEstimator::Submit(std::span<const Keypoints2D> frames, std::span<Po
     done();
     return;
   }
-  const Clock::time_point arrived = Clock::now();
-  {
-    MutexLock lock(&mutex_);
-    if (!StartHere(frames.size())) return Enqueue(new Request{frames, out, classes, arrived, std::move(done)});
-  }
-  EstimateHere(frames, out, classes);
-  {
-    MutexLock lock(&mutex_);
-    Finished(static_cast<int>(frames.size()), Clock::now() - arrived);
-  }
-  done();
+  if (RunHereIfAlone(frames, out, classes)) return done();
+  auto* request = new Request{frames, out, classes, Clock::now(), std::move(done)};
+  MutexLock lock(&mutex_);
+  Enqueue(request);
 }
 
 BatchingEstimator::Hold::Hold(BatchingEstimator* batcher) : batcher_(batcher) {

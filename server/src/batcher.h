@@ -121,6 +121,10 @@ class BatchingEstimator {
   bool StartHere(size_t frames) REQUIRES(mutex_);
   // The end of a forward pass of `frames` frames that took `took` (pacing).
   void Finished(int frames, Clock::duration took) REQUIRES(mutex_);
+  // Runs a lone request on the caller's thread (StartHere) and returns true,
+  // or returns false at once: the request is to be queued.
+  bool RunHereIfAlone(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes)
+      EXCLUDES(mutex_);
   // Takes the requests of the next batch off the queue.
   std::vector<Request*> TakeBatch() REQUIRES(mutex_);
   // Buffers a worker reuses from batch to batch.

@@ -25,14 +25,20 @@ std::vector<Keypoints2D> Points(int n) {
   return points;
 }
 
-// Many threads asking at once get exactly what the estimator alone gives,
-// and with batching on, some of their requests share a forward pass.
-void ExpectSameAsEstimatorUnderConcurrency(bool batching) {
-  const std::vector<Keypoints2D> points = Points(48);
+// What the estimator alone gives for `points`.
+std::vector<PoseEstimate> EstimatedAlone(const std::vector<Keypoints2D>& points) {
   const Estimator reference(LoadModel());
   Estimator::Workspace ws;
   std::vector<PoseEstimate> expected(points.size());
   reference.Estimate(points, expected, &ws);
+  return expected;
+}
+
+// Many threads asking at once get exactly what the estimator alone gives,
+// and with batching on, some of their requests share a forward pass.
+void ExpectSameAsEstimatorUnderConcurrency(bool batching) {
+  const std::vector<Keypoints2D> points = Points(48);
+  const std::vector<PoseEstimate> expected = EstimatedAlone(points);
 
   std::atomic<int> largest_batch{0}, passes{0};
   BatchingOptions options;
@@ -97,10 +103,7 @@ TEST(BatchingEstimator, RequestsLargerThanTheMaximumRunWhole) {
 // when the hold ends, each called back with what the estimator alone gives.
 TEST(BatchingEstimator, RequestsSubmittedUnderAHoldShareOneForwardPass) {
   const std::vector<Keypoints2D> points = Points(10);
-  const Estimator reference(LoadModel());
-  Estimator::Workspace ws;
-  std::vector<PoseEstimate> expected(points.size());
-  reference.Estimate(points, expected, &ws);
+  const std::vector<PoseEstimate> expected = EstimatedAlone(points);
 
   BatchingOptions options;
   options.max_wait_us = 0;
@@ -126,10 +129,7 @@ TEST(BatchingEstimator, RequestsSubmittedUnderAHoldShareOneForwardPass) {
 // to a worker: it runs on its caller's thread, as the estimator alone would.
 TEST(BatchingEstimator, ALoneRequestRunsOnItsCallersThread) {
   const std::vector<Keypoints2D> points = Points(2);
-  const Estimator reference(LoadModel());
-  Estimator::Workspace ws;
-  std::vector<PoseEstimate> expected(points.size());
-  reference.Estimate(points, expected, &ws);
+  const std::vector<PoseEstimate> expected = EstimatedAlone(points);
   BatchingEstimator batcher(LoadModel(), BatchingOptions{}, nullptr);
   std::vector<PoseEstimate> out(points.size());
   for (size_t i = 0; i < points.size(); ++i) {
