@@ -349,7 +349,7 @@ TEST_F(SharedSessionStore, SessionsOfEverySettingContinueOnAnotherReplicaByteFor
             std::string::npos);
 }
 
-TEST_F(SharedSessionStore, AnIdleSessionExpiresInRedisAndDeleteRemovesEveryKey) {
+TEST_F(SharedSessionStore, AnIdleSessionExpiresInRedisIsAnswered410AndDeleteRemovesEveryKey) {
   Replica a(redis_->url(), "1");  // --session-idle 1: the TTL of every key
   a.WaitUntilListening();
   auto keys = [](const std::string& id) {
@@ -361,15 +361,20 @@ TEST_F(SharedSessionStore, AnIdleSessionExpiresInRedisAndDeleteRemovesEveryKey) 
   EXPECT_EQ(redis_->Exists(keys(idle)), 3);
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   EXPECT_EQ(redis_->Exists(keys(idle)), 0);  // Redis expired them
+  EXPECT_EQ(redis_->Exists({"mocapnet:session:" + idle + ":lapse"}), 1);
   const Answer expired = Call(a.port(), "GET", "/v1/sessions/" + idle + "/bvh");
-  EXPECT_EQ(expired.status, 404) << expired.text;
-  EXPECT_EQ(expired.body["error"]["code"], "unknown_session");
+  EXPECT_EQ(expired.status, 410) << expired.text;  // as the in-memory store answers
+  EXPECT_EQ(expired.body["error"]["code"], "session_expired");
+  const Answer never = Call(a.port(), "GET", "/v1/sessions/0123456789abcdef0123456789abcdef/bvh");
+  EXPECT_EQ(never.status, 404) << never.text;
+  EXPECT_EQ(never.body["error"]["code"], "unknown_session");
 
   const std::string closed = Call(a.port(), "POST", "/v1/sessions", kOpen).body.value("session", "");
   ASSERT_EQ(Call(a.port(), "POST", "/v1/sessions/" + closed + "/frames", Part(0, 5)).status, 200);
   EXPECT_EQ(Call(a.port(), "DELETE", "/v1/sessions/" + closed).status, 200);
   EXPECT_EQ(redis_->Exists(keys(closed)), 0);
-  EXPECT_EQ(Call(a.port(), "DELETE", "/v1/sessions/" + closed).status, 404);
+  EXPECT_EQ(redis_->Exists({"mocapnet:session:" + closed + ":lapse"}), 0);
+  EXPECT_EQ(Call(a.port(), "DELETE", "/v1/sessions/" + closed).status, 404);  // closed: unknown, not expired
 }
 
 TEST_F(SharedSessionStore, AStoredFrameThatDoesNotReplayToItsRowIsRefusedNotServed) {

@@ -16,7 +16,12 @@ constexpr timeval kConnectTimeout{0, 500000};  // a loopback or cluster-local Re
 constexpr timeval kCommandTimeout{5, 0};       // a replay of a long session moves megabytes
 constexpr int kPushChunk = 1000;              // RPUSH arguments per call inside the script (Lua's stack)
 
-// KEYS: meta, inputs, rows, all sessions, the owner's sessions.
+// How much longer than the record a session's :lapse key lives, in seconds:
+// for that long after its idle expiry the id is known to have expired
+// (410 session_expired, as the in-memory store answers) instead of unknown.
+#define MOCAPNET_LAPSE_EXTRA_S "3600"
+
+// KEYS: meta, inputs, rows, all sessions, the owner's sessions, lapse.
 // ARGV: id, settings, owner, ttl, max_sessions, max_per_client.
 const char* kCreateScript = R"lua(
 local now = tonumber(redis.call('TIME')[1])
@@ -32,6 +37,7 @@ redis.call('EXPIRE', KEYS[1], ttl)
 redis.call('ZADD', KEYS[4], now + ttl, ARGV[1])
 redis.call('ZADD', KEYS[5], now + ttl, ARGV[1])
 redis.call('EXPIRE', KEYS[5], ttl)
+redis.call('SET', KEYS[6], ARGV[3], 'EX', ttl + )lua" MOCAPNET_LAPSE_EXTRA_S R"lua()
 return 'ok'
 )lua";
 
@@ -41,7 +47,8 @@ return 'ok'
   "for i = 1, 3 do redis.call('EXPIRE', KEYS[i], ttl) end\n"      \
   "redis.call('ZADD', KEYS[4], now + ttl, ARGV[1])\n"             \
   "redis.call('ZADD', KEYS[5], now + ttl, ARGV[1])\n"             \
-  "redis.call('EXPIRE', KEYS[5], ttl)\n"
+  "redis.call('EXPIRE', KEYS[5], ttl)\n"                         \
+  "redis.call('EXPIRE', KEYS[6], ttl + " MOCAPNET_LAPSE_EXTRA_S ")\n"
 
 // ARGV: id, ttl. Returns next_frame, or -1 without a record.
 const char* kTouchScript =
@@ -71,7 +78,7 @@ const char* kCommitScript =
 // ARGV: id. Returns 1 if there was a record.
 const char* kDeleteScript = R"lua(
 local had = redis.call('DEL', KEYS[1])
-redis.call('DEL', KEYS[2], KEYS[3])
+redis.call('DEL', KEYS[2], KEYS[3], KEYS[6])
 redis.call('ZREM', KEYS[4], ARGV[1])
 redis.call('ZREM', KEYS[5], ARGV[1])
 return had
@@ -85,11 +92,12 @@ std::string OwnerKey(const std::string& owner) {
   return text;
 }
 
-// The five KEYS of the scripts, as EVAL arguments after the script.
+std::string SessionKey(const std::string& id, const char* part) { return "mocapnet:session:" + id + ":" + part; }
+
+// The six KEYS of the scripts, as EVAL arguments after the script.
 std::vector<std::string> ScriptArgs(const char* script, const std::string& id, const std::string& owner) {
-  const std::string prefix = "mocapnet:session:" + id;
-  return {"EVAL", script, "5", prefix + ":meta", prefix + ":inputs", prefix + ":rows", "mocapnet:sessions",
-          OwnerKey(owner)};
+  return {"EVAL",          script, "6", SessionKey(id, "meta"), SessionKey(id, "inputs"), SessionKey(id, "rows"),
+          "mocapnet:sessions", OwnerKey(owner), SessionKey(id, "lapse")};
 }
 
 std::string ReplyText(const redisReply& r) { return std::string(r.str, r.len); }
@@ -276,7 +284,7 @@ Status RedisSessionStore::Create(const std::string& id, const std::string& setti
 
 Result<std::optional<RedisSessionStore::Record>> RedisSessionStore::Load(const std::string& id) {
   Result<std::shared_ptr<redisReply>> reply =
-      Run("load", {"HMGET", "mocapnet:session:" + id + ":meta", "settings", "owner", "next_frame"}, true);
+      Run("load", {"HMGET", SessionKey(id, "meta"), "settings", "owner", "next_frame"}, true);
   if (!reply.ok()) return reply.status();
   const redisReply& r = **reply;
   if (r.type != REDIS_REPLY_ARRAY || r.elements != 3) {
@@ -291,6 +299,15 @@ Result<std::optional<RedisSessionStore::Record>> RedisSessionStore::Load(const s
   }
   Record record{ReplyText(*r.element[0]), ReplyText(*r.element[1]), std::atoi(r.element[2]->str)};
   return std::optional<Record>(std::move(record));
+}
+
+Result<bool> RedisSessionStore::Lapsed(const std::string& id, const std::string& owner) {
+  Result<std::shared_ptr<redisReply>> reply = Run("lapsed", {"GET", SessionKey(id, "lapse")}, true);
+  if (!reply.ok()) return reply.status();
+  const redisReply& r = **reply;
+  if (r.type == REDIS_REPLY_NIL) return false;
+  if (r.type != REDIS_REPLY_STRING) return Status::Corrupt("session store: " + SessionKey(id, "lapse") + " is not a string");
+  return owner.empty() || ReplyText(r) == owner;
 }
 
 Result<int> RedisSessionStore::Touch(const std::string& id, const std::string& owner) {

@@ -10,11 +10,14 @@
 //                  them (EncodeFrameInput, binary)
 //   :rows    list  one element per frame: the frame's reply entry (JSON),
 //                  what the client was told
+//   :lapse   string the owner; it outlives the others by an hour, so that a
+//                  session that expired (or that Redis evicted) is told
+//                  apart from one never opened or closed (Lapsed)
 // and two sorted sets of session ids scored by their expiry time (Unix
 // seconds), for the limits: mocapnet:sessions (all) and
 // mocapnet:client:<hash of the owner> (one client's). Every key of a session
-// has the idle TTL, refreshed by every use (Touch, Commit); Delete removes
-// them all.
+// has the idle TTL (:lapse an hour more), refreshed by every use (Touch,
+// Commit); Delete removes them all.
 //
 // Estimation is deterministic, so the settings and the inputs determine
 // everything else (tracker, hysteresis, filters, offline smoothing, floor):
@@ -100,6 +103,10 @@ class RedisSessionStore {
   // The record, or nullopt if there is none (never opened, closed, expired,
   // or lost by Redis). Does not refresh the TTL.
   Result<std::optional<Record>> Load(const std::string& id);
+  // Whether `id`'s record lapsed within the last hour (idle expiry or
+  // eviction) rather than being closed or never opened, with `owner` as its
+  // owner (any owner if empty). Meaningful after Load found no record.
+  Result<bool> Lapsed(const std::string& id, const std::string& owner);
   // Refreshes the TTLs; the committed frames, or -1 if the session is gone.
   Result<int> Touch(const std::string& id, const std::string& owner);
   // Frames [from, to) of the record: their inputs and rows.

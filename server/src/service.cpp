@@ -778,7 +778,20 @@ std::shared_ptr<Session> Service::FindShared(const std::string& id, const std::s
     *error = StoreUnavailable(record.status());
     return nullptr;
   }
-  if (!*record || (!owner.empty() && (*record)->owner != owner)) {
+  if (!*record) {
+    Result<bool> lapsed = shared_->Lapsed(id, owner);
+    if (!lapsed.ok()) {
+      *error = StoreUnavailable(lapsed.status());
+    } else if (*lapsed) {
+      *error = ErrorReply(410, "session_expired", "session " + id + " expired after " +
+                                                      std::to_string(options_.sessions.idle_timeout.count()) +
+                                                      " s idle (the session store no longer holds it)");
+    } else {
+      *error = ErrorReply(404, "unknown_session", missing);
+    }
+    return nullptr;
+  }
+  if (!owner.empty() && (*record)->owner != owner) {
     *error = ErrorReply(404, "unknown_session", missing);
     return nullptr;
   }
