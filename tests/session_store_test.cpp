@@ -42,11 +42,14 @@ class RedisProcess {
   explicit RedisProcess(int port) : port_(port) { Start(); }
   ~RedisProcess() { Stop(); }
   void Start() {
+    // Everything the child needs is made before fork: between fork and exec
+    // a child of a threaded process may only make async-signal-safe calls
+    // (malloc could wait forever on a lock another thread held).
+    const std::string port = std::to_string(port_);
     pid_ = fork();
     if (pid_ == 0) {
       const int quiet = open("/dev/null", O_WRONLY);  // its start-up banner and warnings
       dup2(quiet, STDOUT_FILENO);
-      const std::string port = std::to_string(port_);
       execl(kRedis.c_str(), kRedis.c_str(), "--port", port.c_str(), "--bind", "127.0.0.1", "--save", "",
             "--appendonly", "no", "--loglevel", "warning", static_cast<char*>(nullptr));
       _exit(127);

@@ -323,9 +323,10 @@ int AppendsAnswered(Connection& connection, const std::string& route) {
 
 // Starts `command` (a shell line) as a child process.
 pid_t Spawn(const std::string& command) {
+  const std::string line = "exec " + command;  // before fork: the child may not allocate until exec
   const pid_t pid = fork();
   if (pid == 0) {
-    execl("/bin/sh", "sh", "-c", ("exec " + command).c_str(), static_cast<char*>(nullptr));
+    execl("/bin/sh", "sh", "-c", line.c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
   return pid;

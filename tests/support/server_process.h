@@ -25,13 +25,15 @@ class ServerProcess {
   explicit ServerProcess(const std::vector<std::string>& args, const std::string& binary = MOCAPNET_SERVER_BIN) {
     int fds[2];
     EXPECT_EQ(pipe(fds), 0);
+    // argv is built before fork: the child of a threaded process may only
+    // make async-signal-safe calls until exec (no malloc).
+    std::vector<char*> argv = {const_cast<char*>(binary.c_str())};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
     pid_ = fork();
     if (pid_ == 0) {
       dup2(fds[1], STDERR_FILENO);
       close(fds[0]);
-      std::vector<char*> argv = {const_cast<char*>(binary.c_str())};
-      for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
       execv(binary.c_str(), argv.data());
       _exit(127);
     }
