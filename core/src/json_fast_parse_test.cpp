@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "json_fast_parse_testing.h"
 #include "mocapnet/keypoint_json.h"
 
 namespace mocapnet::json_fast_parse {
@@ -12,22 +13,8 @@ namespace {
 
 using json = nlohmann::json;
 
-// What a parser callback saw: depth, event, and the key or value (dumped).
-struct Seen {
-  std::vector<std::string> events;
-  Keep Recorder() {
-    return [this](int depth, json::parse_event_t event, json& parsed) {
-      const bool has_value = event == json::parse_event_t::key || event == json::parse_event_t::value;
-      std::string line = std::to_string(depth);  // appended, not added: GCC 12's -Wrestrict misfires on a + b + c
-      line += ' ';
-      line += std::to_string(static_cast<int>(event));
-      line += ' ';
-      if (has_value) line += parsed.dump();
-      events.push_back(std::move(line));
-      return true;
-    };
-  }
-};
+using testing::EventRecorder;
+using testing::SameNumberKinds;
 
 // Documents as clients send them, and the corners of JSON's number and
 // string forms.
@@ -46,20 +33,15 @@ const std::vector<std::string> kDocuments = {
 // included, and its callback sees the same events in the same order.
 TEST(JsonFastParse, GivesWhatNlohmannGivesWithTheSameEvents) {
   for (const std::string& text : kDocuments) {
-    Seen fast_events, nlohmann_events;
-    const std::optional<json> fast = Parse(text, kMaxJsonDepth + 1, fast_events.Recorder());
+    std::vector<std::string> fast_events, nlohmann_events;
+    const std::optional<json> fast = Parse(text, kMaxJsonDepth + 1, EventRecorder(&fast_events));
     ASSERT_TRUE(fast.has_value()) << text;
-    const Keep record = nlohmann_events.Recorder();
+    const Keep record = EventRecorder(&nlohmann_events);
     const json expected = json::parse(text, json::parser_callback_t(record));
     EXPECT_EQ(fast->dump(), expected.dump()) << text;
     EXPECT_EQ(*fast, expected) << text;
-    EXPECT_EQ(fast_events.events, nlohmann_events.events) << text;
-    if (fast->is_array()) {
-      for (size_t i = 0; i < fast->size(); ++i) {
-        EXPECT_EQ((*fast)[i].type(), expected[i].type()) << text << " element " << i;
-        EXPECT_EQ((*fast)[i].is_number_unsigned(), expected[i].is_number_unsigned()) << text << " element " << i;
-      }
-    }
+    EXPECT_TRUE(SameNumberKinds(*fast, expected)) << text;
+    EXPECT_EQ(fast_events, nlohmann_events) << text;
   }
 }
 
