@@ -17,6 +17,8 @@ if(MOCAPNET_BUILD_TESTS)
     src/events_test.cpp
     src/viewer_files_test.cpp
     src/fault_test.cpp
+    src/frame_reply_test.cpp
+    src/json_text_test.cpp
     src/people_test.cpp
     src/hardening_test.cpp
     src/proto_test.cpp

@@ -5,6 +5,8 @@ set(MOCAPNET_SERVICE_SOURCES
   access.cpp
   batcher.cpp
   events.cpp
+  frame_reply.cpp
+  json_text.cpp
   log.cpp
   metrics.cpp
   redis_store.cpp

@@ -425,7 +425,9 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
     res.set_content(reply.file, reply.content_type.c_str());
     return;
   }
-  res.set_content(reply.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n", kJson);
+  res.set_content(reply.text.empty() ? reply.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n"
+                                      : reply.text + "\n",
+                  kJson);
 }
 
 namespace {

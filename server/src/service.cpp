@@ -8,6 +8,7 @@
 #include "mocapnet/bvh.h"
 #include "mocapnet/floor.h"
 #include "mocapnet/keypoint_json.h"
+#include "frame_reply.h"
 
 namespace mocapnet::server {
 
@@ -21,36 +22,6 @@ constexpr bool kDefaultFloor = false;
 using Seconds = std::chrono::duration<double>;
 
 double Milliseconds(Clock::time_point since) { return Seconds(Clock::now() - since).count() * 1e3; }
-
-// Rounded as the BVH writer rounds, so a row equals its line in the BVH.
-json RowJson(const std::array<double, canonical::kChannelCount>& row) {
-  constexpr double kScale = 1e4;
-  static_assert(kBvhDecimals == 4, "RowJson rounds to the BVH writer's decimals");
-  json out = json::array();
-  out.get_ref<json::array_t&>().reserve(row.size());
-  for (double v : row) {
-    const double r = std::round(v * kScale) / kScale;
-    out.push_back(r == 0.0 ? 0.0 : r);  // never "-0"
-  }
-  return out;
-}
-
-// What became of a frame with a person: estimated, or too few points to
-// estimate (then held or interpolated by a sequence: kFilled).
-const char* ResultName(FrameResult result) { return result == FrameResult::kOk ? "ok" : "too_few_points"; }
-
-// One frame of a reply: what became of it, the class and heading the
-// estimator chose, and the row (null when there is none to show).
-json FrameJson(const char* result, const PoseEstimate* estimate, const PoseModel& model,
-               const std::array<double, canonical::kChannelCount>* row) {
-  json out = {{"result", result}};
-  if (estimate && estimate->result == FrameResult::kOk) {
-    out["class"] = model.classes()[estimate->class_index].name;
-    out["heading"] = std::round(estimate->heading_degrees * 100.0) / 100.0;
-  }
-  out["row"] = row ? RowJson(*row) : json(nullptr);
-  return out;
-}
 
 Reply JsonReply(int status, json body) {
   Reply r;
@@ -124,7 +95,9 @@ Service::Service(std::vector<std::shared_ptr<const PoseModel>> models, AccessCon
     const double lambda = model->lambda();
     auto batcher = std::make_unique<BatchingEstimator>(
         model, options.batching, [metrics, lambda](int frames) { metrics->CountBatch(lambda, frames); });
-    engines_[lambda] = Engine{std::move(model), std::move(batcher)};
+    std::vector<std::string> names;
+    for (const PoseClass& c : model->classes()) names.push_back(c.name);
+    engines_[lambda] = Engine{std::move(model), std::move(batcher), std::move(names)};
   }
   // lambda 1.0 (the paper's choice and the more accurate model) when loaded.
   default_lambda_ = engines_.count(kDefaultLambda) ? kDefaultLambda : engines_.begin()->first;
@@ -304,7 +277,7 @@ json Service::AppendToMotion(const Engine& engine, const DetectionFrames& frames
   const int first = motion->frames();
   const std::vector<TrackedMotion::Output> outputs = motion->Append(frames, *engine.batcher);
   auto result_of = [&](const TrackedMotion::Output& o) {
-    return FrameJson(o.no_person ? "no_person" : ResultName(o.estimate.result), &o.estimate, *engine.model,
+    return FrameJson(o.no_person ? "no_person" : ResultName(o.estimate.result), &o.estimate, engine.class_names,
                      o.row ? &*o.row : nullptr);
   };
   json out = json::array();
@@ -412,24 +385,20 @@ Reply Service::EstimateReply(PendingEstimate& p) {
   const auto refine_start = Clock::now();
   if (p.refiner) p.refiner->RefineFrames(p.selected.points, p.e.camera, p.estimates);  // frames of a batch are independent
   const double refine_ms = Milliseconds(refine_start);
-  json out = json::array();
-  const PoseModel& model = *p.e.engine->model;
-  for (int s : p.selected.source) {
-    if (s < 0) {
-      out.push_back(FrameJson("no_person", nullptr, model, nullptr));
-      continue;
-    }
-    const PoseEstimate& pose = p.estimates[s];
-    out.push_back(FrameJson(ResultName(pose.result), &pose, model, pose.result == FrameResult::kOk ? &pose.channels : nullptr));
-  }
-  return JsonReply(200, {{"lambda", p.e.lambda},
-                         {"frames", std::move(out)},
-                         {"refine", RefineJson(p.refine)},
-                         {"proportions", p.proportions.Describe()},
-                         {"timing", {{"parse_ms", p.e.parse_ms},
-                                     {"estimate_ms", estimate_ms},
-                                     {"refine_ms", refine_ms},
-                                     {"total_ms", Milliseconds(p.start)}}}});
+  static const std::string kDefaultRefine = RefineJson(RefineOptions{}).dump();  // most requests' (no "refine")
+  const std::string refine = p.refine == RefineOptions{} ? kDefaultRefine : RefineJson(p.refine).dump();
+  Reply r;
+  r.text = EstimateReplyText({.classes = p.e.engine->class_names,
+                              .lambda = p.e.lambda,
+                              .source = p.selected.source,
+                              .estimates = p.estimates,
+                              .refine_json = refine,
+                              .proportions = p.proportions.Describe(),
+                              .parse_ms = p.e.parse_ms,
+                              .estimate_ms = estimate_ms,
+                              .refine_ms = refine_ms,
+                              .start = p.start});
+  return r;
 }
 
 Reply Service::Estimate(const json& request) {

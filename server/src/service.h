@@ -62,6 +62,10 @@ class EventStream;
 struct Reply {
   int status = 200;
   json body = json::object();  // the JSON reply, or metadata of a file reply
+  // A JSON reply already written as text (the estimate reply, frame_reply.h):
+  // when set, it is the reply (body stays empty, status < 400) and the fronts
+  // send it as is, the ZeroMQ front with its "id" and "status" added.
+  std::string text;
   std::string file;            // a file reply's contents (BVH, metrics text)
   std::string content_type;    // of `file`
   int retry_after_s = 0;       // > 0: the client should wait this long (429, 503)
@@ -161,6 +165,7 @@ class Service {
   struct Engine {
     std::shared_ptr<const PoseModel> model;
     std::unique_ptr<BatchingEstimator> batcher;
+    std::vector<std::string> class_names;  // the model's, by class index (frame_reply.h)
   };
 
   // A stateless request's frames, estimated.

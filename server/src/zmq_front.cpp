@@ -21,6 +21,12 @@ std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_hand
 // The ZeroMQ reply message of a Service reply: its body, "id", "status",
 // "retry_after_s", and a file reply's contents as a field.
 std::string ReplyMessage(const json& id, Reply reply) {
+  if (!reply.text.empty()) {  // {"id": ..., "status": ..., and the text's members}
+    std::string message = "{\"id\":" + Dump(id) + ",\"status\":" + std::to_string(reply.status);
+    if (reply.text != "{}") message += ',';
+    message.append(reply.text, 1);
+    return message;
+  }
   if (reply.retry_after_s > 0) reply.body["retry_after_s"] = reply.retry_after_s;
   if (!reply.content_type.empty()) {
     reply.body[reply.content_type == std::string(kBvhContentType) ? "bvh" : "text"] = std::move(reply.file);

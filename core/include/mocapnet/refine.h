@@ -91,6 +91,7 @@ struct RefineOptions {
   double prior = 1.0;             // pixels per degree away from the network's angle
   double position_prior = 0.05;   // pixels per mm away from the network's root position
   double temporal = 1.0;          // weight of the previous-frame term relative to the prior
+  bool operator==(const RefineOptions&) const = default;
 };
 
 // Field names, as used by SetRefineOption, the messages, the command line
