@@ -21,6 +21,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/json_text_test.cpp
     src/people_test.cpp
     src/hardening_test.cpp
+    src/http_front_test.cpp
     src/proto_test.cpp
     src/redis_store_test.cpp
     src/request_test.cpp

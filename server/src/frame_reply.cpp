@@ -91,4 +91,22 @@ std::string EstimateReplyText(const EstimateReplyParts& p) {
   return out.Take();
 }
 
+json EstimateReplyJson(const EstimateReplyParts& p, double total_ms) {
+  json frames = json::array();
+  for (const int s : p.source) {
+    if (s < 0) {
+      frames.push_back(FrameJson("no_person", nullptr, p.classes, nullptr));
+      continue;
+    }
+    const PoseEstimate& e = p.estimates[s];
+    frames.push_back(FrameJson(ResultName(e.result), &e, p.classes, e.result == FrameResult::kOk ? &e.channels : nullptr));
+  }
+  return {{"lambda", p.lambda},
+          {"frames", std::move(frames)},
+          {"refine", json::parse(p.refine_json)},
+          {"proportions", p.proportions},
+          {"timing", {{"parse_ms", p.parse_ms}, {"estimate_ms", p.estimate_ms}, {"refine_ms", p.refine_ms},
+                      {"total_ms", total_ms}}}};
+}
+
 }  // namespace mocapnet::server

@@ -57,5 +57,9 @@ struct EstimateReplyParts {
 // {"frames": [...], "lambda", "proportions", "refine", "timing": {"estimate_ms",
 // "parse_ms", "refine_ms", "total_ms"}}, as JSON text.
 std::string EstimateReplyText(const EstimateReplyParts& parts);
+// The same reply as a DOM (FrameJson frames), with `total_ms`: how the
+// service built it before it wrote text, the reference of the tests and of
+// request_bench.
+nlohmann::json EstimateReplyJson(const EstimateReplyParts& parts, double total_ms);
 
 }  // namespace mocapnet::server

@@ -44,25 +44,6 @@ PoseEstimate RandomEstimate(std::mt19937& rng, size_t classes) {
   return e;
 }
 
-// The estimate reply as the service built it before it was written as text: a DOM of FrameJson frames.
-json ReplyDom(const EstimateReplyParts& p, double total_ms) {
-  json frames = json::array();
-  for (const int s : p.source) {
-    if (s < 0) {
-      frames.push_back(FrameJson("no_person", nullptr, p.classes, nullptr));
-      continue;
-    }
-    const PoseEstimate& e = p.estimates[s];
-    frames.push_back(FrameJson(ResultName(e.result), &e, p.classes, e.result == FrameResult::kOk ? &e.channels : nullptr));
-  }
-  return {{"lambda", p.lambda},
-          {"frames", std::move(frames)},
-          {"refine", json::parse(p.refine_json)},
-          {"proportions", p.proportions},
-          {"timing", {{"parse_ms", p.parse_ms}, {"estimate_ms", p.estimate_ms}, {"refine_ms", p.refine_ms},
-                      {"total_ms", total_ms}}}};
-}
-
 TEST(FrameReplyTest, GeneratedEstimateRepliesAreTheDomTheServiceBuiltByteForByte) {
   std::mt19937 rng(64);
   const std::vector<std::string> classes = Classes();
@@ -97,7 +78,7 @@ TEST(FrameReplyTest, GeneratedEstimateRepliesAreTheDomTheServiceBuiltByteForByte
     const json read = json::parse(text);
     const double total_ms = read["timing"]["total_ms"].get<double>();
     EXPECT_GE(total_ms, 0.0);
-    const json dom = ReplyDom(parts, total_ms);
+    const json dom = EstimateReplyJson(parts, total_ms);
     ASSERT_EQ(read, json::parse(Dump(dom))) << "reply " << reply;
     ASSERT_EQ(text, Dump(dom)) << "reply " << reply;
   }

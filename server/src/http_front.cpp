@@ -11,6 +11,7 @@
 #include <optional>
 #include <string_view>
 #include <thread>
+#include <tuple>
 
 #include "mocapnet/keypoint_json.h"
 #include "mocapnet/proto/operations.h"
@@ -21,6 +22,8 @@ namespace {
 
 const char* kJson = "application/json";
 const char* kSessionIdHeader = "X-Mocapnet-Session-Id";
+// The requests a connection may carry, as the Keep-Alive header says (the library's count; not enforced).
+constexpr int kKeepAliveMaxCount = 1000;
 
 
 // Whether `value` starts with the authentication scheme `scheme` (lowercase)
@@ -51,8 +54,7 @@ std::optional<std::string> DecodeBase64(std::string_view text) {
 // browser (which cannot send Bearer by itself: the viewer's page and its
 // event stream), "Authorization: Basic" of any user name and the key as
 // the password (RFC 7617). "" when neither.
-std::string PresentedKey(const httplib::Request& req) {
-  const std::string value = req.get_header_value("Authorization");
+std::string PresentedKey(const std::string& value) {
   const bool bearer = HasScheme(value, "bearer");
   if (!bearer && !HasScheme(value, "basic")) return "";
   const size_t start = value.find_first_not_of(' ', value.find(' '));
@@ -65,12 +67,23 @@ std::string PresentedKey(const httplib::Request& req) {
 
 // The first address of X-Forwarded-For (the original client, as a proxy
 // in front of the server writes it), or "".
-std::string ForwardedFor(const httplib::Request& req) {
-  const std::string value = req.get_header_value("X-Forwarded-For");
+std::string ForwardedFor(const std::string& value) {
   const size_t end = value.find(',');
   const std::string first = value.substr(0, end);
   const size_t a = first.find_first_not_of(' '), b = first.find_last_not_of(' ');
   return a == std::string::npos ? "" : first.substr(a, b - a + 1).substr(0, 64);
+}
+
+// Header names compare without case (RFC 9110 5.1).
+bool SameName(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+std::string_view TrimSpace(std::string_view s) {
+  const size_t a = s.find_first_not_of(" \t");
+  return a == std::string_view::npos ? std::string_view() : s.substr(a, s.find_last_not_of(" \t") - a + 1);
 }
 
 // The JSON error for a status the library set by itself.
@@ -215,18 +228,17 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   // The Keep-Alive header the library writes says how long an idle
   // connection is kept (wire_.idle_timeout).
   http_.set_keep_alive_timeout(std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count());
-  http_.set_keep_alive_max_count(1000);
+  http_.set_keep_alive_max_count(kKeepAliveMaxCount);
+  keep_alive_ = "timeout=" + std::to_string(std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count()) +
+                ", max=" + std::to_string(kKeepAliveMaxCount);
+  for (const proto::Operation& op : proto::kOperations) {
+    if (std::string_view(op.name) == "estimate") estimate_row_ = &op;
+  }
   http_.set_tcp_nodelay(true);
   http_.serve = [this](int fd) { ServeConnection(fd); };
 
   // A request body as JSON (an empty body reads as {}), or the refusal.
-  auto body_json = [this](const httplib::Request& req, json* body) -> std::optional<Reply> {
-    if (req.body.empty()) {
-      *body = json::object();
-      return std::nullopt;
-    }
-    return service_->ParseRequest(req.body, "request body", body);
-  };
+  auto body_json = [this](const httplib::Request& req, json* body) { return BodyJson(req.body, body); };
   auto with_body = [body_json](Reply (Service::*op)(const json&), Service* s) {
     return [op, s, body_json](const httplib::Request& req, const std::string&) {
       json body;
@@ -247,7 +259,7 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
       {"metrics", without_body(&Service::MetricsText, service_)},
       {"models", without_body(&Service::Models, service_)},
       {"skeleton", without_body(&Service::Skeleton, service_)},
-      {"estimate", with_body(&Service::Estimate, service_)},
+      {"estimate", [this](const httplib::Request& req, const std::string&) { return Estimate(req.body); }},
       {"convert", with_body(&Service::Convert, service_)},
       // A load balancer that routes sessions by id proposes the id in a header
       // (docker/nginx.conf), so that the session is created where its id hashes.
@@ -295,23 +307,27 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
     Send(reply, res);
   });
   http_.set_exception_handler([this](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
-    std::string what = "unknown exception";
-    try {
-      if (ep) std::rethrow_exception(ep);
-    } catch (const std::exception& e) {
-      what = e.what();
-    } catch (...) {
-    }
-    log_->Log(LogLevel::kError, "http_exception", {{"what", what}});
-    Send(ErrorReply(500, "internal", "internal error: " + what), res);
+    Send(InternalError(ep), res);
   });
 }
 
-std::string HttpFront::ClientAddress(const httplib::Request& req) const {
-  if (service_->options().trust_forwarded_for) {
-    if (std::string forwarded = ForwardedFor(req); !forwarded.empty()) return forwarded;
+Reply HttpFront::InternalError(std::exception_ptr ep) const {
+  std::string what = "unknown exception";
+  try {
+    if (ep) std::rethrow_exception(ep);
+  } catch (const std::exception& e) {
+    what = e.what();
+  } catch (...) {
   }
-  return req.remote_addr;
+  log_->Log(LogLevel::kError, "http_exception", {{"what", what}});
+  return ErrorReply(500, "internal", "internal error: " + what);
+}
+
+std::string HttpFront::ClientAddress(const std::string& peer, const std::string& forwarded_for) const {
+  if (service_->options().trust_forwarded_for) {
+    if (std::string forwarded = ForwardedFor(forwarded_for); !forwarded.empty()) return forwarded;
+  }
+  return peer;
 }
 
 bool HttpFront::OpenConnection(const std::string& address) {
@@ -356,9 +372,13 @@ void HttpFront::ServeConnection(int fd) {
       refuse(error);
       break;
     }
-    ReplayStream stream(request, &connection, address, port);
-    const bool keep = http_.Process(stream, stopping_);
-    open = stream.Flush() && keep;
+    if (const std::optional<DirectRequest> direct = DirectRequest::Of(request.head, estimate_row_->path)) {
+      open = AnswerDirect(*direct, request.body, address, &connection);
+    } else {
+      ReplayStream stream(request, &connection, address, port);
+      const bool keep = http_.Process(stream, stopping_);
+      open = stream.Flush() && keep;
+    }
     const bool large = request.body.size() >= kTrimAfterBodyBytes;
     request = WireRequest{};
     if (large) malloc_trim(0);
@@ -371,18 +391,11 @@ void HttpFront::Route(const proto::Operation& row, Operation op) {
   const bool probe = !row.needs_key;  // orchestrators probe without keys
   httplib::Server::Handler handler = [this, route, op, probe](const httplib::Request& req, httplib::Response& res) {
     const auto start = std::chrono::steady_clock::now();
-    std::string client;
-    std::optional<Reply> refused;
-    if (!probe) refused = service_->Admit(PresentedKey(req), ClientAddress(req), &client);
-    const Reply reply = refused ? *refused : op(req, client);
+    const Reply reply = Answer(probe, req.get_header_value("Authorization"), req.remote_addr,
+                               req.get_header_value("X-Forwarded-For"),
+                               [&](const std::string& client) { return op(req, client); });
     Send(reply, res);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    metrics_->CountRequest("http", route, reply.status, seconds);
-    if (reply.status >= 400) metrics_->CountError("http", route, reply.error_code());
-    if (log_->Enabled(LogLevel::kDebug)) {
-      log_->Log(LogLevel::kDebug, "http_request",
-                {{"method", req.method}, {"route", route}, {"status", reply.status}, {"ms", seconds * 1e3}});
-    }
+    Count(route, req.method, reply, start);
   };
   const std::string m = row.method, pattern = Pattern(row.path);
   if (m == "GET") http_.Get(pattern, handler);
@@ -390,16 +403,126 @@ void HttpFront::Route(const proto::Operation& row, Operation op) {
   else http_.Delete(pattern, handler);
 }
 
-void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
-  if (reply.stream) return SendStream(reply.stream, res);
-  res.status = reply.status;
-  if (reply.retry_after_s > 0) res.set_header("Retry-After", std::to_string(reply.retry_after_s));
+Reply HttpFront::Answer(bool probe, const std::string& authorization, const std::string& peer,
+                        const std::string& forwarded_for, const std::function<Reply(const std::string&)>& op) {
+  std::string client;
+  if (!probe) {
+    if (std::optional<Reply> refused = service_->Admit(PresentedKey(authorization), ClientAddress(peer, forwarded_for), &client)) {
+      return *refused;
+    }
+  }
+  return op(client);
+}
+
+void HttpFront::Count(const std::string& route, const std::string& method, const Reply& reply,
+                      std::chrono::steady_clock::time_point start) const {
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  metrics_->CountRequest("http", route, reply.status, seconds);
+  if (reply.status >= 400) metrics_->CountError("http", route, reply.error_code());
+  if (log_->Enabled(LogLevel::kDebug)) {
+    log_->Log(LogLevel::kDebug, "http_request",
+              {{"method", method}, {"route", route}, {"status", reply.status}, {"ms", seconds * 1e3}});
+  }
+}
+
+std::optional<Reply> HttpFront::BodyJson(std::string_view body, json* out) const {
+  if (body.empty()) {
+    *out = json::object();
+    return std::nullopt;
+  }
+  return service_->ParseRequest(body, "request body", out);
+}
+
+Reply HttpFront::Estimate(std::string_view body) {
+  json request;
+  if (std::optional<Reply> refused = BodyJson(body, &request)) return *refused;
+  return service_->Estimate(request);
+}
+
+namespace {
+
+// The headers of a reply beside its content's: Retry-After, the 401 challenges.
+std::vector<std::pair<std::string, std::string>> ReplyHeaders(const Reply& reply) {
+  std::vector<std::pair<std::string, std::string>> headers;
+  if (reply.retry_after_s > 0) headers.emplace_back("Retry-After", std::to_string(reply.retry_after_s));
   // Basic too, so that a browser opening /viewer asks for the key (as the
   // password); one challenge per header line, as browsers read them.
   if (reply.status == 401) {
-    res.set_header("WWW-Authenticate", "Bearer realm=\"mocapnet\"");
-    res.set_header("WWW-Authenticate", "Basic realm=\"mocapnet\"");
+    headers.emplace_back("WWW-Authenticate", "Bearer realm=\"mocapnet\"");
+    headers.emplace_back("WWW-Authenticate", "Basic realm=\"mocapnet\"");
   }
+  return headers;
+}
+
+}  // namespace
+
+std::optional<DirectRequest> DirectRequest::Of(std::string_view head, std::string_view path) {
+  // The request line: "POST <path> HTTP/1.x" (http_wire.h let only 1.0 and 1.1 through), CRLF line ends.
+  if (!head.starts_with("POST ") || head.substr(5, path.size()) != path) return std::nullopt;
+  head.remove_prefix(5 + path.size());
+  if (!head.starts_with(" HTTP/1.") || head.size() < 10 || head.substr(9, 2) != "\r\n") return std::nullopt;
+  DirectRequest out;
+  out.http10 = head[8] == '0';
+  head.remove_prefix(11);
+  bool connection = false, authorization = false, forwarded_for = false;
+  for (size_t end; (end = head.find("\r\n")) != std::string_view::npos && end > 0; head.remove_prefix(end + 2)) {
+    const std::string_view line = head.substr(0, end);
+    const size_t colon = line.find(':');
+    const std::string_view name = line.substr(0, colon);
+    const std::string_view value = colon == std::string_view::npos ? "" : TrimSpace(line.substr(colon + 1));
+    if (SameName(name, "Accept-Encoding") || SameName(name, "Content-Encoding") || SameName(name, "Range")) {
+      return std::nullopt;
+    }
+    if (SameName(name, "Content-Type") &&
+        (value.starts_with("multipart/form-data") || value.starts_with("application/x-www-form-urlencoded"))) {
+      return std::nullopt;
+    }
+    for (auto [wanted, seen, field] : {std::tuple{"Connection", &connection, &out.connection},
+                                       std::tuple{"Authorization", &authorization, &out.authorization},
+                                       std::tuple{"X-Forwarded-For", &forwarded_for, &out.forwarded_for}}) {
+      if (!*seen && SameName(name, wanted)) {
+        *seen = true;
+        *field = std::string(value);
+      }
+    }
+  }
+  return out;
+}
+
+bool HttpFront::AnswerDirect(const DirectRequest& request, std::string_view body, const std::string& address,
+                             Connection* connection) {
+  const auto start = std::chrono::steady_clock::now();
+  Reply reply;
+  bool answered = true;
+  try {
+    reply = Answer(!estimate_row_->needs_key, request.authorization, address, request.forwarded_for,
+                   [&](const std::string&) { return Estimate(body); });
+  } catch (...) {
+    reply = InternalError(std::current_exception());
+    answered = false;  // as the library's exception handler: the route does not count it
+  }
+  // The head cpp-httplib writes for the same reply: its headers in its (case-insensitive, sorted) order.
+  const bool close = stopping_ || request.connection == "close";
+  const std::string dumped = reply.text.empty() ? reply.body.dump(-1, ' ', false, json::error_handler_t::replace) : "";
+  const std::string& content = reply.text.empty() ? dumped : reply.text;
+  std::string out;
+  out.reserve(content.size() + 256);
+  out.append("HTTP/1.1 ").append(std::to_string(reply.status)).append(" ").append(StatusReason(reply.status));
+  if (close) out.append("\r\nConnection: close");
+  out.append("\r\nContent-Length: ").append(std::to_string(content.size() + 1));
+  out.append("\r\nContent-Type: ").append(kJson);
+  if (!close) out.append("\r\nKeep-Alive: ").append(keep_alive_);
+  for (const auto& [name, value] : ReplyHeaders(reply)) out.append("\r\n").append(name).append(": ").append(value);
+  out.append("\r\n\r\n").append(content).append("\n");
+  const bool written = connection->Write(out.data(), out.size());
+  if (answered) Count(estimate_row_->path, "POST", reply, start);
+  return written && !close && !(request.http10 && request.connection != "Keep-Alive");
+}
+
+void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
+  if (reply.stream) return SendStream(reply.stream, res);
+  res.status = reply.status;
+  for (const auto& [name, value] : ReplyHeaders(reply)) res.set_header(name.c_str(), value);
   if (!reply.content_type.empty()) {
     if (reply.body.contains("temporal") && reply.body["temporal"].is_string()) {
       res.set_header("X-Mocapnet-Temporal", reply.body["temporal"].get<std::string>());

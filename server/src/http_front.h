@@ -23,6 +23,10 @@
 // clients cannot hold every worker thread. Bodies of 1 MiB or more are
 // followed by malloc_trim, so their memory goes back to the system.
 //
+// The hot route, POST /v1/estimate, is answered without the library (its
+// second reading of the head, its routing and head writing; DirectRequest):
+// the same reply, head and metrics as through it, byte for byte.
+//
 // Thread safety: Bind(), then Run() on one thread; Stop() from any other
 // thread makes Run() return after the requests in flight are answered
 // (within WireLimits::stop_grace for their replies); connections waiting
@@ -32,7 +36,9 @@
 #include <atomic>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include "http_wire.h"
 #include "log.h"
@@ -67,6 +73,19 @@ class ListeningServer : public httplib::Server {
   bool process_and_close_socket(socket_t sock) override;
 };
 
+// A request the front answers itself: POST of exactly `path` (no query)
+// with none of the headers cpp-httplib acts on for such a request
+// (Accept-Encoding and Content-Encoding: compression; Range; form and
+// multipart bodies), which go through the library. The headers the answer
+// needs, as the library reads them: names without case, values trimmed, the
+// first of repeated ones.
+struct DirectRequest {
+  bool http10 = false;  // HTTP/1.0: the connection closes unless "Connection: Keep-Alive"
+  std::string connection, authorization, forwarded_for;
+  // `head` as http_wire.h normalizes it (CRLF lines, a blank last line); nullopt: not direct.
+  static std::optional<DirectRequest> Of(std::string_view head, std::string_view path);
+};
+
 class HttpFront {
  public:
   HttpFront(Service* service, Metrics* metrics, Logger* log);
@@ -85,10 +104,27 @@ class HttpFront {
   // Serves `row` (its method and path; its path is also the metrics' route) with `op`.
   void Route(const proto::Operation& row, Operation op);
   void Send(const Reply& reply, httplib::Response& res) const;
+  // What every route does around its operation: admits the request (unless
+  // `probe`: no key asked), then `op` with the client's name (Admit's).
+  Reply Answer(bool probe, const std::string& authorization, const std::string& peer, const std::string& forwarded_for,
+               const std::function<Reply(const std::string& client)>& op);
+  // An answered request of `route` to the metrics (and the debug log).
+  void Count(const std::string& route, const std::string& method, const Reply& reply,
+             std::chrono::steady_clock::time_point start) const;
+  // A request body as JSON (an empty body reads as {}), or the refusal.
+  std::optional<Reply> BodyJson(std::string_view body, json* out) const;
+  Reply Estimate(std::string_view body);
+  // Answers a DirectRequest (the estimate route) and writes the reply as the
+  // library would; false when the connection must close.
+  bool AnswerDirect(const DirectRequest& request, std::string_view body, const std::string& address,
+                    Connection* connection);
+  // The 500 reply of an exception an operation threw (logged).
+  Reply InternalError(std::exception_ptr ep) const;
   // An event stream's reply: the chunked text/event-stream body.
   void SendStream(std::shared_ptr<EventStream> stream, httplib::Response& res) const;
   // Who the request is from, for per-client limits without API keys.
-  std::string ClientAddress(const httplib::Request& req) const;
+  // `peer`, or with trust_forwarded_for the first address of `forwarded_for` (the header's value) when given.
+  std::string ClientAddress(const std::string& peer, const std::string& forwarded_for) const;
   // Reads, answers and closes one connection (a worker thread of the pool).
   void ServeConnection(int fd);
   // Counts a connection of `address`; false when it has its limit open.
@@ -105,6 +141,8 @@ class HttpFront {
   Mutex connections_mutex_;
   std::map<std::string, int> connections_ GUARDED_BY(connections_mutex_);  // open per client address
   ViewerFiles viewer_;
+  std::string keep_alive_;                        // the Keep-Alive header's value
+  const proto::Operation* estimate_row_ = nullptr;  // of proto::kOperations
 };
 
 inline constexpr std::chrono::milliseconds kEventWaitSlice{200};

@@ -103,13 +103,20 @@ std::optional<WireError> ParseContentLength(std::string_view value, size_t max_b
 
 const char* StatusReason(int status) {
   switch (status) {
+    case 200: return "OK";
     case 400: return "Bad Request";
+    case 401: return "Unauthorized";
+    case 404: return "Not Found";
     case 408: return "Request Timeout";
+    case 409: return "Conflict";
+    case 410: return "Gone";
     case 411: return "Length Required";
     case 413: return "Payload Too Large";
     case 414: return "URI Too Long";
     case 417: return "Expectation Failed";
+    case 429: return "Too Many Requests";
     case 431: return "Request Header Fields Too Large";
+    case 500: return "Internal Server Error";
     case 501: return "Not Implemented";
     case 503: return "Service Unavailable";
     case 505: return "HTTP Version Not Supported";

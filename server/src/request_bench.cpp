@@ -1,9 +1,12 @@
 // Does JSON dominate? The cost of reading an estimate request (parse the
-// JSON text, check it, map the keypoints) against the cost of estimating its
-// frames, per frame, for 1 and 64 frames per request.
+// JSON text, check it, map the keypoints) and of writing its reply (as text,
+// what the service sends; as a DOM and its dump, as it was built before)
+// against the cost of estimating its frames, per frame, for 1 and 64 frames
+// per request.
 //   build/bin/request_bench
 #include <benchmark/benchmark.h>
 
+#include "frame_reply.h"
 #include "mocapnet/estimator.h"
 #include "mocapnet/keypoint_json.h"
 #include "request.h"
@@ -33,6 +36,55 @@ void BM_ReadEstimateRequest(benchmark::State& state) {
   state.counters["bytes_per_frame"] = static_cast<double>(text.size()) / frames;
 }
 BENCHMARK(BM_ReadEstimateRequest)->Arg(1)->Arg(64);
+
+// The estimated frames of a reply (lambda 1.0) and its parts.
+struct EstimatedReply {
+  std::vector<std::string> classes;
+  std::vector<PoseEstimate> estimates;
+  std::vector<int> source;
+  std::string refine = RefineJson(RefineOptions{}).dump();
+  EstimateReplyParts Parts() const {
+    return {.classes = classes, .lambda = 1.0, .source = source, .estimates = estimates, .refine_json = refine,
+            .proportions = "off", .parse_ms = 0.0123, .estimate_ms = 1.5, .refine_ms = 0, .start = {}};
+  }
+};
+
+const EstimatedReply& Estimated(int frames) {
+  static std::map<int, EstimatedReply> replies;
+  if (replies.count(frames)) return replies[frames];
+  const std::shared_ptr<const PoseModel> model = *PoseModel::Load(MOCAPNET_SOURCE_DIR "/models/lambda-1.0");
+  EstimatedReply& r = replies[frames];
+  for (const PoseClass& c : model->classes()) r.classes.push_back(c.name);
+  std::vector<Keypoints2D> points;
+  for (int i = 0; i < frames; ++i) points.push_back(*ToInternal(Walk().people[i], Walk().camera));
+  r.estimates.resize(frames);
+  Estimator::Workspace ws;
+  Estimator(model).Estimate(points, r.estimates, &ws);
+  for (int i = 0; i < frames; ++i) r.source.push_back(i);
+  return r;
+}
+
+void BM_WriteEstimateReply(benchmark::State& state) {
+  const int frames = static_cast<int>(state.range(0));
+  const EstimateReplyParts parts = Estimated(frames).Parts();
+  for (auto _ : state) {
+    std::string text = EstimateReplyText(parts);
+    benchmark::DoNotOptimize(text.data());
+  }
+  state.SetItemsProcessed(state.iterations() * frames);
+}
+BENCHMARK(BM_WriteEstimateReply)->Arg(1)->Arg(64);
+
+void BM_DumpEstimateReplyDom(benchmark::State& state) {
+  const int frames = static_cast<int>(state.range(0));
+  const EstimateReplyParts parts = Estimated(frames).Parts();
+  for (auto _ : state) {
+    std::string text = EstimateReplyJson(parts, 2.0).dump(-1, ' ', false, json::error_handler_t::replace);
+    benchmark::DoNotOptimize(text.data());
+  }
+  state.SetItemsProcessed(state.iterations() * frames);
+}
+BENCHMARK(BM_DumpEstimateReplyDom)->Arg(1)->Arg(64);
 
 void BM_Estimate(benchmark::State& state) {
   const int frames = static_cast<int>(state.range(0));
