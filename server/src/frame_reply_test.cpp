@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <random>
 
@@ -44,7 +45,7 @@ PoseEstimate RandomEstimate(std::mt19937& rng, size_t classes) {
   return e;
 }
 
-TEST(FrameReplyTest, GeneratedEstimateRepliesAreTheDomTheServiceBuiltByteForByte) {
+TEST(FrameReplyTest, GeneratedEstimateRepliesAreTheDomTheServiceBuiltByteForByteButTheirTotalTime) {
   std::mt19937 rng(64);
   const std::vector<std::string> classes = Classes();
   RefineOptions refine;
@@ -80,7 +81,14 @@ TEST(FrameReplyTest, GeneratedEstimateRepliesAreTheDomTheServiceBuiltByteForByte
     EXPECT_GE(total_ms, 0.0);
     const json dom = EstimateReplyJson(parts, total_ms);
     ASSERT_EQ(read, json::parse(Dump(dom))) << "reply " << reply;
-    ASSERT_EQ(text, Dump(dom)) << "reply " << reply;
+    // Byte for byte up to "total_ms", the one value not chosen here: an
+    // arbitrary double, which Grisu2 (nlohmann) may write with more digits.
+    const std::string dumped = Dump(dom);
+    const std::string head = text.substr(0, text.find(",\"total_ms\":"));
+    const std::string dumped_head = dumped.substr(0, dumped.find(",\"total_ms\":"));
+    const size_t differ = std::mismatch(head.begin(), head.end(), dumped_head.begin(), dumped_head.end()).first - head.begin();
+    ASSERT_EQ(head, dumped_head) << "reply " << reply << ", from byte " << differ << ": " << head.substr(differ, 40)
+                                 << " against " << dumped_head.substr(differ, 40);
   }
 }
 

@@ -6,6 +6,40 @@
 
 namespace mocapnet::server {
 
+namespace {
+
+// A value of at most 4 decimals below 1e9 in magnitude (rows, headings, most
+// times), written from its integer count of 1e-4 without std::to_chars:
+// n / 1e4 in double arithmetic is the correctly rounded n x 10^-4, so the
+// text of n x 10^-4 reads back as `value`; and it is the shortest that
+// does, since two such decimals differ by 1e-4 or more, far beyond the
+// spacing of doubles below 1e9 (1.2e-7). nlohmann lays such a value out as
+// a decimal (at least 1e-4: no exponent). False: not such a value.
+bool AppendFourDecimals(double value, std::string* out) {
+  if (!(std::fabs(value) < 1e9)) return false;
+  const long long n = std::llround(value * 1e4);
+  if (static_cast<double>(n) / 1e4 != value) return false;
+  char buf[32];
+  char* o = buf;
+  if (n < 0) *o++ = '-';
+  const unsigned long long count = static_cast<unsigned long long>(n < 0 ? -n : n);
+  o = std::to_chars(o, buf + sizeof buf, count / 10000).ptr;
+  *o++ = '.';
+  unsigned fraction = static_cast<unsigned>(count % 10000);
+  if (fraction == 0) {
+    *o++ = '0';
+  } else {
+    int digits = 4;
+    for (; fraction % 10 == 0; fraction /= 10) --digits;
+    for (int i = digits - 1; i >= 0; --i, fraction /= 10) o[i] = static_cast<char>('0' + fraction % 10);
+    o += digits;
+  }
+  out->append(buf, o);
+  return true;
+}
+
+}  // namespace
+
 void AppendJsonNumber(double value, std::string* out) {
   if (!std::isfinite(value)) {
     out->append("null");
@@ -15,6 +49,7 @@ void AppendJsonNumber(double value, std::string* out) {
     out->append(std::signbit(value) ? "-0.0" : "0.0");
     return;
   }
+  if (AppendFourDecimals(value, out)) return;
   // The shortest digits: [-]d[.ddd]e(+|-)dd[d].
   char sci[32];
   const char* const end = std::to_chars(sci, sci + sizeof sci, value, std::chars_format::scientific).ptr;

@@ -146,6 +146,25 @@ TEST(JsonTextTest, AnyFiniteDoubleReadsBackExactlyInNoMoreCharactersThanNlohmann
   EXPECT_LT(differing, tried / 100) << "the layout differs from nlohmann's beyond Grisu2's last digits";
 }
 
+TEST(JsonTextTest, ValuesOfFourDecimalsAreNlohmannsTextOrAShorterOneThatReadsBackTheSame) {
+  // Rows and headings, the values written most, take a path of their own.
+  // Below 10^4 (rows, headings) Grisu2 gives the shortest digits of such
+  // values too: the text is nlohmann's byte for byte; towards 10^9 it may
+  // give more digits.
+  std::mt19937_64 rng(4);
+  for (int i = 0; i < 300000; ++i) {
+    const int64_t magnitude = i % 3 == 0 ? 100'000 : i % 3 == 1 ? 100'000'000 : 10'000'000'000'000;
+    const double v = static_cast<double>(std::uniform_int_distribution<int64_t>(-magnitude, magnitude)(rng)) / 1e4;
+    const std::string text = NumberText(v), dump = json(v).dump();
+    if (magnitude <= 100'000'000) ASSERT_EQ(text, dump) << "value " << i;
+    ASSERT_EQ(std::strtod(text.c_str(), nullptr), v) << text;
+    ASSERT_LE(text.size(), dump.size()) << text << " against " << dump;
+  }
+  for (double v : {0.0001, -0.0001, 0.001, 0.5, -12.0, 99999.9999, 1e9, 123456789.5, 0.00015, 1e-4 + 1e-12}) {
+    EXPECT_EQ(NumberText(v), json(v).dump());
+  }
+}
+
 TEST(JsonTextTest, NumbersAreLaidOutAsNlohmannLaysThemOut) {
   EXPECT_EQ(NumberText(1.0), "1.0");
   EXPECT_EQ(NumberText(-0.0), "-0.0");
