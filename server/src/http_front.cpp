@@ -514,9 +514,8 @@ bool HttpFront::AnswerDirect(const DirectRequest& request, std::string_view body
   if (!close) out.append("\r\nKeep-Alive: ").append(keep_alive_);
   for (const auto& [name, value] : ReplyHeaders(reply)) out.append("\r\n").append(name).append(": ").append(value);
   out.append("\r\n\r\n").append(content).append("\n");
-  const bool written = connection->Write(out.data(), out.size());
-  if (answered) Count(estimate_row_->path, "POST", reply, start);
-  return written && !close && !(request.http10 && request.connection != "Keep-Alive");
+  if (answered) Count(estimate_row_->path, "POST", reply, start);  // before the write, as the library's routes count
+  return connection->Write(out.data(), out.size()) && !close && !(request.http10 && request.connection != "Keep-Alive");
 }
 
 void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
