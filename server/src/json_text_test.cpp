@@ -156,7 +156,9 @@ TEST(JsonTextTest, ValuesOfFourDecimalsAreNlohmannsTextOrAShorterOneThatReadsBac
     const int64_t magnitude = i % 3 == 0 ? 100'000 : i % 3 == 1 ? 100'000'000 : 10'000'000'000'000;
     const double v = static_cast<double>(std::uniform_int_distribution<int64_t>(-magnitude, magnitude)(rng)) / 1e4;
     const std::string text = NumberText(v), dump = json(v).dump();
-    if (magnitude <= 100'000'000) ASSERT_EQ(text, dump) << "value " << i;
+    if (magnitude <= 100'000'000) {
+      ASSERT_EQ(text, dump) << "value " << i;
+    }
     ASSERT_EQ(std::strtod(text.c_str(), nullptr), v) << text;
     ASSERT_LE(text.size(), dump.size()) << text << " against " << dump;
   }
