@@ -72,8 +72,11 @@ class Builder {
 // Whether the text may hold the integer -0, which nlohmann reads as a signed
 // integer and simdjson as 0 (which this path makes unsigned, as nlohmann
 // does every other non-negative integer). Rare: such texts go to nlohmann.
+// A "-0" after 'e' or 'E' is an exponent's sign (a reply's 3.1e-05 ms), not
+// a number's: those texts stay on this path.
 bool MayHoldMinusZero(std::string_view text) {
   for (size_t at = text.find("-0"); at != std::string_view::npos; at = text.find("-0", at + 2)) {
+    if (at > 0 && (text[at - 1] == 'e' || text[at - 1] == 'E')) continue;  // an exponent (3.1e-05), not a number
     const char next = at + 2 < text.size() ? text[at + 2] : ' ';
     if (next != '.' && next != 'e' && next != 'E') return true;
   }

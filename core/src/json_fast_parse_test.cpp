@@ -35,6 +35,8 @@ const std::vector<std::string> kDocuments = {
     R"({"width":1920,"height":1080,"lambda":1.0,"frames":[{"people":[{"pose_keypoints_2d":[431.5,380.25,0.93,0,0,0]}]}]})",
     R"([1, -1, 0, -0.0, -0.5, -0e1, 18446744073709551615, -9223372036854775808, 9223372036854775807, 9223372036854775808])",
     R"([0.1, 1e5, 1E-5, -2.5e+3, 1e-320, 5e-324, 1.7976931348623157e308, 0.224841, 123456789012345678])",
+    // a reply's small timings: exponents of the form e-0N are not the integer -0
+    R"({"timing":{"parse_ms":0.164451,"refine_ms":3.1e-05,"total_ms":2E-07},"row":[-1.5e-09,1e-05]})",
     R"({"a": "caf\u00e9 \ud83d\ude00 \"quoted\" \\ \/ \b\f\n\r\t", "b": "", "c": "\u0000"})",
     R"({"k": 1, "k": 2, "z": [], "y": {}, "x": [[[]]], "w": [null, true, false]})",
     R"(  "a lone string"  )",
@@ -75,6 +77,7 @@ TEST(JsonFastParse, LeavesToNlohmannWhatItCouldReadOtherwise) {
       "[\"\xff\"]",                          // not UTF-8
       "[1] [2]",                             // trailing content
       "[0, -0]",                             // -0: a signed integer in nlohmann
+      "[1e-05, -0]",                         // the same after an exponent that looks like it
       std::string(66, '[') + std::string(66, ']'),  // deeper than the bound
   };
   std::string long_text = "[1";
