@@ -1,5 +1,7 @@
 #include "batcher.h"
 
+#include <algorithm>
+
 namespace mocapnet::server {
 
 BatchingEstimator::BatchingEstimator(std::shared_ptr<const PoseModel> model, BatchingOptions options,
@@ -77,14 +79,15 @@ void BatchingEstimator::Estimate(std::span<const Keypoints2D> frames, std::span<
 }
 
 void BatchingEstimator::Submit(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out,
-                               std::span<const int> classes, std::function<void()> done) {
-  if (frames.empty() || !options_.enabled) {
-    if (!frames.empty()) EstimateHere(frames, out, classes);
+                               std::span<const int> classes, std::function<void()> done, CompletionSink* sink) {
+  const bool here = frames.empty() || !options_.enabled || RunHereIfAlone(frames, out, classes);
+  if (here) {
+    if (!frames.empty() && !options_.enabled) EstimateHere(frames, out, classes);
     done();
+    if (sink) sink->Flush();
     return;
   }
-  if (RunHereIfAlone(frames, out, classes)) return done();
-  auto* request = new Request{frames, out, classes, Clock::now(), std::move(done)};
+  auto* request = new Request{frames, out, classes, Clock::now(), std::move(done), sink};
   MutexLock lock(&mutex_);
   Enqueue(request);
 }
@@ -205,10 +208,13 @@ void BatchingEstimator::WorkerLoop() {
     batch.resize(submitted);
     work_done_.SignalAll();
     lock.Unlock();
+    std::vector<CompletionSink*> sinks;  // each once, after every callback of the batch
     for (Request* r : batch) {  // Submit's: called back, then gone
       r->on_done();
+      if (r->sink && std::find(sinks.begin(), sinks.end(), r->sink) == sinks.end()) sinks.push_back(r->sink);
       delete r;
     }
+    for (CompletionSink* sink : sinks) sink->Flush();
     lock.Lock();
   }
 }

@@ -36,6 +36,12 @@
 // (a workspace from a pool), which is the baseline the batching is measured
 // against.
 //
+// A submitted request may name a CompletionSink: once a worker has called
+// back every request of a batch, it flushes each sink those requests named,
+// once (a front that queues its replies for an I/O thread wakes that thread
+// once per batch, not once per reply; woken per reply, it took the core from
+// the worker after each callback on a single-core server).
+//
 // Thread safety: Estimate(), Submit() and Holds may be used from any number
 // of threads. The destructor finishes every queued request (calling its
 // `done`), then joins the workers.
@@ -55,6 +61,17 @@
 #include "mocapnet/thread_annotations.h"
 
 namespace mocapnet::server {
+
+// Where the callbacks of submitted requests go (BatchingEstimator::Submit):
+// Flush() is called after the `done` of the last request of a batch that
+// named it, on the same thread (so after every `done` it has had so far).
+class CompletionSink {
+ public:
+  virtual void Flush() = 0;
+
+ protected:
+  ~CompletionSink() = default;
+};
 
 class BatchingEstimator {
  public:
@@ -78,9 +95,11 @@ class BatchingEstimator {
   // a compute worker once `out` is filled (frames, out and classes must stay
   // valid until then; `done` should be short: the next batch waits for it).
   // With batching disabled, no frames, or a lone request (above), runs on
-  // the caller's thread and calls `done` before returning.
+  // the caller's thread and calls `done` before returning. A `sink` (not
+  // null) is flushed after `done`: at once on the caller's thread, or after
+  // the last callback of the batch on the worker's.
   void Submit(std::span<const Keypoints2D> frames, std::span<PoseEstimate> out, std::span<const int> classes,
-              std::function<void()> done);
+              std::function<void()> done, CompletionSink* sink = nullptr);
 
   // While a Hold lives, workers start no batch of fewer than max_batch_frames
   // frames: a caller about to submit several requests (a front reading every
@@ -109,6 +128,7 @@ class BatchingEstimator {
     std::span<const int> classes;
     Clock::time_point arrived;
     std::function<void()> on_done;  // Submit's (the request is then owned by the queue); Estimate's: empty
+    CompletionSink* sink = nullptr;  // Submit's, flushed after the batch's callbacks
     bool done = false;  // guarded by mutex_
   };
 

@@ -166,6 +166,44 @@ TEST(BatchingEstimator, AfterABatchOfSeveralTheNextRequestGoesToAWorker) {
   EXPECT_EQ(batches, (std::vector<int>{10, 1}));
 }
 
+// Records the callbacks a sink saw before each of its flushes.
+class CountingSink : public CompletionSink {
+ public:
+  void Flush() override {
+    std::lock_guard<std::mutex> lock(mutex);
+    flushes.push_back(called_back);
+  }
+  std::mutex mutex;
+  int called_back = 0;         // guarded by mutex
+  std::vector<int> flushes;    // callbacks seen at each flush; guarded by mutex
+};
+
+// A batch's requests that name a sink flush it once, after the last of their
+// callbacks; a lone request on its caller's thread flushes it before Submit returns.
+TEST(BatchingEstimator, ABatchFlushesItsRequestsSinkOnceAfterTheirCallbacks) {
+  const std::vector<Keypoints2D> points = Points(7);
+  std::vector<PoseEstimate> out(points.size());
+  CountingSink sink, other;
+  {
+    BatchingEstimator batcher(LoadModel(), BatchingOptions{}, nullptr);
+    BatchingEstimator::Hold hold(&batcher);
+    for (size_t i = 0; i < 6; ++i) {
+      CountingSink& s = i < 4 ? sink : other;
+      batcher.Submit({&points[i], 1}, {&out[i], 1}, {}, [&s] {
+        std::lock_guard<std::mutex> lock(s.mutex);
+        ++s.called_back;
+      }, &s);
+    }
+  }  // the hold ends, then the batcher finishes what is queued: one batch of 6
+  EXPECT_EQ(sink.flushes, std::vector<int>{4});
+  EXPECT_EQ(other.flushes, std::vector<int>{2});
+
+  BatchingEstimator alone(LoadModel(), BatchingOptions{}, nullptr);
+  CountingSink here;
+  alone.Submit({&points[6], 1}, {&out[6], 1}, {}, [&] { ++here.called_back; }, &here);
+  EXPECT_EQ(here.flushes, std::vector<int>{1});
+}
+
 TEST(BatchingEstimator, WithBatchingOffSubmitCallsBackBeforeReturning) {
   const std::vector<Keypoints2D> points = Points(3);
   BatchingOptions options;

@@ -439,13 +439,17 @@ Reply Service::Estimate(const json& request) {
   return EstimateReply(p);
 }
 
-void Service::StartEstimate(const json& request, std::function<void(Reply)> done) {
+void Service::StartEstimate(const json& request, std::function<void(Reply)> done, CompletionSink* sink) {
   auto p = std::make_shared<PendingEstimate>();
-  if (std::optional<Reply> refused = ReadEstimate(request, p.get())) return done(std::move(*refused));
+  if (std::optional<Reply> refused = ReadEstimate(request, p.get())) {
+    done(std::move(*refused));
+    if (sink) sink->Flush();
+    return;
+  }
   BatchingEstimator& batcher = *p->e.engine->batcher;
   const std::span<const Keypoints2D> points = p->selected.points;
   const std::span<PoseEstimate> estimates = p->estimates;
-  batcher.Submit(points, estimates, {}, [p = std::move(p), done = std::move(done)] { done(EstimateReply(*p)); });
+  batcher.Submit(points, estimates, {}, [p = std::move(p), done = std::move(done)] { done(EstimateReply(*p)); }, sink);
 }
 
 std::vector<BatchingEstimator::Hold> Service::HoldBatches() {

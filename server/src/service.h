@@ -122,8 +122,9 @@ class Service {
   // The same without blocking: `done` gets the reply, on a compute worker
   // once the frames are estimated (or on this thread, when the request is
   // refused or batching is off). Requests are read and checked before this
-  // returns: `request` need not outlive the call.
-  void StartEstimate(const json& request, std::function<void(Reply)> done);
+  // returns: `request` need not outlive the call. A `sink` is flushed after
+  // `done`, once per batch (BatchingEstimator::Submit).
+  void StartEstimate(const json& request, std::function<void(Reply)> done, CompletionSink* sink = nullptr);
   // Every model's batches held while the caller submits several estimates
   // (BatchingEstimator::Hold).
   std::vector<BatchingEstimator::Hold> HoldBatches();

@@ -126,7 +126,22 @@ ZmqFront::Outbox::~Outbox() {
 void ZmqFront::Outbox::Put(Outgoing reply) {
   MutexLock lock(&mutex_);
   replies_.push_back(std::move(reply));
-  if (replies_.size() > 1) return;  // the I/O thread has been woken already
+  Wake();
+}
+
+void ZmqFront::Outbox::Queue(Outgoing reply) {
+  MutexLock lock(&mutex_);
+  replies_.push_back(std::move(reply));
+}
+
+void ZmqFront::Outbox::Flush() {
+  MutexLock lock(&mutex_);
+  if (!replies_.empty()) Wake();
+}
+
+void ZmqFront::Outbox::Wake() {
+  if (woken_) return;  // not taken since: the eventfd is readable already
+  woken_ = true;
   const uint64_t one = 1;
   (void)!write(fd_, &one, sizeof one);  // cannot fail short of 2^64 - 1 wake-ups unread
 }
@@ -135,6 +150,7 @@ std::vector<ZmqFront::Outgoing> ZmqFront::Outbox::Take() {
   std::vector<Outgoing> taken;
   MutexLock lock(&mutex_);
   taken.swap(replies_);
+  woken_ = false;
   uint64_t count = 0;
   (void)!read(fd_, &count, sizeof count);  // EAGAIN when nothing was put: fine
   return taken;
@@ -392,8 +408,8 @@ void ZmqFront::StartEstimate(Job job, int frames) {
     for (zmq::message_t& e : job.envelope) out.parts.push_back(std::move(e));
     out.parts.push_back(unread_.Message(pending->peer, std::move(message)));
     job = Job{};  // the request's budget, released before the reply waits to be read
-    outbox_.Put(std::move(out));
-  });
+    outbox_.Queue(std::move(out));  // the batcher flushes the outbox after its batch's last reply
+  }, &outbox_);
 }
 
 void ZmqFront::SendReplies() {

@@ -123,19 +123,28 @@ class ZmqFront {
   };
 
   // Replies handed to the I/O thread from any thread; `fd()` (an eventfd)
-  // is readable while some wait.
-  class Outbox {
+  // is readable once woken (at most once between two Takes). As the
+  // batcher's CompletionSink, a batch's replies are queued and the I/O
+  // thread woken once after the last (Flush): woken per reply, on one core
+  // it took the core from the compute worker after every reply.
+  class Outbox final : public CompletionSink {
    public:
     Outbox();
     ~Outbox();
+    // Queues a reply and wakes the I/O thread.
     void Put(Outgoing reply);
+    // Queues a reply without waking the I/O thread: Flush() does.
+    void Queue(Outgoing reply);
+    void Flush() override;
     std::vector<Outgoing> Take();
     int fd() const { return fd_; }
 
    private:
+    void Wake() REQUIRES(mutex_);
     const int fd_;
     Mutex mutex_;
     std::vector<Outgoing> replies_ GUARDED_BY(mutex_);
+    bool woken_ GUARDED_BY(mutex_) = false;  // since the last Take
   };
 
   // Reply bytes handed to libzmq and not yet written out, per peer identity.
