@@ -139,8 +139,14 @@ void ZmqFront::Outbox::Flush() {
   if (!replies_.empty()) Wake();
 }
 
+void ZmqFront::Outbox::RunBy(std::thread::id io_thread) {
+  MutexLock lock(&mutex_);
+  io_thread_ = io_thread;
+}
+
 void ZmqFront::Outbox::Wake() {
   if (woken_) return;  // not taken since: the eventfd is readable already
+  if (std::this_thread::get_id() == io_thread_) return;  // it takes the replies before it polls again
   woken_ = true;
   const uint64_t one = 1;
   (void)!write(fd_, &one, sizeof one);  // cannot fail short of 2^64 - 1 wake-ups unread
@@ -150,9 +156,10 @@ std::vector<ZmqFront::Outgoing> ZmqFront::Outbox::Take() {
   std::vector<Outgoing> taken;
   MutexLock lock(&mutex_);
   taken.swap(replies_);
+  if (!woken_) return taken;  // the eventfd was not written: no system call to read it
   woken_ = false;
   uint64_t count = 0;
-  (void)!read(fd_, &count, sizeof count);  // EAGAIN when nothing was put: fine
+  (void)!read(fd_, &count, sizeof count);
   return taken;
 }
 
@@ -462,6 +469,7 @@ void ZmqFront::RefuseWaiting() {
 }
 
 void ZmqFront::Run() {
+  outbox_.RunBy(std::this_thread::get_id());
   bool accepting = true;
   while (true) {
     if (stopping_ && accepting) {
@@ -472,7 +480,7 @@ void ZmqFront::Run() {
     if (!accepting && in_flight_ == 0) break;
     std::vector<zmq::pollitem_t> items = {{nullptr, outbox_.fd(), ZMQ_POLLIN, 0}};
     if (accepting) items.push_back({front_.handle(), 0, ZMQ_POLLIN, 0});
-    zmq::poll(items, std::chrono::milliseconds(50));
+    zmq::poll(items, std::chrono::milliseconds(kPollMs));
     SendReplies();
     if (!accepting) continue;
     const bool readable = items[1].revents & ZMQ_POLLIN;

@@ -72,6 +72,8 @@ class ZmqFront {
   // Messages up to this size (about 25 frames) are read on the I/O thread;
   // larger ones by a worker, so that one cannot hold the socket for long.
   static constexpr size_t kReadOnIoThreadBytes = 64 << 10;
+  // The I/O thread's longest sleep in poll (it checks for a stop at least this often).
+  static constexpr int kPollMs = 50;
   // Messages read per wake-up before the I/O thread submits them and sends replies.
   static constexpr int kMaxReadsPerWake = 256;
   // Frames of estimates in the batcher at once: this many full batches per compute worker.
@@ -136,6 +138,10 @@ class ZmqFront {
     // Queues a reply without waking the I/O thread: Flush() does.
     void Queue(Outgoing reply);
     void Flush() override;
+    // The I/O thread's replies are not woken for: it takes them (SendReplies)
+    // before it polls again, and the eventfd's write and read would be two
+    // system calls per request at concurrency 1.
+    void RunBy(std::thread::id io_thread);
     std::vector<Outgoing> Take();
     int fd() const { return fd_; }
 
@@ -144,7 +150,8 @@ class ZmqFront {
     const int fd_;
     Mutex mutex_;
     std::vector<Outgoing> replies_ GUARDED_BY(mutex_);
-    bool woken_ GUARDED_BY(mutex_) = false;  // since the last Take
+    bool woken_ GUARDED_BY(mutex_) = false;  // the eventfd written since the last Take
+    std::thread::id io_thread_ GUARDED_BY(mutex_);
   };
 
   // Reply bytes handed to libzmq and not yet written out, per peer identity.

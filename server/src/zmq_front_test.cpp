@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
 #include <map>
 #include <string>
 #include <vector>
@@ -66,6 +68,27 @@ TEST(ZmqFront, ManyEstimatesInFlightOnOneDealerAreAllAnsweredWithTheirIds) {
   }
   EXPECT_EQ(answered.size(), static_cast<size_t>(kRequests));  // each id once
   for (const auto& [id, times] : answered) EXPECT_EQ(times, 1) << id;
+}
+
+// Replies made on other threads (a batch's, on the compute worker; another
+// op's, on a ZeroMQ worker) wake the I/O thread at once rather than waiting
+// for its poll to time out (kPollMs): a round of back-to-back requests takes
+// a few milliseconds, not a timeout.
+TEST(ZmqFront, RepliesMadeOnOtherThreadsAreSentWithoutWaitingForThePollTimeout) {
+  const std::unique_ptr<Server> server = StartServer(FewThreads());
+  ASSERT_TRUE(server);
+  const testing::WalkFrames walk = testing::MakeWalkFrames(4);
+  Dealer dealer(server->zmq_endpoint());
+  std::vector<double> rounds_ms;
+  for (int round = 0; round < 15; ++round) {
+    const auto start = std::chrono::steady_clock::now();
+    for (int f = 0; f < 4; ++f) dealer.Send(Estimate(walk, f, 1));  // batched together: the worker replies
+    dealer.Send({{"op", "models"}});                                  // a ZeroMQ worker replies
+    for (int i = 0; i < 5; ++i) ASSERT_EQ(dealer.Receive()["status"], 200);
+    rounds_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::sort(rounds_ms.begin(), rounds_ms.end());
+  EXPECT_LT(rounds_ms[rounds_ms.size() / 2], ZmqFront::kPollMs * 0.8) << "the median round, ms";
 }
 
 TEST(ZmqFront, AReqSocketGetsItsEstimateBackInItsEnvelope) {
