@@ -1,6 +1,8 @@
 #include "zmq_connection.h"
 
+#include <algorithm>
 #include <atomic>
+#include <poll.h>
 #include <zmq_addon.hpp>
 
 #include "mocapnet/keypoint_json.h"
@@ -22,14 +24,15 @@ std::shared_ptr<zmq::context_t> SharedContext() {
   return context;
 }
 
-Reply ReadReply(const nlohmann::json& message) {
+// The reply message, moved into the Reply (its "bvh" or "text" field moved into `text`).
+Reply ReadReply(nlohmann::json message) {
   Reply r;
   r.status = message.value("status", 0);
-  r.body = message;
+  r.body = std::move(message);
   for (const char* text : {"bvh", "text"}) {
-    if (r.body.contains(text) && r.body[text].is_string()) {
-      r.text = r.body[text].get<std::string>();
-      r.body.erase(text);
+    if (const auto it = r.body.find(text); it != r.body.end() && it->is_string()) {
+      r.text = std::move(it->get_ref<std::string&>());
+      r.body.erase(it);
     }
   }
   return r;
@@ -74,33 +77,40 @@ bool ZmqConnection::Disconnected() {
 Exchange ZmqConnection::AwaitReply(std::uint64_t id, std::chrono::steady_clock::time_point deadline,
                                    const std::string& where) {
   Exchange e;
+  // A receive that finds nothing leaves a socket's descriptor (ZMQ_FD)
+  // readable exactly when something new arrives for it (the monitor was
+  // drained before the request was sent), so one poll(2) waits for the reply
+  // and for a dropped connection without zmq_poll's extra passes over both
+  // sockets (a system call or two each, costly in a VM).
+  const int socket_fd = socket_.get(zmq::sockopt::fd), monitor_fd = monitor_.get(zmq::sockopt::fd);
   while (true) {
+    std::vector<zmq::message_t> parts;
+    if (zmq::recv_multipart(socket_, std::back_inserter(parts), zmq::recv_flags::dontwait)) {
+      if (parts.empty()) continue;
+      Result<nlohmann::json> parsed = ParseJson(parts.back().to_string_view(), "reply");  // fast for small replies; bounded nesting
+      if (!parsed.ok() || !parsed->is_object()) continue;  // not a reply of the protocol
+      nlohmann::json& message = *parsed;
+      if (message.value("id", nlohmann::json()) != nlohmann::json(id)) {
+        // A late reply to an earlier request that timed out. A null id is the
+        // server's answer to a message it could not read: this one's.
+        if (!message["id"].is_null()) continue;
+      }
+      e.reply = ReadReply(std::move(message));
+      return e;
+    }
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) {
       e.error = TransportError::kTimedOut;
       e.error_text = "no reply from " + where + " within " + std::to_string(options().timeout.count()) + " ms";
       return e;
     }
-    std::vector<zmq::pollitem_t> items = {{socket_.handle(), 0, ZMQ_POLLIN, 0}, {monitor_.handle(), 0, ZMQ_POLLIN, 0}};
-    zmq::poll(items, left);
-    if (items[1].revents & ZMQ_POLLIN && Disconnected()) {
+    pollfd fds[2] = {{socket_fd, POLLIN, 0}, {monitor_fd, POLLIN, 0}};
+    ::poll(fds, 2, static_cast<int>(std::min<std::int64_t>(left.count(), 1 << 30)));  // EINTR: round again
+    if (fds[1].revents & POLLIN && Disconnected()) {
       e.error = TransportError::kConnectionLost;
       e.error_text = "connection to " + where + " lost before the reply";
       return e;
     }
-    if (!(items[0].revents & ZMQ_POLLIN)) continue;
-    std::vector<zmq::message_t> parts;
-    if (!zmq::recv_multipart(socket_, std::back_inserter(parts), zmq::recv_flags::dontwait) || parts.empty()) continue;
-    Result<nlohmann::json> parsed = ParseJson(parts.back().to_string(), "reply");  // fast for small replies; bounded nesting
-    if (!parsed.ok() || !parsed->is_object()) continue;  // not a reply of the protocol
-    nlohmann::json& message = *parsed;
-    if (message.value("id", nlohmann::json()) != nlohmann::json(id)) {
-      // A late reply to an earlier request that timed out. A null id is the
-      // server's answer to a message it could not read: this one's.
-      if (!message["id"].is_null()) continue;
-    }
-    e.reply = ReadReply(message);
-    return e;
   }
 }
 
