@@ -34,7 +34,7 @@ add_executable(mocapnet-client
   src/cmd_stream.cpp
   src/cmd_loadtest.cpp
 )
-target_link_libraries(mocapnet-client PRIVATE mocapnet_client mocapnet_input_options Threads::Threads)
+target_link_libraries(mocapnet-client PRIVATE mocapnet_client mocapnet_input_options mocapnet_cached_getpid Threads::Threads)
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(client_tests src/client_test.cpp)

@@ -25,6 +25,11 @@ target_link_libraries(mocapnet_offline PUBLIC mocapnet_runtime mocapnet_nn_offli
                       PRIVATE nlohmann_json::nlohmann_json)
 
 # The option parser of every command-line program (mocapnet, the server, the client).
+# getpid() without a system call, linked into the server and the client
+# executables (core/include/mocapnet/cached_getpid.h).
+add_library(mocapnet_cached_getpid OBJECT src/cached_getpid.cpp)
+target_include_directories(mocapnet_cached_getpid PUBLIC include)
+
 add_library(mocapnet_args tools/args.cpp)
 target_include_directories(mocapnet_args PUBLIC tools)
 target_link_libraries(mocapnet_args PUBLIC mocapnet_status)
@@ -59,6 +64,7 @@ if(MOCAPNET_BUILD_TESTS)
     src/keypoints_test.cpp
     src/keypoint_json_test.cpp
     src/json_fast_parse_test.cpp
+    src/cached_getpid_test.cpp
     src/openpose_names_test.cpp
     src/openpose_json_test.cpp
     src/mmpose_json_test.cpp
@@ -83,6 +89,6 @@ if(MOCAPNET_BUILD_TESTS)
     src/offline/scenes_test.cpp
     src/offline/reprojection_test.cpp
   )
-  target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime GTest::gtest_main nlohmann_json::nlohmann_json)
+  target_link_libraries(core_tests PRIVATE mocapnet_offline mocapnet_runtime mocapnet_cached_getpid GTest::gtest_main nlohmann_json::nlohmann_json)
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endif()

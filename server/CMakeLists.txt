@@ -9,7 +9,7 @@ target_link_libraries(mocapnet_server PUBLIC mocapnet_runtime nlohmann_json::nlo
 add_executable(mocapnet-server src/main.cpp)
 target_include_directories(mocapnet-server PRIVATE src)
 target_compile_definitions(mocapnet-server PRIVATE MOCAPNET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(mocapnet-server PRIVATE mocapnet_server mocapnet_args Threads::Threads)
+target_link_libraries(mocapnet-server PRIVATE mocapnet_server mocapnet_args mocapnet_cached_getpid Threads::Threads)
 
 if(MOCAPNET_BUILD_TESTS)
   add_executable(server_tests
