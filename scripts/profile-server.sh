@@ -50,12 +50,25 @@ for _ in $(seq 1 100); do
   sleep 0.2
 done
 taskset -c 0 "$client_bin" loadtest --server "$url" --concurrency "$concurrency" \
-  --duration $((seconds + 4)) --frames-per-request 1 --lambda 1.0 --json >"$work/load.json" &
+  --duration $((seconds + 6)) --frames-per-request 1 --lambda 1.0 --json >"$work/load.json" &
 load_pid=$!
 sleep 2  # connections set up, batches at their steady size
+# Each server thread's context switches and CPU time so far:
+# "<tid> <name> <voluntary> <involuntary> <clock ticks>".
+switches() {
+  awk 'FNR == 1 { split(FILENAME, path, "/"); tid = path[5] }
+       FILENAME ~ /status$/ && $1 == "Name:" { name[tid] = $2 }
+       FILENAME ~ /status$/ && $1 == "voluntary_ctxt_switches:" { v[tid] = $2 }
+       FILENAME ~ /status$/ && $1 == "nonvoluntary_ctxt_switches:" { n[tid] = $2 }
+       FILENAME ~ /stat$/ { s = $0; sub(/.*\) /, "", s); split(s, f, " "); ticks[tid] = f[12] + f[13] }
+       END { for (t in v) print t, name[t], v[t], n[t], ticks[t] }' \
+    /proc/"$server_pid"/task/*/status /proc/"$server_pid"/task/*/stat 2>/dev/null | sort
+}
+switches >"$work/switches0"
 perf record -q -F 499 --call-graph dwarf,16384 -p "$load_pid" -o "$work/client.data" -- sleep "$seconds" 2>/dev/null &
 client_perf=$!
 perf record -q -F 499 --call-graph dwarf,16384 -p "$server_pid" -o "$work/server.data" -- sleep "$seconds" 2>/dev/null
+switches >"$work/switches1"
 wait "$client_perf"
 wait "$load_pid"
 for side in server client; do
@@ -116,5 +129,10 @@ table() {  # side: server | client
 table server
 table client
 echo
+# Per busy thread (named by its CPU time: the compute worker is the one near the forward pass's).
+echo "Server threads over the sampled seconds, per request: CPU µs, context switches voluntary / involuntary:" \
+  "$(join "$work/switches0" "$work/switches1" | awk -v r="$requests" -v hz="$(getconf CLK_TCK)" '
+    { v = $7 - $3; n = $8 - $4; c = ($9 - $5) / hz * 1e6 / r
+      if (v + n > 0.005 * r) printf "%s %s: %.0f µs, %.2f / %.2f; ", $2, $1, c, v / r, n / r }')"
 echo "$(cat "$work/server.total") server and $(cat "$work/client.total") client samples at 499 Hz over $seconds s," \
   "$(printf %.0f "$requests") requests."
