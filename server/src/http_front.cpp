@@ -441,6 +441,13 @@ Reply HttpFront::Estimate(std::string_view body) {
 
 namespace {
 
+// A JSON reply's text: the text it was written as, or its body dumped into `dumped`.
+const std::string& JsonContent(const Reply& reply, std::string* dumped) {
+  if (!reply.text.empty()) return reply.text;
+  *dumped = reply.body.dump(-1, ' ', false, json::error_handler_t::replace);
+  return *dumped;
+}
+
 // The headers of a reply beside its content's: Retry-After, the 401 challenges.
 std::vector<std::pair<std::string, std::string>> ReplyHeaders(const Reply& reply) {
   std::vector<std::pair<std::string, std::string>> headers;
@@ -503,8 +510,8 @@ bool HttpFront::AnswerDirect(const DirectRequest& request, std::string_view body
   }
   // The head cpp-httplib writes for the same reply: its headers in its (case-insensitive, sorted) order.
   const bool close = stopping_ || request.connection == "close";
-  const std::string dumped = reply.text.empty() ? reply.body.dump(-1, ' ', false, json::error_handler_t::replace) : "";
-  const std::string& content = reply.text.empty() ? dumped : reply.text;
+  std::string dumped;
+  const std::string& content = JsonContent(reply, &dumped);
   std::string out;
   out.reserve(content.size() + 256);
   out.append("HTTP/1.1 ").append(std::to_string(reply.status)).append(" ").append(StatusReason(reply.status));
@@ -547,9 +554,8 @@ void HttpFront::Send(const Reply& reply, httplib::Response& res) const {
     res.set_content(reply.file, reply.content_type.c_str());
     return;
   }
-  res.set_content(reply.text.empty() ? reply.body.dump(-1, ' ', false, json::error_handler_t::replace) + "\n"
-                                      : reply.text + "\n",
-                  kJson);
+  std::string dumped;
+  res.set_content(JsonContent(reply, &dumped) + "\n", kJson);
 }
 
 namespace {
