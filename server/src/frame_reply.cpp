@@ -22,6 +22,19 @@ double Heading(const PoseEstimate& estimate) { return std::round(estimate.headin
 
 bool Estimated(const PoseEstimate* estimate) { return estimate && estimate->result == FrameResult::kOk; }
 
+// What an estimate reply says of the request's frame whose estimate is `s`
+// (-1: no person): its result, estimate and row.
+struct EstimatedFrame {
+  const char* result;
+  const PoseEstimate* estimate;
+  const Row* row;
+};
+EstimatedFrame FrameOf(const EstimateReplyParts& p, int s) {
+  if (s < 0) return {"no_person", nullptr, nullptr};
+  const PoseEstimate& e = p.estimates[s];
+  return {ResultName(e.result), &e, Estimated(&e) ? &e.channels : nullptr};
+}
+
 }  // namespace
 
 const char* ResultName(FrameResult result) { return result == FrameResult::kOk ? "ok" : "too_few_points"; }
@@ -68,13 +81,8 @@ std::string EstimateReplyText(const EstimateReplyParts& p) {
   out.Reserve(256 + kBytesPerFrame * p.source.size());
   out.BeginObject().Key("frames").BeginArray();  // keys in the DOM's order
   for (const int s : p.source) {
-    if (s < 0) {
-      WriteFrame("no_person", nullptr, p.classes, nullptr, &out);
-      continue;
-    }
-    const PoseEstimate& pose = p.estimates[s];
-    WriteFrame(ResultName(pose.result), &pose, p.classes, pose.result == FrameResult::kOk ? &pose.channels : nullptr,
-               &out);
+    const EstimatedFrame f = FrameOf(p, s);
+    WriteFrame(f.result, f.estimate, p.classes, f.row, &out);
   }
   out.EndArray();
   out.Key("lambda").Number(p.lambda);
@@ -94,12 +102,8 @@ std::string EstimateReplyText(const EstimateReplyParts& p) {
 json EstimateReplyJson(const EstimateReplyParts& p, double total_ms) {
   json frames = json::array();
   for (const int s : p.source) {
-    if (s < 0) {
-      frames.push_back(FrameJson("no_person", nullptr, p.classes, nullptr));
-      continue;
-    }
-    const PoseEstimate& e = p.estimates[s];
-    frames.push_back(FrameJson(ResultName(e.result), &e, p.classes, e.result == FrameResult::kOk ? &e.channels : nullptr));
+    const EstimatedFrame f = FrameOf(p, s);
+    frames.push_back(FrameJson(f.result, f.estimate, p.classes, f.row));
   }
   return {{"lambda", p.lambda},
           {"frames", std::move(frames)},
