@@ -751,8 +751,9 @@ std::shared_ptr<Session> Service::FindShared(const std::string& id, const std::s
     *error = StoreUnavailable(record.status());
     return nullptr;
   }
-  if (!*record) {
-    Result<bool> lapsed = shared_->Lapsed(id, owner);
+  if (!*record || (!owner.empty() && (*record)->owner != owner)) {
+    // No record: it may have lapsed (410, as in memory) rather than never been.
+    const Result<bool> lapsed = *record ? Result<bool>(false) : shared_->Lapsed(id, owner);
     if (!lapsed.ok()) {
       *error = StoreUnavailable(lapsed.status());
     } else if (*lapsed) {
@@ -762,10 +763,6 @@ std::shared_ptr<Session> Service::FindShared(const std::string& id, const std::s
     } else {
       *error = ErrorReply(404, "unknown_session", missing);
     }
-    return nullptr;
-  }
-  if (!owner.empty() && (*record)->owner != owner) {
-    *error = ErrorReply(404, "unknown_session", missing);
     return nullptr;
   }
   const json stored = json::parse((*record)->settings, nullptr, false);
