@@ -2,13 +2,18 @@
 
 #include <algorithm>
 
+#include "thread_name.h"
+
 namespace mocapnet::server {
 
 BatchingEstimator::BatchingEstimator(std::shared_ptr<const PoseModel> model, BatchingOptions options,
                                      std::function<void(int frames)> on_batch)
     : estimator_(std::move(model)), options_(options), on_batch_(std::move(on_batch)) {
   if (!options_.enabled) return;
-  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] {
+      NameThisThread("mn-estimate");
+      WorkerLoop();
+    });
 }
 
 BatchingEstimator::~BatchingEstimator() {

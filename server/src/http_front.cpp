@@ -15,6 +15,7 @@
 
 #include "mocapnet/keypoint_json.h"
 #include "mocapnet/proto/operations.h"
+#include "thread_name.h"
 
 namespace mocapnet::server {
 
@@ -22,9 +23,6 @@ namespace {
 
 const char* kJson = "application/json";
 const char* kSessionIdHeader = "X-Mocapnet-Session-Id";
-// The requests a connection may carry, as the Keep-Alive header says (the library's count; not enforced).
-constexpr int kKeepAliveMaxCount = 1000;
-
 
 // Whether `value` starts with the authentication scheme `scheme` (lowercase)
 // and a space; schemes are case-insensitive (RFC 9110 11.1).
@@ -228,9 +226,9 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   // The Keep-Alive header the library writes says how long an idle
   // connection is kept (wire_.idle_timeout).
   http_.set_keep_alive_timeout(std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count());
-  http_.set_keep_alive_max_count(kKeepAliveMaxCount);
+  http_.set_keep_alive_max_count(kRequestsPerConnection);
   keep_alive_ = "timeout=" + std::to_string(std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count()) +
-                ", max=" + std::to_string(kKeepAliveMaxCount);
+                ", max=" + std::to_string(kRequestsPerConnection);
   for (const proto::Operation& op : proto::kOperations) {
     if (std::string_view(op.name) == "estimate") estimate_row_ = &op;
   }
@@ -346,6 +344,9 @@ void HttpFront::CloseConnection(const std::string& address) {
 }
 
 void HttpFront::ServeConnection(int fd) {
+  // The library's pool starts its threads; each is named when it first serves.
+  thread_local const bool named = (NameThisThread("mn-http-conn"), true);
+  (void)named;
   std::string address;
   int port = 0;
   ReplayStream::SocketAddress(fd, true, &address, &port);
@@ -363,7 +364,8 @@ void HttpFront::ServeConnection(int fd) {
                      1});
     return;
   }
-  for (bool open = true; open;) {
+  bool open = true;
+  for (int served = 1; open; ++served) {
     WireRequest request;
     WireError error;
     const Connection::Read read = connection.Next(&request, &error);
@@ -372,11 +374,13 @@ void HttpFront::ServeConnection(int fd) {
       refuse(error);
       break;
     }
+    // The last request the Keep-Alive header allows is answered with "Connection: close".
+    const bool last = stopping_ || served >= kRequestsPerConnection;
     if (const std::optional<DirectRequest> direct = DirectRequest::Of(request.head, estimate_row_->path)) {
-      open = AnswerDirect(*direct, request.body, address, &connection);
+      open = AnswerDirect(*direct, request.body, address, last, &connection);
     } else {
       ReplayStream stream(request, &connection, address, port);
-      const bool keep = http_.Process(stream, stopping_);
+      const bool keep = http_.Process(stream, last);
       open = stream.Flush() && keep;
     }
     const bool large = request.body.size() >= kTrimAfterBodyBytes;
@@ -497,7 +501,7 @@ std::optional<DirectRequest> DirectRequest::Of(std::string_view head, std::strin
 }
 
 bool HttpFront::AnswerDirect(const DirectRequest& request, std::string_view body, const std::string& address,
-                             Connection* connection) {
+                             bool last, Connection* connection) {
   const auto start = std::chrono::steady_clock::now();
   Reply reply;
   bool answered = true;
@@ -509,7 +513,7 @@ bool HttpFront::AnswerDirect(const DirectRequest& request, std::string_view body
     answered = false;  // as the library's exception handler: the route does not count it
   }
   // The head cpp-httplib writes for the same reply: its headers in its (case-insensitive, sorted) order.
-  const bool close = stopping_ || request.connection == "close";
+  const bool close = last || request.connection == "close";
   std::string dumped;
   const std::string& content = JsonContent(reply, &dumped);
   std::string out;

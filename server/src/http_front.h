@@ -115,8 +115,9 @@ class HttpFront {
   std::optional<Reply> BodyJson(std::string_view body, json* out) const;
   Reply Estimate(std::string_view body);
   // Answers a DirectRequest (the estimate route) and writes the reply as the
-  // library would; false when the connection must close.
-  bool AnswerDirect(const DirectRequest& request, std::string_view body, const std::string& address,
+  // library would, with "Connection: close" when `last`; false when the
+  // connection must close.
+  bool AnswerDirect(const DirectRequest& request, std::string_view body, const std::string& address, bool last,
                     Connection* connection);
   // The 500 reply of an exception an operation threw (logged).
   Reply InternalError(std::exception_ptr ep) const;
@@ -145,6 +146,10 @@ class HttpFront {
   const proto::Operation* estimate_row_ = nullptr;  // of proto::kOperations
 };
 
+// The requests one connection carries (its Keep-Alive header's max=): the
+// last is answered with "Connection: close" and the connection closes, so
+// a client's connection is renewed rather than held forever.
+inline constexpr int kRequestsPerConnection = 1000;
 inline constexpr std::chrono::milliseconds kEventWaitSlice{200};
 inline constexpr std::chrono::seconds kEventKeepAlive{15};
 // An event stream's socket send buffer (SO_SNDBUF; the kernel doubles it):

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <regex>
+#include <tuple>
 
 #include "raw_client.h"
 #include "test_clients.h"
@@ -120,6 +121,30 @@ TEST(HttpFrontTest, TheEstimateRouteAnswersAsTheLibraryDoesHeadBodyAndConnection
   EXPECT_TRUE(Ask(server->http_port(), "/v1/estimate", "HTTP/1.0", bearer, frames).closed);
   const Comparable kept = Ask(server->http_port(), "/v1/estimate", "HTTP/1.1", bearer, frames);
   EXPECT_FALSE(kept.closed) << kept;
+}
+
+// The Keep-Alive header's max= is kept, whichever way the last request is answered.
+TEST(HttpFrontTest, AConnectionCarriesTheRequestsItsKeepAliveHeaderAllowsAndTheLastIsAnsweredClosing) {
+  const std::unique_ptr<Server> server = testing::StartServer(testing::TestOptions());
+  ASSERT_TRUE(server);
+  const std::string health = "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
+  const std::string estimate = testing::Post("/v1/estimate", "[");  // answered directly (400), cheaply
+  for (const auto& [what, request, last] : {std::tuple{"direct", estimate, health}, std::tuple{"library", health, estimate}}) {
+    Raw client(server->http_port());
+    for (int i = 1; i < kRequestsPerConnection; ++i) {
+      client.Send(request);
+      const RawReply reply = client.Read();
+      ASSERT_NE(reply.status, 0) << what << " request " << i;
+      ASSERT_NE(reply.headers.find(", max=" + std::to_string(kRequestsPerConnection)), std::string::npos) << reply.headers;
+      ASSERT_EQ(reply.headers.find("Connection: close"), std::string::npos) << what << " request " << i;
+    }
+    client.Send(last);
+    const RawReply closing = client.Read();
+    EXPECT_NE(closing.status, 0) << what;
+    EXPECT_NE(closing.headers.find("Connection: close"), std::string::npos) << what << ": " << closing.headers;
+    client.Send(health);
+    EXPECT_EQ(client.Read(std::chrono::milliseconds(2000)).status, 0) << what << ": answered past the last request";
+  }
 }
 
 TEST(HttpFrontTest, DirectEstimatesAreCountedUnderTheirRouteAndKeepTheConnection) {

@@ -10,6 +10,7 @@
 #include "metrics.h"
 #include "redis_store.h"
 #include "service.h"
+#include "thread_name.h"
 #include "zmq_front.h"
 
 namespace mocapnet::server {
@@ -121,11 +122,22 @@ Result<std::unique_ptr<Server>> Server::Start(const ServerOptions& options) {
     MOCAPNET_RETURN_IF_ERROR(s.zmq->Bind(options.zmq));
   }
   if (s.http) {
-    s.http_thread = std::thread([&s] { s.http->Run(); });
+    s.http_thread = std::thread([&s] {
+      NameThisThread("mn-http-accept");
+      s.http->Run();
+    });
     s.http->WaitUntilRunning();
   }
-  if (s.zmq) s.zmq_thread = std::thread([&s] { s.zmq->Run(); });
-  s.reaper_thread = std::thread([&s] { s.ReaperLoop(); });
+  if (s.zmq) {
+    s.zmq_thread = std::thread([&s] {
+      NameThisThread("mn-zmq-io");
+      s.zmq->Run();
+    });
+  }
+  s.reaper_thread = std::thread([&s] {
+    NameThisThread("mn-reaper");
+    s.ReaperLoop();
+  });
   log->Log(LogLevel::kInfo, "listening",
            {{"http", s.http ? options.http.substr(0, options.http.rfind(':')) + ":" + std::to_string(s.http->port()) : ""},
             {"zmq", s.zmq ? s.zmq->endpoint() : ""},

@@ -5,8 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <set>
 #include <thread>
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
@@ -632,6 +634,28 @@ TEST_F(ServerTest, ZeroMqEstimateEchoesIdsAndPipelines) {
     EXPECT_EQ(reply["frames"], alone["frames"]) << "reply " << id;
   }
   EXPECT_EQ(seen, std::vector<int>(kPipelined, 1));
+}
+
+// The names /proc gives this process's threads (the server runs in it).
+std::multiset<std::string> ThreadNames() {
+  std::multiset<std::string> names;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    if (std::getline(comm, name)) names.insert(name);
+  }
+  return names;
+}
+
+TEST_F(ServerTest, EveryServerThreadIsNamedForItsRoleSoProfilesTellThemApart) {
+  Http http(server_->http_port());
+  ASSERT_EQ(http.Post("/v1/estimate", EstimateRequest(*walk_, 0, 1)).status, 200);  // an HTTP connection's thread
+  const std::multiset<std::string> names = ThreadNames();
+  for (const char* role : {"mn-http-accept", "mn-http-conn", "mn-zmq-io", "mn-zmq-work", "mn-reaper"}) {
+    EXPECT_GE(names.count(role), 1u) << role;
+  }
+  EXPECT_EQ(names.count("mn-estimate"), static_cast<size_t>(TestOptions().batching.workers) * 2)
+      << "a batching worker pool per lambda";
 }
 
 TEST_F(ServerTest, ZeroMqSessionWithPipelinedNumberedAppends) {

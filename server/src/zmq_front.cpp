@@ -9,6 +9,7 @@
 
 #include "mocapnet/keypoint_json.h"
 #include "mocapnet/proto/operations.h"
+#include "thread_name.h"
 
 namespace mocapnet::server {
 
@@ -199,7 +200,10 @@ Status ZmqFront::Bind(const std::string& endpoint) {
     return Status::Unavailable("cannot bind ZeroMQ to '" + endpoint + "': " + e.what());
   }
   endpoint_ = front_.get(zmq::sockopt::last_endpoint);
-  for (int i = 0; i < service_->options().zmq_threads; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+  for (int i = 0; i < service_->options().zmq_threads; ++i) workers_.emplace_back([this] {
+    NameThisThread("mn-zmq-work");
+    WorkerLoop();
+  });
   return Status::Ok();
 }
 
