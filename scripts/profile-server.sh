@@ -129,7 +129,7 @@ table() {  # side: server | client
 table server
 table client
 echo
-# Per busy thread (named by its CPU time: the compute worker is the one near the forward pass's).
+# Per busy thread, by its name (mn-<role>, server/src/thread_name.h; libzmq's are ZMQbg/*).
 echo "Server threads over the sampled seconds, per request: CPU µs, context switches voluntary / involuntary:" \
   "$(join "$work/switches0" "$work/switches1" | awk -v r="$requests" -v hz="$(getconf CLK_TCK)" '
     { v = $7 - $3; n = $8 - $4; c = ($9 - $5) / hz * 1e6 / r
