@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -114,10 +115,10 @@ class Raw {
   // Whether the server closed the connection within `timeout`.
   bool ClosedWithin(std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      if (!Fill(deadline)) return std::chrono::steady_clock::now() < deadline;
+    Filled filled;
+    while ((filled = Receive(deadline)) == Filled::kData) {
     }
-    return false;
+    return filled == Filled::kClosed;
   }
 
  private:
@@ -125,16 +126,24 @@ class Raw {
     for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     return s;
   }
-  bool Fill(std::chrono::steady_clock::time_point deadline) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+  // What one wait for bytes ended with: bytes appended to buffer_, the
+  // deadline, or the connection closed (or failed).
+  enum class Filled { kData, kTimedOut, kClosed };
+  Filled Receive(std::chrono::steady_clock::time_point deadline) {
+    // Rounded up, so that a wait of less than a millisecond is not taken for the deadline.
+    const auto left = std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
     pollfd p{fd_, POLLIN, 0};
-    if (left <= 0 || ::poll(&p, 1, static_cast<int>(left)) <= 0) return false;
+    if (left <= 0) return Filled::kTimedOut;
+    const int ready = ::poll(&p, 1, static_cast<int>(left));
+    if (ready == 0) return Filled::kTimedOut;
+    if (ready < 0) return errno == EINTR ? Receive(deadline) : Filled::kClosed;
     char chunk[65536];
     const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
-    if (n <= 0) return false;
+    if (n <= 0) return Filled::kClosed;
     buffer_.append(chunk, n);
-    return true;
+    return Filled::kData;
   }
+  bool Fill(std::chrono::steady_clock::time_point deadline) { return Receive(deadline) == Filled::kData; }
   int fd_ = -1;
   bool connected_ = false;
   std::string buffer_;
