@@ -10,10 +10,12 @@ BatchingEstimator::BatchingEstimator(std::shared_ptr<const PoseModel> model, Bat
                                      std::function<void(int frames)> on_batch)
     : estimator_(std::move(model)), options_(options), on_batch_(std::move(on_batch)) {
   if (!options_.enabled) return;
-  for (int i = 0; i < options_.workers; ++i) workers_.emplace_back([this] {
+  for (int i = 0; i < options_.workers; ++i) {
+    workers_.emplace_back([this] {
       NameThisThread("mn-estimate");
       WorkerLoop();
     });
+  }
 }
 
 BatchingEstimator::~BatchingEstimator() {

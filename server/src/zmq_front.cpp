@@ -200,10 +200,12 @@ Status ZmqFront::Bind(const std::string& endpoint) {
     return Status::Unavailable("cannot bind ZeroMQ to '" + endpoint + "': " + e.what());
   }
   endpoint_ = front_.get(zmq::sockopt::last_endpoint);
-  for (int i = 0; i < service_->options().zmq_threads; ++i) workers_.emplace_back([this] {
-    NameThisThread("mn-zmq-work");
-    WorkerLoop();
-  });
+  for (int i = 0; i < service_->options().zmq_threads; ++i) {
+    workers_.emplace_back([this] {
+      NameThisThread("mn-zmq-work");
+      WorkerLoop();
+    });
+  }
   return Status::Ok();
 }
 
