@@ -201,26 +201,43 @@ Outcome Slowloris(const Target& t) {
           refused > 0};
 }
 
+// The requests a connection may carry, as a reply's "Keep-Alive: timeout=T, max=N" says; 0 if it says none.
+int KeepAliveMax(const std::string& headers) {
+  const size_t at = headers.find("Keep-Alive: ");
+  const size_t max = at == std::string::npos ? at : headers.find("max=", at);
+  return max == std::string::npos ? 0 : std::atoi(headers.c_str() + max + 4);
+}
+
+// Pipelined requests past what the connection carries: every one up to its
+// Keep-Alive max is answered in order, the last with "Connection: close",
+// and the connection then closes (the rest unanswered, as HTTP lets a
+// server do; the client resends them on a new connection).
 Outcome Pipelining(const Target& t) {
   Raw client(t.port, kAttacker);
   std::string six;
   for (int i = 0; i < 6; ++i) six += "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
   client.Send(six);
-  int first = 0;
-  while (first < 6 && client.Read(milliseconds(5000)).status == 200) ++first;
-  const int pairs = 600;
+  int first = 0, carried = 0;
+  for (RawReply r; first < 6 && (r = client.Read(milliseconds(5000))).status == 200; ++first) {
+    if (first == 0) carried = KeepAliveMax(r.headers);
+  }
+  const int allowed = carried - first, beyond = 200;
   std::string many;
   const std::string auth = t.Auth();
-  for (int i = 0; i < pairs; ++i) {
-    many += "POST /v1/sessions HTTP/1.1\r\nHost: x\r\n" + auth + "Content-Length: 14\r\n\r\n{\"lambda\": 7}\n";
-    many += "GET /v1/models HTTP/1.1\r\nHost: x\r\n" + auth + "\r\n";
+  for (int i = 0; i < allowed + beyond; ++i) {
+    many += i % 2 == 0 ? "POST /v1/sessions HTTP/1.1\r\nHost: x\r\n" + auth + "Content-Length: 14\r\n\r\n{\"lambda\": 7}\n"
+                       : "GET /v1/models HTTP/1.1\r\nHost: x\r\n" + auth + "\r\n";
   }
   auto writing = std::async(std::launch::async, [&] { client.Send(many); });
   int second = 0;
-  while (second < 2 * pairs && client.Read(milliseconds(5000)).status != 0) ++second;
+  bool last_closing = false;
+  for (RawReply r; second < allowed + beyond && (r = client.Read(milliseconds(5000))).status != 0; ++second) {
+    last_closing = r.headers.find("Connection: close") != std::string::npos;
+  }
   writing.wait();
-  return {std::to_string(first) + "/6 and " + std::to_string(second) + "/" + std::to_string(2 * pairs) + " replies",
-          first == 6 && second == 2 * pairs};
+  return {std::to_string(first) + "/6 and " + std::to_string(second) + "/" + std::to_string(allowed + beyond) +
+              " replies, the connection's max=" + std::to_string(carried) + (last_closing ? ", the last closing" : ""),
+          first == 6 && carried > first && second == allowed && last_closing};
 }
 
 Outcome ZmqQueuedBytes(const Target& t) {
