@@ -364,7 +364,7 @@ void HttpFront::ServeConnection(int fd) {
                      1});
     return;
   }
-  bool open = true;
+  bool open = true, counted = true;  // counted: the connection holds one of its client's slots
   for (int served = 1; open; ++served) {
     WireRequest request;
     WireError error;
@@ -376,6 +376,13 @@ void HttpFront::ServeConnection(int fd) {
     }
     // The last request the Keep-Alive header allows is answered with "Connection: close".
     const bool last = stopping_ || served >= kRequestsPerConnection;
+    if (last) {
+      // A client told to close connects again as soon as it reads the reply:
+      // the slot goes back before the reply is written, so that the new
+      // connection is not refused 503 too_many_connections meanwhile.
+      CloseConnection(address);
+      counted = false;
+    }
     if (const std::optional<DirectRequest> direct = DirectRequest::Of(request.head, estimate_row_->path)) {
       open = AnswerDirect(*direct, request.body, address, last, &connection);
     } else {
@@ -387,7 +394,7 @@ void HttpFront::ServeConnection(int fd) {
     request = WireRequest{};
     if (large) malloc_trim(0);
   }
-  CloseConnection(address);
+  if (counted) CloseConnection(address);
 }
 
 void HttpFront::Route(const proto::Operation& row, Operation op) {

@@ -125,7 +125,9 @@ TEST(HttpFrontTest, TheEstimateRouteAnswersAsTheLibraryDoesHeadBodyAndConnection
 
 // The Keep-Alive header's max= is kept, whichever way the last request is answered.
 TEST(HttpFrontTest, AConnectionCarriesTheRequestsItsKeepAliveHeaderAllowsAndTheLastIsAnsweredClosing) {
-  const std::unique_ptr<Server> server = testing::StartServer(testing::TestOptions());
+  ServerOptions options = testing::TestOptions();
+  options.max_connections_per_client = 1;  // the connection told to close frees its slot before the reply
+  const std::unique_ptr<Server> server = testing::StartServer(options);
   ASSERT_TRUE(server);
   const std::string health = "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
   const std::string estimate = testing::Post("/v1/estimate", "[");  // answered directly (400), cheaply
@@ -142,6 +144,9 @@ TEST(HttpFrontTest, AConnectionCarriesTheRequestsItsKeepAliveHeaderAllowsAndTheL
     const RawReply closing = client.Read();
     EXPECT_NE(closing.status, 0) << what;
     EXPECT_NE(closing.headers.find("Connection: close"), std::string::npos) << what << ": " << closing.headers;
+    Raw next(server->http_port());  // connected at once, as a client that was told to close does
+    next.Send(health);
+    EXPECT_EQ(next.Read().status, 200) << what << ": the next connection refused";
     client.Send(health);
     EXPECT_EQ(client.Read(std::chrono::milliseconds(2000)).status, 0) << what << ": answered past the last request";
   }
