@@ -225,10 +225,10 @@ HttpFront::HttpFront(Service* service, Metrics* metrics, Logger* log)
   wire_.write_timeout = std::chrono::seconds(o.http_read_timeout_s);
   // The Keep-Alive header the library writes says how long an idle
   // connection is kept (wire_.idle_timeout).
-  http_.set_keep_alive_timeout(std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count());
+  const auto idle_seconds = std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count();
+  http_.set_keep_alive_timeout(idle_seconds);
   http_.set_keep_alive_max_count(kRequestsPerConnection);
-  keep_alive_ = "timeout=" + std::to_string(std::chrono::duration_cast<std::chrono::seconds>(wire_.idle_timeout).count()) +
-                ", max=" + std::to_string(kRequestsPerConnection);
+  keep_alive_ = "timeout=" + std::to_string(idle_seconds) + ", max=" + std::to_string(kRequestsPerConnection);
   for (const proto::Operation& op : proto::kOperations) {
     if (std::string_view(op.name) == "estimate") estimate_row_ = &op;
   }
