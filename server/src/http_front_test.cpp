@@ -131,8 +131,10 @@ TEST(HttpFrontTest, AConnectionCarriesTheRequestsItsKeepAliveHeaderAllowsAndTheL
   ASSERT_TRUE(server);
   const std::string health = "GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
   const std::string estimate = testing::Post("/v1/estimate", "[");  // answered directly (400), cheaply
-  for (const auto& [what, request, last] : {std::tuple{"direct", estimate, health}, std::tuple{"library", health, estimate}}) {
-    Raw client(server->http_port());
+  // Each case from its own address: the limit is per address, and the previous case's connections may still be open.
+  for (const auto& [what, request, last, from] : {std::tuple{"direct", estimate, health, "127.0.0.1"},
+                                                  std::tuple{"library", health, estimate, "127.0.0.2"}}) {
+    Raw client(server->http_port(), from);
     for (int i = 1; i < kRequestsPerConnection; ++i) {
       client.Send(request);
       const RawReply reply = client.Read();
@@ -144,7 +146,7 @@ TEST(HttpFrontTest, AConnectionCarriesTheRequestsItsKeepAliveHeaderAllowsAndTheL
     const RawReply closing = client.Read();
     EXPECT_NE(closing.status, 0) << what;
     EXPECT_NE(closing.headers.find("Connection: close"), std::string::npos) << what << ": " << closing.headers;
-    Raw next(server->http_port());  // connected at once, as a client that was told to close does
+    Raw next(server->http_port(), from);  // connected at once, as a client that was told to close does
     next.Send(health);
     EXPECT_EQ(next.Read().status, 200) << what << ": the next connection refused";
     client.Send(health);
